@@ -1,0 +1,223 @@
+"""Contact models: what one fingertip contact can transmit.
+
+A contact force is what the finger applies to the object, in contact
+coordinates (z along the inward normal): ``[f_l, f_m, f_n]`` for a point
+contact, ``[f_l, f_m, f_n, m_n]`` for soft and very-soft contacts.
+
+Every model gives, at normal force f_n [N], the shear capacity
+f_max(f_n) = κ f_n^γ [N] (the friction law integrated over the patch, see
+:mod:`grasp_planner.friction`), the patch radius a(f_n) [m] and the
+torsion–shear ratio A(f_n) = f_max / m_max [1/m], so that the linear criterion
+reads ‖f_t‖ + A |m_n| ≤ f_max (= μ f_n for Coulomb friction).
+
+- :class:`PointContact`: no patch, Coulomb only, no torsion;
+- :class:`SoftContact`: an elastic spherical pad of radius R on a rigid object;
+  Hertz gives a = (3 f_n R / (4 E*))^(1/3), E* = E / (1 − ν²), so A ∝ f_n^(−1/3);
+- :class:`VerySoftContact`: a flat pad with constant patch radius a, so A is constant.
+
+A = 1 / (ζ a) with ζ = :func:`grasp_planner.limit_surface.max_torsion_ratio` of the
+patch's shear-limit profile, unless an explicit A is given.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError
+from .friction import Coulomb, FrictionLaw
+from .limit_surface import max_torsion_ratio
+from .pressure import PressureProfile, PressureSpec, as_profile
+
+
+class ContactModel(ABC):
+    """Interface of a contact type; arrays of normal forces broadcast everywhere."""
+
+    name: str
+    dim: int
+    friction: FrictionLaw
+
+    @property
+    def has_torsion(self) -> bool:
+        """Whether the contact transmits a moment about its normal (dim 4)."""
+        return self.dim == 4
+
+    @abstractmethod
+    def capacity_law(self) -> tuple[float, float]:
+        """(κ, γ) with f_max(f_n) = κ f_n^γ [N]."""
+
+    def max_shear(self, f_n) -> np.ndarray:
+        """Shear capacity f_max [N] at normal force f_n [N]; 0 where f_n ≤ 0."""
+        kappa, gamma = self.capacity_law()
+        f_n = np.asarray(f_n, dtype=float)
+        return kappa * np.clip(f_n, 0.0, None) ** gamma
+
+    def max_shear_derivative(self, f_n) -> np.ndarray:
+        """d f_max / d f_n [-] (for f_n > 0)."""
+        kappa, gamma = self.capacity_law()
+        f_n = np.asarray(f_n, dtype=float)
+        return kappa * gamma * np.clip(f_n, 1e-300, None) ** (gamma - 1.0)
+
+    def patch_radius(self, f_n) -> np.ndarray:
+        """Contact patch radius a [m] at normal force f_n [N]."""
+        return np.zeros_like(np.asarray(f_n, dtype=float))
+
+    def torsion_shear_ratio(self, f_n) -> np.ndarray:
+        """A = f_max / m_max [1/m] at f_n [N]; inf for a contact without torsion."""
+        return np.full_like(np.asarray(f_n, dtype=float), np.inf)
+
+    def torsion_shear_ratio_derivative(self, f_n) -> np.ndarray:
+        """dA / df_n [1/(m·N)]."""
+        return np.zeros_like(np.asarray(f_n, dtype=float))
+
+    def max_torsion(self, f_n) -> np.ndarray:
+        """Torsion capacity m_max = f_max / A [N·m]."""
+        return self.max_shear(f_n) / self.torsion_shear_ratio(f_n)
+
+
+@dataclass(frozen=True)
+class PointContact(ContactModel):
+    """Point contact with Coulomb friction: 3 force components, ‖f_t‖ ≤ μ f_n."""
+
+    friction: FrictionLaw = field(default_factory=lambda: Coulomb(0.5))
+    name: str = field(default="point", init=False)
+    dim: int = field(default=3, init=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.friction, Coulomb):
+            raise InputError("friction: a point contact has no patch; use Coulomb friction {mu: ...}")
+
+    def capacity_law(self) -> tuple[float, float]:
+        return self.friction.coefficient, 1.0
+
+
+class _PatchContact(ContactModel):
+    """Shared parts of the contacts that carry torsion over a circular patch."""
+
+    pressure: PressureProfile
+    A: float | None
+
+    @property
+    def stress_profile(self) -> PressureProfile:
+        """Relative shear limit over the patch, τ̂(r) = p̂(r)^β."""
+        return self.friction.stress_shape(self.pressure)
+
+    @property
+    def zeta(self) -> float:
+        """ζ = m_max / (f_max a) of the patch's shear-limit profile."""
+        return max_torsion_ratio(self.pressure, friction=self.friction)
+
+    def _check_A(self) -> None:
+        if self.A is not None and not (self.A > 0 and math.isfinite(self.A)):
+            raise InputError(f"A: must be > 0 (got {self.A})")
+
+
+@dataclass(frozen=True)
+class SoftContact(_PatchContact):
+    """Spherical elastic fingertip of radius R [m], modulus E [Pa], Poisson ratio ν."""
+
+    friction: FrictionLaw = field(default_factory=lambda: Coulomb(0.5))
+    fingertip_radius: float = 0.012
+    modulus: float = 2.0e6
+    poisson: float = 0.5
+    pressure: PressureProfile = field(default_factory=lambda: as_profile("hertz"))
+    A: float | None = None
+    name: str = field(default="soft", init=False)
+    dim: int = field(default=4, init=False)
+
+    def __post_init__(self) -> None:
+        if not self.fingertip_radius > 0:
+            raise InputError(f"patch.fingertip_radius: must be > 0 (got {self.fingertip_radius})")
+        if not self.modulus > 0:
+            raise InputError(f"patch.modulus: must be > 0 (got {self.modulus})")
+        if not 0.0 <= self.poisson <= 0.5:
+            raise InputError(f"patch.poisson: must be in [0, 0.5] (got {self.poisson})")
+        object.__setattr__(self, "pressure", as_profile(self.pressure))
+        self._check_A()
+
+    @property
+    def effective_modulus(self) -> float:
+        """E* = E / (1 − ν²) [Pa] against a rigid object."""
+        return self.modulus / (1.0 - self.poisson**2)
+
+    def patch_radius(self, f_n) -> np.ndarray:
+        f_n = np.clip(np.asarray(f_n, dtype=float), 0.0, None)
+        return np.cbrt(3.0 * f_n * self.fingertip_radius / (4.0 * self.effective_modulus))
+
+    def capacity_law(self) -> tuple[float, float]:
+        if isinstance(self.friction, Coulomb):
+            return self.friction.coefficient, 1.0
+        kappa = float(self.friction.patch_capacity(1.0, self.patch_radius(1.0), self.pressure))
+        return kappa, (2.0 + self.friction.exponent) / 3.0
+
+    def torsion_shear_ratio(self, f_n) -> np.ndarray:
+        f_n = np.asarray(f_n, dtype=float)
+        if self.A is not None:
+            return np.full_like(f_n, self.A)
+        a = self.patch_radius(f_n)
+        with np.errstate(divide="ignore"):
+            return 1.0 / (self.zeta * a)
+
+    def torsion_shear_ratio_derivative(self, f_n) -> np.ndarray:
+        f_n = np.asarray(f_n, dtype=float)
+        if self.A is not None:
+            return np.zeros_like(f_n)
+        return -self.torsion_shear_ratio(f_n) / (3.0 * f_n)
+
+
+@dataclass(frozen=True)
+class VerySoftContact(_PatchContact):
+    """Flat pad with constant patch radius [m]; default uniform pressure."""
+
+    friction: FrictionLaw = field(default_factory=lambda: Coulomb(0.5))
+    radius: float = 0.005
+    pressure: PressureProfile = field(default_factory=lambda: as_profile("uniform"))
+    A: float | None = None
+    name: str = field(default="very_soft", init=False)
+    dim: int = field(default=4, init=False)
+
+    def __post_init__(self) -> None:
+        if not self.radius > 0:
+            raise InputError(f"patch.radius: must be > 0 (got {self.radius})")
+        object.__setattr__(self, "pressure", as_profile(self.pressure))
+        self._check_A()
+
+    def patch_radius(self, f_n) -> np.ndarray:
+        return np.full_like(np.asarray(f_n, dtype=float), self.radius)
+
+    def capacity_law(self) -> tuple[float, float]:
+        if isinstance(self.friction, Coulomb):
+            return self.friction.coefficient, 1.0
+        kappa = float(self.friction.patch_capacity(1.0, self.radius, self.pressure))
+        return kappa, self.friction.exponent
+
+    def torsion_shear_ratio(self, f_n) -> np.ndarray:
+        f_n = np.asarray(f_n, dtype=float)
+        return np.full_like(f_n, self.A if self.A is not None else 1.0 / (self.zeta * self.radius))
+
+
+CONTACT_TYPES: dict[str, type[ContactModel]] = {
+    "point": PointContact,
+    "soft": SoftContact,
+    "very_soft": VerySoftContact,
+}
+
+
+def make_contact(kind: str, **params) -> ContactModel:
+    """Build a contact model by name: ``point``, ``soft`` or ``very_soft``."""
+    from .errors import UnknownNameError
+
+    try:
+        cls = CONTACT_TYPES[kind]
+    except KeyError:
+        raise UnknownNameError("contact model", kind, CONTACT_TYPES) from None
+    if "pressure" in params and params["pressure"] is not None:
+        params["pressure"] = as_profile(params["pressure"])
+    return cls(**params)
+
+
+__all__ = ["ContactModel", "PointContact", "SoftContact", "VerySoftContact", "make_contact",
+           "PressureSpec"]

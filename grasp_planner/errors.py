@@ -1,0 +1,58 @@
+"""Exceptions: one base class, a subclass per kind of failure a user can act on."""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
+
+class GraspPlannerError(Exception):
+    """Base of every error grasp_planner raises on purpose."""
+
+
+class InputError(GraspPlannerError, ValueError):
+    """Bad user input: a file, a field or an argument that cannot be used.
+
+    The message is one line naming where the problem is and what it is, e.g.
+    ``object.yaml: contacts[2].friction.mu: must be > 0 (got -0.3)``.
+    """
+
+
+class UnknownNameError(InputError, KeyError):
+    """A name (frame, joint, robot, model) that does not exist; lists the closest ones."""
+
+    def __init__(self, kind: str, name: str, known: Iterable[str]):
+        known = list(known)
+        close = difflib.get_close_matches(name, known, n=5, cutoff=0.5)
+        if close:
+            hint = "did you mean " + ", ".join(repr(c) for c in close) + "?"
+        else:
+            shown = ", ".join(repr(k) for k in known[:12])
+            hint = f"known: {shown}" + (", ..." if len(known) > 12 else "")
+        super().__init__(f"unknown {kind} {name!r}; {hint}")
+        self.kind, self.name, self.known = kind, name, known
+
+    def __str__(self) -> str:  # KeyError would otherwise quote the message
+        return str(self.args[0])
+
+
+class InfeasibleError(GraspPlannerError):
+    """The problem has no solution: e.g. the contacts cannot balance the load."""
+
+
+class SingularGraspError(GraspPlannerError):
+    """The grasp stiffness is singular: the object can move without loading any contact."""
+
+
+class SolverError(GraspPlannerError):
+    """A numerical solver failed for a reason other than infeasibility."""
+
+
+def check_shape(name: str, array, shape: tuple[int | None, ...]) -> None:
+    """Raise :class:`InputError` unless ``array.shape`` matches ``shape`` (None = any size)."""
+    got = getattr(array, "shape", None)
+    if got is None or len(got) != len(shape) or any(
+        s is not None and g != s for g, s in zip(got, shape, strict=True)
+    ):
+        want = tuple("*" if s is None else s for s in shape)
+        raise InputError(f"{name}: expected shape {want}, got {got}")

@@ -1,0 +1,100 @@
+"""Local friction laws: the shear stress a patch element can carry at pressure p.
+
+- :class:`Coulomb`: τ_max = μ p.
+- :class:`PowerLaw`: τ_max = c p^β, the elastomer law of Cutkosky, Jourdain &
+  Wright (1987), β = 2/3 by default; β = 0 is a constant interfacial shear
+  strength τ_max = c.
+
+Integrated over a patch of radius a with pressure p0·p̂(ρ/a), the total shear
+capacity is f_max = 2π a² c p0^β ∫₀¹ p̂^β r dr. How it scales with the normal
+force depends on the contact type (see :mod:`grasp_planner.contact`):
+
+==============  ===========  ======================  ===============
+law             point        very_soft (a const.)    soft (Hertz a ∝ f_n^⅓)
+==============  ===========  ======================  ===============
+Coulomb         μ f_n        μ f_n                   μ f_n
+power β         (undefined)  ∝ f_n^β                 ∝ f_n^((2+β)/3)
+constant (β=0)  (undefined)  constant                ∝ f_n^(2/3)
+==============  ===========  ======================  ===============
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError
+from .pressure import PressureProfile
+
+
+class FrictionLaw(ABC):
+    """A local law τ_max(p) = c · p^β."""
+
+    coefficient: float
+    exponent: float
+
+    def stress_shape(self, pressure: PressureProfile) -> PressureProfile:
+        """The relative shear-limit profile τ̂(r) = p̂(r)^β the exact limit surface integrates."""
+        if self.exponent == 1.0:
+            return pressure
+        beta = self.exponent
+        return PressureProfile(
+            f"{pressure.name}^{beta:g}",
+            lambda r, p=pressure, b=beta: np.where(p(r) > 0.0, np.abs(p(r)) ** b, 0.0),
+        )
+
+    def patch_capacity(self, f_n: np.ndarray, radius: np.ndarray, pressure: PressureProfile):
+        """Total shear capacity f_max [N] of a patch of radius [m] carrying f_n [N] (any shape)."""
+        f_n = np.asarray(f_n, dtype=float)
+        radius = np.asarray(radius, dtype=float)
+        area_scale = 2.0 * math.pi * radius**2
+        p0 = np.divide(f_n, area_scale * pressure.moment(1), out=np.zeros_like(f_n * radius),
+                       where=area_scale > 0)
+        shape_integral = self.stress_shape(pressure).moment(1)
+        return self.coefficient * area_scale * np.clip(p0, 0.0, None) ** self.exponent * shape_integral
+
+    @abstractmethod
+    def describe(self) -> str:
+        """A short human-readable form, e.g. ``mu=0.9``."""
+
+
+@dataclass(frozen=True)
+class Coulomb(FrictionLaw):
+    """Coulomb friction τ_max = μ p; the total is μ f_n whatever the patch."""
+
+    mu: float
+
+    def __post_init__(self) -> None:
+        if not (self.mu > 0 and math.isfinite(self.mu)):
+            raise InputError(f"friction.mu: must be > 0 (got {self.mu})")
+
+    @property
+    def coefficient(self) -> float:  # type: ignore[override]
+        return self.mu
+
+    @property
+    def exponent(self) -> float:  # type: ignore[override]
+        return 1.0
+
+    def describe(self) -> str:
+        return f"mu={self.mu:g}"
+
+
+@dataclass(frozen=True)
+class PowerLaw(FrictionLaw):
+    """Elastomer friction τ_max = c · p^β [Pa], c in Pa^(1−β); β = 0 is constant shear strength."""
+
+    coefficient: float
+    exponent: float = 2.0 / 3.0
+
+    def __post_init__(self) -> None:
+        if not (self.coefficient > 0 and math.isfinite(self.coefficient)):
+            raise InputError(f"friction.coefficient: must be > 0 (got {self.coefficient})")
+        if not 0.0 <= self.exponent <= 1.0:
+            raise InputError(f"friction.exponent: must be in [0, 1] (got {self.exponent})")
+
+    def describe(self) -> str:
+        return f"c={self.coefficient:g}, beta={self.exponent:g}"

@@ -1,0 +1,188 @@
+"""A grasp: contact frames, grasp matrix G, hand Jacobian J and the load to resist.
+
+Conventions (DESIGN.md §2): everything in the hand frame; stacked contact forces
+f (m,), m = Σ d_i, each block in its contact frame ([f_l, f_m, f_n(, m_n)]) and
+applied by the finger to the object; equilibrium G f + w_ext = 0; joint torques
+τ = Jᵀ f.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .contact import ContactModel
+from .errors import InputError, check_shape
+from .frames import grasp_matrix, tangent_basis
+
+
+@dataclass(frozen=True)
+class PadStiffness:
+    """Fingertip pad stiffness: normal [N/m], tangential [N/m], torsional [N·m/rad]."""
+
+    normal: float = 2000.0
+    tangential: float = 1000.0
+    torsional: float = 0.05
+
+    def compliance(self, dim: int) -> np.ndarray:
+        """Diagonal pad compliance C_pad (dim × dim) in contact coordinates [l, m, n(, θ)]."""
+        diag = [1.0 / self.tangential, 1.0 / self.tangential, 1.0 / self.normal]
+        if dim == 4:
+            diag.append(1.0 / self.torsional)
+        return np.diag(diag)
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One contact: a finger frame touching the object.
+
+    ``position`` (3,) [m] and ``rotation`` (3 × 3, columns t1, t2, n) in the hand frame.
+    """
+
+    frame: str
+    position: np.ndarray
+    rotation: np.ndarray
+    model: ContactModel
+    pad: PadStiffness = field(default_factory=PadStiffness)
+
+    @property
+    def normal(self) -> np.ndarray:
+        """Inward normal n (3,), finger → object."""
+        return self.rotation[:, 2]
+
+    @property
+    def tangents(self) -> np.ndarray:
+        """(t1, t2) as rows, shape (2, 3)."""
+        return self.rotation[:, :2].T
+
+    @property
+    def dim(self) -> int:
+        return self.model.dim
+
+
+@dataclass(frozen=True)
+class ForceLimits:
+    """Bounds on the contact forces: f_min ≤ f_n ≤ f_max [N] and |τ_j| ≤ τ_max,j [N·m]."""
+
+    min_normal: float = 0.2
+    max_normal: float = 20.0
+    joint_torque: np.ndarray | None = None  # (nv,), inf for an unlimited joint; None = no limit
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.min_normal < self.max_normal:
+            raise InputError(f"limits: need 0 <= min_normal_force < max_normal_force "
+                             f"(got {self.min_normal}, {self.max_normal})")
+
+
+class Grasp:
+    """Contacts on an object held by a hand, with G, J and the external load.
+
+    Attributes:
+        contacts: per contact its ``frame``, ``position`` (3,), ``rotation`` (3, 3), ``model``.
+        G: grasp matrix (6, m) about the object COM, hand frame.
+        J: hand Jacobian (m, nv) in contact coordinates, or None for a grasp without a hand.
+        w_ext: external wrench on the object (6,) [N, N·m]: gravity plus any external wrench.
+        com: object centre of mass in the hand frame (3,) [m].
+        limits: :class:`ForceLimits`.
+        joint_stiffness: servo stiffness per joint (nv,) [N·m/rad], or None.
+        q: joint configuration (nq,) or None.
+        joint_names: names of the nv joint velocity coordinates (columns of J), or None.
+        hand, scene: what the grasp was built from (None for :meth:`from_contacts`).
+    """
+
+    def __init__(self, hand, scene, q=None):
+        from ._kinematics import build_grasp  # Pinocchio is only needed for a real hand
+
+        build_grasp(self, hand, scene, q)
+
+    @classmethod
+    def from_contacts(cls, positions, normals, models: Sequence[ContactModel], com,
+                      w_ext=None, *, J=None, limits: ForceLimits | None = None,
+                      frames: Sequence[str] | None = None, joint_stiffness=None,
+                      pads: Sequence[PadStiffness] | None = None, name: str = "object") -> Grasp:
+        """A grasp given directly by contact points (n, 3) and inward normals (n, 3), hand frame.
+
+        Used for analysis without a robot (and by the tests as an independent reference).
+        """
+        positions = np.asarray(positions, dtype=float)
+        normals = np.asarray(normals, dtype=float)
+        n = len(models)
+        check_shape("positions", positions, (n, 3))
+        check_shape("normals", normals, (n, 3))
+        contacts = [
+            Contact(
+                frame=frames[i] if frames else f"contact_{i}",
+                position=positions[i].copy(),
+                rotation=tangent_basis(normals[i]),
+                model=models[i],
+                pad=pads[i] if pads else PadStiffness(),
+            )
+            for i in range(n)
+        ]
+        self = cls.__new__(cls)
+        self._assign(contacts, com=com, w_ext=w_ext, J=J, limits=limits,
+                     joint_stiffness=joint_stiffness, name=name)
+        return self
+
+    def _assign(self, contacts, *, com, w_ext, J, limits, joint_stiffness, name, q=None,
+                joint_names=None, robot: str = "", hand=None, scene=None) -> None:
+        self.contacts: tuple[Contact, ...] = tuple(contacts)
+        self.com = np.asarray(com, dtype=float).reshape(3)
+        self.G = grasp_matrix([c.position for c in self.contacts],
+                              [c.rotation for c in self.contacts],
+                              [c.dim for c in self.contacts], self.com)
+        self.w_ext = np.zeros(6) if w_ext is None else np.asarray(w_ext, dtype=float)
+        check_shape("w_ext", self.w_ext, (6,))
+        self.J = None if J is None else np.asarray(J, dtype=float)
+        if self.J is not None:
+            check_shape("J", self.J, (self.m, None))
+        self.limits = limits or ForceLimits()
+        self.joint_stiffness = None if joint_stiffness is None else np.asarray(joint_stiffness, float)
+        self.name = name
+        self.robot = robot
+        self.q = q
+        self.joint_names = list(joint_names) if joint_names is not None else None
+        self.hand = hand
+        self.scene = scene
+
+    @property
+    def models(self) -> list[ContactModel]:
+        """Contact models, one per contact."""
+        return [c.model for c in self.contacts]
+
+    @property
+    def dims(self) -> list[int]:
+        """Contact dimensions d_i (3 or 4)."""
+        return [c.dim for c in self.contacts]
+
+    @property
+    def m(self) -> int:
+        """Number of stacked force components Σ d_i."""
+        return int(sum(self.dims))
+
+    @property
+    def slices(self) -> list[slice]:
+        """The slice of each contact's block in the stacked force vector."""
+        ends = np.cumsum(self.dims)
+        return [slice(int(e - d), int(e)) for d, e in zip(self.dims, ends, strict=True)]
+
+    @property
+    def normal_index(self) -> np.ndarray:
+        """Indices of the f_n components in the stacked force vector, shape (n_contacts,)."""
+        return np.array([s.start + 2 for s in self.slices])
+
+    def joint_torques(self, forces) -> np.ndarray:
+        """τ = Jᵀ f (nv,) [N·m]: the joint torques that apply ``forces`` (m,)."""
+        if self.J is None:
+            raise InputError("this grasp has no hand Jacobian (built from contacts only)")
+        return self.J.T @ np.asarray(forces, dtype=float)
+
+    def equilibrium_residual(self, forces) -> np.ndarray:
+        """G f + w_ext (6,): zero when ``forces`` (m,) hold the object."""
+        return self.G @ np.asarray(forces, dtype=float) + self.w_ext
+
+    def __repr__(self) -> str:
+        frames = ", ".join(c.frame for c in self.contacts)
+        return f"<Grasp {self.name!r}: {len(self.contacts)} contacts ({frames}), m={self.m}>"
