@@ -1,0 +1,79 @@
+"""Human-readable tables of a report (rich)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from .report import Report
+
+
+def _num(value, fmt: str = ".3g") -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "—" if value is None else ("inf" if value > 0 else "-inf")
+    return format(value, fmt)
+
+
+def contact_table(report: Report) -> Table:
+    """Per contact: frame, model, f_n, ‖f_t‖, m_n, A, α, margin; the worst contact in bold red."""
+    table = Table(title=f"{report.object} held by {report.robot} — model {report.model}, "
+                        f"objective {report.objective}")
+    for name, justify in (("contact", "left"), ("model", "left"), ("f_n [N]", "right"),
+                          ("|f_t| [N]", "right"), ("m_n [N·m]", "right"), ("A [1/m]", "right"),
+                          ("alpha", "right"), ("margin [N]", "right")):
+        table.add_column(name, justify=justify)  # type: ignore[arg-type]
+    for c in report.contacts:
+        f = c.force
+        m_n = f[3] if len(f) == 4 else None
+        style = "bold red" if c.frame == report.worst_contact else None
+        table.add_row(c.frame + (" ◀ worst" if style else ""), c.model, _num(f[2]),
+                      _num(float(np.hypot(f[0], f[1]))), _num(m_n), _num(c.A, ".4g"),
+                      _num(c.alpha, ".3f"), _num(c.margin), style=style)
+    return table
+
+
+def stiffness_table(report: Report) -> Table | None:
+    """Before/after the stiffness redistribution: scale per finger, slip fraction, worst α."""
+    if not report.stiffness:
+        return None
+    before, after = report.stiffness["before"], report.stiffness["after"]
+    table = Table(title="stiffness redistribution")
+    table.add_column("", justify="left")
+    table.add_column("before", justify="right")
+    table.add_column("after", justify="right")
+    for key in before["scale"]:
+        table.add_row(f"scale {key}", _num(before["scale"][key]), _num(after["scale"][key]))
+    table.add_row("slip fraction", _num(before["slip_fraction"], ".4f"),
+                  _num(after["slip_fraction"], ".4f"))
+    table.add_row("worst alpha", _num(before["alpha_max"], ".3f"), _num(after["alpha_max"], ".3f"))
+    return table
+
+
+def print_report(report: Report, console: Console) -> None:
+    """Print the contact table, status, solver line, disturbances and stiffness sections."""
+    console.print(contact_table(report))
+    colour = {"holds": "green", "slips": "red", "infeasible": "red"}[report.status]
+    line = f"[{colour}]status: {report.status}[/]"
+    if report.status != "infeasible":
+        line += (f"   max alpha {report.max_alpha:.3f} at {report.worst_contact}"
+                 f"   min margin {report.min_margin:.3g} N")
+    console.print(line)
+    if report.reason:
+        console.print(f"reason: {report.reason}", markup=False)
+    s = report.solver
+    console.print(f"solver: {s['backend']} {s['status']}, {s['iterations']} iterations, "
+                  f"{s['solve_time_s'] * 1e3:.2f} ms", markup=False)
+    if report.disturbances:
+        d = report.disturbances
+        console.print(f"disturbances: {d['samples']} samples, slip fraction "
+                      f"{d['slip_fraction']:.4f}, alpha p50 {_num(d['alpha_p50'], '.3f')}, "
+                      f"p95 {_num(d['alpha_p95'], '.3f')}, max {_num(d['alpha_max'], '.3f')}",
+                      markup=False)
+    table = stiffness_table(report)
+    if table is not None:
+        console.print(table)
+    for note in report.notes:
+        console.print(f"note: {note}", markup=False)

@@ -1,0 +1,163 @@
+"""End-to-end tests of ``plan-grasp`` (subprocess) and of the report it writes."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+SPHERE = ROOT / "robots" / "allegro_sphere.yaml"
+TRI = ROOT / "robots" / "tri_hand_sphere.yaml"
+
+
+def run(*args, cwd=ROOT):
+    return subprocess.run([sys.executable, "-m", "grasp_planner.cli", *map(str, args)],
+                          capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+def rebuild_G(report) -> np.ndarray:
+    """The grasp matrix from the report's contact frames alone (DESIGN.md §2, independent of G)."""
+    blocks = []
+    com = np.asarray(report["_com"])
+    for c in report["contacts"]:
+        t1, t2 = map(np.asarray, c["tangents"])
+        n = np.asarray(c["normal"])
+        r = np.asarray(c["position"]) - com
+        cols = [t1, t2, n]
+        block = [np.concatenate([v, np.cross(r, v)]) for v in cols]
+        if len(c["force"]) == 4:
+            block.append(np.concatenate([np.zeros(3), n]))
+        blocks.append(np.column_stack(block))
+    return np.hstack(blocks)
+
+
+def _scene_load(path: Path):
+    data = yaml.safe_load(path.read_text())
+    mass = data["object"]["mass"]
+    g = np.asarray(data.get("gravity", [0, 0, -9.81]), float)
+    w = np.concatenate([mass * g, np.zeros(3)]) + np.asarray(
+        data.get("external_wrench", [0] * 6), float)
+    return data, w
+
+
+@pytest.fixture(scope="module")
+def sphere_json():
+    proc = run("allegro_right_hand", SPHERE, "--json", "-", "--samples", "2000")
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout)
+
+
+def test_json_stdout_is_the_report_alone(sphere_json):
+    for key in ("robot", "object", "model", "objective", "status", "max_alpha", "worst_contact",
+                "min_margin", "contacts", "joint_torques", "internal_forces", "solver",
+                "disturbances", "stiffness"):
+        assert key in sphere_json
+    assert sphere_json["status"] == "holds"
+    assert {c["frame"] for c in sphere_json["contacts"]} >= {"link_15.0_tip"}
+
+
+def test_report_forces_balance_the_load_rebuilt_from_frames(sphere_json):
+    """G rebuilt from position/normal/tangents and f from the report: G f + w_ext = 0."""
+    from scipy.spatial.transform import Rotation
+
+    data, w = _scene_load(SPHERE)
+    pose = data["object"]["pose"]
+    if "rpy" in pose:
+        rot = Rotation.from_euler("xyz", pose["rpy"])  # URDF rpy: fixed axes X, Y, Z
+    else:
+        rot = Rotation.from_quat(pose["quaternion"])  # [x, y, z, w]
+    com = np.asarray(data["object"].get("com", [0, 0, 0]), float)
+    sphere_json["_com"] = np.asarray(pose["position"], float) + rot.apply(com)
+    G = rebuild_G(sphere_json)
+    f = np.concatenate([c["force"] for c in sphere_json["contacts"]])
+    assert np.allclose(G @ f + w, 0.0, atol=1e-6)
+
+
+def test_report_alpha_and_margin_follow_from_its_forces(sphere_json):
+    """α = (‖f_t‖ + A|m_n|)/(μ f_n) and margin = μ f_n − ‖f_t‖ − A|m_n| from the report's numbers."""
+    for c in sphere_json["contacts"]:
+        f = np.asarray(c["force"])
+        num = np.hypot(f[0], f[1]) + (c["A"] * abs(f[3]) if len(f) == 4 else 0.0)
+        assert c["alpha"] == pytest.approx(num / (c["mu"] * f[2]), rel=1e-6)
+        assert c["margin"] == pytest.approx(c["mu"] * f[2] - num, rel=1e-6, abs=1e-9)
+    worst = max(sphere_json["contacts"], key=lambda c: c["alpha"])
+    assert sphere_json["worst_contact"] == worst["frame"]
+    assert sphere_json["max_alpha"] == pytest.approx(worst["alpha"])
+
+
+def test_table_and_json_file(tmp_path):
+    out = tmp_path / "report.json"
+    plot = tmp_path / "report.png"
+    proc = run(SPHERE, "--json", out, "--plot", plot, "--no-redistribute", "--samples", "500")
+    assert proc.returncode == 0, proc.stderr
+    assert "link_15.0_tip" in proc.stdout and "alpha" in proc.stdout
+    assert "worst" in proc.stdout
+    report = json.loads(out.read_text())
+    assert report["stiffness"] is None
+    assert plot.stat().st_size > 10_000
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+@pytest.mark.parametrize("backend", ["clarabel", "cvxpy"])
+def test_tri_hand_both_backends(backend):
+    proc = run(TRI, "--backend", backend, "--json", "-", "--no-disturbances")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["solver"]["backend"] == backend
+
+
+def _bad(tmp_path, text: str) -> Path:
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    return path
+
+
+def _sphere_with(tmp_path, edit) -> Path:
+    data = yaml.safe_load(SPHERE.read_text())
+    edit(data)
+    path = tmp_path / "edited.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.mark.parametrize(
+    "edit, expected",
+    [
+        (lambda d: d["contacts"][0]["friction"].update(mu=-0.3), "contacts[0].friction.mu"),
+        (lambda d: d["object"].update(colour="red"), "object.colour"),
+        (lambda d: d["object"].pop("mass"), "object.mass"),
+        (lambda d: d["contacts"][1].update(frame="link_3_tip"), "link_3.0_tip"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2(tmp_path, edit, expected):
+    out = tmp_path / "out.json"
+    proc = run("allegro_right_hand", _sphere_with(tmp_path, edit), "--json", out)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and expected in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not out.exists()
+
+
+def test_missing_file_unknown_robot_bad_yaml(tmp_path):
+    proc = run("allegro_right_hand", tmp_path / "nope.yaml")
+    assert proc.returncode == 2 and "nope.yaml" in proc.stderr
+    proc = run("allegro_rigth_hand", SPHERE)
+    assert proc.returncode == 2 and "allegro_right_hand" in proc.stderr
+    proc = run(_bad(tmp_path, "object: [unclosed\n"))
+    assert proc.returncode == 2 and "bad.yaml" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_infeasible_grasp_exits_1(tmp_path):
+    """A load far beyond the normal-force limits cannot be held."""
+    path = _sphere_with(tmp_path, lambda d: d.update(external_wrench=[0, 0, -500.0, 0, 0, 0]))
+    proc = run(path, "--json", "-", "--no-disturbances")
+    assert proc.returncode == 1, proc.stderr
+    report = json.loads(proc.stdout)
+    assert report["status"] == "infeasible" and report["reason"]
