@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -40,11 +41,7 @@ class FrictionLaw(ABC):
         """The relative shear-limit profile τ̂(r) = p̂(r)^β the exact limit surface integrates."""
         if self.exponent == 1.0:
             return pressure
-        beta = self.exponent
-        return PressureProfile(
-            f"{pressure.name}^{beta:g}",
-            lambda r, p=pressure, b=beta: np.where(p(r) > 0.0, np.abs(p(r)) ** b, 0.0),
-        )
+        return _power_shape(pressure, float(self.exponent))
 
     def patch_capacity(self, f_n: np.ndarray, radius: np.ndarray, pressure: PressureProfile):
         """Total shear capacity f_max [N] of a patch of radius [m] carrying f_n [N] (any shape)."""
@@ -54,11 +51,23 @@ class FrictionLaw(ABC):
         p0 = np.divide(f_n, area_scale * pressure.moment(1), out=np.zeros_like(f_n * radius),
                        where=area_scale > 0)
         shape_integral = self.stress_shape(pressure).moment(1)
-        return self.coefficient * area_scale * np.clip(p0, 0.0, None) ** self.exponent * shape_integral
+        p0_beta = np.clip(p0, 0.0, None) ** self.exponent
+        return self.coefficient * area_scale * p0_beta * shape_integral
 
     @abstractmethod
     def describe(self) -> str:
         """A short human-readable form, e.g. ``mu=0.9``."""
+
+
+@lru_cache(maxsize=256)
+def _power_shape(pressure: PressureProfile, beta: float) -> PressureProfile:
+    # one object per (profile, β): the profile's hash is its function's identity, so a
+    # fresh lambda per call would defeat every cache keyed on it (moments, ζ, exact tables)
+    def shape(r: np.ndarray) -> np.ndarray:
+        p = pressure(r)
+        return np.where(p > 0.0, np.abs(p) ** beta, 0.0)
+
+    return PressureProfile(f"{pressure.name}^{beta:g}", shape)
 
 
 @dataclass(frozen=True)

@@ -13,21 +13,30 @@ boundary (Howe, Kao & Cutkosky's eq. 3 for the linear model: α = x + y).
 - ``linear``:  x + y ≤ 1, i.e. ‖f_t‖ + A|m_n| ≤ f_max (eq. 1; conservative);
 - ``ellipse``: x² + y² ≤ 1;
 - ``exact``:   the curve obtained by integrating the local shear limit over the
-  patch for every instantaneous centre of rotation (see :func:`exact_curve`).
+  patch for every instantaneous centre of rotation (see :func:`exact_curve`, whose
+  y is m_n / (f_max a), so y / ζ is this plane's y; m_max = ζ f_max a).
 
 Polyhedral models also give facets (c_k, d_k) with the set {c_k x + d_k y ≤ 1};
 the exact curve gives a polygonal *inner* approximation, so a force that
 satisfies the facets satisfies the exact criterion.
+
+ζ = :func:`max_torsion_ratio` (uniform 2/3, Hertz 3π/16), A = :func:`linear_A` = 1/(ζ a);
+:func:`linear_gap` and :func:`ellipse_overestimate` measure how far the linear and
+ellipse models are from the exact curve (linear: inside by up to 0.229 for uniform
+pressure; ellipse: outside by up to 7.0 %, i.e. not conservative).
 """
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
+from scipy import optimize, special
 
-from .errors import UnknownNameError
+from .errors import InputError, UnknownNameError
 from .friction import Coulomb, FrictionLaw
 from .pressure import PressureProfile, PressureSpec, as_profile
 
@@ -58,7 +67,7 @@ def paper_A(radius) -> np.ndarray:
 
 
 def linear_A(pressure: PressureSpec, radius, friction: FrictionLaw | None = None) -> np.ndarray:
-    """A = f_max / m_max = 1 / (ζ a) [1/m]: the linear fit through both intercepts of the exact curve."""
+    """A = f_max / m_max = 1 / (ζ a) [1/m]: the line through both intercepts of the exact curve."""
     return 1.0 / (max_torsion_ratio(pressure, friction) * np.asarray(radius, dtype=float))
 
 
@@ -76,7 +85,7 @@ class LimitSurface(ABC):
         """(∂α/∂x, ∂α/∂y), same broadcast shape (a subgradient at kinks)."""
 
     def facets(self) -> np.ndarray | None:
-        """Rows (c_k, d_k), shape (K, 2), with the set {c_k x + d_k y ≤ 1}; None if not polyhedral."""
+        """Rows (c_k, d_k), shape (K, 2), of the set {c_k x + d_k y ≤ 1}; None if not polyhedral."""
         return None
 
     def boundary(self, n: int = 200) -> tuple[np.ndarray, np.ndarray]:
@@ -103,8 +112,9 @@ class _Polyhedral(LimitSurface):
 
     def gauge_gradient(self, x, y):
         x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
-        k = np.argmax(self._facets[:, 0] * x[..., None] + self._facets[:, 1] * y[..., None], axis=-1)
-        return self._facets[k, 0], self._facets[k, 1]
+        c, d = self._facets[:, 0], self._facets[:, 1]
+        k = np.argmax(c * x[..., None] + d * y[..., None], axis=-1)
+        return c[k], d[k]
 
 
 class BoxSurface(_Polyhedral):
@@ -135,25 +145,266 @@ class EllipseSurface(LimitSurface):
         return np.where(r > 0, x / safe, 1.0), np.where(r > 0, y / safe, 0.0)
 
 
+# --- the exact curve ------------------------------------------------------------------------
+
+def _tanh_sinh(h: float = 1.0 / 8.0, kmax: int = 25) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes q ∈ (0, 1) and weights of the tanh-sinh rule for ∫₀¹ (2 kmax + 1 points).
+
+    Double-exponential clustering at both ends integrates the √(1 − ρ) edge of Hertz-type
+    profiles and the (1 − t²) log(1 − t²) kink at ρ = d to ~1e-14 with 51 points.
+    """
+    k = np.arange(-kmax, kmax + 1) * h
+    s = 0.5 * np.pi * np.sinh(k)
+    q = 1.0 / (1.0 + np.exp(-2.0 * s))  # (1 + tanh s) / 2 without cancellation near 0
+    w = 0.25 * np.pi * h * np.cosh(k) / np.cosh(s) ** 2
+    return q, w
+
+
+_Q, _W = _tanh_sinh()
+
+
+def _assoc_b(t: np.ndarray) -> np.ndarray:
+    """B(t²) = (E − (1 − t²) K) / t² = ((1 − t²)/3) R_D(0, 1, 1 − t²), t ∈ [0, 1].
+
+    Carlson's form has no cancellation at small t (B(0) = π/4); B(1) = 1.
+    """
+    p = np.maximum((1.0 - t) * (1.0 + t), 1e-300)
+    return p / 3.0 * special.elliprd(0.0, 1.0, p)
+
+
+def _exact_xy(stress: PressureProfile, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) = (f, m) / (2π M₁) of the shear-limit profile ``stress`` for COR distances d (n,).
+
+    With the angular integrals done in closed form (Landen's transformation of the
+    4K/(ρ+d), 4(ρ+d)E pair), per unit angle-integrated area ρ dρ:
+
+        ρ < d, t = ρ/d:  ∫ (d − ρ cos φ)/R dφ = 4 E(t²),    ∫ (ρ² − dρ cos φ)/R dφ = 4ρ t B(t²)
+        ρ > d, t = d/ρ:  ∫ (d − ρ cos φ)/R dφ = 4 t B(t²),  ∫ (ρ² − dρ cos φ)/R dφ = 4ρ E(t²)
+
+    so f = ∫₀¹ τ̂ ρ (...) dρ, split at ρ = d, each piece by tanh-sinh. No term is a
+    difference of large numbers, so d → 0 and d → ∞ (and d = 0, ∞ exactly) are accurate.
+    """
+    d = d[:, None]
+    f = np.zeros(d.shape[0])
+    m = np.zeros(d.shape[0])
+    inner = np.flatnonzero(d[:, 0] > 0)  # ρ ∈ (0, min(d, 1)): ρ < d
+    if inner.size:
+        di = d[inner]
+        span = np.minimum(di, 1.0)
+        rho = span * _Q
+        t = rho / di
+        weight = stress(rho) * rho * (span * _W)
+        f[inner] = 4.0 * np.sum(weight * special.ellipe(t * t), axis=1)
+        m[inner] = 4.0 * np.sum(weight * rho * t * _assoc_b(t), axis=1)
+    outer = np.flatnonzero(d[:, 0] < 1)  # ρ ∈ (d, 1): ρ > d
+    if outer.size:
+        do = d[outer]
+        rho = do + (1.0 - do) * _Q
+        t = do / rho
+        weight = stress(rho) * rho * ((1.0 - do) * _W)
+        f[outer] += 4.0 * np.sum(weight * t * _assoc_b(t), axis=1)
+        m[outer] += 4.0 * np.sum(weight * rho * special.ellipe(t * t), axis=1)
+    # f_max = 2π M₁ with the same rule, so that x(∞) = 1 to rounding
+    f_max = 2.0 * np.pi * float(np.sum(stress(_Q) * _Q * _W))
+    return f / f_max, m / f_max
+
+
 def exact_curve(pressure: PressureSpec, cor_distance, friction: FrictionLaw | None = None):
-    """Exact limit curve; see the module docstring (implemented in issue #2)."""
-    raise NotImplementedError
+    """Exact limit curve (x, y) = (f_t / f_max, m_n / (f_max a)) for COR distances d.
+
+    The patch (radius a, lengths below in units of a) slips rigidly about an
+    instantaneous centre of rotation c = (d, 0); each element carries its shear limit
+    τ̂(ρ) = ``friction.stress_shape(pressure)`` against its slip velocity, so with
+    R² = ρ² + d² − 2ρd cos φ:
+
+        f(d) = ∫∫ τ̂ (ρ cos φ − d)/R dA   (magnitude),   m(d) = ∫∫ τ̂ (ρ² − dρ cos φ)/R dA,
+
+    normalised by f_max = ∫∫ τ̂ dA. d = 0 is pure torsion, (0, ζ); d = ∞ pure shear, (1, 0).
+    Note y(0) = ζ: divide y by :func:`max_torsion_ratio` for the y of a :class:`LimitSurface`.
+    The curve's outward normal at d is (d, 1) in (x, y) (maximum dissipation).
+
+    ``cor_distance``: d ≥ 0, any shape (np.inf allowed); returns x, y of that shape
+    (relative accuracy ~1e-13; 200 points take a few ms).
+    """
+    d = np.asarray(cor_distance, dtype=float)
+    bad = d[~(d >= 0)]
+    if bad.size:
+        raise InputError(f"cor_distance: must be >= 0 (in patch radii), got {bad[0]}")
+    x, y = _exact_xy(_stress_profile(pressure, friction), d.ravel())
+    return x.reshape(d.shape), y.reshape(d.shape)
+
+
+def _cot(angle: np.ndarray) -> np.ndarray:
+    """cot on [0, π/2] with cot 0 = inf and cot(π/2) = 0 exactly."""
+    angle = np.asarray(angle, dtype=float)
+    with np.errstate(divide="ignore"):
+        out = np.cos(angle) / np.sin(angle)
+    return np.where(angle >= 0.5 * np.pi, 0.0, out)
+
+
+class _Table(NamedTuple):
+    """The exact curve sampled at near-equal polar angles θ (ascending, from (1, 0) to (0, 1))."""
+
+    d: np.ndarray      # COR distance [a], descending from inf to 0
+    x: np.ndarray      # f_t / f_max
+    y: np.ndarray      # m_n / m_max
+    theta: np.ndarray  # polar angle of (x, y)
+    normal: np.ndarray  # angle of the outward normal (d, ζ)
+    g: np.ndarray      # gauge on the unit ray at θ: 1 / radius
+    dg: np.ndarray     # dg/dθ = g tan(normal − θ)
+
+
+_TABLE_SIZE = 1025
+
+
+@lru_cache(maxsize=64)
+def _curve_table(stress: PressureProfile) -> _Table:
+    zeta = _zeta(stress)
+    # a coarse pass to learn θ(d), then d at equal θ (d = ζ cot ν with ν the normal angle)
+    nu = np.linspace(0.0, 0.5 * np.pi, 257)
+    x, y = _exact_xy(stress, zeta * _cot(nu))
+    nu = np.interp(np.linspace(0.0, 0.5 * np.pi, _TABLE_SIZE), np.arctan2(y / zeta, x), nu)
+    d = zeta * _cot(nu)
+    x, y = _exact_xy(stress, d)
+    y = y / zeta
+    theta = np.arctan2(y, x)
+    if not np.all(np.diff(theta) > 0):
+        raise InputError(f"pressure: the exact limit curve of {stress.name!r} is not "
+                         "star-shaped about the origin (is the profile non-negative?)")
+    normal = np.arctan2(zeta, d)
+    g = 1.0 / np.hypot(x, y)
+    return _Table(d, x, y, theta, normal, g, g * np.tan(normal - theta))
+
+
+class CurveExtremum(NamedTuple):
+    """Where a simple model departs most from the exact curve."""
+
+    value: float  # the departure (see the function that returns it)
+    angle: float  # polar angle θ [rad] in the normalised plane where it happens
 
 
 class ExactSurface(LimitSurface):
-    """The exact quasi-elliptical curve of a shear-limit profile (implemented in issue #2)."""
+    """The exact quasi-elliptical curve of a shear-limit profile, in normalised coordinates.
+
+    y = |m_n| / m_max with m_max = ζ f_max a, so the intercepts are (1, 0) and (0, 1).
+    The gauge is a cubic Hermite interpolation of 1/radius(θ) over a 1025-point table of
+    :func:`exact_curve` (slopes from the exact normal (d, ζ)); its gradient is the
+    interpolant's derivative (error ~1e-12 and ~1e-9). ``facets()``: ``n_facets`` chords
+    between points of the curve from (1, 0) to (0, 1), spaced so that every chord's sagitta is
+    about equal (equal ∫ √κ ds); their polygon lies inside the curve (an inner approximation:
+    a load satisfying every facet satisfies the exact criterion); its gap shrinks as 1/n².
+    """
 
     name = "exact"
 
     def __init__(self, pressure: PressureSpec = "uniform", friction: FrictionLaw | None = None,
                  n_facets: int = 16):
-        raise NotImplementedError
+        if isinstance(n_facets, bool) or not isinstance(n_facets, int | np.integer) \
+                or n_facets < 1:
+            raise InputError(f"n_facets: must be an integer >= 1 (got {n_facets!r})")
+        self.pressure = as_profile(pressure)
+        self.friction = friction or _COULOMB
+        self.n_facets = int(n_facets)
+        self._stress = self.friction.stress_shape(self.pressure)
+        self.zeta = _zeta(self._stress)
+        self._table = _curve_table(self._stress)
+        self._facets = self._chords()
+
+    def _points(self, normal_angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Exact curve points (x, y) where the outward normal has angle ν: d = ζ cot ν."""
+        x, y = _exact_xy(self._stress, self.zeta * _cot(normal_angle))
+        return x, y / self.zeta
+
+    def _chords(self) -> np.ndarray:
+        tab = self._table
+        # the sagitta of a chord over arc s is κ s²/8, so equal ∫ √κ ds = Σ √(Δν Δs) per chord
+        # makes the gaps about equal; κ ds = dν
+        step = np.sqrt(np.hypot(np.diff(tab.x), np.diff(tab.y)) * np.diff(tab.normal))
+        measure = np.concatenate([[0.0], np.cumsum(step)])
+        nu = np.interp(np.linspace(0.0, measure[-1], self.n_facets + 1), measure, tab.normal)
+        x, y = self._points(nu)
+        x[0], y[0], x[-1], y[-1] = 1.0, 0.0, 0.0, 1.0  # the intercepts, by definition
+        det = x[:-1] * y[1:] - x[1:] * y[:-1]
+        return np.column_stack([(y[1:] - y[:-1]) / det, (x[:-1] - x[1:]) / det])
+
+    def facets(self) -> np.ndarray:
+        return self._facets
+
+    def boundary(self, n: int = 200) -> tuple[np.ndarray, np.ndarray]:
+        """n points of the exact curve (from :func:`exact_curve`) at about equal polar angles."""
+        tab = self._table
+        return self._points(np.interp(np.linspace(0.0, 0.5 * np.pi, n), tab.theta, tab.normal))
+
+    def _unit_gauge(self, theta: np.ndarray):
+        """(g, dg/dθ) of the Hermite interpolant at polar angles θ ∈ [0, π/2]."""
+        tab = self._table
+        i = np.clip(np.searchsorted(tab.theta, theta, side="right") - 1, 0, tab.theta.size - 2)
+        h = tab.theta[i + 1] - tab.theta[i]
+        t = (theta - tab.theta[i]) / h
+        g0, g1, s0, s1 = tab.g[i], tab.g[i + 1], h * tab.dg[i], h * tab.dg[i + 1]
+        a2 = 3.0 * (g1 - g0) - 2.0 * s0 - s1  # g = g0 + s0 t + a2 t² + a3 t³
+        a3 = 2.0 * (g0 - g1) + s0 + s1
+        return g0 + t * (s0 + t * (a2 + t * a3)), (s0 + t * (2.0 * a2 + 3.0 * t * a3)) / h
 
     def gauge(self, x, y) -> np.ndarray:
-        raise NotImplementedError
+        x, y = np.broadcast_arrays(np.abs(np.asarray(x, float)), np.abs(np.asarray(y, float)))
+        g, _ = self._unit_gauge(np.arctan2(y, x))
+        return np.hypot(x, y) * g
 
     def gauge_gradient(self, x, y):
-        raise NotImplementedError
+        """∇α = (g cos θ − g' sin θ, g sin θ + g' cos θ): constant along rays, ∇α·(x, y) = α."""
+        x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+        theta = np.arctan2(np.abs(y), np.abs(x))
+        g, dg = self._unit_gauge(theta)
+        c, s = np.cos(theta), np.sin(theta)
+        return (np.copysign(g * c - dg * s, x), np.copysign(g * s + dg * c, y))
+
+
+def ellipse_overestimate(pressure: PressureSpec = "uniform",
+                         friction: FrictionLaw | None = None) -> CurveExtremum:
+    """Largest relative excess of the ellipse's radius over the exact curve's, max_θ (1/r(θ) − 1).
+
+    In the normalised plane the ellipse is the unit circle, so this is how much load the
+    ellipse model allows beyond the exact limit (> 0: the ellipse is not conservative).
+    The extremum is where the exact curve's normal (d, ζ) is radial, d·y = ζ·x, found by
+    root bracketing on :func:`exact_curve`.
+    """
+    return _ellipse_overestimate(_stress_profile(pressure, friction))
+
+
+def _point(stress: PressureProfile, d: float) -> tuple[float, float]:
+    """One exact point (x, y = m_n / m_max) at COR distance d."""
+    x, y = _exact_xy(stress, np.array([d], dtype=float))
+    return float(x[0]), float(y[0]) / _zeta(stress)
+
+
+@lru_cache(maxsize=64)
+def _ellipse_overestimate(stress: PressureProfile) -> CurveExtremum:
+    tab, zeta = _curve_table(stress), _zeta(stress)
+    i = int(np.argmax(tab.g))
+    x, y = float(tab.x[i]), float(tab.y[i])
+    if 0 < i < tab.d.size - 1:
+        def radial(d: float) -> float:
+            x, y = _point(stress, d)
+            return d * y - zeta * x
+
+        lo, hi = float(tab.d[i + 1]), float(tab.d[i - 1])
+        if radial(lo) * radial(hi) < 0:
+            d = optimize.brentq(radial, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+            x, y = _point(stress, d)
+    return CurveExtremum(1.0 / float(np.hypot(x, y)) - 1.0, float(np.arctan2(y, x)))
+
+
+def linear_gap(pressure: PressureSpec = "uniform",
+               friction: FrictionLaw | None = None) -> CurveExtremum:
+    """Largest distance from the linear line x + y = 1 out to the exact curve (normalised plane).
+
+    How conservative the linear criterion is. The farthest point is where the exact
+    curve's normal (d, ζ) is parallel to (1, 1), i.e. at d = ζ: value = (x + y − 1)/√2 there.
+    """
+    stress = _stress_profile(pressure, friction)
+    x, y = _point(stress, _zeta(stress))
+    return CurveExtremum((x + y - 1.0) / math.sqrt(2.0), math.atan2(y, x))
 
 
 MODELS = ("linear", "ellipse", "exact", "box")
@@ -162,7 +413,7 @@ _SIMPLE = {"box": BoxSurface(), "linear": LinearSurface(), "ellipse": EllipseSur
 
 def get_surface(name: str, pressure: PressureSpec = "uniform",
                 friction: FrictionLaw | None = None, n_facets: int = 16) -> LimitSurface:
-    """The limit surface ``name`` (one of :data:`MODELS`) for a patch's pressure and friction law."""
+    """The limit surface ``name`` (one of :data:`MODELS`) for a patch's pressure and friction."""
     if name in _SIMPLE:
         return _SIMPLE[name]
     if name == "exact":
@@ -173,3 +424,8 @@ def get_surface(name: str, pressure: PressureSpec = "uniform",
 @lru_cache(maxsize=64)
 def _exact_surface(pressure: PressureProfile, friction: FrictionLaw, n_facets: int) -> ExactSurface:
     return ExactSurface(pressure, friction, n_facets)
+
+
+__all__ = ["LimitSurface", "BoxSurface", "LinearSurface", "EllipseSurface", "ExactSurface",
+           "CurveExtremum", "MODELS", "get_surface", "exact_curve", "max_torsion_ratio",
+           "linear_A", "paper_A", "ellipse_overestimate", "linear_gap"]

@@ -61,14 +61,18 @@ def _parts(model, fi):
     return fi[..., :2], fi[..., 2], (fi[..., 3] if model.has_torsion else None)
 
 
-def _numerator(model, surface, ft_norm, fn, mn):
-    """g(‖f_t‖, A|m_n|) [N] and, for the gradient, (g_x, g_y, A)."""
+def _numerator(model, surface, ft_norm, fn, mn, with_gradient=True):
+    """g(‖f_t‖, A|m_n|) [N] and, for the gradient, (g_x, g_y, A) (None unless requested)."""
     if surface is None:
+        if not with_gradient:
+            return ft_norm, None
         one = np.ones_like(ft_norm)
         return ft_norm, (one, np.zeros_like(one), np.zeros_like(one))
     A = model.torsion_shear_ratio(np.where(fn > 0, fn, 1.0))
     u, v = ft_norm, A * np.abs(mn)
     g = surface.gauge(u, v)
+    if not with_gradient:
+        return g, None
     gx, gy = surface.gauge_gradient(u, v)
     return g, (np.broadcast_to(gx, g.shape), np.broadcast_to(gy, g.shape), A)
 
@@ -81,23 +85,25 @@ class _Block(NamedTuple):
     mn: np.ndarray | None
     ft_norm: np.ndarray
     g: np.ndarray
-    grad: tuple[np.ndarray, np.ndarray, np.ndarray]
+    grad: tuple[np.ndarray, np.ndarray, np.ndarray] | None
 
 
-def _per_contact(forces, contacts, model: str, n_facets: int):
+def _per_contact(forces, contacts, model: str, n_facets: int, with_gradient: bool = True):
     forces = np.asarray(forces, dtype=float)
     models = contact_models(contacts)
     for sl, m in zip(_slices(models, forces), models, strict=True):
         ft, fn, mn = _parts(m, forces[..., sl])
-        ft_norm = np.linalg.norm(ft, axis=-1)
-        g, grad = _numerator(m, surface_of(m, model, n_facets), ft_norm, fn, mn)
+        # sqrt(f_l² + f_m²) elementwise: same value as norm(axis=-1), without a slow
+        # reduction over a length-2 axis (this is the hot loop of the Monte Carlo)
+        ft_norm = np.sqrt(ft[..., 0] * ft[..., 0] + ft[..., 1] * ft[..., 1])
+        g, grad = _numerator(m, surface_of(m, model, n_facets), ft_norm, fn, mn, with_gradient)
         yield _Block(m, sl, ft, fn, mn, ft_norm, g, grad)
 
 
 def alpha(forces, contacts, model: str = "linear", n_facets: int = 16) -> np.ndarray:
     """Slip ratio α (eq. 3) per contact, shape (..., n_contacts); inf where f_n ≤ 0."""
     out = []
-    for b in _per_contact(forces, contacts, model, n_facets):
+    for b in _per_contact(forces, contacts, model, n_facets, with_gradient=False):
         fmax = b.model.max_shear(np.where(b.fn > 0, b.fn, 1.0))
         out.append(np.where(b.fn > 0, b.g / fmax, np.inf))
     return np.stack(out, axis=-1)
@@ -106,7 +112,7 @@ def alpha(forces, contacts, model: str = "linear", n_facets: int = 16) -> np.nda
 def potential(forces, contacts, model: str = "linear", n_facets: int = 16) -> np.ndarray:
     """Potential V (eq. 4) per contact [N], shape (..., n_contacts); inf where f_n ≤ 0."""
     out = []
-    for b in _per_contact(forces, contacts, model, n_facets):
+    for b in _per_contact(forces, contacts, model, n_facets, with_gradient=False):
         out.append(np.where(b.fn > 0, b.g - b.model.max_shear(b.fn), np.inf))
     return np.stack(out, axis=-1)
 
@@ -126,7 +132,7 @@ def potential_gradient(forces, contacts, model: str = "linear", n_facets: int = 
     grad = np.zeros_like(forces)
     for b in _per_contact(forces, contacts, model, n_facets):
         m, sl, ft, fn, mn, ft_norm = b.model, b.sl, b.ft, b.fn, b.mn, b.ft_norm
-        gx, gy, A = b.grad
+        gx, gy, A = b.grad  # type: ignore[misc]  # requested by default
         safe = np.where(ft_norm > 0, ft_norm, 1.0)
         block = np.zeros(forces.shape[:-1] + (m.dim,))
         block[..., :2] = (gx * np.where(ft_norm > 0, 1.0, 0.0) / safe)[..., None] * ft
@@ -144,13 +150,15 @@ def potential_change(forces, delta, contacts, model: str = "linear", first_order
                      n_facets: int = 16) -> np.ndarray:
     """δV per contact for a force change ``delta`` (broadcasts against ``forces``), shape (..., n).
 
-    ``first_order=False``: eq. 5, V(f + δf) − V(f). ``first_order=True``: eq. 6, ∇V(f)·δf.
+    ``first_order=False``: eq. 5, V(f + δf) − V(f) (inf if the change separates the contact,
+    nan if it was separated before and after). ``first_order=True``: eq. 6, ∇V(f)·δf.
     """
     forces = np.asarray(forces, dtype=float)
     delta = np.asarray(delta, dtype=float)
     if not first_order:
-        return (potential(forces + delta, contacts, model, n_facets)
-                - potential(forces, contacts, model, n_facets))
+        with np.errstate(invalid="ignore"):  # separated before and after: inf - inf = nan
+            return (potential(forces + delta, contacts, model, n_facets)
+                    - potential(forces, contacts, model, n_facets))
     models = contact_models(contacts)
     grad = potential_gradient(forces, models, model, n_facets)
     prod = grad * delta

@@ -1,0 +1,228 @@
+"""Random disturbance wrenches on a held object and how often they make a finger slip.
+
+A disturbance δw = [δF; δT] (6,) [N, N·m] on the object (hand frame, about the COM)
+changes the contact forces linearly, f' = f + S δw, with S (m × 6) either the compliant
+sensitivity of :func:`grasp_planner.stiffness.force_sensitivity` (S = −K Gᵀ K_g⁻¹) or the
+rigid-grasp change S = −G⁺ (:func:`rigid_sensitivity`, the minimum-norm force change).
+Both satisfy G S = −I. The grasp slips under δw when some contact reaches its limit
+surface, α_i(f') ≥ 1 (:func:`grasp_planner.slip.alpha`), or separates, f'_n ≤ 0.
+
+Disturbance sets: δF uniform in the ball ‖δF‖ ≤ F and δT uniform in the ball ‖δT‖ ≤ T,
+independent (:func:`sample_wrenches`), or the vertices of the cross-polytope / box with
+half-widths (F, F, F, T, T, T) (:func:`vertex_wrenches`).
+
+First-order worst direction of contact i (:func:`worst_directions`): with δw = D u,
+D = diag(F, F, F, T, T, T), ‖u‖ = 1, the potential changes at the rate
+r_i(u) = ∇V_iᵀ S_i D u (eq. 6 with δf_i = S_i δw), largest for u* = D S_iᵀ∇V_i / ‖D S_iᵀ∇V_i‖
+where it equals ‖D S_iᵀ∇V_i‖ [N per unit disturbance].
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from . import slip
+from .errors import InputError, check_shape
+from .stiffness import check_resisted
+
+
+def _radii(force_radius, torque_radius) -> np.ndarray:
+    F, T = float(force_radius), float(torque_radius)
+    if not (F >= 0 and T >= 0 and np.isfinite(F) and np.isfinite(T)):
+        raise InputError(f"disturbances: force and torque radii must be finite and >= 0 "
+                         f"(got force {F}, torque {T})")
+    return np.array([F, F, F, T, T, T])
+
+
+def _uniform_ball(rng: np.random.Generator, n: int, radius: float) -> np.ndarray:
+    """n points uniform in the 3-ball of ``radius``: Gaussian direction, radius ∝ U^(1/3)."""
+    d = rng.standard_normal((n, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    return d * (radius * np.cbrt(rng.random(n)))[:, None]
+
+
+def sample_wrenches(force_radius, torque_radius, n: int, seed=0) -> np.ndarray:
+    """n random wrenches (n × 6): δF uniform in ‖δF‖ ≤ F [N], δT uniform in ‖δT‖ ≤ T [N·m].
+
+    ``seed``: an int or a :class:`numpy.random.Generator`.
+    """
+    D = _radii(force_radius, torque_radius)
+    if int(n) != n or n < 1:
+        raise InputError(f"disturbances.samples: must be a positive integer (got {n})")
+    rng = np.random.default_rng(seed)
+    n = int(n)
+    return np.hstack([_uniform_ball(rng, n, D[0]), _uniform_ball(rng, n, D[3])])
+
+
+def vertex_wrenches(force_radius, torque_radius, kind: str = "cross") -> np.ndarray:
+    """Extreme wrenches (k × 6): ``cross`` ±F e_i, ±T e_i (12 rows); ``box`` all (±F,…,±T) (64)."""
+    D = _radii(force_radius, torque_radius)
+    if kind == "cross":
+        E = np.vstack([np.eye(6), -np.eye(6)])
+    elif kind == "box":
+        E = np.array(np.meshgrid(*[[-1.0, 1.0]] * 6, indexing="ij")).reshape(6, -1).T
+    else:
+        raise InputError(f"vertex_wrenches: kind must be 'cross' or 'box' (got {kind!r})")
+    return E * D
+
+
+def rigid_sensitivity(grasp) -> np.ndarray:
+    """S = −G⁺ = −Gᵀ (G Gᵀ)⁻¹ (m × 6): the minimum-norm force change balancing δw (rigid grasp)."""
+    GGt = grasp.G @ grasp.G.T
+    check_resisted(grasp, GGt, "G Gᵀ")
+    return -np.linalg.solve(GGt, grasp.G).T
+
+
+@dataclass
+class DisturbanceStats:
+    """Slip statistics of a grasp over a set of disturbance wrenches.
+
+    ``worst_alpha`` (samples,): per sample, the largest α over the contacts (inf when a
+    contact separates). Quantiles are empirical (inverted CDF, no interpolation, so that
+    inf values stay meaningful). ``first_slip`` (n_contacts,): among the samples that
+    slip, the fraction in which each contact has the largest α (sums to 1 when any
+    sample slips, else zeros). ``contact_slip_fraction`` (n_contacts,): fraction of all
+    samples in which that contact slips.
+    """
+
+    samples: int
+    model: str
+    slip_fraction: float
+    alpha_p50: float
+    alpha_p95: float
+    alpha_max: float
+    worst_index: int
+    worst_wrench: np.ndarray
+    worst_contact: str
+    frames: tuple[str, ...]
+    first_slip: np.ndarray
+    contact_slip_fraction: np.ndarray
+    worst_alpha: np.ndarray = field(repr=False)
+
+    def to_dict(self) -> dict:
+        """The report's ``disturbances`` block (DESIGN.md §4.3) plus extras."""
+        return {
+            "samples": self.samples,
+            "slip_fraction": self.slip_fraction,
+            "alpha_p50": self.alpha_p50,
+            "alpha_p95": self.alpha_p95,
+            "alpha_max": self.alpha_max,
+            "model": self.model,
+            "worst_sample": {"index": self.worst_index, "wrench": self.worst_wrench.tolist(),
+                             "contact": self.worst_contact},
+            "first_slip": dict(zip(self.frames, self.first_slip.tolist(), strict=True)),
+            "contact_slip_fraction": dict(zip(self.frames, self.contact_slip_fraction.tolist(),
+                                              strict=True)),
+        }
+
+
+def _check_inputs(grasp, forces, S, wrenches=None):
+    forces = np.asarray(forces, dtype=float)
+    check_shape("forces", forces, (grasp.m,))
+    S = np.asarray(S, dtype=float)
+    check_shape("S", S, (grasp.m, 6))
+    if wrenches is None:
+        return forces, S
+    wrenches = np.asarray(wrenches, dtype=float)
+    check_shape("wrenches", wrenches, (None, 6))
+    if len(wrenches) == 0:
+        raise InputError("wrenches: need at least one disturbance wrench (got shape (0, 6))")
+    return forces, S, wrenches
+
+
+def disturbed_alpha(grasp, forces, S, wrenches, model: str = "linear", n_facets: int = 16):
+    """α_i(f + S δw) for each wrench, shape (k, n_contacts), wrenches (k × 6); no chunking."""
+    forces, S, wrenches = _check_inputs(grasp, forces, S, wrenches)
+    return _alpha_rows(grasp, forces, S, wrenches, model, n_facets).T
+
+
+def _alpha_rows(grasp, forces, S, wrenches, model, n_facets) -> np.ndarray:
+    """(n_contacts, k): contact-major so that reductions over contacts are elementwise."""
+    out = np.empty((len(grasp.contacts), len(wrenches)))
+    for i, (c, sl) in enumerate(zip(grasp.contacts, grasp.slices, strict=True)):
+        # one contact at a time keeps every array small and contiguous (k × d_i)
+        fi = wrenches @ S[sl].T
+        fi += forces[sl]
+        out[i] = slip.alpha(fi, [c.model], model, n_facets)[:, 0]
+    return out
+
+
+def evaluate_disturbances(grasp, forces, S, wrenches, model: str = "linear",
+                          chunk: int = 8192, n_facets: int = 16,
+                          progress: Callable[[int, int], None] | None = None) -> DisturbanceStats:
+    """Slip statistics of f + S δw over the disturbance ``wrenches`` (N × 6).
+
+    ``forces`` (m,) nominal contact forces; ``S`` (m × 6) force sensitivity (compliant or
+    rigid). Samples are processed ``chunk`` at a time, vectorised within a chunk, so the
+    working memory is O(chunk · m) besides the (N,) per-sample worst α kept for quantiles.
+    ``progress(done, total)`` is called after each chunk. The default chunk keeps the
+    temporaries (chunk × 4 doubles) small enough to stay in cache and below the allocator's
+    mmap threshold; 32768 was 4–5× slower on the reference machine.
+    """
+    forces, S, wrenches = _check_inputs(grasp, forces, S, wrenches)
+    if int(chunk) != chunk or chunk < 1:
+        raise InputError(f"chunk: must be a positive integer (got {chunk})")
+    n, nc = len(wrenches), len(grasp.contacts)
+    worst = np.empty(n)
+    first = np.zeros(nc, dtype=np.int64)
+    per_contact = np.zeros(nc, dtype=np.int64)
+    for start in range(0, n, int(chunk)):
+        a = _alpha_rows(grasp, forces, S, wrenches[start:start + int(chunk)], model, n_facets)
+        w = np.max(a, axis=0)
+        worst[start:start + a.shape[1]] = w
+        per_contact += np.count_nonzero(a >= 1.0, axis=1)  # α = inf where a contact separates
+        slipping = w >= 1.0
+        if slipping.any():
+            first += np.bincount(np.argmax(a[:, slipping], axis=0), minlength=nc)
+        if progress is not None:
+            progress(start + a.shape[1], n)
+    n_slip = int(first.sum())
+    k = int(np.argmax(worst))
+    a_k = _alpha_rows(grasp, forces, S, wrenches[k:k + 1], model, n_facets)[:, 0]
+    p50, p95 = np.quantile(worst, [0.5, 0.95], method="inverted_cdf")
+    frames = tuple(c.frame for c in grasp.contacts)
+    return DisturbanceStats(
+        samples=n, model=model, slip_fraction=n_slip / n, alpha_p50=float(p50),
+        alpha_p95=float(p95), alpha_max=float(worst[k]), worst_index=k,
+        worst_wrench=wrenches[k].copy(), worst_contact=frames[int(np.argmax(a_k))],
+        frames=frames, first_slip=first / max(n_slip, 1), contact_slip_fraction=per_contact / n,
+        worst_alpha=worst)
+
+
+class WorstDirections(NamedTuple):
+    """Per contact, the disturbance that raises its slip potential fastest (first order).
+
+    ``directions`` (n_contacts × 6): unit u*; ``wrenches`` (n_contacts × 6): δw* = D u*
+    [N, N·m]; ``rates`` (n_contacts,): ‖D S_iᵀ ∇V_i‖ [N per unit disturbance], the
+    first-order increase of V_i along δw* (a separated contact, f_n ≤ 0, gets nan).
+    """
+
+    frames: tuple[str, ...]
+    directions: np.ndarray
+    wrenches: np.ndarray
+    rates: np.ndarray
+
+
+def worst_directions(grasp, forces, S, model: str = "linear", force_radius: float = 1.0,
+                     torque_radius: float = 0.05, n_facets: int = 16) -> WorstDirections:
+    """u*_i = D S_iᵀ∇V_i / ‖D S_iᵀ∇V_i‖ for each contact (see the module docstring)."""
+    forces, S = _check_inputs(grasp, forces, S)
+    D = _radii(force_radius, torque_radius)
+    grad = slip.potential_gradient(forces, grasp.contacts, model, n_facets)
+    sls = grasp.slices
+    V = np.array([D * (S[sl].T @ grad[sl]) for sl in sls])  # (n_contacts, 6)
+    rates = np.linalg.norm(V, axis=1)
+    separated = forces[grasp.normal_index] <= 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        U = np.where((rates > 0)[:, None], V / rates[:, None], 0.0)
+    U[separated] = np.nan
+    rates = np.where(separated, np.nan, rates)
+    return WorstDirections(tuple(c.frame for c in grasp.contacts), U, U * D, rates)
+
+
+__all__ = ["sample_wrenches", "vertex_wrenches", "rigid_sensitivity", "DisturbanceStats",
+           "disturbed_alpha", "evaluate_disturbances", "WorstDirections", "worst_directions"]

@@ -1,0 +1,411 @@
+"""Stiffness redistribution (Kao & Cutkosky): retune finger servo stiffness so no finger slips.
+
+Joint stiffness k_θ ⊙ s with s = exp(M x): ``per="finger"`` one variable per contact, each
+joint taking the geometric mean of its fingers' factors (M = Bᵀ / count, B the
+contact–joint incidence, :func:`~grasp_planner.stiffness.finger_scale_to_joint_scale`), or
+``per="joint"`` one variable per joint that moves a contact. A disturbance δw changes the
+contact forces by δf = S(s) δw (:mod:`grasp_planner.stiffness`). Over a fixed subsample W
+of the disturbance wrenches (default 2000) we solve
+
+    min_x  Φ(α_ik(x)),   α_ik = α_i(f + S(s) δw_k),  δw_k ∈ W
+    s.t.   (1 − tol) K_g(1) ⪯ K_g(s) ⪯ (1 + tol) K_g(1)    (``constraint="band"``)
+           log lo ≤ x ≤ log hi
+
+i.e. every generalized eigenvalue λ of (K_g(s), K_g(1)) — the stiffness ratio along a
+principal direction, unit-free — lies in [1 − tol, 1 + tol]: the stiffness is moved
+between fingers, the grasp as a whole stays as stiff. ``constraint="floor"`` keeps only
+λ_min ≥ 1 − tol (the grasp may stiffen, up to the bounds).
+
+Φ is a smooth surrogate: ``max_alpha``: τ log mean exp(α_ik / τ) over all contacts and
+samples (τ = ``temperature`` × nominal max α); ``slip_fraction``: mean_k σ((m_k − 1)/τ),
+m_k = τ log Σ_i exp(α_ik / τ), plus 10⁻³ × the max_alpha surrogate so the search still
+moves when no sample is near slipping. Inside the optimiser f_n is floored at 10⁻³ of the
+mean nominal normal force so that Φ stays finite where a contact would separate.
+
+Gradients are analytic. With K_θj = k_j s_j, u_j = K J_j (the j-th column of K J):
+∂K/∂log s_j = u_j u_jᵀ / K_θj, ∂K_g/∂log s_j = (G u_j)(G u_j)ᵀ / K_θj and
+∂S/∂log s_j = −(I + S G) u_j (K_g⁻¹ G u_j)ᵀ / K_θj (rank one); ∂λ/∂log s_j = (vᵀ G u_j)² / K_θj
+for the generalized eigenvector v (vᵀ K_g(1) v = 1); ∂α/∂f from
+:func:`grasp_planner.slip.potential_gradient`: ∇α = (∇V + (1 − α) f_max' e_n) / f_max.
+
+The search starts from the paper's heuristic — relax the worst-case finger by 1/c and
+stiffen the others by c, 1-D search over log c (either sign) — and refines with SLSQP
+over x. The best feasible candidate (nominal, heuristic, SLSQP) on the subsample is
+re-evaluated on the full disturbance set; if it does not beat the nominal stiffness
+there, the nominal stiffness is kept and :attr:`Redistribution.note` says so with numbers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import cho_factor, cho_solve, eigh
+from scipy.optimize import minimize, minimize_scalar
+from scipy.special import expit
+
+from . import slip
+from .disturbances import DisturbanceStats, evaluate_disturbances
+from .errors import InputError, check_shape
+from .stiffness import (
+    contact_stiffness,
+    finger_incidence,
+    finger_scale_to_joint_scale,
+    force_sensitivity,
+    grasp_stiffness,
+    stiffness_change,
+)
+
+OBJECTIVES = ("max_alpha", "slip_fraction")
+
+
+@dataclass
+class Redistribution:
+    """Result of :func:`redistribute`: scale factors and slip statistics before and after.
+
+    ``names``/``scale``: the fingers (contact frames) or joints and their factors;
+    ``joint_scale`` (nv,): the factors applied to ``grasp.joint_stiffness``;
+    ``logdet_ratio`` = log det K_g(s) − log det K_g(1); ``min_ratio``/``max_ratio``: the
+    smallest/largest stiffness ratio over the principal directions (generalized eigenvalues
+    of (K_g(s), K_g(1))); ``before``/``after``: full-set :class:`DisturbanceStats`.
+    """
+
+    per: str
+    objective: str
+    model: str
+    names: tuple[str, ...]
+    scale: np.ndarray
+    joint_scale: np.ndarray
+    heuristic_scale: np.ndarray
+    worst_finger: str
+    before: DisturbanceStats
+    after: DisturbanceStats
+    logdet_ratio: float
+    min_ratio: float
+    max_ratio: float
+    stiffness_tolerance: float
+    improved: bool
+    constraint: str = "band"
+    note: str = ""
+    optimizer: dict = field(default_factory=dict)
+
+    def _side(self, scale, stats: DisturbanceStats) -> dict:
+        return {"scale": dict(zip(self.names, np.asarray(scale, float).tolist(), strict=True)),
+                "slip_fraction": stats.slip_fraction, "alpha_max": stats.alpha_max,
+                "alpha_p95": stats.alpha_p95}
+
+    def to_dict(self) -> dict:
+        """The report's ``stiffness`` block (DESIGN.md §4.3): ``before``/``after`` plus extras."""
+        return {
+            "before": self._side(np.ones_like(self.scale), self.before),
+            "after": self._side(self.scale, self.after),
+            "per": self.per, "objective": self.objective, "model": self.model,
+            "worst_finger": self.worst_finger,
+            "grasp_stiffness": {"logdet_ratio": self.logdet_ratio, "min_ratio": self.min_ratio,
+                                "max_ratio": self.max_ratio, "constraint": self.constraint,
+                                "tolerance": self.stiffness_tolerance},
+            "improved": self.improved, "note": self.note,
+        }
+
+
+class _Problem:
+    """Surrogate objective, stiffness constraints and their gradients at x on the subsample."""
+
+    def __init__(self, grasp, forces, wrenches, model, per, objective, tol, band, temperature,
+                 n_facets):
+        self.grasp, self.forces, self.W = grasp, forces, wrenches
+        self.model, self.per, self.objective, self.n_facets = model, per, objective, n_facets
+        self.tol, self.band = tol, band
+        self.floor = 1e-3 * max(float(np.mean(np.abs(forces[grasp.normal_index]))), 1e-9)
+        B = finger_incidence(grasp)
+        self.active = np.flatnonzero(B.any(axis=0))  # joints that move some contact
+        nv = grasp.J.shape[1]
+        if per == "finger":  # log s_joint = M x: the geometric mean of the fingers' factors
+            count = B.sum(axis=0)
+            self.M = B.T / np.where(count > 0, count, 1)[:, None]
+        else:
+            self.M = np.eye(nv)[:, self.active]
+        self.k = np.asarray(grasp.joint_stiffness, dtype=float)
+        self.Kg0 = grasp_stiffness(grasp, contact_stiffness(grasp))
+        self.evaluations = 0
+        self._cache: dict = {}
+        self.tau = 1.0
+        self.tau = temperature * max(float(self.alpha(np.zeros(self.size)).max()), 1e-6)
+
+    @property
+    def size(self) -> int:
+        return self.M.shape[1]
+
+    def joint_scale(self, x) -> np.ndarray:
+        return np.exp(self.M @ np.asarray(x, dtype=float))
+
+    def state(self, x) -> dict:
+        """K, K_g, S and the gradient pieces at x (cached for the last few x)."""
+        key = np.asarray(x, dtype=float).tobytes()
+        if key in self._cache:
+            return self._cache[key]
+        g = self.grasp
+        k_theta = self.k * self.joint_scale(x)
+        K = contact_stiffness(g, self.joint_scale(x))
+        Kg = grasp_stiffness(g, K)
+        S = force_sensitivity(g, K)
+        U = K @ g.J  # columns u_j
+        GU = g.G @ U
+        st = {"K": K, "Kg": Kg, "S": S, "inv_k": 1.0 / k_theta, "GU": GU,
+              "A": U + S @ GU, "Bm": cho_solve(cho_factor(Kg), GU)}
+        if len(self._cache) > 8:
+            self._cache.clear()
+        self._cache[key] = st
+        return st
+
+    def _contact_alpha(self, S, i, need_grad: bool):
+        c, sl = self.grasp.contacts[i], self.grasp.slices[i]
+        fi = self.W @ S[sl].T + self.forces[sl]
+        raw_fn = fi[:, 2].copy()
+        fi[:, 2] = np.maximum(raw_fn, self.floor)
+        a = slip.alpha(fi, [c.model], self.model, self.n_facets)[:, 0]
+        if not need_grad:
+            return a, None
+        dV = slip.potential_gradient(fi, [c.model], self.model, self.n_facets)
+        fmax = c.model.max_shear(fi[:, 2])
+        dV[:, 2] += (1.0 - a) * c.model.max_shear_derivative(fi[:, 2])
+        da = dV / fmax[:, None]
+        da[:, 2] *= raw_fn > self.floor  # α does not depend on a floored f_n
+        return a, da
+
+    def alpha(self, x, need_grad: bool = False):
+        """α (n_contacts, n_sub), and ∂α_ik/∂f_i stacked per contact if requested."""
+        self.evaluations += 1
+        S = self.state(x)["S"]
+        parts = [self._contact_alpha(S, i, need_grad) for i in range(len(self.grasp.contacts))]
+        a = np.array([p[0] for p in parts])
+        return (a, [p[1] for p in parts]) if need_grad else a
+
+    def _weights(self, a) -> tuple[float, np.ndarray]:
+        """Φ and ∂Φ/∂α_ik (same shape as a)."""
+        tau = self.tau
+        top = float(a.max())
+        e = np.exp((a - top) / tau)
+        lse = top + tau * float(np.log(e.mean()))
+        p = e / e.sum()
+        if self.objective == "max_alpha":
+            return lse, p
+        tops = a.max(axis=0)
+        ec = np.exp((a - tops) / tau)
+        m_k = tops + tau * np.log(ec.sum(axis=0))
+        sig = expit((m_k - 1.0) / tau)
+        w = (sig * (1.0 - sig) / tau / a.shape[1]) * (ec / ec.sum(axis=0))
+        return float(sig.mean()) + 1e-3 * lse, w + 1e-3 * p
+
+    def surrogate(self, x) -> float:
+        return self._weights(self.alpha(x))[0]
+
+    def surrogate_grad(self, x) -> np.ndarray:
+        """∂Φ/∂x = Mᵀ ∂Φ/∂log s, ∂Φ/∂log s_j = −a_jᵀ Σ_k g_k δw_kᵀ b_j / K_θj (module docstring)."""
+        a, da = self.alpha(x, need_grad=True)
+        _, w = self._weights(a)
+        st = self.state(x)
+        Mg = np.zeros((self.grasp.m, 6))  # Σ_k g_k δw_kᵀ, g_k = stacked w_ik ∇α_ik
+        for i, sl in enumerate(self.grasp.slices):
+            Mg[sl] = (w[i][:, None] * da[i]).T @ self.W
+        d_log_s = -np.einsum("mj,mj->j", st["A"], Mg @ st["Bm"]) * st["inv_k"]
+        return self.M.T @ d_log_s
+
+    def metric(self, x) -> tuple[float, float]:
+        """The true objective on the subsample (sorting key): (slip fraction or max α, max α)."""
+        worst = self.alpha(x).max(axis=0)
+        top = float(worst.max())
+        return (float(np.mean(worst >= 1.0)), top) if self.objective == "slip_fraction" \
+            else (top, top)
+
+    def _eig(self, x):
+        lam, V = eigh(self.state(x)["Kg"], self.Kg0)
+        return lam, V
+
+    def constraints(self, x) -> np.ndarray:
+        """λ_k − (1 − tol) ≥ 0 for all six generalized eigenvalues, and (band) (1 + tol) − λ_k ≥ 0.
+
+        Every eigenvalue gets its own row, not only the extreme ones: where two of them
+        cross, λ_max alone has a kink that stalls SLSQP.
+        """
+        lam, _ = self._eig(x)
+        c = lam - (1.0 - self.tol)
+        return np.concatenate([c, 1.0 + self.tol - lam]) if self.band else c
+
+    def constraints_jac(self, x) -> np.ndarray:
+        _, V = self._eig(x)
+        st = self.state(x)
+        P = V.T @ st["GU"]  # (6, nv): vᵀ G u_j
+        dlam = (P * P * st["inv_k"]) @ self.M  # ∂λ_k/∂x, (6, n_x)
+        return np.vstack([dlam, -dlam]) if self.band else dlam
+
+    def feasible(self, x, slack: float = 1e-9) -> bool:
+        return bool(np.all(self.constraints(x) >= -slack))
+
+
+def _heuristic(prob: _Problem, worst: int, c_max: float):
+    """Paper heuristic: worst finger × 1/c, the others × c; 1-D search over log c ∈ ±log c_max."""
+    n = len(prob.grasp.contacts)
+
+    def x_of(t: float) -> np.ndarray:
+        finger = np.full(n, t)
+        finger[worst] = -t
+        if prob.per == "finger":
+            return finger
+        return np.log(finger_scale_to_joint_scale(prob.grasp, np.exp(finger))[prob.active])
+
+    def cost(t: float) -> float:
+        x = x_of(t)
+        if prob.feasible(x):
+            return prob.surrogate(x)
+        # a finite penalty growing with the violation keeps Brent's parabolic steps defined
+        return 1e6 * (1.0 + float(np.max(-prob.constraints(x))))
+
+    grid = np.linspace(-np.log(c_max), np.log(c_max), 17)
+    costs = np.array([cost(t) for t in grid])
+    k = int(np.argmin(costs))
+    t_best = float(grid[k])
+    if costs[k] < 1e6:
+        lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+        res = minimize_scalar(cost, bounds=(lo, hi), method="bounded",
+                              options={"xatol": 1e-3})
+        if res.fun < costs[k]:
+            t_best = float(res.x)
+    return x_of(t_best), float(np.exp(t_best))
+
+
+def _pull_back(prob: _Problem, start, x, steps: int = 30):
+    """The point nearest x on the segment start → x that is feasible (start is feasible)."""
+    if prob.feasible(x):
+        return x
+    lo, hi = 0.0, 1.0
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if prob.feasible(start + mid * (x - start)) else (lo, mid)
+    return start + lo * (x - start)
+
+
+def _search(prob: _Problem, lo: float, hi: float, maxiter: int, starts=()):
+    """Heuristic, then SLSQP from the best start; returns (x_best, x_heuristic, info)."""
+    x0 = np.zeros(prob.size)
+    worst = int(np.argmax(prob.alpha(x0).max(axis=1)))
+    x_h, c_h = _heuristic(prob, worst, min(1.0 / lo, hi))
+    box = (np.log(lo), np.log(hi))
+    starts = [np.clip(x, *box) for x in (x_h, *starts)]
+    start = min((x for x in starts if prob.feasible(x)), key=prob.surrogate, default=x0)
+    best_iterate = [start, prob.surrogate(start)]
+
+    def keep_best(x):  # SLSQP iterates may be slightly infeasible; remember the best feasible
+        if prob.feasible(x):
+            val = prob.surrogate(x)
+            if val < best_iterate[1]:
+                best_iterate[:] = [np.array(x), val]
+
+    res = minimize(prob.surrogate, start, jac=prob.surrogate_grad, method="SLSQP",
+                   bounds=[box] * prob.size,
+                   constraints=[{"type": "ineq", "fun": prob.constraints,
+                                 "jac": prob.constraints_jac}],
+                   options={"maxiter": maxiter, "ftol": 1e-10}, callback=keep_best)
+    x_opt = _pull_back(prob, start, np.clip(res.x, *box))
+    candidates = {"nominal": x0, "heuristic": x_h, "start": start,
+                  "best_iterate": best_iterate[0], "slsqp": x_opt}
+    scored = {k: (*prob.metric(x), prob.surrogate(x)) for k, x in candidates.items()
+              if prob.feasible(x)}
+    best = min(scored, key=scored.__getitem__)
+    info = {"worst": worst, "heuristic_factor": c_h, "chosen": best,
+            "status": int(res.get("status", 0)), "message": str(res.message),
+            "iterations": int(res.get("nit", 0)),
+            "subsample_metric": {k: v[0] for k, v in scored.items()}}
+    return candidates[best], x_h, info
+
+
+def redistribute(grasp, forces, wrenches, model: str = "linear", bounds=(0.25, 4.0),
+                 stiffness_tolerance: float = 0.2, per: str = "finger",
+                 objective: str = "max_alpha", constraint: str = "band", n_opt: int = 2000,
+                 seed=0, temperature: float = 0.02, n_facets: int = 16,
+                 maxiter: int = 200) -> Redistribution:
+    """Stiffness scale factors minimising slip over ``wrenches`` (N × 6) [N, N·m].
+
+    ``forces`` (m,): nominal contact forces (unchanged by the stiffness); ``bounds``:
+    (lo, hi) with 0 < lo ≤ 1 ≤ hi on every factor; ``stiffness_tolerance``: tol of the
+    grasp-stiffness constraint, ``constraint="band"``: (1 − tol) K_g(1) ⪯ K_g(s) ⪯
+    (1 + tol) K_g(1) (every principal stiffness within ±tol: a redistribution, not a
+    stiffening), ``"floor"``: only K_g(s) ⪰ (1 − tol) K_g(1); ``per``: ``finger`` (one
+    factor per contact) or ``joint`` (one per joint that moves a contact; the finger
+    solution is one of its starting points); ``objective``: ``max_alpha`` or
+    ``slip_fraction``; ``n_opt``: size of the fixed random subsample (``seed``) the
+    optimiser sees. See the module docstring for the method.
+    """
+    if grasp.J is None:
+        raise InputError("redistribute: the grasp has no hand Jacobian, so no joint stiffness "
+                         "to redistribute")
+    forces = np.asarray(forces, dtype=float)
+    check_shape("forces", forces, (grasp.m,))
+    wrenches = np.asarray(wrenches, dtype=float)
+    check_shape("wrenches", wrenches, (None, 6))
+    if len(wrenches) == 0:
+        raise InputError("wrenches: need at least one disturbance wrench (got shape (0, 6))")
+    lo, hi = (float(b) for b in bounds)
+    if not (0 < lo <= 1 <= hi < np.inf):
+        raise InputError(f"bounds: need 0 < lo <= 1 <= hi < inf (got {bounds})")
+    if not 0 <= stiffness_tolerance < 1:
+        raise InputError(f"stiffness_tolerance: must be in [0, 1) (got {stiffness_tolerance})")
+    if per not in ("finger", "joint"):
+        raise InputError(f"per: must be 'finger' or 'joint' (got {per!r})")
+    if constraint not in ("band", "floor"):
+        raise InputError(f"constraint: must be 'band' or 'floor' (got {constraint!r})")
+    if objective not in OBJECTIVES:
+        raise InputError(f"objective: must be one of {', '.join(OBJECTIVES)} (got {objective!r})")
+
+    rng = np.random.default_rng(seed)
+    sub = wrenches if len(wrenches) <= n_opt else \
+        wrenches[np.sort(rng.choice(len(wrenches), n_opt, replace=False))]
+
+    def problem(p: str) -> _Problem:
+        return _Problem(grasp, forces, sub, model, p, objective, stiffness_tolerance,
+                        constraint == "band", temperature, n_facets)
+
+    prob = problem(per)
+    starts = []
+    if per == "joint":
+        finger_prob = problem("finger")
+        x_f, _, _ = _search(finger_prob, lo, hi, maxiter)
+        starts.append(np.log(finger_prob.joint_scale(x_f)[prob.active]))
+    x_best, x_h, info = _search(prob, lo, hi, maxiter, starts)
+    frames = tuple(c.frame for c in grasp.contacts)
+    if per == "finger":
+        names = frames
+    else:
+        jn = grasp.joint_names or [f"joint_{j}" for j in range(grasp.J.shape[1])]
+        names = tuple(jn[j] for j in prob.active)
+
+    before = evaluate_disturbances(grasp, forces, force_sensitivity(grasp), wrenches, model,
+                                   n_facets=n_facets)
+    S_best = prob.state(x_best)["S"]
+    after = evaluate_disturbances(grasp, forces, S_best, wrenches, model, n_facets=n_facets)
+
+    def key(st: DisturbanceStats):
+        return (st.slip_fraction, st.alpha_max) if objective == "slip_fraction" \
+            else (st.alpha_max, st.slip_fraction)
+
+    improved = key(after) < key(before)
+    note = ""
+    if not improved:
+        note = (f"cannot improve: best scale {np.round(np.exp(x_best), 3).tolist()} gives "
+                f"slip_fraction {after.slip_fraction:.4g}, alpha_max {after.alpha_max:.4g} on the "
+                f"full set vs nominal {before.slip_fraction:.4g}, {before.alpha_max:.4g} "
+                f"(bounds {lo:g}..{hi:g}, {constraint} tolerance {stiffness_tolerance:g}); "
+                f"keeping the nominal stiffness")
+        x_best, after = np.zeros(prob.size), before
+    log_det, min_ratio, max_ratio = stiffness_change(prob.Kg0, prob.state(x_best)["Kg"])
+    info.update(evaluations=prob.evaluations, subsample=len(sub))
+    return Redistribution(
+        per=per, objective=objective, model=model, names=names, scale=np.exp(x_best),
+        joint_scale=prob.joint_scale(x_best), heuristic_scale=np.exp(x_h),
+        worst_finger=frames[info.pop("worst")], before=before, after=after,
+        logdet_ratio=log_det, min_ratio=min_ratio, max_ratio=max_ratio,
+        stiffness_tolerance=stiffness_tolerance, improved=improved, constraint=constraint,
+        note=note, optimizer=info)
+
+
+__all__ = ["redistribute", "Redistribution", "OBJECTIVES"]

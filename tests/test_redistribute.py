@@ -1,0 +1,147 @@
+"""Stiffness redistribution: improves slip, keeps the grasp stiffness, respects the bounds."""
+
+import json
+
+import numpy as np
+import pytest
+
+from grasp_planner import redistribute as rd
+from grasp_planner.contact import SoftContact
+from grasp_planner.disturbances import evaluate_disturbances, sample_wrenches
+from grasp_planner.errors import InputError
+from grasp_planner.friction import Coulomb
+from grasp_planner.grasp import Grasp
+from grasp_planner.stiffness import (
+    contact_stiffness,
+    force_sensitivity,
+    grasp_stiffness,
+    stiffness_change,
+)
+from grasp_planner.stiffness import redistribute as redistribute_reexport
+
+TETRA = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], float) / np.sqrt(3)
+
+
+def make_grasp(mus=(0.4, 0.9, 0.9, 0.9), seed=0, nj=4):
+    """Four soft fingers on a sphere; finger 0 has the lowest friction (the clear worst)."""
+    rng = np.random.default_rng(seed)
+    J = np.zeros((16, 4 * nj))
+    for i in range(4):
+        block = rng.normal(size=(4, nj))
+        block[:3] *= 0.05
+        block[3] *= 0.5
+        J[4 * i:4 * i + 4, nj * i:nj * (i + 1)] = block
+    g = Grasp.from_contacts(0.035 * TETRA, -TETRA, [SoftContact(Coulomb(mu)) for mu in mus],
+                            [0, 0, 0], w_ext=[0, 0, -0.1 * 9.81, 0, 0, 0], J=J,
+                            joint_stiffness=np.full(4 * nj, 2.0))
+    f0 = np.zeros(16)
+    f0[g.normal_index] = 3.0
+    f0[3::4] = [0.001, -0.001, 0.001, -0.001]
+    return g, f0 - np.linalg.pinv(g.G) @ g.equilibrium_residual(f0)
+
+
+@pytest.fixture(scope="module")
+def case():
+    g, f = make_grasp()
+    W = sample_wrenches(1.0, 0.03, 6000, seed=0)
+    return g, f, W
+
+
+def check_constraint(g, result, tol, band=True):
+    Kg0 = grasp_stiffness(g)
+    Kg = grasp_stiffness(g, contact_stiffness(g, result.joint_scale))
+    log_det, lo, hi = stiffness_change(Kg0, Kg)  # recomputed, not read back from the result
+    assert lo >= 1 - tol - 1e-7
+    if band:
+        assert hi <= 1 + tol + 1e-7
+    assert (log_det, lo, hi) == (pytest.approx(result.logdet_ratio),
+                                 pytest.approx(result.min_ratio), pytest.approx(result.max_ratio))
+
+
+@pytest.mark.parametrize("objective", ["max_alpha", "slip_fraction"])
+def test_per_finger_improves_within_constraint_and_bounds(case, objective):
+    g, f, W = case
+    r = rd.redistribute(g, f, W, objective=objective, bounds=(0.25, 4.0),
+                        stiffness_tolerance=0.2)
+    assert r.before.slip_fraction > 0.02  # the test grasp does slip
+    assert r.improved and r.note == ""
+    assert r.after.alpha_max < r.before.alpha_max
+    assert r.after.slip_fraction < r.before.slip_fraction
+    # after is an honest re-evaluation on the full set with the reported scales
+    again = evaluate_disturbances(g, f, force_sensitivity(g, contact_stiffness(g, r.joint_scale)),
+                                  W)
+    assert again.alpha_max == pytest.approx(r.after.alpha_max)
+    assert np.all((r.scale >= 0.25 - 1e-12) & (r.scale <= 4.0 + 1e-12))
+    check_constraint(g, r, 0.2)
+    # the paper's heuristic direction: the worst finger relaxed, the others stiffened
+    assert r.worst_finger == "contact_0"
+    assert r.heuristic_scale[0] < 1 and np.all(r.heuristic_scale[1:] > 1)
+    assert r.optimizer["heuristic_factor"] == pytest.approx(1 / r.heuristic_scale[0])
+
+
+def test_per_joint_and_floor_constraint(case):
+    g, f, W = case
+    r = rd.redistribute(g, f, W, per="joint", bounds=(0.5, 2.0), stiffness_tolerance=0.1)
+    assert r.names == tuple(f"joint_{j}" for j in range(16))
+    assert np.all((r.scale >= 0.5 - 1e-12) & (r.scale <= 2.0 + 1e-12))
+    np.testing.assert_allclose(r.joint_scale, r.scale)
+    check_constraint(g, r, 0.1)
+    assert r.after.alpha_max < r.before.alpha_max
+    finger = rd.redistribute(g, f, W, per="finger", bounds=(0.5, 2.0), stiffness_tolerance=0.1)
+    # the finger solution is one of the joint search's starting points
+    assert r.optimizer["subsample_metric"][r.optimizer["chosen"]] <= \
+        finger.optimizer["subsample_metric"][finger.optimizer["chosen"]] + 1e-12
+    floor = rd.redistribute(g, f, W, constraint="floor", stiffness_tolerance=0.1)
+    check_constraint(g, floor, 0.1, band=False)
+    assert floor.max_ratio > 1.1  # the floor lets the grasp stiffen; the band would not
+    assert floor.after.alpha_max <= r.after.alpha_max + 0.05
+
+
+def test_to_dict_matches_the_report_layout(case):
+    g, f, W = case
+    d = rd.redistribute(g, f, W[:1000]).to_dict()
+    assert set(d["before"]) >= {"scale", "slip_fraction", "alpha_max"}
+    assert d["before"]["scale"] == {f"contact_{i}": 1.0 for i in range(4)}
+    assert list(d["after"]["scale"]) == [f"contact_{i}" for i in range(4)]
+    assert redistribute_reexport(g, f, W[:1000]).to_dict() == d  # same call through stiffness
+    json.dumps(d, allow_nan=False)
+
+
+def test_cannot_improve_says_so(case):
+    g, f, W = case
+    r = rd.redistribute(g, f, W[:500], bounds=(1.0, 1.0))
+    assert not r.improved
+    assert "cannot improve" in r.note and f"{r.before.alpha_max:.4g}" in r.note
+    np.testing.assert_array_equal(r.scale, 1.0)
+    assert r.after is r.before
+
+
+@pytest.mark.parametrize("per", ["finger", "joint"])
+@pytest.mark.parametrize("objective", ["max_alpha", "slip_fraction"])
+def test_surrogate_and_constraint_gradients(case, per, objective):
+    g, f, W = case
+    prob = rd._Problem(g, f, W[:300], "linear", per, objective, 0.2, True, 0.02, 16)
+    x = np.random.default_rng(1).normal(size=prob.size) * 0.3
+    h = 1e-6
+    E = np.eye(prob.size)
+    fd = np.array([(prob.surrogate(x + h * e) - prob.surrogate(x - h * e)) / (2 * h) for e in E])
+    np.testing.assert_allclose(prob.surrogate_grad(x), fd, rtol=1e-5, atol=1e-7 * np.abs(fd).max())
+    cfd = np.array([(prob.constraints(x + h * e) - prob.constraints(x - h * e)) / (2 * h)
+                    for e in E]).T
+    np.testing.assert_allclose(prob.constraints_jac(x), cfd, rtol=1e-5,
+                               atol=1e-7 * np.abs(cfd).max())
+
+
+def test_bad_inputs(case):
+    g, f, W = case
+    with pytest.raises(InputError, match="bounds"):
+        rd.redistribute(g, f, W, bounds=(2.0, 4.0))
+    with pytest.raises(InputError, match="per"):
+        rd.redistribute(g, f, W, per="palm")
+    with pytest.raises(InputError, match="objective"):
+        rd.redistribute(g, f, W, objective="min_force")
+    with pytest.raises(InputError, match="stiffness_tolerance"):
+        rd.redistribute(g, f, W, stiffness_tolerance=1.5)
+    bare = Grasp.from_contacts(0.035 * TETRA, -TETRA, g.models, [0, 0, 0])
+    with pytest.raises(InputError, match="no hand Jacobian"):
+        rd.redistribute(bare, f, W)
