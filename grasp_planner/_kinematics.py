@@ -1,0 +1,170 @@
+"""Grasp kinematics: contact frames, hand Jacobian and load from a hand, an object file and q.
+
+For contact i on finger frame f with placement (R_f, o) in the hand frame at q:
+
+- contact point p = o + R_f · offset [m];
+- inward normal n: the file's (normalised), or, for ``normal: auto``, n = −ν(p) with
+  ν the outward normal of the object's shape; p must lie within
+  ``surface_tolerance`` of the surface whenever the object has a shape. An explicit
+  normal is not required to match the shape's (it may model an edge), but it must
+  point into the object, n · (−ν) > 0, which catches a flipped sign;
+- contact frame R = tangent_basis(n) (columns t1, t2, n);
+- Jacobian rows: with J_f = [J_v; J_ω] (6 × nv) the frame Jacobian in
+  LOCAL_WORLD_ALIGNED (velocity of o and angular velocity, hand axes), the point
+  velocity is v_p = J_v q̇ + ω × (p − o) = (J_v − [p − o]^ J_ω) q̇, and the contact
+  rows are Rᵀ (J_v − [p − o]^ J_ω) (3 × nv) plus, for a 4-dim contact, nᵀ J_ω.
+
+The load is w_ext = [m g + f_ext; m_ext] about the COM c = pose · object.com.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import GraspPlannerError, InputError, UnknownNameError
+from .frames import skew, tangent_basis
+from .grasp import Contact, ForceLimits
+from .hand import Hand, load_hand
+from .scene import Scene, load_scene
+
+SURFACE_TOLERANCE = 1e-3  # [m] how far a contact point may be from the object's surface
+_DEFAULT_JOINT_STIFFNESS = 2.0  # [N·m/rad] for joints a stiffness mapping does not name
+
+
+def contact_kinematics(hand: Hand, q, frames, offsets):
+    """Contact points and point Jacobians of points fixed on finger frames, at q.
+
+    Args:
+        hand: the :class:`~grasp_planner.hand.Hand`.
+        q: joint configuration (nq,).
+        frames: frame names, length k.
+        offsets: points in those frames (k, 3) [m].
+
+    Returns:
+        positions (k, 3) [m] in the hand frame, linear point Jacobians (k, 3, nv)
+        (hand axes) and angular Jacobians (k, 3, nv) of the frames.
+    """
+    model, data = hand.model, hand.data
+    q = hand.check_configuration(q)
+    pin.computeJointJacobians(model, data, q)  # also runs the forward kinematics
+    pin.updateFramePlacements(model, data)
+    k = len(frames)
+    positions = np.empty((k, 3))
+    linear = np.empty((k, 3, hand.nv))
+    angular = np.empty((k, 3, hand.nv))
+    for i, (name, offset) in enumerate(zip(frames, offsets, strict=True)):
+        fid = hand.frame_id(name)
+        placement = data.oMf[fid]
+        origin = np.asarray(placement.translation)
+        positions[i] = origin + np.asarray(placement.rotation) @ offset
+        jac = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        angular[i] = jac[3:]
+        linear[i] = jac[:3] - skew(positions[i] - origin) @ jac[3:]
+    return positions, linear, angular
+
+
+def _joint_stiffness(hand: Hand, scene: Scene) -> np.ndarray:
+    spec = scene.joint_stiffness
+    if not isinstance(spec, Mapping):
+        return np.full(hand.nv, float(spec))
+    stiffness = np.full(hand.nv, _DEFAULT_JOINT_STIFFNESS)
+    for name, value in spec.items():
+        if name not in hand.joint_names:
+            err = UnknownNameError("joint", name, hand.joint_names)
+            err.args = (f"{scene.source}: stiffness.joint: {err}",)
+            raise err
+        stiffness[hand.joint_names.index(name)] = value
+    return stiffness
+
+
+def _force_limits(hand: Hand, scene: Scene) -> ForceLimits:
+    torque = scene.joint_torque
+    if torque == "urdf":
+        joint_torque = hand.effort.copy()
+    elif torque is None:
+        joint_torque = None
+    else:
+        joint_torque = np.full(hand.nv, float(torque))
+    return ForceLimits(min_normal=scene.min_normal_force, max_normal=scene.max_normal_force,
+                       joint_torque=joint_torque)
+
+
+def _normals(scene: Scene, positions: np.ndarray, tolerance: float) -> np.ndarray:
+    """Inward unit normals (k, 3), checking the contact points against the object's shape."""
+    obj = scene.object
+    if obj.shape is None:
+        for c in scene.contacts:
+            if c.normal is None:
+                raise scene.error(f"{c.field}.normal",
+                                  "auto needs object.shape; give the normal or the shape")
+        return np.array([c.normal for c in scene.contacts])
+    distances = obj.signed_distance(positions)
+    inward = -obj.outward_normal(positions)
+    normals = inward.copy()
+    for i, c in enumerate(scene.contacts):
+        distance = float(distances[i])
+        if abs(distance) > tolerance:
+            side = "outside" if distance > 0 else "inside"
+            raise scene.error(c.field, f"the contact point of {c.frame} is "
+                              f"{abs(distance) * 1e3:.3g} mm {side} the object surface "
+                              f"(tolerance {tolerance * 1e3:g} mm); check the configuration, "
+                              f"the offset and object.pose")
+        if c.normal is None:
+            continue
+        if float(c.normal @ inward[i]) <= 0.0:
+            raise scene.error(f"{c.field}.normal", f"{c.normal.tolist()} points out of the "
+                              f"object (the surface's inward normal is "
+                              f"{np.round(inward[i], 4).tolist()}); n goes from finger to object")
+        normals[i] = c.normal
+    return normals
+
+
+def build_grasp(grasp, hand, scene, q=None, *, surface_tolerance: float = SURFACE_TOLERANCE):
+    """Fill ``grasp`` (a :class:`~grasp_planner.grasp.Grasp`) from a hand, an object file and q.
+
+    Args:
+        grasp: the Grasp being initialised.
+        hand: a :class:`Hand`, a URDF path or a robot name; None uses ``scene.robot``.
+        scene: a :class:`Scene`, an object file path or a mapping.
+        q: joint configuration (nq,); None uses the scene's configuration.
+        surface_tolerance: largest distance [m] of a contact point from the object surface.
+
+    Raises:
+        InputError: unknown frame (UnknownNameError), contact point off the surface,
+            ``normal: auto`` without a shape, bad q.
+    """
+    scene = load_scene(scene)
+    if hand is None:
+        if scene.robot is None:
+            raise InputError(f"{scene.source}: robot: no hand given and the file names none")
+        hand = scene.robot
+    hand = load_hand(hand)
+    q = scene.configuration_for(hand) if q is None else hand.check_configuration(q)
+    frames = [c.frame for c in scene.contacts]
+    for c in scene.contacts:
+        try:
+            hand.frame_id(c.frame)
+        except GraspPlannerError as exc:
+            exc.args = (f"{scene.source}: {c.field}.frame: {exc.args[0]}",)
+            raise
+    stiffness, limits = _joint_stiffness(hand, scene), _force_limits(hand, scene)
+    positions, linear, angular = contact_kinematics(
+        hand, q, frames, [c.offset for c in scene.contacts])
+    normals = _normals(scene, positions, surface_tolerance)
+
+    contacts, rows = [], []
+    for i, c in enumerate(scene.contacts):
+        rotation = tangent_basis(normals[i])
+        contacts.append(Contact(frame=c.frame, position=positions[i], rotation=rotation,
+                                model=c.model, pad=scene.pad))
+        rows.append(rotation.T @ linear[i])
+        if c.model.dim == 4:
+            rows.append((rotation[:, 2] @ angular[i])[None, :])
+    grasp._assign(contacts, com=scene.object.com_in_hand, w_ext=scene.w_ext, J=np.vstack(rows),
+                  limits=limits, joint_stiffness=stiffness,
+                  name=scene.object.name, q=q, joint_names=hand.joint_names, robot=hand.name,
+                  hand=hand, scene=scene)
+    return grasp

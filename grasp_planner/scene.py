@@ -1,0 +1,343 @@
+"""Object files (DESIGN.md §4.1): the object, its pose, the contacts and the load.
+
+``load_scene(path)`` reads a YAML object file, validates it (pydantic v2; unknown
+keys are errors) and returns a :class:`Scene` whose contact models, friction
+laws, shape and pad stiffness are built objects. Every problem is one
+:class:`~grasp_planner.errors.InputError` line naming the file, the field path
+and what is wrong, e.g. ``object.yaml: contacts[2].friction.mu: must be > 0 (got -0.3)``.
+
+The defaults live in one place, the ``Field(default, description=...)`` of the
+schema classes in :mod:`grasp_planner._schema`; :func:`schema_defaults` lists
+them. In short:
+
+========================  ==================================================
+``robot``                 none (give the hand to ``Grasp``)
+``configuration``         {} (the hand's neutral pose); ``auto`` is not supported yet
+``object.name``           "object"
+``object.com``            [0, 0, 0] m, object frame
+``object.shape``          none (then every contact needs an explicit normal)
+``gravity``               [0, 0, −9.81] m/s², hand frame
+``external_wrench``       [0, 0, 0, 0, 0, 0] N, N·m at the COM, hand frame
+``contacts[].offset``     [0, 0, 0] m (the frame's origin)
+``contacts[].normal``     auto (minus the shape's outward normal)
+``contacts[].model``      soft
+``contacts[].friction``   {mu: 0.5}; power-law exponent 2/3
+``contacts[].patch``      soft: {fingertip_radius: 0.012 m, modulus: 2.0e6 Pa,
+                          poisson: 0.5, pressure: hertz}; very_soft: {radius:
+                          0.005 m, pressure: uniform}
+``contacts[].A``          none (from the patch)
+``limits``                {max_normal_force: 20 N, min_normal_force: 0.2 N,
+                          joint_torque: urdf}
+``stiffness``             {joint: 2.0 N·m/rad, pad: {normal: 2000 N/m,
+                          tangential: 1000 N/m, torsional: 0.05 N·m/rad}}
+``disturbances``          {force: 1.0 N, torque: 0.05 N·m, samples: 10000, seed: 0}
+========================  ==================================================
+
+``object.mass``, ``object.pose`` and ``contacts`` are required.
+
+Conventions: the pose maps object coordinates to hand coordinates,
+p_hand = R p_obj + t, with R from ``rpy`` (URDF convention, R = Rz(y) Ry(p) Rx(r))
+or from a unit ``quaternion`` [x, y, z, w] (at most one of the two; neither is the
+identity). Gravity, external wrench and explicit normals are in the hand frame;
+the external wrench acts at the object COM.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from pydantic import ValidationError
+
+from ._schema import (
+    ConstantSpec,
+    CoulombSpec,
+    DisturbanceSpec,
+    PatchSpec,
+    PoseSpec,
+    PowerSpec,
+    SceneSpec,
+    one_line,
+    schema_defaults,
+)
+from .contact import ContactModel, make_contact
+from .errors import GraspPlannerError, InputError
+from .friction import Coulomb, FrictionLaw, PowerLaw
+from .grasp import PadStiffness
+from .hand import _robot_index, resolve_robot
+from .shapes import Shape
+
+
+def _reraise_with(prefix: str, exc: GraspPlannerError) -> GraspPlannerError:
+    """The same error with its message prefixed by ``prefix`` (file and field)."""
+    exc.args = (f"{prefix}{exc.args[0] if exc.args else exc}",) + exc.args[1:]
+    return exc
+
+
+# ---------------------------------------------------------------- the scene
+
+
+@dataclass(frozen=True, eq=False)
+class Pose:
+    """Object frame in the hand frame: p_hand = rotation @ p_obj + position."""
+
+    position: np.ndarray  # (3,) [m]
+    rotation: np.ndarray  # (3, 3)
+
+    def transform_object_to_hand(self, points) -> np.ndarray:
+        """Points (..., 3) in the object frame → hand frame."""
+        return np.asarray(points, dtype=float) @ self.rotation.T + self.position
+
+    def transform_hand_to_object(self, points) -> np.ndarray:
+        """Points (..., 3) in the hand frame → object frame."""
+        return (np.asarray(points, dtype=float) - self.position) @ self.rotation
+
+
+@dataclass(frozen=True, eq=False)
+class SceneObject:
+    """The held object: mass [kg], COM (3,) in the object frame, pose, optional shape."""
+
+    name: str
+    mass: float
+    com: np.ndarray
+    pose: Pose
+    shape: Shape | None
+
+    @property
+    def com_in_hand(self) -> np.ndarray:
+        """Centre of mass in the hand frame (3,) [m]."""
+        return self.pose.transform_object_to_hand(self.com)
+
+    def signed_distance(self, points_hand) -> np.ndarray:
+        """Signed distance (...) [m] to the shape of points (..., 3) in the hand frame."""
+        return self._shape().signed_distance(self.pose.transform_hand_to_object(points_hand))
+
+    def outward_normal(self, points_hand) -> np.ndarray:
+        """Outward unit surface normal (..., 3) in the hand frame at points (..., 3), hand frame."""
+        local = self._shape().outward_normal(self.pose.transform_hand_to_object(points_hand))
+        return local @ self.pose.rotation.T
+
+    def _shape(self) -> Shape:
+        if self.shape is None:
+            raise InputError(f"object {self.name!r} has no shape")
+        return self.shape
+
+
+@dataclass(frozen=True, eq=False)
+class ContactInput:
+    """One contact of the file: finger frame, offset (3,) in it, inward normal (3,) or None."""
+
+    frame: str
+    offset: np.ndarray
+    normal: np.ndarray | None
+    model: ContactModel
+    field: str  # "contacts[i]", for error messages
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """A validated object file. ``robot`` is an example-robot-data name, a resolved Path or None.
+
+    ``joint_torque`` is ``"urdf"``, a number [N·m] or None; ``joint_stiffness`` a number
+    [N·m/rad] or a mapping joint → value; ``pad`` the pad stiffness of every contact.
+    """
+
+    source: str
+    path: Path | None
+    robot: str | Path | None
+    configuration: Mapping[str, float]
+    object: SceneObject
+    gravity: np.ndarray
+    external_wrench: np.ndarray
+    contacts: tuple[ContactInput, ...]
+    max_normal_force: float
+    min_normal_force: float
+    joint_torque: str | float | None
+    joint_stiffness: float | Mapping[str, float]
+    pad: PadStiffness
+    disturbances: DisturbanceSpec
+    spec: SceneSpec
+
+    @classmethod
+    def from_dict(cls, data: Any, source: str = "<dict>",
+                  base_dir: str | os.PathLike | None = None, path: Path | None = None) -> Scene:
+        """Validate ``data`` (the parsed YAML); ``source`` names it in error messages."""
+        if not isinstance(data, Mapping):
+            raise InputError(f"{source}: expected a mapping of fields at the top level "
+                             f"(got {type(data).__name__})")
+        try:
+            spec = SceneSpec.model_validate(data)
+        except ValidationError as exc:
+            raise one_line(source, exc) from None
+        return cls._build(spec, source, Path(base_dir) if base_dir else None, path)
+
+    @classmethod
+    def _build(cls, spec: SceneSpec, source: str, base_dir: Path | None,
+               path: Path | None) -> Scene:
+        obj = spec.object
+        pose = Pose(np.array(obj.pose.position, dtype=float), _rotation(obj.pose))
+        contacts = []
+        for i, c in enumerate(spec.contacts):
+            where = f"contacts[{i}]"
+            try:
+                params = _patch_params(c.patch)
+                if c.A is not None:
+                    params["A"] = c.A
+                model = make_contact(c.model, friction=_friction(c.friction), **params)
+            except GraspPlannerError as exc:
+                raise _reraise_with(f"{source}: {where}.", exc) from None
+            normal = None if isinstance(c.normal, str) else np.array(c.normal, dtype=float)
+            if normal is not None:
+                normal = normal / np.linalg.norm(normal)
+            contacts.append(ContactInput(c.frame, np.array(c.offset, dtype=float), normal,
+                                         model, where))
+        return cls(
+            source=source, path=path, robot=_robot(spec.robot, base_dir, source),
+            configuration=dict(spec.configuration),  # type: ignore[arg-type]
+            object=SceneObject(obj.name, obj.mass, np.array(obj.com, dtype=float), pose,
+                               obj.shape),
+            gravity=np.array(spec.gravity, dtype=float),
+            external_wrench=np.array(spec.external_wrench, dtype=float),
+            contacts=tuple(contacts),
+            max_normal_force=spec.limits.max_normal_force,
+            min_normal_force=spec.limits.min_normal_force,
+            joint_torque=spec.limits.joint_torque,
+            joint_stiffness=spec.stiffness.joint,
+            pad=PadStiffness(**spec.stiffness.pad.model_dump()),
+            disturbances=spec.disturbances, spec=spec,
+        )
+
+    @property
+    def w_ext(self) -> np.ndarray:
+        """External wrench on the object about its COM, hand frame (6,): [m g + f_ext; m_ext]."""
+        w = self.external_wrench.copy()
+        w[:3] += self.object.mass * self.gravity
+        return w
+
+    def error(self, field: str, message: str) -> InputError:
+        """An InputError ``source: field: message`` about this file."""
+        return InputError(f"{self.source}: {field}: {message}")
+
+    def configuration_for(self, hand) -> np.ndarray:
+        """q (nq,) of ``hand``: neutral with the file's named joints set."""
+        try:
+            return hand.configuration(self.configuration)
+        except GraspPlannerError as exc:
+            message = exc.args[0] if exc.args else str(exc)
+            prefix = f"{self.source}: " if message.startswith("configuration") \
+                else f"{self.source}: configuration: "
+            raise _reraise_with(prefix, exc) from None
+
+    def __repr__(self) -> str:
+        shape = self.object.shape.describe() if self.object.shape else "no shape"
+        return (f"<Scene {self.source}: {self.object.name!r} ({shape}), "
+                f"{len(self.contacts)} contacts, robot={self.robot}>")
+
+
+def _rotation(pose: PoseSpec) -> np.ndarray:
+    if pose.quaternion is not None:
+        x, y, z, w = np.asarray(pose.quaternion) / np.linalg.norm(pose.quaternion)
+        return np.array([
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ])
+    roll, pitch, yaw = pose.rpy if pose.rpy is not None else (0.0, 0.0, 0.0)
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
+                              math.cos(yaw), math.sin(yaw))
+    return np.array([  # Rz(yaw) @ Ry(pitch) @ Rx(roll)
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ])
+
+
+def _friction(spec: CoulombSpec | PowerSpec | ConstantSpec) -> FrictionLaw:
+    if isinstance(spec, PowerSpec):
+        return PowerLaw(spec.coefficient, spec.exponent)
+    if isinstance(spec, ConstantSpec):
+        return PowerLaw(spec.strength, 0.0)
+    return Coulomb(spec.mu)
+
+
+def _patch_params(patch: PatchSpec | None) -> dict[str, Any]:
+    if patch is None:
+        return {}
+    return {k: getattr(patch, k) for k in patch.model_fields_set if getattr(patch, k) is not None}
+
+
+def _robot(robot: str | None, base_dir: Path | None, source: str) -> str | Path | None:
+    """A URDF path (absolute, resolved against the file's folder) or a known robot name."""
+    if robot is None:
+        return None
+    try:
+        name, path = resolve_robot(robot, base_dir)
+    except GraspPlannerError as exc:
+        raise _reraise_with(f"{source}: robot: ", exc) from None
+    if _robot_index().get(robot) == path:
+        return robot
+    if not path.is_file():
+        raise InputError(f"{source}: robot: URDF file not found: {path}")
+    return path
+
+
+class _UniqueKeyLoader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # type: ignore[misc]
+    """Safe loader (libyaml's when available) that rejects duplicate keys.
+
+    PyYAML would otherwise keep the last of two equal keys without a word.
+    """
+
+
+def _mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
+    loader.flatten_mapping(node)
+    seen: dict[Any, Any] = {}
+    for key_node, value_node in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r}", key_node.start_mark)
+        seen[key] = loader.construct_object(value_node, deep=deep)
+    return seen
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping)
+
+
+def load_scene(source: str | os.PathLike | Mapping | Scene) -> Scene:
+    """Read and validate an object file (YAML, DESIGN.md §4.1), or a mapping of the same fields.
+
+    Raises:
+        InputError: a missing or unreadable file, bad YAML, or a field that is missing,
+            unknown or wrong; one line ``file: field.path: problem``.
+    """
+    if isinstance(source, Scene):
+        return source
+    if isinstance(source, Mapping):
+        return Scene.from_dict(source)
+    name = os.fspath(source)
+    path = Path(name).expanduser()
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{name}: object file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{name}: cannot read ({exc})") from None
+    try:
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise InputError(f"{name}: invalid YAML{at}: {problem}") from None
+    return Scene.from_dict(data, source=name, base_dir=path.resolve().parent,
+                           path=path.resolve())
+
+
+__all__ = ["ContactInput", "Pose", "Scene", "SceneObject", "SceneSpec", "load_scene",
+           "schema_defaults"]
