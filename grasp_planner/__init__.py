@@ -10,6 +10,8 @@ per-finger slip ratio α_i, the potential V and its change δV, and Kao & Cutkos
 stiffness model for disturbances.
 """
 
+from . import disturbances, limit_surface, slip, stiffness
+from .contact import ContactModel, PointContact, SoftContact, VerySoftContact, make_contact
 from .errors import (
     GraspPlannerError,
     InfeasibleError,
@@ -18,14 +20,48 @@ from .errors import (
     SolverError,
     UnknownNameError,
 )
+from .friction import Coulomb, PowerLaw
+from .grasp import Contact, ForceLimits, Grasp, PadStiffness
+from .hand import Hand, known_robots, load_hand
+from .optimize import ForceOptimizer, ForceSolution, build_force_problem, optimize_forces
+from .planner import plan
+from .report import ContactReport, Report
+from .scene import Scene, load_scene
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "Contact",
+    "ContactModel",
+    "ContactReport",
+    "Coulomb",
+    "ForceLimits",
+    "ForceOptimizer",
+    "ForceSolution",
+    "Grasp",
     "GraspPlannerError",
+    "Hand",
     "InfeasibleError",
     "InputError",
+    "PadStiffness",
+    "PointContact",
+    "PowerLaw",
+    "Report",
+    "Scene",
     "SingularGraspError",
+    "SoftContact",
     "SolverError",
     "UnknownNameError",
+    "VerySoftContact",
+    "build_force_problem",
+    "disturbances",
+    "known_robots",
+    "limit_surface",
+    "load_hand",
+    "load_scene",
+    "make_contact",
+    "optimize_forces",
+    "plan",
+    "slip",
+    "stiffness",
 ]

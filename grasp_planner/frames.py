@@ -32,7 +32,8 @@ def tangent_basis(normal) -> np.ndarray:
     axis = np.eye(3)[int(np.argmin(np.abs(n)))]
     t1 = axis - axis.dot(n) * n
     t1 /= np.linalg.norm(t1)
-    return np.column_stack([t1, np.cross(n, t1), n])
+    t2 = (n[1] * t1[2] - n[2] * t1[1], n[2] * t1[0] - n[0] * t1[2], n[0] * t1[1] - n[1] * t1[0])
+    return np.column_stack([t1, t2, n])  # n × t1 written out: np.cross dominates this call
 
 
 def skew(v) -> np.ndarray:

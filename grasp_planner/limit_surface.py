@@ -107,8 +107,11 @@ class _Polyhedral(LimitSurface):
 
     def gauge(self, x, y) -> np.ndarray:
         x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
-        c, d = self._facets[:, 0], self._facets[:, 1]
-        return np.max(c * x[..., None] + d * y[..., None], axis=-1)
+        # A loop over the few facets beats a reduction over a short trailing axis.
+        out = self._facets[0, 0] * x + self._facets[0, 1] * y
+        for c, d in self._facets[1:]:
+            out = np.maximum(out, c * x + d * y)
+        return out
 
     def gauge_gradient(self, x, y):
         x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
