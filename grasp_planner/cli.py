@@ -54,8 +54,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     from .errors import GraspPlannerError, InputError
 
     to_stdout = args.json == "-"
+    # Piped output keeps whole frame names instead of rich's 80-column default.
     out = Console(stderr=to_stdout, highlight=False)
-    err = Console(stderr=True, highlight=False)
+    if not out.is_terminal:
+        out = Console(stderr=to_stdout, highlight=False, width=120)
+    err = Console(stderr=True, highlight=False, width=None if out.is_terminal else 200)
     try:
         for flag, value in (("--samples", args.samples),):
             if value is not None and value < 0:

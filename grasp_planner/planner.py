@@ -60,7 +60,7 @@ def plan(robot=None, scene=None, *, model: str = "linear", objective: str = "min
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
     if robot is None:
-        robot = scene.robot_path()
+        robot = scene.robot
         if robot is None:
             raise InputError(f"{scene.source}: robot: no robot given on the command line "
                              "or in the object file")

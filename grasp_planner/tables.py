@@ -11,10 +11,11 @@ from rich.table import Table
 from .report import Report
 
 
-def _num(value, fmt: str = ".3g") -> str:
+def _num(value, fmt: str = ".3g", zero: float = 1e-9) -> str:
+    """A number for people: solver noise below ``zero`` prints as 0."""
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "—" if value is None else ("inf" if value > 0 else "-inf")
-    return format(value, fmt)
+    return format(0.0 if abs(value) < zero else value, fmt)
 
 
 def contact_table(report: Report) -> Table:

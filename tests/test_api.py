@@ -1,0 +1,54 @@
+"""The public API: names in ``__all__``, no slow import on the default path, examples that run."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import grasp_planner as gp
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("name", gp.__all__)
+def test_every_public_name_exists(name):
+    assert getattr(gp, name) is not None
+
+
+def test_default_path_does_not_import_cvxpy():
+    code = ("import sys, grasp_planner as gp; "
+            "r = gp.plan(None, 'robots/tri_hand_sphere.yaml', disturbances=False); "
+            "print(r.status, 'cvxpy' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                         text=True, timeout=120, check=True)
+    assert out.stdout.split() == ["holds", "False"]
+
+
+def test_api_example_runs():
+    out = subprocess.run([sys.executable, str(ROOT / "examples" / "api_example.py")],
+                         capture_output=True, text=True, timeout=120, check=True)
+    assert "link_15.0_tip" in out.stdout
+    residual = float(out.stdout.split("equilibrium residual:")[1].split()[0])
+    assert residual < 1e-6
+
+
+def test_plan_matches_its_parts():
+    """plan() reports what optimize_forces and slip give for the same grasp."""
+    scene = gp.load_scene(ROOT / "robots" / "allegro_sphere.yaml")
+    report = gp.plan("allegro_right_hand", scene, objective="max_margin", samples=500)
+    grasp = gp.Grasp(gp.load_hand("allegro_right_hand"), scene)
+    solution = gp.optimize_forces(grasp, objective="max_margin")
+    forces = np.concatenate([c.force for c in report.contacts])
+    assert np.allclose(forces, solution.forces, atol=1e-6)
+    assert np.allclose([c.alpha for c in report.contacts],
+                       gp.slip.alpha(forces, grasp.contacts), rtol=1e-6)
+    assert report.min_margin == pytest.approx(gp.slip.margin(forces, grasp.contacts).min(),
+                                              rel=1e-6)
+    tau = grasp.joint_torques(forces)
+    assert np.allclose([report.joint_torques[j] for j in grasp.joint_names], tau)
+    assert report.disturbances["samples"] == 500
+    assert report.stiffness["after"]["alpha_max"] <= report.stiffness["before"]["alpha_max"]
