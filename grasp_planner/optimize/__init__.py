@@ -1,0 +1,84 @@
+"""Slip-margin contact-force optimisation: second-order-cone programs solved by Clarabel.
+
+For contact forces f = [f_i], f_i = [f_l, f_m, f_n(, m_n)] (m,) [N, N·m], every objective
+keeps
+
+    G f + w_ext = 0,   f_min ≤ f_n,i ≤ f_max,   |Jᵀ f| ≤ τ_max (finite entries, if J),
+
+and measures slip with g_i(f) (:mod:`grasp_planner.limit_surface`; u = ‖f_t‖, v = |m_n|,
+A_i [1/m] the torsion–shear ratio) against the capacity D_i = κ_i f_n^γ_i (Coulomb:
+μ f_n; power-law friction γ < 1, concave, a power cone): α_i = g_i / D_i with
+
+    point contact  g = u                       (Coulomb cone, whatever the model)
+    linear         g = u + A v                 box      g = max(u, A v)
+    ellipse        g = ‖(f_l, f_m, A m_n)‖     exact    g = max_k (c_k u + d_k A v)
+
+(``exact``: the facets of an inscribed polygon of the exact curve, so conservative).
+
+Objectives (``objective=``):
+
+- ``min_alpha``: minimise max_i α_i, a quasiconvex min–max of ratios, by the generalised
+  Dinkelbach method (Crouzeix, Ferland & Schaible 1985) in its normalised form: with
+  λ_k = max_i α_i(f_k), solve  min t  s.t.  g_i(f) − λ_k D_i(f) ≤ t · D_i(f_k)  (a cone
+  program), set f_{k+1} to its solution and λ_{k+1} = max α(f_{k+1}) ≤ λ_k. The optimal t
+  is ≤ 0 and is 0 only at the optimum; λ_k − λ* ≤ −t_k · max_i D_i(f_k)/D_i(f*), so the
+  loop stops when −t_k ≤ 10 tol. It converges at least linearly, superlinearly under
+  mild conditions (that is what the normalisation by D_i(f_k) buys). The first step
+  (phase 1) is the max-margin program (λ = 1, D_i(f_k) replaced by 1 N), whose solution
+  is feasible whenever any forces are; each step only rewrites the λ and D_i(f_k)
+  entries of the constraint matrix (``DefaultSolver.update``). Needs f_min > 0 (a slack
+  contact has α = ∞).
+- ``max_margin``: maximise min_i (D_i − g_i) [N], one cone program.
+- ``min_force``: minimise Σ f_n (``norm="sum"``) or max f_n (``norm="max"``) subject to
+  α_i ≤ ``alpha_target`` (1 = just not slipping; 1/s keeps a safety factor s).
+- ``robust``: maximise t such that for every disturbance δw_j (rows of ``disturbances``
+  (k, 6)) and the compliant force change δf_j = S δw_j (``sensitivity`` S (m, 6)),
+  g_i(f + δf_j) + t ≤ D_i(f + δf_j) and f_n + δf_n ≥ f_min, for all i, j (and the
+  nominal δw = 0). One cone program with k + 1 copies of the friction cones. For a
+  convex polytope of disturbances the vertices suffice: f + S δw is affine in δw and
+  g_i − D_i is convex in the force (g convex, D concave), so g_i(f + S δw) − D_i(f + S δw)
+  is convex in δw and its maximum over the polytope is attained at a vertex.
+
+A holds iff max α ≤ 1 (≤ ``alpha_target`` for min_force); otherwise the status is
+``infeasible`` with a reason found by re-solving with the constraint groups added one
+at a time (friction, then f_max, then joint torques, then disturbances): "no contact
+forces balance the load within the friction limits", "the normal force limits ...",
+"the joint torque limits ...", "the disturbances ...".
+
+Soft contacts (Hertz, A(f_n) = Ā (f_n/f̄)^(−1/3)) make the torsion term A(f_n)|m_n| — and
+so the criterion — non-convex in f. ``soft="conservative"``: A frozen at f_min, the
+largest value A takes on the feasible set: a tighter constraint than the true one — safe,
+one convex solve (or Dinkelbach run). ``soft="refine"`` (default): sequential refinement
+from the conservative solution by majorisation–minimisation. At the current forces f̄
+the torsion term is replaced by the convex upper bound
+
+    A(f_n)|m_n| ≤ ½ (θ (f_n/f̄)^(−2/3) + (Ā|m_n|)²/θ),   Ā = A(f̄_n),  θ = Ā|m̄_n|,
+
+(AM–GM, equal at f̄; a power cone and a rotated second-order cone), the program is
+re-solved, and f̄ moves to the new forces, until the objective stops improving (relative
+1e-9). Why the refined answer is safe: every refined solution satisfies the true
+criterion, because the bound over-estimates A(f_n)|m_n| for every force, and it is no
+worse than the previous one, because the bound is exact there — so the objective
+improves monotonically from the conservative one. It is not proven globally optimal:
+the limit is a stationary point of the non-convex problem. It is also verified, not
+trusted: every iterate is re-evaluated by :func:`grasp_planner.slip.alpha` with each
+contact's own A(f_n); iterates that break a constraint (equilibrium, bounds, α ≤ α_target
+for min_force) are discarded and the best remaining one by that independent evaluation is
+returned (``soft_method`` ``refine``, or ``refine-fallback`` when that is not the last
+iterate, e.g. the conservative start). A very-soft contact or an explicit A is constant
+(``soft_method`` ``constant``).
+
+Backends: ``clarabel`` builds the standard form min qᵀx s.t. Ax + s = b, s ∈ K directly
+(:func:`build_force_problem`, :class:`ForceProblem`; no cvxpy import) and keeps the solver
+between solves (:class:`ForceOptimizer`); ``cvxpy`` writes the same program readably
+(a cross-check), optionally with DPP parameters.
+"""
+
+from .optimizer import BACKENDS, ForceOptimizer, optimize_forces, solve_force_problem
+from .problem import ForceProblem, VariableLayout, build_force_problem
+from .solution import ForceSolution
+from .spec import OBJECTIVES, SOFT_METHODS
+
+__all__ = ["BACKENDS", "OBJECTIVES", "SOFT_METHODS", "ForceOptimizer", "ForceProblem",
+           "ForceSolution", "VariableLayout", "build_force_problem", "optimize_forces",
+           "solve_force_problem"]

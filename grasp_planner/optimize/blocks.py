@@ -1,0 +1,119 @@
+"""One contact as the force optimiser sees it, and the numbers that change between solves.
+
+A :class:`ContactBlock` holds a contact's kind (Coulomb cone, polyhedral limit surface,
+ellipse), its capacity law D = κ f_n^γ and its torsion–shear ratio A(f_n); the
+:class:`Parameters` (a, b, A, θ, f̄) are what a :class:`~grasp_planner.optimize.spec.ProblemSpec`
+leaves free, rewritten in place between solves.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..contact import ContactModel, SoftContact
+from ..errors import InputError
+from ..limit_surface import EllipseSurface
+from ..slip import surface_of
+
+
+@dataclass(frozen=True)
+class ContactBlock:
+    """One contact as the optimiser sees it.
+
+    ``kind``: ``point`` (Coulomb cone), ``polyhedral`` (``facets`` (K, 2) rows (c, d)) or
+    ``ellipse``; ``kappa``, ``gamma``: capacity D = κ f_n^γ [N]; ``variable_A``: A
+    depends on f_n (a Hertz :class:`~grasp_planner.contact.SoftContact` without an
+    explicit A).
+    """
+
+    index: int
+    sl: slice
+    model: ContactModel
+    kind: str
+    kappa: float
+    gamma: float
+    facets: np.ndarray  # (K, 2); empty for point contacts and the ellipse
+    variable_A: bool
+    A_unit: float = 0.0  # A at f_n = 1 N (Hertz: A = A_unit f_n^(−1/3)), or the constant A
+
+    def A_of(self, fn) -> np.ndarray:
+        """This contact's own A(f_n) [1/m] (0 for a point contact), any shape."""
+        fn = np.asarray(fn, dtype=float)
+        if self.variable_A:
+            return self.A_unit * np.cbrt(1.0 / fn)
+        return np.full_like(fn, self.A_unit)
+
+    @property
+    def fn(self) -> int:
+        """Index of f_n in the stacked force vector."""
+        return self.sl.start + 2
+
+    @property
+    def has_torsion(self) -> bool:
+        return self.kind != "point"
+
+
+def contact_block(index: int, sl: slice, model: ContactModel, surface_name: str,
+                  n_facets: int) -> ContactBlock:
+    """The :class:`ContactBlock` of ``model`` under limit surface ``surface_name``."""
+    kappa, gamma = model.capacity_law()
+    if not (kappa > 0 and math.isfinite(kappa) and 0.0 <= gamma <= 1.0):
+        raise InputError(f"contacts[{index}]: capacity law f_max = {kappa} f_n^{gamma} "
+                         "must have κ > 0 and 0 ≤ γ ≤ 1 to be a convex constraint")
+    surface = surface_of(model, surface_name, n_facets)
+    facets = np.zeros((0, 2))
+    if surface is None:
+        kind = "point"
+    elif isinstance(surface, EllipseSurface):
+        kind = "ellipse"
+    else:
+        facets = np.asarray(surface.facets(), dtype=float)
+        if facets.ndim != 2 or facets.shape[1] != 2 or np.any(facets < 0):
+            # c, d ≥ 0 is what lets u ≥ ‖f_t‖ and v ≥ |m_n| be relaxed as cones
+            raise InputError(f"limit surface {surface_name!r}: facets must be rows (c, d) ≥ 0")
+        kind = "polyhedral"
+    variable = isinstance(model, SoftContact) and model.A is None
+    if variable:
+        ratio = float(model.torsion_shear_ratio(2.0) / model.torsion_shear_ratio(1.0))
+        if abs(ratio - 2.0 ** (-1.0 / 3.0)) > 1e-9:  # the majorisation assumes Hertz scaling
+            raise InputError(f"contacts[{index}]: A(f_n) must scale as f_n^(-1/3) (Hertz)")
+    A_unit = float(model.torsion_shear_ratio(1.0)) if model.has_torsion else 0.0
+    return ContactBlock(index, sl, model, kind, float(kappa), float(gamma), facets, variable,
+                        A_unit)
+
+
+@dataclass
+class Parameters:
+    """The numbers of a spec that change between solves, each shape (n_scenarios, n_contacts).
+
+    ``a``: capacity multiplier; ``b``: coefficient of τ; ``A``: torsion–shear ratio
+    [1/m] (ignored for point contacts; Ā at the anchor when majorising); ``theta`` [N]
+    and ``finv`` = 1 / f̄ [1/N]: the majorisation's θ and anchor (majorised blocks only).
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    A: np.ndarray
+    theta: np.ndarray = field(default_factory=lambda: np.empty(0))  # empty: all ones
+    finv: np.ndarray = field(default_factory=lambda: np.empty(0))
+    floored: bool = False  # some θ is at its floor (the bound is not tight at the anchor)
+
+    def __post_init__(self) -> None:
+        if self.theta.size == 0:
+            self.theta = np.ones_like(self.A)
+        if self.finv.size == 0:
+            self.finv = np.ones_like(self.A)
+
+    def copy(self) -> Parameters:
+        return Parameters(self.a.copy(), self.b.copy(), self.A.copy(), self.theta.copy(),
+                          self.finv.copy(), self.floored)
+
+    def with_ab(self, a, b) -> Parameters:
+        """The same A, θ, f̄ with new (a, b) (broadcast to the parameter shape)."""
+        shape = self.A.shape
+        return Parameters(np.broadcast_to(a, shape).astype(float),
+                          np.broadcast_to(b, shape).astype(float), self.A, self.theta, self.finv,
+                          self.floored)

@@ -1,0 +1,138 @@
+"""Clarabel backend: solve a :class:`~grasp_planner.optimize.problem.ForceProblem` directly.
+
+One ``clarabel.DefaultSolver`` is built per problem and kept: a new load (b rows of
+the equilibrium) or new parameters (the a, b, A entries of the matrix) go in
+through ``DefaultSolver.update`` with partial (indices, values) updates, which
+keeps the factorisation's symbolic analysis. Presolve is off because Clarabel
+refuses data updates after presolve has removed rows; structural zeros are kept
+(``input_sparse_dropzeros`` off, the default) so that a parameter that is 0 now
+keeps its slot in the pattern.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import clarabel
+import numpy as np
+
+from ..errors import SolverError
+from .problem import ForceProblem
+from .spec import Parameters
+
+_SOLVED = {"Solved", "AlmostSolved"}
+_INFEASIBLE = {"PrimalInfeasible", "AlmostPrimalInfeasible"}
+_UNBOUNDED = {"DualInfeasible", "AlmostDualInfeasible"}
+
+
+@dataclass
+class StepResult:
+    """One convex solve: ``status`` ``solved`` | ``infeasible`` | ``unbounded`` | ``failed``."""
+
+    status: str
+    forces: np.ndarray | None
+    tau: float
+    iterations: int
+    solve_time: float
+    solver_status: str
+
+
+def classify(solver_status: str) -> str:
+    """Map a Clarabel status name to ``solved``, ``infeasible``, ``unbounded`` or ``failed``."""
+    if solver_status in _SOLVED:
+        return "solved"
+    if solver_status in _INFEASIBLE:
+        return "infeasible"
+    if solver_status in _UNBOUNDED:
+        return "unbounded"
+    return "failed"
+
+
+def clarabel_cones(cones: list[tuple]) -> list:
+    """The Clarabel cone objects of a :class:`ForceProblem` cone list."""
+    make = {"zero": clarabel.ZeroConeT, "nonneg": clarabel.NonnegativeConeT,
+            "soc": clarabel.SecondOrderConeT}
+    out = []
+    for kind, size, *extra in cones:
+        out.append(clarabel.PowerConeT(float(extra[0])) if kind == "pow" else make[kind](size))
+    return out
+
+
+def clarabel_settings(tol: float = 1e-9, max_iter: int = 200) -> clarabel.DefaultSettings:
+    """Settings for repeated solves with data updates: quiet, no presolve, tolerance ``tol``."""
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.presolve_enable = False
+    settings.chordal_decomposition_enable = False
+    settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = tol
+    settings.tol_infeas_abs = settings.tol_infeas_rel = tol
+    settings.max_iter = max_iter
+    return settings
+
+
+class ClarabelStep:
+    """Solves one :class:`ForceProblem` repeatedly, updating the data in place."""
+
+    name = "clarabel"
+
+    def __init__(self, problem: ForceProblem, tol: float = 1e-9):
+        self.problem = problem
+        self.settings = clarabel_settings(tol)
+        self._solver: clarabel.DefaultSolver | None = None
+
+    @property
+    def spec(self):
+        return self.problem.spec
+
+    def set_parameters(self, params: Parameters) -> None:
+        """New a, b, A, θ, f̄ (rewrites only their entries of A and b; nothing if unchanged)."""
+        old = self.problem.params
+        if self._solver is not None and all(
+                np.array_equal(getattr(old, k), getattr(params, k))
+                for k in ("a", "b", "A", "theta", "finv")):
+            return
+        pos, rows = self.problem.set_parameters(params)
+        if self._solver is not None:
+            update = {}
+            if len(pos):
+                update["A"] = (pos, self.problem.A.data[pos])
+            if len(rows):
+                update["b"] = (rows, self.problem.b[rows])
+            if update:
+                self._solver.update(**update)
+
+    def set_load(self, w_ext) -> None:
+        """New external wrench (6,) [N, N·m]: only the equilibrium rows of b change."""
+        self.problem.set_load(w_ext)
+        if self._solver is not None:
+            self._solver.update(b=(np.arange(6), self.problem.b[:6]))
+
+    def _new_solver(self, settings) -> clarabel.DefaultSolver:
+        p = self.problem
+        return clarabel.DefaultSolver(p.P, p.q, p.A, p.b, clarabel_cones(p.cones), settings)
+
+    def solve(self) -> StepResult:
+        p = self.problem
+        start = time.perf_counter()
+        try:
+            if self._solver is None:
+                self._solver = self._new_solver(self.settings)
+            sol = self._solver.solve()
+            if classify(str(sol.status)) == "failed":
+                # a stalled interior point (InsufficientProgress, NumericalError) usually
+                # succeeds with shorter steps; a one-off solver keeps the main one updatable
+                retry = clarabel_settings(self.settings.tol_feas, 400)
+                retry.max_step_fraction = 0.9
+                sol = self._new_solver(retry).solve()
+        except BaseException as exc:  # the Rust extension raises PanicException (BaseException)
+            if isinstance(exc, KeyboardInterrupt | SystemExit):
+                raise
+            raise SolverError(f"clarabel: {exc}") from exc
+        elapsed = time.perf_counter() - start
+        status = str(sol.status)
+        kind = classify(status)
+        x = np.asarray(sol.x)
+        forces = p.forces_of(x) if kind == "solved" else None
+        tau = p.tau_of(x) if kind == "solved" else float("nan")
+        return StepResult(kind, forces, tau, int(sol.iterations), elapsed, status)

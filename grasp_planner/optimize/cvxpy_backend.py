@@ -1,0 +1,156 @@
+"""cvxpy backend: the same force program written readably in cvxpy, solved by Clarabel.
+
+It is built from the :class:`~grasp_planner.optimize.spec.ProblemSpec`, not from the
+standard-form matrices, so that agreement with the Clarabel backend checks the
+matrix assembly. ``parametrize=True`` declares the load w_ext and the parameters
+a, b, A as ``cp.Parameter`` (DPP: the problem is canonicalised once and re-solved
+with new values); ``parametrize=False`` rebuilds the problem on every solve.
+cvxpy is imported here only, lazily, so the default path never loads it.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+
+from ..errors import SolverError
+from .clarabel_backend import StepResult
+from .spec import Parameters, ProblemSpec
+
+_STATUS = {"optimal": "solved", "optimal_inaccurate": "solved", "infeasible": "infeasible",
+           "infeasible_inaccurate": "infeasible", "unbounded": "unbounded",
+           "unbounded_inaccurate": "unbounded"}
+
+
+def _capacity(cp, blk, fn):
+    """D = κ f_n^γ as a cvxpy expression (affine for γ = 1, concave for γ < 1)."""
+    if blk.gamma == 1.0:
+        return blk.kappa * fn
+    if blk.gamma == 0.0:
+        return blk.kappa
+    return blk.kappa * cp.power(fn, blk.gamma)
+
+
+def _majorized_torsion(cp, fi, A, theta, finv, cons):
+    """½ (θ p + r) ≥ A(f_n)|m_n|: v ≥ Ā|m_n|, r ≥ v²/θ, p ≥ (f_n/f̄)^(−2/3) (see spec)."""
+    v, p, r = cp.Variable(nonneg=True), cp.Variable(), cp.Variable()
+    cons += [v >= A * fi[3], v >= -A * fi[3], p >= cp.power(finv * fi[2], -2.0 / 3.0),
+             cp.SOC(r + theta, cp.hstack([r - theta, 2.0 * v]))]
+    return 0.5 * (theta * p + r)
+
+
+def formulate(spec: ProblemSpec, a, b, A, w_ext, theta=None, finv=None):
+    """(problem, f, τ) of the spec.
+
+    a, b, A, theta, finv (n_scenarios, n) and w_ext (6,): numbers, or ``cp.Parameter``
+    for DPP (theta, finv only matter for majorised soft contacts).
+    """
+    import cvxpy as cp
+
+    f = cp.Variable(spec.m, name="f")
+    tau = cp.Variable(name="tau") if spec.has_tau else None
+    normal = np.array([blk.fn for blk in spec.blocks])
+    cons = [spec.grasp.G @ f + w_ext == 0, f[normal] >= spec.min_normal]
+    if spec.has_max_normal:
+        cons.append(f[normal] <= spec.max_normal)
+    if spec.use_torque and len(spec.torque_limits):
+        cons.append(cp.abs(spec.torque_rows @ f) <= spec.torque_limits)
+    for j, delta in enumerate(spec.deltas):
+        fj = f + delta if j > 0 else f
+        for blk in spec.blocks:
+            i, fi = blk.index, fj[blk.sl]
+            if j > 0:
+                cons.append(fi[2] >= spec.min_normal)
+            rhs = a[j, i] * _capacity(cp, blk, fi[2])
+            if spec.tau_in_friction:
+                rhs = rhs + b[j, i] * tau
+            shear = cp.norm(fi[:2])
+            if blk.kind == "point":
+                cons.append(shear <= rhs)
+                continue
+            if spec.majorized(blk):
+                torsion = _majorized_torsion(cp, fi, A[j, i], theta[j, i], finv[j, i], cons)
+            else:
+                torsion = cp.abs(A[j, i] * fi[3])  # in newtons: better scaled than A·|m_n|
+            if blk.kind == "ellipse":
+                # the norm is not monotone in a convex argument: bound the torsion by a variable
+                bound = A[j, i] * fi[3] if not spec.majorized(blk) else cp.Variable()
+                if spec.majorized(blk):
+                    cons.append(bound >= torsion)
+                cons.append(cp.norm(cp.hstack([fi[0], fi[1], bound])) <= rhs)
+            else:
+                cons += [c * shear + d * torsion <= rhs for c, d in blk.facets]
+    if spec.norm == "max":
+        cons.append(f[normal] <= tau)
+    objective = tau if tau is not None else cp.sum(f[normal])
+    return cp.Problem(cp.Minimize(objective), cons), f, tau
+
+
+class CvxpyStep:
+    """Solves the spec's program with cvxpy + Clarabel; same interface as ``ClarabelStep``."""
+
+    name = "cvxpy"
+
+    def __init__(self, spec: ProblemSpec, params: Parameters, w_ext, tol: float = 1e-9,
+                 parametrize: bool = True):
+        self.spec = spec
+        self.params = params.copy()
+        self.w_ext = np.asarray(w_ext, dtype=float).copy()
+        self.parametrize = parametrize
+        self.options = {"tol_gap_abs": tol, "tol_gap_rel": tol, "tol_feas": tol,
+                        "tol_infeas_abs": tol, "tol_infeas_rel": tol}
+        self._built: tuple | None = None
+        self._par: dict = {}
+
+    def _build_parametrized(self):
+        import cvxpy as cp
+
+        shape = (self.spec.n_scenarios, self.spec.n_contacts)
+        self._par = {"a": cp.Parameter(shape, nonneg=True, name="a"),
+                     "b": cp.Parameter(shape, nonneg=True, name="b"),
+                     "A": cp.Parameter(shape, nonneg=True, name="A"),
+                     "theta": cp.Parameter(shape, pos=True, name="theta"),
+                     "finv": cp.Parameter(shape, pos=True, name="finv"),
+                     "w": cp.Parameter(6, name="w_ext")}
+        par = self._par
+        self._built = formulate(self.spec, par["a"], par["b"], par["A"], par["w"], par["theta"],
+                                par["finv"])
+
+    def set_parameters(self, params: Parameters) -> None:
+        self.params = params.copy()
+
+    def set_load(self, w_ext) -> None:
+        self.w_ext = np.asarray(w_ext, dtype=float).copy()
+
+    def solve(self) -> StepResult:
+        start = time.perf_counter()
+        p = self.params
+        if self.parametrize:
+            if self._built is None:
+                self._build_parametrized()
+            for key, value in (("a", p.a), ("b", p.b), ("A", p.A), ("theta", p.theta),
+                               ("finv", p.finv), ("w", self.w_ext)):
+                self._par[key].value = value
+            problem, f, tau = self._built  # type: ignore[misc]  # built just above
+        else:
+            problem, f, tau = formulate(self.spec, p.a, p.b, p.A, self.w_ext, p.theta, p.finv)
+        try:
+            with warnings.catch_warnings():
+                # "solution may be inaccurate": the status says so, and every answer is
+                # re-checked independently by the optimiser
+                warnings.simplefilter("ignore", UserWarning)
+                problem.solve(solver="CLARABEL", **self.options)
+        except Exception as exc:  # cvxpy.error.SolverError and friends
+            elapsed = time.perf_counter() - start
+            return StepResult("failed", None, float("nan"), 0, elapsed, f"cvxpy: {exc}")
+        elapsed = time.perf_counter() - start
+        kind = _STATUS.get(problem.status, "failed")
+        if kind == "solved" and f.value is None:
+            raise SolverError(f"cvxpy: status {problem.status} without a solution")
+        forces = np.asarray(f.value, dtype=float).copy() if kind == "solved" else None
+        t = float(tau.value) if (kind == "solved" and tau is not None) else float("nan")
+        stats = problem.solver_stats
+        iters = int(stats.num_iters) if stats is not None and stats.num_iters is not None else 0
+        return StepResult(kind, forces, t, iters, elapsed, str(problem.status))

@@ -1,0 +1,326 @@
+"""The solve loop: Dinkelbach steps for min_alpha, soft-contact refinement, checks.
+
+:class:`ForceOptimizer` keeps one backend solver for a grasp and re-solves it for
+new loads (only b changes) and new parameters (only the a, b, A entries change);
+:func:`optimize_forces` is the one-shot wrapper. The methods are described in the
+:mod:`grasp_planner.optimize` docstring.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from ..errors import check_shape
+from . import checks
+from .clarabel_backend import ClarabelStep, StepResult
+from .problem import ForceProblem, assemble, build_force_problem
+from .solution import ForceSolution
+from .spec import SOFT_METHODS, Parameters, ProblemSpec, check_choice, initial_parameters
+
+BACKENDS = ("clarabel", "cvxpy")
+MAX_DINKELBACH = 50
+MAX_REFINE = 30
+REFINE_TOL = 1e-9
+#: θ's floor relative to the capacity: first and last value (it shrinks 100× per round)
+THETA_FLOOR = (1e-2, 1e-8)
+
+
+@dataclass
+class _Iterate:
+    """Forces from one convex solve, its parameters, and the value the solver claims."""
+
+    forces: np.ndarray
+    params: Parameters
+    claim: float
+    value: float | None = None  # the true objective (checks.true_objective), once computed
+    alpha: np.ndarray | None = None  # checks.true_alpha, once computed
+
+    def true_alpha(self, spec: ProblemSpec) -> np.ndarray:
+        if self.alpha is None:
+            self.alpha = checks.true_alpha(spec, self.forces)
+        return self.alpha
+
+    def true_value(self, spec: ProblemSpec) -> float:
+        if self.value is None:
+            alpha = None if spec.objective == "min_force" else self.true_alpha(spec)
+            self.value = checks.true_objective(spec, self.forces, alpha)
+        return self.value
+
+    def holds(self, spec: ProblemSpec, rtol: float = checks.ALPHA_TOL) -> bool:
+        return checks.holds(spec, self.forces, rtol, self.true_alpha(spec))
+
+
+class _Failure(Exception):
+    def __init__(self, result: StepResult):
+        super().__init__(result.status)
+        self.result = result
+
+
+class ForceOptimizer:
+    """A reusable force optimiser for one grasp, model and objective.
+
+    ``solve(w_ext)`` re-solves for a new load [N, N·m] (6,) keeping the solver objects:
+    what a planner calls thousands of times. By default each call starts from the
+    previous solution (``warm_start``): the first Dinkelbach step uses its λ and
+    capacities, and soft-contact refinement its forces as the first anchor. Options as
+    :func:`optimize_forces`.
+    """
+
+    def __init__(self, grasp, model: str = "linear", objective: str = "min_alpha",
+                 backend: str = "clarabel", *, soft: str = "refine", alpha_target: float = 1.0,
+                 norm: str = "sum", disturbances=None, sensitivity=None, n_facets: int = 16,
+                 tol: float = 1e-9, parametrize: bool = True, warm_start: bool = True,
+                 problem: ForceProblem | None = None):
+        check_choice("backend", backend, BACKENDS)
+        check_choice("soft-contact method", soft, SOFT_METHODS)
+        if problem is None:
+            problem = build_force_problem(grasp, model, objective, alpha_target=alpha_target,
+                                          norm=norm, disturbances=disturbances,
+                                          sensitivity=sensitivity, n_facets=n_facets)
+        self.problem, self.spec, self.grasp = problem, problem.spec, problem.spec.grasp
+        self.backend, self.soft, self.tol, self.parametrize = backend, soft, tol, parametrize
+        self.warm_start = warm_start
+        self.refine = self.spec.variable_A and soft == "refine"
+        self.step = self._make_step(self.spec, problem.params, problem.w_ext, problem)
+        self._mm_step: Any = None
+        self.last: ForceSolution | None = None
+
+    def _make_step(self, spec: ProblemSpec, params: Parameters, w_ext, problem=None):
+        if self.backend == "clarabel":
+            return ClarabelStep(problem if problem is not None else assemble(spec, params, w_ext),
+                                self.tol)
+        from .cvxpy_backend import CvxpyStep
+
+        return CvxpyStep(spec, params, w_ext, self.tol, self.parametrize)
+
+    def _majorized_step(self, params: Parameters, w_ext):
+        """The solver of the majorised program (built on first use, then updated)."""
+        if self._mm_step is None:
+            self._mm_step = self._make_step(replace(self.spec, majorize=True), params, w_ext)
+        self._mm_step.set_load(w_ext)
+        return self._mm_step
+
+    # one convex solve and the Dinkelbach loop ------------------------------------------
+    def _run(self, step, params: Parameters) -> tuple[np.ndarray, float]:
+        """(forces, τ) of one solve; raises _Failure unless it solved."""
+        step.set_parameters(params)
+        result = step.solve()
+        self._solves += 1
+        self._iterations += result.iterations
+        self._solver_status = result.solver_status
+        if result.status != "solved" or result.forces is None:
+            raise _Failure(result)
+        return result.forces, result.tau
+
+    def _solve_fixed(self, step, base: Parameters, start) -> _Iterate:
+        """Solve with A (θ, f̄) of ``base`` fixed: one program, or a Dinkelbach run."""
+        spec = self.spec
+        if spec.objective == "min_alpha":
+            return self._dinkelbach(step, base, start)
+        first = initial_parameters(spec, base.A)
+        forces, tau = self._run(step, base.with_ab(first.a, first.b))
+        if spec.objective == "min_force":
+            fn = forces[spec.normal_index]
+            return _Iterate(forces, base, float(np.max(fn) if spec.norm == "max" else fn.sum()))
+        return _Iterate(forces, base, -tau)
+
+    def _dinkelbach(self, step, base: Parameters, start) -> _Iterate:
+        """min_f max_i N_i/D_i for fixed ``base``; see the package docstring."""
+        spec, n = self.spec, self.spec.n_contacts
+        lam, F = (1.0, np.ones(n)) if start is None else start
+        f, _ = self._run(step, base.with_ab(lam, F[None, :]))
+        lam = float(np.max(spec.model_alpha(f, base)))
+        eps = 10.0 * self.tol
+        for _ in range(MAX_DINKELBACH):
+            # F(λ) = min_f max_i (N_i(f) − λ D_i(f)) / D_i(f_k) ≤ 0, = 0 only at the optimum
+            D = np.maximum(spec.capacity(f), 1e-12)
+            f_new, t = self._run(step, base.with_ab(lam, D[None, :]))
+            lam_new = float(np.max(spec.model_alpha(f_new, base)))
+            progress = lam - lam_new
+            if lam_new < lam:
+                f, lam = f_new, lam_new
+            if -t <= eps * max(1.0, lam) or progress <= eps * max(1.0, lam):
+                break
+        return _Iterate(f, base, lam)
+
+    def _start(self, forces, params: Parameters):
+        if self.spec.objective != "min_alpha" or forces is None:
+            return None
+        D = self.spec.capacity(forces)
+        lam = float(np.max(self.spec.model_alpha(forces, params)))
+        if not (np.isfinite(lam) and np.all(D > 0)):
+            return None
+        return lam, D
+
+    # the public solve -----------------------------------------------------------------
+    def solve(self, w_ext=None, warm: ForceSolution | None = None) -> ForceSolution:
+        """Optimise the contact forces for load ``w_ext`` (6,) (default: the grasp's)."""
+        spec = self.spec
+        w = self.grasp.w_ext if w_ext is None else np.asarray(w_ext, dtype=float)
+        check_shape("w_ext", w, (6,))
+        if warm is None and self.warm_start and self.last is not None:
+            warm = self.last
+        warm_f = warm.forces if warm is not None else None
+        started = time.perf_counter()
+        self._solves = self._iterations = self._rounds = 0
+        self._solver_status = ""
+        self.step.set_load(w)
+        base = initial_parameters(spec)  # A at f_min: conservative for soft contacts
+        iterates: list[_Iterate] = []
+        try:
+            if self.refine and warm_f is not None:
+                iterates += self._refine(warm_f, w, feasible_anchor=False)
+            if not iterates:  # conservative first (also when a warm anchor's program failed)
+                iterates.append(self._solve_fixed(self.step, base, self._start(warm_f, base)))
+                if self.refine:
+                    iterates += self._refine(iterates[0].forces, w)
+        except _Failure as failure:
+            if not iterates:
+                return self._finish(w, None, failure.result.status, base, started)
+        best, fallback = self._select(iterates, w)
+        method = ("refine-fallback" if fallback else "refine") if self.refine else (
+            "conservative" if spec.variable_A else "constant")
+        return self._finish(w, best, "solved", base, started, method)
+
+    def _refine(self, anchor, w, feasible_anchor: bool = True) -> list[_Iterate]:
+        """Majorise–minimise: re-solve with the torsion bound tight at the last forces.
+
+        Each solve's answer satisfies the true criterion (the bound over-estimates
+        A(f_n)|m_n|) and is no worse than the anchor (the bound is tight there), so the
+        true objective decreases monotonically; stop when it stops improving. θ's floor
+        (for contacts whose anchor carries no torsion) shrinks from 1e-2 to 1e-8 of the
+        capacity so that such contacts may still start to twist. A warm anchor (forces for
+        another load, ``feasible_anchor=False``) has no objective value to improve on, and
+        starts at the last floor: it comes from a refined solution.
+        """
+        spec, out = self.spec, []
+        value = checks.true_objective(spec, anchor) if feasible_anchor else np.inf
+        floor = THETA_FLOOR[0] if feasible_anchor else THETA_FLOOR[1]
+        try:
+            while self._rounds < MAX_REFINE:
+                base = spec.majorization(anchor, floor)
+                step = self._majorized_step(base, w)
+                out.append(self._solve_fixed(step, base, self._start(anchor, base)))
+                self._rounds += 1
+                new = out[-1].true_value(spec)
+                done = value - new <= REFINE_TOL * max(1.0, abs(new)) and (
+                    floor <= THETA_FLOOR[1] or not base.floored)
+                anchor, value = out[-1].forces, min(value, new)
+                floor = max(floor * 0.01, THETA_FLOOR[1])
+                if done:
+                    break
+        except _Failure:
+            pass  # keep the iterates so far: each is a verified, feasible answer
+        return out
+
+    def _select(self, iterates: list[_Iterate], w) -> tuple[_Iterate | None, bool]:
+        """The valid iterate with the best objective judged by slip (own A); prefer the last."""
+        spec = self.spec
+        valid: list[_Iterate] = []
+        for rtol in (checks.SELECT_TOL, checks.ALPHA_TOL):
+            valid = [it for it in iterates if not checks.violations(spec, it.forces, w)
+                     and (spec.objective != "min_force" or it.holds(spec, rtol))]
+            if valid:
+                break
+        if not valid:
+            return None, True
+        best = valid[-1]
+        best_value = best.true_value(spec)
+        for it in valid[:-1]:
+            value = it.true_value(spec)
+            if value < best_value - 1e-9 * max(1.0, abs(best_value)):
+                best, best_value = it, value
+        return best, best is not iterates[-1]
+
+    def _finish(self, w, best: _Iterate | None, kind: str, base: Parameters, started: float,
+                method: str | None = None) -> ForceSolution:
+        spec = self.spec
+        status, reason, best_alpha, value = "optimal", "", None, float("nan")
+        if kind == "solved" and best is None:
+            status, reason = "failed", "no solve passed the independent checks (equilibrium, " \
+                                       "bounds, soft-contact verification)"
+        elif kind == "solved" and best is not None and not best.holds(spec):
+            status = "infeasible"
+            reason = checks.diagnose(spec, best.params.A, w, self._make_step)
+            if spec.objective == "min_alpha":
+                best_alpha = float(np.max(best.true_alpha(spec)[0]))
+                reason += f" (smallest achievable max α = {best_alpha:.4g})"
+        elif kind == "infeasible":
+            status, reason = "infeasible", checks.diagnose(spec, base.A, w, self._make_step)
+        elif kind == "unbounded":
+            status, reason = "failed", ("unbounded: the objective improves without limit "
+                                        "(is max_normal_force infinite?)")
+        elif kind != "solved":
+            status, reason = "failed", f"solver failure ({self._solver_status})"
+        forces = best.forces if (status == "optimal" and best is not None) else None
+        if forces is not None and best is not None:
+            value = self._reported(best)
+        solution = ForceSolution(
+            self.grasp, forces, status, reason, spec.model, spec.objective, self.backend, w,
+            alpha_limit=spec.alpha_limit, n_facets=spec.n_facets, objective_value=value,
+            best_max_alpha=best_alpha, solver_status=self._solver_status,
+            iterations=self._iterations, outer_iterations=self._solves,
+            refine_iterations=self._rounds,
+            solve_time=time.perf_counter() - started,
+            soft_method=method or ("conservative" if spec.variable_A else "constant"))
+        if solution.feasible:
+            self.last = solution
+        return solution
+
+    def _reported(self, best: _Iterate) -> float:
+        value = best.true_value(self.spec)
+        return -value if self.spec.objective in ("max_margin", "robust") else value
+
+
+def optimize_forces(grasp, model: str = "linear", objective: str = "min_alpha",
+                    backend: str = "clarabel", *, soft: str = "refine", alpha_target: float = 1.0,
+                    norm: str = "sum", disturbances=None, sensitivity=None, n_facets: int = 16,
+                    tol: float = 1e-9, warm: ForceSolution | None = None,
+                    parametrize: bool = True) -> ForceSolution:
+    """Contact forces for ``grasp`` that hold its load with the best slip objective.
+
+    Args:
+        grasp: a :class:`~grasp_planner.grasp.Grasp` (G, w_ext, contacts, limits, J).
+        model: limit surface, ``linear`` | ``ellipse`` | ``exact`` | ``box`` (point contacts
+            always use the Coulomb cone).
+        objective: ``min_alpha`` (minimise max_i α_i), ``max_margin`` (maximise
+            min_i f_max,i − g_i [N]), ``min_force`` (minimise Σ f_n, or max f_n with
+            ``norm="max"``, subject to α_i ≤ ``alpha_target``), ``robust`` (maximise the
+            worst margin over ``disturbances`` (k, 6) [N, N·m] with force changes
+            ``sensitivity`` (m, 6) @ δw).
+        backend: ``clarabel`` (direct, default) or ``cvxpy`` (readable reference;
+            ``parametrize`` selects DPP parameters).
+        soft: ``refine`` (default) or ``conservative``: how Hertz soft contacts' A(f_n) is handled.
+        alpha_target: the α bound of ``min_force``; 1.0 = just not slipping, 1/s for a
+            safety factor s on the friction capacity.
+        norm: ``sum`` or ``max``: the norm of the normal forces ``min_force`` minimises.
+        disturbances: (k, 6) disturbance wrenches [N, N·m] (``robust``): the vertices of
+            the disturbance polytope.
+        sensitivity: S (m, 6), force change per disturbance δf = S δw (``robust``), e.g.
+            :func:`grasp_planner.stiffness.force_sensitivity`.
+        n_facets: facets of the ``exact`` surface's inner polygon.
+        tol: Clarabel's tolerances (gap and feasibility).
+        warm: a previous solution of the same problem to start from.
+        parametrize: cvxpy backend only: DPP parameters (True) or a rebuild per solve.
+
+    Returns:
+        a :class:`~grasp_planner.optimize.solution.ForceSolution`.
+    """
+    opt = ForceOptimizer(grasp, model, objective, backend, soft=soft, alpha_target=alpha_target,
+                         norm=norm, disturbances=disturbances, sensitivity=sensitivity,
+                         n_facets=n_facets, tol=tol, parametrize=parametrize)
+    return opt.solve(warm=warm)
+
+
+def solve_force_problem(problem: ForceProblem, backend: str = "clarabel", *,
+                        soft: str = "refine", tol: float = 1e-9,
+                        warm: ForceSolution | None = None,
+                        parametrize: bool = True) -> ForceSolution:
+    """Solve a problem from :func:`~grasp_planner.optimize.problem.build_force_problem`."""
+    opt = ForceOptimizer(problem.spec.grasp, backend=backend, soft=soft, tol=tol,
+                         parametrize=parametrize, problem=problem)
+    return opt.solve(problem.w_ext, warm=warm)

@@ -1,0 +1,294 @@
+"""What a force problem is made of, independent of how it is written for a solver.
+
+A :class:`ProblemSpec` fixes the structure of one convex program (the contacts, the
+limit-surface model, the objective, the disturbance scenarios and which bounds are
+active); its numbers that change between solves are the :class:`Parameters`
+(a, b, A) and the load w_ext. Both backends build their program from a spec, so
+the same spec solved by Clarabel directly and by cvxpy is a cross-check of the
+matrix assembly.
+
+Per scenario j (j = 0 nominal, j ≥ 1 disturbed: f_j = f + δf_j, δf_j = S δw_j) and
+contact i, with u = ‖f_t‖, v = |m_n| and capacity D_i(f) = κ_i f_n^γ_i, the
+friction constraint is
+
+    N_i(f_j) ≤ a_ji D_i(f_j) + b_ji τ,
+
+    N_i = u                          point contact (Coulomb cone),
+    N_i = max_k (c_k u + d_k A_ji v)  polyhedral surface (box, linear, exact facets),
+    N_i = ‖(f_l, f_m, A_ji m_n)‖      ellipse,
+
+where A_ji [1/m] is the torsion–shear ratio frozen for this solve and τ the scalar
+the objective minimises. N_i / D_i is the slip ratio α of the model (with the
+contact's own A(f_n) it is :func:`grasp_planner.slip.alpha`).
+
+With ``majorize`` (soft-contact refinement), a Hertz contact's torsion term A(f_n)|m_n|,
+A(f_n) = Ā (f_n / f̄)^(−1/3), is replaced by its convex upper bound at the anchor f̄
+
+    A(f_n) |m_n| = x y ≤ ½ (θ x² + y² / θ),   x = (f_n / f̄)^(−1/3),  y = Ā |m_n|,
+
+(AM–GM, equal when y = θ x): p ≥ (f_n / f̄)^(−2/3) (a power cone), r ≥ v² / θ with
+v ≥ Ā |m_n| (a rotated second-order cone), torsion term ½ (θ p + r). Tight at the anchor
+when θ = Ā |m̄_n|, and an over-estimate everywhere, so every solution satisfies the true
+criterion.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError, UnknownNameError, check_shape
+from ..grasp import Grasp
+from ..limit_surface import MODELS
+from .blocks import ContactBlock, Parameters, contact_block
+
+OBJECTIVES = ("min_alpha", "max_margin", "min_force", "robust")
+SOFT_METHODS = ("refine", "conservative")
+NORMS = ("sum", "max")
+#: the soft contacts' A is evaluated at no less than this normal force [N] (A(0) = inf)
+A_FLOOR_FORCE = 1e-3
+
+
+@dataclass
+class ProblemSpec:
+    """The structure of one force program; see the module docstring.
+
+    ``deltas`` (n_scenarios, m): force offsets δf_j, row 0 zero (the nominal state);
+    ``torque_rows`` (r, m) and ``torque_limits`` (r,): the finite rows of |Jᵀ f| ≤ τ_max;
+    ``use_max_normal`` / ``use_torque`` / scenario rows can be switched off to diagnose
+    infeasibility.
+    """
+
+    grasp: Grasp
+    model: str
+    objective: str
+    blocks: list[ContactBlock]
+    deltas: np.ndarray
+    torque_rows: np.ndarray
+    torque_limits: np.ndarray
+    min_normal: float
+    max_normal: float
+    alpha_target: float = 1.0
+    norm: str = "sum"
+    n_facets: int = 16
+    use_max_normal: bool = True
+    use_torque: bool = True
+    majorize: bool = False
+    disturbances: np.ndarray | None = None
+    sensitivity: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        self.normal_index = np.array([b.fn for b in self.blocks])
+        self.kappa = np.array([b.kappa for b in self.blocks])
+        self.gamma = np.array([b.gamma for b in self.blocks])
+
+    @property
+    def m(self) -> int:
+        return int(self.deltas.shape[1])
+
+    @property
+    def n_contacts(self) -> int:
+        return len(self.blocks)
+
+    @property
+    def n_scenarios(self) -> int:
+        return int(self.deltas.shape[0])
+
+    @property
+    def tau_in_friction(self) -> bool:
+        """Whether τ appears in the friction rows (every objective but min_force)."""
+        return self.objective != "min_force"
+
+    @property
+    def has_tau(self) -> bool:
+        return self.tau_in_friction or self.norm == "max"
+
+    @property
+    def has_max_normal(self) -> bool:
+        return self.use_max_normal and math.isfinite(self.max_normal)
+
+    @property
+    def variable_A(self) -> bool:
+        """Whether any contact's A depends on its normal force."""
+        return any(b.variable_A for b in self.blocks)
+
+    def majorized(self, blk: ContactBlock) -> bool:
+        """Whether this block's torsion term is the majorised ½ (θ p + r)."""
+        return self.majorize and blk.variable_A
+
+    def majorization(self, anchor, theta_floor: float = 1e-9) -> Parameters:
+        """A = Ā, θ = max(Ā |m̄_n + δm_n|, floor) [N], finv = 1 / f̄ at anchor forces (m,).
+
+        a and b are left at 1 (the caller sets them); θ's floor keeps y²/θ finite when
+        the anchor carries no torsion (the bound is then not tight at the anchor).
+        """
+        f = np.asarray(anchor, dtype=float) + self.deltas
+        A = self.own_A(anchor)
+        theta = np.ones_like(A)
+        finv = np.ones_like(A)
+        floor = max(self.min_normal, A_FLOOR_FORCE)
+        floored = False
+        for b in self.blocks:
+            if b.variable_A:  # (whether or not this spec majorises: the parameters are the same)
+                fn = np.maximum(f[:, b.fn], floor)
+                torsion = A[:, b.index] * np.abs(f[:, b.sl.start + 3])
+                low = theta_floor * b.kappa * fn**b.gamma
+                floored = floored or bool(np.any(torsion < low))
+                theta[:, b.index] = np.maximum(torsion, low)
+                finv[:, b.index] = 1.0 / fn
+        return Parameters(np.ones_like(A), np.ones_like(A), A, theta, finv, floored)
+
+    @property
+    def alpha_limit(self) -> float:
+        """The α a solution must not exceed to count as holding."""
+        return self.alpha_target if self.objective == "min_force" else 1.0
+
+    def capacity(self, forces) -> np.ndarray:
+        """D_i = κ_i f_n,i^γ_i [N] at nominal forces (m,), shape (n,); 0 where f_n ≤ 0."""
+        f = np.asarray(forces, dtype=float)
+        return np.array([b.kappa * max(f[b.fn], 0.0) ** b.gamma for b in self.blocks])
+
+    def numerator(self, forces, params: Parameters) -> np.ndarray:
+        """N_i [N] at nominal forces (m,) under ``params`` (row 0), shape (n,).
+
+        The value the solver's constraints bound: with the frozen A, or with the
+        majorised torsion term ½ (θ (f_n/f̄)^(−2/3) + (Ā|m_n|)²/θ) (see the module docstring).
+        """
+        f = np.asarray(forces, dtype=float)
+        out = np.empty(self.n_contacts)
+        for b in self.blocks:
+            fi = f[b.sl]
+            u = math.hypot(fi[0], fi[1])
+            if b.kind == "point":
+                out[b.index] = u
+                continue
+            i = b.index
+            v = params.A[0, i] * abs(fi[3])
+            if self.majorized(b):
+                theta = params.theta[0, i]
+                x2 = (max(fi[2], 1e-300) * params.finv[0, i]) ** (-2.0 / 3.0)
+                v = 0.5 * (theta * x2 + v * v / theta)
+            if b.kind == "ellipse":
+                out[b.index] = math.hypot(u, v)
+            else:
+                out[b.index] = float(np.max(b.facets[:, 0] * u + b.facets[:, 1] * v))
+        return out
+
+    def model_alpha(self, forces, params: Parameters) -> np.ndarray:
+        """α_i = N_i / D_i under ``params`` (the ratio the solver constrains), shape (n,)."""
+        D = self.capacity(forces)
+        N = self.numerator(forces, params)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(D > 0, N / np.where(D > 0, D, 1.0), np.inf)
+
+    def own_A(self, forces) -> np.ndarray:
+        """Each contact's A at f_n,i + δf_n,ji, shape (n_scenarios, n) [1/m]; 0 for point contacts.
+
+        Evaluated at no less than max(f_min, A_FLOOR_FORCE) (A → ∞ as f_n → 0).
+        """
+        f = np.asarray(forces, dtype=float) + self.deltas
+        floor = max(self.min_normal, A_FLOOR_FORCE)
+        return np.column_stack([b.A_of(np.maximum(f[:, b.fn], floor)) for b in self.blocks])
+
+    def conservative_A(self) -> np.ndarray:
+        """A at the smallest allowed normal force, shape (n_scenarios, n): A(f_n) only decreases."""
+        return self.own_A(np.full(self.m, -np.inf))
+
+    def slip_ratios(self, states) -> np.ndarray:
+        """α of forces (k, m) with each contact's own A(f_n), shape (k, n); inf where f_n ≤ 0.
+
+        The same values as :func:`grasp_planner.slip.alpha` for the box, linear and ellipse
+        models (vectorised over k, for the solve loop); ``exact`` is left to slip.alpha.
+        """
+        f = np.atleast_2d(np.asarray(states, dtype=float))
+        out = np.empty((f.shape[0], self.n_contacts))
+        for b in self.blocks:
+            fi = f[:, b.sl]
+            fn = fi[:, 2]
+            safe = np.where(fn > 0, fn, 1.0)
+            u = np.hypot(fi[:, 0], fi[:, 1])
+            if b.kind == "point":
+                N = u
+            else:
+                v = b.A_of(safe) * np.abs(fi[:, 3])
+                N = np.hypot(u, v) if b.kind == "ellipse" else np.max(
+                    b.facets[:, :1] * u + b.facets[:, 1:] * v, axis=0)
+            out[:, b.index] = np.where(fn > 0, N / (b.kappa * safe**b.gamma), np.inf)
+        return out
+
+
+def check_choice(kind: str, value: str, options) -> None:
+    """Raise :class:`UnknownNameError` unless ``value`` is one of ``options``."""
+    if value not in options:
+        raise UnknownNameError(kind, value, options)
+
+
+def _torque_rows(grasp) -> tuple[np.ndarray, np.ndarray]:
+    limits = grasp.limits.joint_torque
+    if limits is None or grasp.J is None:
+        return np.zeros((0, grasp.m)), np.zeros(0)
+    limits = np.asarray(limits, dtype=float)
+    check_shape("limits.joint_torque", limits, (grasp.J.shape[1],))
+    if np.any(limits < 0):
+        raise InputError("limits.joint_torque: must be >= 0 N·m")
+    keep = np.isfinite(limits)
+    return grasp.J.T[keep], limits[keep]
+
+
+def _scenarios(grasp, disturbances, sensitivity) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    if disturbances is None or sensitivity is None:
+        raise InputError("objective 'robust': needs disturbances (k, 6) and sensitivity (m, 6)")
+    W = np.atleast_2d(np.asarray(disturbances, dtype=float))
+    S = np.asarray(sensitivity, dtype=float)
+    check_shape("disturbances", W, (None, 6))
+    check_shape("sensitivity", S, (grasp.m, 6))
+    if not (np.all(np.isfinite(W)) and np.all(np.isfinite(S))):
+        raise InputError("disturbances, sensitivity: must be finite")
+    return np.vstack([np.zeros(grasp.m), W @ S.T]), W, S
+
+
+def make_spec(grasp, model: str = "linear", objective: str = "min_alpha", *,
+              alpha_target: float = 1.0, norm: str = "sum", disturbances=None,
+              sensitivity=None, n_facets: int = 16) -> ProblemSpec:
+    """Validate the options and build the :class:`ProblemSpec` of ``grasp``."""
+    check_choice("limit-surface model", model, MODELS)
+    check_choice("objective", objective, OBJECTIVES)
+    check_choice("norm", norm, NORMS)
+    if not (alpha_target > 0 and math.isfinite(alpha_target)):
+        raise InputError(f"alpha_target: must be > 0 (got {alpha_target})")
+    if objective == "min_alpha" and not grasp.limits.min_normal > 0:
+        raise InputError("objective 'min_alpha': needs limits.min_normal > 0 (a slack contact "
+                         "has α = inf); use 'max_margin' or 'min_force'")
+    blocks = [contact_block(i, sl, c.model, model, n_facets)
+              for i, (c, sl) in enumerate(zip(grasp.contacts, grasp.slices, strict=True))]
+    W = S = None
+    if objective == "robust":
+        deltas, W, S = _scenarios(grasp, disturbances, sensitivity)
+    else:
+        deltas = np.zeros((1, grasp.m))
+    rows, lims = _torque_rows(grasp)
+    return ProblemSpec(grasp=grasp, model=model, objective=objective, blocks=blocks,
+                       deltas=deltas, torque_rows=rows, torque_limits=lims,
+                       min_normal=float(grasp.limits.min_normal),
+                       max_normal=float(grasp.limits.max_normal), alpha_target=float(alpha_target),
+                       norm=norm if objective == "min_force" else "sum", n_facets=n_facets,
+                       disturbances=W, sensitivity=S)
+
+
+def initial_parameters(spec: ProblemSpec, A=None) -> Parameters:
+    """(a, b) of the objective's first solve, A conservative unless given.
+
+    min_alpha starts with the max-margin step (a = 1, b = 1: N ≤ D + τ); max_margin
+    and robust are that step; min_force is N ≤ α_target D (b = 0).
+    """
+    shape = (spec.n_scenarios, spec.n_contacts)
+    A = spec.conservative_A() if A is None else np.asarray(A, dtype=float)
+    if spec.objective == "min_force":
+        return Parameters(np.full(shape, spec.alpha_target), np.zeros(shape), A)
+    return Parameters(np.ones(shape), np.ones(shape), A)
+
+
+__all__ = ["A_FLOOR_FORCE", "NORMS", "OBJECTIVES", "SOFT_METHODS", "ContactBlock", "Parameters",
+           "ProblemSpec", "check_choice", "contact_block", "initial_parameters", "make_spec"]

@@ -1,0 +1,230 @@
+"""Force optimiser against independent formulations on random grasps.
+
+- the Clarabel standard form against the cvxpy formulation (every model and objective,
+  mixed point / soft / very-soft contacts, Coulomb and power-law friction, torque limits);
+- the Dinkelbach iteration against a bisection on λ over feasibility SOCPs written here;
+- global optimality of min_alpha along the internal forces null(G);
+- soft-contact refinement against the conservative A and each contact's own A(f_n);
+- the robust objective at the vertices and inside the disturbance polytope.
+
+Every returned force vector is re-checked here: G f + w_ext, f_n bounds, |Jᵀf|, and
+slip.alpha with each contact's own A(f_n).
+"""
+
+import cvxpy as cp
+import numpy as np
+import pytest
+from scipy.linalg import null_space
+
+from grasp_planner import slip
+from grasp_planner.limit_surface import MODELS
+from grasp_planner.optimize import optimize_forces
+from grasp_planner.optimize.reference import random_grasp
+
+OBJECTIVES = ("min_alpha", "max_margin", "min_force")
+
+
+def check_forces(grasp, sol, model, alpha_limit=1.0):
+    """Independent feasibility checks of a returned solution."""
+    f = sol.forces
+    assert np.max(np.abs(grasp.G @ f + grasp.w_ext)) < 1e-7
+    fn = f[grasp.normal_index]
+    lim = grasp.limits
+    assert np.all(fn >= lim.min_normal - 1e-7) and np.all(fn <= lim.max_normal + 1e-7)
+    if grasp.J is not None and lim.joint_torque is not None:
+        assert np.all(np.abs(grasp.J.T @ f) <= np.asarray(lim.joint_torque) + 1e-7)
+    alpha = slip.alpha(f, grasp.contacts, model)
+    assert np.all(alpha <= alpha_limit * (1 + 1e-6))
+    assert np.allclose(alpha, sol.alpha)
+    return alpha
+
+
+def grasp_for(seed):
+    rng = np.random.default_rng(seed)
+    return random_grasp(rng, power_law=seed % 3 == 2, torque_limits=seed % 4 == 1)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_backends_agree(seed):
+    grasp = grasp_for(seed)
+    for model in MODELS:
+        for objective in OBJECTIVES:
+            a = optimize_forces(grasp, model, objective, "clarabel")
+            b = optimize_forces(grasp, model, objective, "cvxpy")
+            where = f"seed {seed} {model} {objective}"
+            assert a.status == b.status, where
+            assert a.status in ("optimal", "infeasible"), (where, a.reason)
+            if a.status == "infeasible":
+                assert a.reason == b.reason, where
+                if objective == "min_alpha":
+                    assert a.best_max_alpha == pytest.approx(b.best_max_alpha, abs=1e-6)
+                    assert a.best_max_alpha > 1.0
+                continue
+            assert a.objective_value == pytest.approx(b.objective_value, rel=1e-6, abs=1e-7), where
+            assert a.max_alpha == pytest.approx(b.max_alpha, abs=1e-6) or objective != "min_alpha"
+            for sol in (a, b):
+                alpha = check_forces(grasp, sol, model)
+                if objective == "min_alpha":
+                    assert np.max(alpha) == pytest.approx(sol.objective_value, abs=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_conservative_soft_backends_agree_tightly(seed):
+    """One convex program per objective: the two backends agree to solver precision."""
+    grasp = random_grasp(np.random.default_rng(100 + seed), kinds=["soft", "soft", "point", "soft"])
+    for model in ("linear", "ellipse"):
+        for objective in OBJECTIVES:
+            a = optimize_forces(grasp, model, objective, soft="conservative")
+            b = optimize_forces(grasp, model, objective, "cvxpy", soft="conservative")
+            assert a.status == b.status
+            if a.feasible:
+                assert a.objective_value == pytest.approx(b.objective_value, rel=1e-7, abs=1e-8)
+
+
+def bisection_alpha(grasp, model, hi, tol=1e-9):
+    """min max α by bisection on λ: is {f : g_i(f) ≤ λ f_max,i(f), limits} non-empty?
+
+    Asked as max s s.t. g_i + s ≤ λ f_max,i (s ≤ 1): non-empty iff s* ≥ 0 (a strictly
+    feasible program at every λ, which an interior-point solver handles well).
+    """
+    lam = cp.Parameter(nonneg=True)
+    f = cp.Variable(grasp.m)
+    slack = cp.Variable()
+    lim = grasp.limits
+    fn = f[grasp.normal_index]
+    cons = [grasp.G @ f + grasp.w_ext == 0, fn >= lim.min_normal, fn <= lim.max_normal]
+    if grasp.J is not None and lim.joint_torque is not None:
+        cons.append(cp.abs(grasp.J.T @ f) <= lim.joint_torque)
+    for c, sl in zip(grasp.contacts, grasp.slices, strict=True):
+        fi = f[sl]
+        kappa, gamma = c.model.capacity_law()
+        cap = kappa * fi[2] if gamma == 1 else kappa * cp.power(fi[2], gamma)
+        shear = cp.norm(fi[:2])
+        if not c.model.has_torsion:
+            cons.append(shear + slack <= lam * cap)
+            continue
+        A = float(c.model.torsion_shear_ratio(1.0))  # constant A only
+        twist = cp.abs(A * fi[3])
+        g = {"linear": shear + twist, "box": cp.maximum(shear, twist),
+             "ellipse": cp.norm(cp.hstack([fi[0], fi[1], A * fi[3]]))}[model]
+        cons.append(g + slack <= lam * cap)
+    problem = cp.Problem(cp.Maximize(slack), cons + [slack <= 1.0])
+    lo = 0.0
+    while hi - lo > tol:
+        lam.value = 0.5 * (lo + hi)
+        problem.solve(solver="CLARABEL")
+        if problem.status in ("optimal", "optimal_inaccurate") and slack.value >= 0.0:
+            hi = lam.value
+        else:
+            lo = lam.value
+    return hi
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_dinkelbach_matches_bisection(seed):
+    """Constant-A contacts only: the bisection writes each A as a number."""
+    rng = np.random.default_rng(200 + seed)
+    grasp = random_grasp(rng, kinds=list(rng.choice(["point", "very_soft"], 4)),
+                         power_law=seed % 2 == 1)
+    for model in ("linear", "ellipse", "box"):
+        sol = optimize_forces(grasp, model, "min_alpha")
+        start = optimize_forces(grasp, model, "max_margin")
+        if not start.feasible:  # the bracket needs a feasible point
+            continue
+        assert sol.feasible
+        ref = bisection_alpha(grasp, model, hi=float(np.max(start.alpha)) + 1e-6)
+        assert sol.max_alpha == pytest.approx(ref, abs=1e-6), (seed, model)
+        assert sol.outer_iterations <= 12
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_min_alpha_is_optimal_along_internal_forces(seed):
+    """No direction in null(G) that keeps the bounds lowers max α (it is a global minimum)."""
+    rng = np.random.default_rng(300 + seed)
+    grasp = random_grasp(rng, n=4, kinds=["point", "very_soft", "point", "very_soft"])
+    for model in ("linear", "ellipse", "box"):
+        sol = optimize_forces(grasp, model, "min_alpha")
+        if not sol.feasible:
+            continue
+        basis = null_space(grasp.G)
+        lim = grasp.limits
+        tried = 0
+        for _ in range(60):
+            d = basis @ rng.normal(size=basis.shape[1])
+            for eps in (1e-2, 1e-4):
+                f = sol.forces + eps * d / np.linalg.norm(d)
+                fn = f[grasp.normal_index]
+                if np.any(fn < lim.min_normal) or np.any(fn > lim.max_normal):
+                    continue
+                tried += 1
+                assert np.max(slip.alpha(f, grasp.contacts, model)) >= sol.max_alpha - 1e-8
+        assert tried > 0
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_soft_refinement_is_verified_and_not_worse(seed):
+    rng = np.random.default_rng(400 + seed)
+    grasp = random_grasp(rng, kinds=["soft", "soft", "soft", "point"][: 3 + seed % 2],
+                         power_law=seed == 4)
+    for model in ("linear", "ellipse", "box"):
+        for objective in OBJECTIVES:
+            ref = optimize_forces(grasp, model, objective, soft="refine")
+            cons = optimize_forces(grasp, model, objective, soft="conservative")
+            if cons.feasible:
+                assert ref.feasible
+            if not ref.feasible:
+                continue
+            # each contact's criterion with its own A(f_n) (slip.alpha) holds
+            check_forces(grasp, ref, model)
+            assert ref.soft_method in ("refine", "refine-fallback")
+            assert ref.refine_iterations >= 1
+            if not cons.feasible:
+                continue
+            check_forces(grasp, cons, model)
+            slack = 1e-8 * max(1.0, abs(cons.objective_value))  # ties within solver noise
+            if objective == "min_alpha":
+                assert cons.max_alpha >= ref.max_alpha - slack
+            elif objective == "max_margin":
+                assert cons.objective_value <= ref.objective_value + slack
+            else:
+                assert cons.objective_value >= ref.objective_value - slack
+
+
+def cross_polytope(force=0.3, torque=0.01):
+    """The 12 vertices ±force e_k, ±torque e_k of a disturbance cross-polytope (12, 6)."""
+    radii = np.array([force] * 3 + [torque] * 3)
+    return np.vstack([np.diag(radii), -np.diag(radii)])
+
+
+def random_sensitivity(grasp, rng):
+    """A random S with G S = −I (the property a compliant force change has)."""
+    pinv = np.linalg.pinv(grasp.G)
+    return -pinv + (np.eye(grasp.m) - pinv @ grasp.G) @ rng.normal(scale=0.3, size=(grasp.m, 6))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_robust_objective(seed):
+    rng = np.random.default_rng(500 + seed)
+    grasp = random_grasp(rng, n=4, kinds=["point", "very_soft", "point", "very_soft"])
+    S, W = random_sensitivity(grasp, rng), cross_polytope(0.1, 0.003)
+    for model in ("linear", "ellipse"):
+        a = optimize_forces(grasp, model, "robust", disturbances=W, sensitivity=S)
+        b = optimize_forces(grasp, model, "robust", "cvxpy", disturbances=W, sensitivity=S)
+        assert a.status == b.status
+        if not a.feasible:
+            assert "disturbances" in a.reason or "friction" in a.reason
+            continue
+        assert a.objective_value == pytest.approx(b.objective_value, rel=1e-6, abs=1e-7)
+        t = a.objective_value
+        margins = slip.margin(a.forces + W @ S.T, grasp.contacts, model)  # (12, n)
+        nominal = slip.margin(a.forces, grasp.contacts, model)
+        assert min(margins.min(), nominal.min()) == pytest.approx(t, abs=1e-6)
+        # any disturbance inside the polytope (convex combinations of the vertices) is safe
+        inside = rng.dirichlet(np.ones(len(W)), size=200) @ W
+        assert slip.margin(a.forces + inside @ S.T, grasp.contacts, model).min() >= t - 1e-7
+        assert np.all((a.forces + W @ S.T)[:, grasp.normal_index] >= grasp.limits.min_normal
+                      - 1e-7)
+        # the robust forces are at least as safe under the disturbances as max-margin ones
+        mm = optimize_forces(grasp, model, "max_margin")
+        worst_mm = slip.margin(mm.forces + W @ S.T, grasp.contacts, model).min()
+        assert t >= min(worst_mm, nominal.min()) - 1e-7
