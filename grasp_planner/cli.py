@@ -33,6 +33,12 @@ def build_parser() -> argparse.ArgumentParser:
                         help="what to optimise (default: min_alpha)")
     parser.add_argument("--backend", choices=BACKENDS, default="clarabel",
                         help="cone-program backend (default: clarabel)")
+    parser.add_argument("--alpha-target", type=float, default=1.0, metavar="A",
+                        help="min_force: the largest alpha allowed per contact (default 1.0; "
+                             "1/s keeps a safety factor s)")
+    parser.add_argument("--robust-set", choices=("box", "cross"), default="box",
+                        help="robust: disturbance vertices, the box around the force and torque "
+                             "balls (64, safe for every sample) or the cross-polytope (12)")
     parser.add_argument("--json", metavar="PATH",
                         help="write the JSON report to PATH ('-' for standard output)")
     parser.add_argument("--plot", metavar="PATH",
@@ -60,9 +66,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         out = Console(stderr=to_stdout, highlight=False, width=120)
     err = Console(stderr=True, highlight=False, width=None if out.is_terminal else 200)
     try:
-        for flag, value in (("--samples", args.samples),):
-            if value is not None and value < 0:
-                raise InputError(f"{flag}: must be >= 0 (got {value})")
+        if args.samples is not None and args.samples < 0:
+            raise InputError(f"--samples: must be >= 0 (got {args.samples})")
+        if not 0.0 < args.alpha_target <= 1.0:
+            raise InputError(f"--alpha-target: must be in (0, 1] (got {args.alpha_target})")
         report = _run(args, err)
     except InputError as exc:
         err.print(f"plan-grasp: error: {exc}", markup=False, soft_wrap=True)
@@ -100,7 +107,9 @@ def _run(args, err):
         report = plan(args.robot, args.object, model=args.model, objective=args.objective,
                       backend=args.backend, disturbances=not args.no_disturbances,
                       redistribute=not args.no_redistribute, samples=args.samples,
-                      seed=args.seed, progress=progress)
+                      seed=args.seed, progress=progress, robust_set=args.robust_set,
+                      **({"alpha_target": args.alpha_target} if args.objective == "min_force"
+                         else {}))
     if args.plot:
         from .plotting import plot_report
 

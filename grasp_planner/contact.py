@@ -88,7 +88,8 @@ class PointContact(ContactModel):
 
     def __post_init__(self) -> None:
         if not isinstance(self.friction, Coulomb):
-            raise InputError("friction: a point contact has no patch; use Coulomb friction {mu: ...}")
+            raise InputError("friction: a point contact has no patch; "
+                             "use Coulomb friction {mu: ...}")
 
     def capacity_law(self) -> tuple[float, float]:
         return self.friction.coefficient, 1.0

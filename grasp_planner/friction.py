@@ -43,7 +43,7 @@ class FrictionLaw(ABC):
             return pressure
         return _power_shape(pressure, float(self.exponent))
 
-    def patch_capacity(self, f_n: np.ndarray, radius: np.ndarray, pressure: PressureProfile):
+    def patch_capacity(self, f_n, radius, pressure: PressureProfile) -> np.ndarray:
         """Total shear capacity f_max [N] of a patch of radius [m] carrying f_n [N] (any shape)."""
         f_n = np.asarray(f_n, dtype=float)
         radius = np.asarray(radius, dtype=float)

@@ -139,7 +139,8 @@ class Grasp:
         if self.J is not None:
             check_shape("J", self.J, (self.m, None))
         self.limits = limits or ForceLimits()
-        self.joint_stiffness = None if joint_stiffness is None else np.asarray(joint_stiffness, float)
+        self.joint_stiffness = (None if joint_stiffness is None
+                                else np.asarray(joint_stiffness, dtype=float))
         self.name = name
         self.robot = robot
         self.q = q

@@ -21,6 +21,9 @@ from .limit_surface import MODELS
 from .report import ContactReport, Report
 
 OBJECTIVES = ("min_alpha", "max_margin", "min_force", "robust")
+#: A grasp holds when max α ≤ 1 within the solver's tolerance (min_force with
+#: alpha_target = 1 puts the worst contact exactly at the onset of slip).
+ALPHA_TOLERANCE = 1e-6
 BACKENDS = ("clarabel", "cvxpy")
 
 
@@ -31,7 +34,7 @@ def _check_choice(kind: str, value: str, options) -> None:
 
 def plan(robot=None, scene=None, *, model: str = "linear", objective: str = "min_alpha",
          backend: str = "clarabel", disturbances: bool = True, redistribute: bool = True,
-         samples: int | None = None, seed: int | None = None,
+         samples: int | None = None, seed: int | None = None, robust_set: str = "box",
          progress: Callable[[int, int], None] | None = None, **optimizer_options: Any) -> Report:
     """Analyse a grasp and return its report (DESIGN.md §4.3).
 
@@ -44,7 +47,11 @@ def plan(robot=None, scene=None, *, model: str = "linear", objective: str = "min
         backend: ``clarabel`` (default) or ``cvxpy`` (reference).
         disturbances: evaluate random disturbances (the object file's ``disturbances``).
         redistribute: also optimise the finger stiffness scales (needs ``disturbances``).
-        samples, seed: override the object file's number of disturbance samples and seed.
+        samples: override the object file's number of disturbance samples.
+        seed: override the object file's disturbance seed.
+        robust_set: the vertex set of the ``robust`` objective: ``box`` (64 vertices ±F, ±T per
+            axis; contains the sampled balls, so robust forces hold for every sample) or
+            ``cross`` (12 vertices ±F e_i, ±T e_i; inside the balls, less conservative).
         progress: called as ``progress(done, total)`` while disturbances are evaluated.
         **optimizer_options: passed to :func:`~grasp_planner.optimize.optimize_forces`.
     """
@@ -81,7 +88,8 @@ def plan(robot=None, scene=None, *, model: str = "linear", objective: str = "min
 
         if sensitivity is None:
             raise GraspPlannerError("robust objective: " + notes[-1])
-        optimizer_options.setdefault("disturbances", vertex_wrenches(cfg.force, cfg.torque))
+        optimizer_options.setdefault("disturbances",
+                                     vertex_wrenches(cfg.force, cfg.torque, kind=robust_set))
         optimizer_options.setdefault("sensitivity", sensitivity)
 
     solution = optimize_forces(grasp, model=model, objective=objective, backend=backend,
@@ -124,7 +132,7 @@ def _report(grasp: Grasp, solution, model: str, objective: str) -> Report:
     if not solution.feasible:
         status = "infeasible"
     else:
-        status = "holds" if solution.max_alpha < 1.0 else "slips"
+        status = "holds" if solution.max_alpha <= 1.0 + ALPHA_TOLERANCE else "slips"
     contacts = []
     forces = solution.forces if solution.forces is not None else np.full(grasp.m, np.nan)
     for i, (c, sl) in enumerate(zip(grasp.contacts, grasp.slices, strict=True)):

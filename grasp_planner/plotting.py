@@ -35,9 +35,9 @@ def plot_report(report: Report, path: str | os.PathLike) -> None:
         x, y = get_surface(name).boundary(200)
         ax.plot(x, y, style, color="0.35", label=name)
     for c in report.contacts:
-        x, y = contact_load_point(c.force, c.mu, c.A)
-        if np.isfinite(x):
-            ax.plot(x, y, "o", label=f"{c.frame} (α={c.alpha:.2f})")
+        px, py = contact_load_point(c.force, c.mu, c.A)
+        if np.isfinite(px):
+            ax.plot(px, py, "o", label=f"{c.frame} (α={c.alpha:.2f})")
     ax.set_xlabel("‖f_t‖ / f_max")
     ax.set_ylabel("|m_n| / m_max")
     ax.set_xlim(0, 1.15)

@@ -13,8 +13,10 @@ from .report import Report
 
 def _num(value, fmt: str = ".3g", zero: float = 1e-9) -> str:
     """A number for people: solver noise below ``zero`` prints as 0."""
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "—" if value is None else ("inf" if value > 0 else "-inf")
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "—"
+    if math.isinf(value):
+        return "inf" if value > 0 else "-inf"
     return format(0.0 if abs(value) < zero else value, fmt)
 
 

@@ -72,6 +72,7 @@ contacts:
     fingertip_radius: 0.012
     modulus: 2000000.0
     poisson: 0.5
+external_wrench: [0.5, 0.0, 0.0, 0.0, 0.0, 0.03]
 limits:
   max_normal_force: 15.0
   min_normal_force: 0.5

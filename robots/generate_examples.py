@@ -124,6 +124,8 @@ EXAMPLES = [
         target_position=(0.1, 0.0, 0.02), palm_points=ALLEGRO_PALM,
         contact={"model": "soft", "friction": {"mu": 0.8}, "patch": ALLEGRO_PATCH},
         extra={
+            # A sideways push and a twist about the vertical: shear and torsion both matter.
+            "external_wrench": [0.5, 0.0, 0.0, 0.0, 0.0, 0.03],
             "limits": {"max_normal_force": 15.0, "min_normal_force": 0.5, "joint_torque": "urdf"},
             "stiffness": {"joint": {"joint_12.0": 4.0, "joint_13.0": 4.0, "joint_14.0": 4.0,
                                     "joint_15.0": 4.0},

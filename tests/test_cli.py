@@ -80,7 +80,7 @@ def test_report_forces_balance_the_load_rebuilt_from_frames(sphere_json):
 
 
 def test_report_alpha_and_margin_follow_from_its_forces(sphere_json):
-    """α = (‖f_t‖ + A|m_n|)/(μ f_n) and margin = μ f_n − ‖f_t‖ − A|m_n| from the report's numbers."""
+    """α = (‖f_t‖ + A|m_n|)/(μ f_n), margin = μ f_n − ‖f_t‖ − A|m_n|, from the report alone."""
     for c in sphere_json["contacts"]:
         f = np.asarray(c["force"])
         num = np.hypot(f[0], f[1]) + (c["A"] * abs(f[3]) if len(f) == 4 else 0.0)
