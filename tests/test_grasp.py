@@ -292,7 +292,8 @@ def test_allegro_sphere_sections():
     np.testing.assert_array_equal(grasp.joint_stiffness, expected)
     np.testing.assert_array_equal(grasp.limits.joint_torque, np.full(16, 15.0))
     assert (grasp.limits.min_normal, grasp.limits.max_normal) == (0.5, 15.0)
-    np.testing.assert_allclose(grasp.w_ext, [0, 0, -0.12 * 9.81, 0, 0, 0])
+    # gravity on 0.12 kg plus the file's sideways push (0.5 N along x) and twist (0.03 N·m about z)
+    np.testing.assert_allclose(grasp.w_ext, [0.5, 0, -0.12 * 9.81, 0, 0, 0.03])
     np.testing.assert_allclose(grasp.com, grasp.scene.object.pose.position)
 
 
