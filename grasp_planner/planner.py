@@ -114,12 +114,18 @@ def _sensitivity(grasp: Grasp):
 
 def _disturbance_sections(report, grasp, forces, sensitivity, model, cfg, n_samples, seed,
                           redistribute, progress) -> None:
-    from .disturbances import evaluate_disturbances, sample_wrenches
+    from .disturbances import evaluate_disturbances, sample_wrenches, worst_directions
 
     wrenches = sample_wrenches(cfg.force, cfg.torque, n_samples, seed)
     stats = evaluate_disturbances(grasp, forces, sensitivity, wrenches, model=model,
                                   progress=progress)
     report.disturbances = stats.to_dict()
+    # Which push (within the disturbance radii) raises each finger's V fastest, to first order.
+    worst = worst_directions(grasp, forces, sensitivity, model, cfg.force, cfg.torque)
+    report.disturbances["worst_directions"] = {
+        frame: {"wrench": w.tolist(), "rate": float(r)}
+        for frame, w, r in zip(worst.frames, worst.wrenches, worst.rates, strict=True)
+    }
     if redistribute:
         from .stiffness import redistribute as redistribute_stiffness
 

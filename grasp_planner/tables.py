@@ -55,6 +55,18 @@ def stiffness_table(report: Report) -> Table | None:
     return table
 
 
+def worst_push_table(worst: dict) -> Table:
+    """Per contact the disturbance (within the radii) that raises its V fastest, and the rate."""
+    table = Table(title="hardest push per contact (first order)")
+    for name in ("contact", "force [N]", "torque [N·m]", "δV [N]"):
+        table.add_column(name, justify="left" if name == "contact" else "right")
+    for frame, entry in worst.items():
+        w = entry["wrench"]
+        table.add_row(frame, " ".join(_num(v, "+.2f") for v in w[:3]),
+                      " ".join(_num(v, "+.3f") for v in w[3:]), _num(entry["rate"], ".3g"))
+    return table
+
+
 def print_report(report: Report, console: Console) -> None:
     """Print the contact table, status, solver line, disturbances and stiffness sections."""
     console.print(contact_table(report))
@@ -75,6 +87,8 @@ def print_report(report: Report, console: Console) -> None:
                       f"{d['slip_fraction']:.4f}, alpha p50 {_num(d['alpha_p50'], '.3f')}, "
                       f"p95 {_num(d['alpha_p95'], '.3f')}, max {_num(d['alpha_max'], '.3f')}",
                       markup=False)
+        if d.get("worst_directions"):
+            console.print(worst_push_table(d["worst_directions"]))
     table = stiffness_table(report)
     if table is not None:
         console.print(table)

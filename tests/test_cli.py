@@ -59,6 +59,8 @@ def test_json_stdout_is_the_report_alone(sphere_json):
                 "disturbances", "stiffness"):
         assert key in sphere_json
     assert sphere_json["status"] == "holds"
+    assert set(sphere_json["disturbances"]["worst_directions"]) == {
+        c["frame"] for c in sphere_json["contacts"]}
     assert {c["frame"] for c in sphere_json["contacts"]} >= {"link_15.0_tip"}
 
 
