@@ -111,6 +111,43 @@ def test_pinch_soft_hertz_refined(backend):
     assert cons.soft_method == "conservative" and cons.objective_value > sol.objective_value
 
 
+def test_majorised_torsion_bounds_the_true_term_and_touches_at_the_anchor():
+    """The refinement's surrogate ≥ A(f_n)|m_n| everywhere, equal with equal gradient at f̄.
+
+    A(f_n) is the Hertz formula written here (hertz_A); the gradient is checked by central
+    differences of the true term, which is smooth at anchors with m̄_n ≠ 0. With
+    m̄_n = 0 only the values are compared (|m_n| has a kink there).
+    """
+    soft = SoftContact(Coulomb(MU), fingertip_radius=0.012, modulus=2e6, poisson=0.5)
+    spec = build_force_problem(pinch([soft, soft], RADIUS, MASS, 0.004), "linear",
+                               "max_margin").spec
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        fbar, mbar = rng.uniform(0.3, 9.0), rng.choice([0.0, rng.normal(scale=0.003)])
+        anchor = np.zeros(spec.m)
+        anchor[2], anchor[3] = fbar, mbar
+        params = spec.majorization(anchor)
+
+        def surrogate(fn, mn, params=params):
+            return spec.majorized_torsion(fn, mn, params, 0, 0)
+
+        def true(fn, mn):
+            return hertz_A(fn) * abs(mn)
+
+        assert surrogate(fbar, mbar) == pytest.approx(true(fbar, mbar), rel=1e-9, abs=1e-14)
+        fn = rng.uniform(0.2, 20.0, 200)
+        mn = rng.normal(scale=0.01, size=200)
+        lhs = np.array([surrogate(a, b) for a, b in zip(fn, mn, strict=True)])
+        assert np.all(lhs >= true(fn, mn) * (1 - 1e-12))
+        if mbar != 0.0:
+            h = 1e-6
+            for d in (np.array([h * fbar, 0.0]), np.array([0.0, h * abs(mbar)])):
+                up, down = (fbar + d[0], mbar + d[1]), (fbar - d[0], mbar - d[1])
+                num = (true(*up) - true(*down)) / 2
+                got = (surrogate(*up) - surrogate(*down)) / 2
+                assert got == pytest.approx(num, rel=1e-5)
+
+
 @pytest.mark.parametrize("backend", ["clarabel", "cvxpy"])
 def test_pinch_power_law(backend):
     """f_max = κ f_n^γ (γ = 2/3, a power cone): α = (m g/2 + A T/2) / (κ f_max^γ)."""

@@ -90,30 +90,42 @@ class Parameters:
     """The numbers of a spec that change between solves, each shape (n_scenarios, n_contacts).
 
     ``a``: capacity multiplier; ``b``: coefficient of τ; ``A``: torsion–shear ratio
-    [1/m] (ignored for point contacts; Ā at the anchor when majorising); ``theta`` [N]
-    and ``finv`` = 1 / f̄ [1/N]: the majorisation's θ and anchor (majorised blocks only).
+    [1/m] (ignored for point contacts; Ā = A(f̄_n) at the anchor when majorising). The
+    majorisation's anchor (majorised blocks only, see :mod:`~grasp_planner.optimize.spec`):
+    ``theta`` θ [N] (its curvature balance), ``finv`` = 1 / f̄_n [1/N], ``ybar`` =
+    Ā |m̄_n| [N] and ``mbar`` = m̄_n [N·m], the anchor's torsion term and moment.
     """
 
     a: np.ndarray
     b: np.ndarray
     A: np.ndarray
     theta: np.ndarray = field(default_factory=lambda: np.empty(0))  # empty: all ones
-    finv: np.ndarray = field(default_factory=lambda: np.empty(0))
-    floored: bool = False  # some θ is at its floor (the bound is not tight at the anchor)
+    finv: np.ndarray = field(default_factory=lambda: np.empty(0))  # empty: all ones
+    ybar: np.ndarray = field(default_factory=lambda: np.empty(0))  # empty: all zeros
+    mbar: np.ndarray = field(default_factory=lambda: np.empty(0))  # empty: all zeros
 
     def __post_init__(self) -> None:
         if self.theta.size == 0:
             self.theta = np.ones_like(self.A)
         if self.finv.size == 0:
             self.finv = np.ones_like(self.A)
+        if self.ybar.size == 0:
+            self.ybar = np.zeros_like(self.A)
+        if self.mbar.size == 0:
+            self.mbar = np.zeros_like(self.A)
+
+    KEYS = ("a", "b", "A", "theta", "finv", "ybar", "mbar")
 
     def copy(self) -> Parameters:
-        return Parameters(self.a.copy(), self.b.copy(), self.A.copy(), self.theta.copy(),
-                          self.finv.copy(), self.floored)
+        return Parameters(*(getattr(self, k).copy() for k in self.KEYS))
 
     def with_ab(self, a, b) -> Parameters:
-        """The same A, θ, f̄ with new (a, b) (broadcast to the parameter shape)."""
+        """The same A and anchor with new (a, b) (broadcast to the parameter shape)."""
         shape = self.A.shape
         return Parameters(np.broadcast_to(a, shape).astype(float),
                           np.broadcast_to(b, shape).astype(float), self.A, self.theta, self.finv,
-                          self.floored)
+                          self.ybar, self.mbar)
+
+    def same_as(self, other: Parameters) -> bool:
+        """Whether every array equals ``other``'s (then a solver needs no update)."""
+        return all(np.array_equal(getattr(self, k), getattr(other, k)) for k in self.KEYS)

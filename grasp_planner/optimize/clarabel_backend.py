@@ -24,6 +24,8 @@ from .spec import Parameters
 _SOLVED = {"Solved", "AlmostSolved"}
 _INFEASIBLE = {"PrimalInfeasible", "AlmostPrimalInfeasible"}
 _UNBOUNDED = {"DualInfeasible", "AlmostDualInfeasible"}
+#: statuses that need no second attempt
+_DEFINITE = {"Solved", "PrimalInfeasible", "DualInfeasible"}
 
 
 @dataclass
@@ -59,12 +61,21 @@ def clarabel_cones(cones: list[tuple]) -> list:
     return out
 
 
-def clarabel_settings(tol: float = 1e-9, max_iter: int = 200) -> clarabel.DefaultSettings:
-    """Settings for repeated solves with data updates: quiet, no presolve, tolerance ``tol``."""
+def clarabel_settings(tol: float = 1e-9, max_iter: int = 200,
+                      iterative_refinement: bool = True) -> clarabel.DefaultSettings:
+    """Settings for repeated solves with data updates: quiet, no presolve, tolerance ``tol``.
+
+    ``iterative_refinement`` of the KKT solves costs a third of the solve time. The fixed-A
+    programs (linear, SOC and power-law capacity cones) reach the tolerance without it (the
+    same answers to ~1e-12 on the shipped examples); the majorised soft-contact programs
+    need it (without it a third of their solves stall). :class:`ClarabelStep` turns it off
+    for the former, and repeats with it any solve that ends short of ``Solved``.
+    """
     settings = clarabel.DefaultSettings()
     settings.verbose = False
     settings.presolve_enable = False
     settings.chordal_decomposition_enable = False
+    settings.iterative_refinement_enable = iterative_refinement
     settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = tol
     settings.tol_infeas_abs = settings.tol_infeas_rel = tol
     settings.max_iter = max_iter
@@ -78,7 +89,7 @@ class ClarabelStep:
 
     def __init__(self, problem: ForceProblem, tol: float = 1e-9):
         self.problem = problem
-        self.settings = clarabel_settings(tol)
+        self.settings = clarabel_settings(tol, iterative_refinement=problem.spec.majorize)
         self._solver: clarabel.DefaultSolver | None = None
 
     @property
@@ -86,11 +97,8 @@ class ClarabelStep:
         return self.problem.spec
 
     def set_parameters(self, params: Parameters) -> None:
-        """New a, b, A, θ, f̄ (rewrites only their entries of A and b; nothing if unchanged)."""
-        old = self.problem.params
-        if self._solver is not None and all(
-                np.array_equal(getattr(old, k), getattr(params, k))
-                for k in ("a", "b", "A", "theta", "finv")):
+        """New parameters (rewrites only their entries of A and b; nothing if unchanged)."""
+        if self._solver is not None and params.same_as(self.problem.params):
             return
         pos, rows = self.problem.set_parameters(params)
         if self._solver is not None:
@@ -119,12 +127,17 @@ class ClarabelStep:
             if self._solver is None:
                 self._solver = self._new_solver(self.settings)
             sol = self._solver.solve()
-            if classify(str(sol.status)) == "failed":
-                # a stalled interior point (InsufficientProgress, NumericalError) usually
-                # succeeds with shorter steps; a one-off solver keeps the main one updatable
-                retry = clarabel_settings(self.settings.tol_feas, 400)
-                retry.max_step_fraction = 0.9
-                sol = self._new_solver(retry).solve()
+            status = str(sol.status)
+            if status not in _DEFINITE:
+                # short of Solved (AlmostSolved, InsufficientProgress, NumericalError): again
+                # with iterative refinement and, after a stall, shorter steps; a one-off
+                # solver keeps the main one updatable
+                retry = clarabel_settings(self.settings.tol_feas, 400, iterative_refinement=True)
+                if classify(status) == "failed":
+                    retry.max_step_fraction = 0.9
+                again = self._new_solver(retry).solve()
+                if str(again.status) in _DEFINITE or classify(status) == "failed":
+                    sol = again
         except BaseException as exc:  # the Rust extension raises PanicException (BaseException)
             if isinstance(exc, KeyboardInterrupt | SystemExit):
                 raise

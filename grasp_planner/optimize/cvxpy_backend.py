@@ -33,19 +33,25 @@ def _capacity(cp, blk, fn):
     return blk.kappa * cp.power(fn, blk.gamma)
 
 
-def _majorized_torsion(cp, fi, A, theta, finv, cons):
-    """½ (θ p + r) ≥ A(f_n)|m_n|: v ≥ Ā|m_n|, r ≥ v²/θ, p ≥ (f_n/f̄)^(−2/3) (see spec)."""
-    v, p, r = cp.Variable(nonneg=True), cp.Variable(), cp.Variable()
-    cons += [v >= A * fi[3], v >= -A * fi[3], p >= cp.power(finv * fi[2], -2.0 / 3.0),
-             cp.SOC(r + theta, cp.hstack([r - theta, 2.0 * v]))]
-    return 0.5 * (theta * p + r)
+def _majorized_torsion(cp, fi, A, ybar, finv, sq, sqf, sqa, sqam, cons):
+    """v + ȳ (x − 1) + ½ θ (e₁² + e₂² + z²) ≥ A(f_n)|m_n| (see spec), z = Ā (m_n − m̄)/θ.
+
+    The anchor enters as ȳ, finv = 1/f̄ and, so that every product of parameters is a
+    parameter of its own (DPP), sq = √(θ/2), sqf = sq finv, sqa = sq Ā/θ, sqam = sq Ā m̄/θ.
+    """
+    v, x = cp.Variable(nonneg=True), cp.Variable()
+    cons += [v >= A * fi[3], v >= -A * fi[3], x >= cp.power(finv * fi[2], -1.0 / 3.0)]
+    # √(θ/2) e₁, √(θ/2) e₂ ≥ 0: their squares are convex in them (DCP needs them apart from z)
+    e = cp.hstack([cp.pos(sq * x - sq), cp.pos((sqf * fi[2] - sq) / 3.0)])
+    return v + ybar * (x - 1.0) + cp.sum_squares(e) + cp.square(sqa * fi[3] - sqam)
 
 
-def formulate(spec: ProblemSpec, a, b, A, w_ext, theta=None, finv=None):
+def formulate(spec: ProblemSpec, a, b, A, w_ext, anchor=None):
     """(problem, f, τ) of the spec.
 
-    a, b, A, theta, finv (n_scenarios, n) and w_ext (6,): numbers, or ``cp.Parameter``
-    for DPP (theta, finv only matter for majorised soft contacts).
+    a, b, A (n_scenarios, n) and w_ext (6,): numbers, or ``cp.Parameter`` for DPP;
+    ``anchor``: the majorisation's numbers (see :func:`_anchor`), each (n_scenarios, n),
+    numbers or parameters (only majorised soft contacts use them).
     """
     import cvxpy as cp
 
@@ -71,7 +77,7 @@ def formulate(spec: ProblemSpec, a, b, A, w_ext, theta=None, finv=None):
                 cons.append(shear <= rhs)
                 continue
             if spec.majorized(blk):
-                torsion = _majorized_torsion(cp, fi, A[j, i], theta[j, i], finv[j, i], cons)
+                torsion = _majorized_torsion(cp, fi, A[j, i], *(z[j, i] for z in anchor), cons)
             else:
                 torsion = cp.abs(A[j, i] * fi[3])  # in newtons: better scaled than A·|m_n|
             if blk.kind == "ellipse":
@@ -86,6 +92,15 @@ def formulate(spec: ProblemSpec, a, b, A, w_ext, theta=None, finv=None):
         cons.append(f[normal] <= tau)
     objective = tau if tau is not None else cp.sum(f[normal])
     return cp.Problem(cp.Minimize(objective), cons), f, tau
+
+
+ANCHOR_KEYS = ("ybar", "finv", "sq", "sqf", "sqa", "sqam")
+
+
+def _anchor(p: Parameters) -> tuple:
+    """The majorisation's numbers as :func:`formulate` takes them (see ANCHOR_KEYS)."""
+    sq = np.sqrt(0.5 * p.theta)
+    return p.ybar, p.finv, sq, sq * p.finv, sq * p.A / p.theta, sq * p.A * p.mbar / p.theta
 
 
 class CvxpyStep:
@@ -111,12 +126,12 @@ class CvxpyStep:
         self._par = {"a": cp.Parameter(shape, nonneg=True, name="a"),
                      "b": cp.Parameter(shape, nonneg=True, name="b"),
                      "A": cp.Parameter(shape, nonneg=True, name="A"),
-                     "theta": cp.Parameter(shape, pos=True, name="theta"),
-                     "finv": cp.Parameter(shape, pos=True, name="finv"),
                      "w": cp.Parameter(6, name="w_ext")}
+        for key in ANCHOR_KEYS:  # sqam has the sign of m̄; the others are ≥ 0
+            self._par[key] = cp.Parameter(shape, nonneg=key != "sqam", name=key)
         par = self._par
-        self._built = formulate(self.spec, par["a"], par["b"], par["A"], par["w"], par["theta"],
-                                par["finv"])
+        self._built = formulate(self.spec, par["a"], par["b"], par["A"], par["w"],
+                                tuple(par[k] for k in ANCHOR_KEYS))
 
     def set_parameters(self, params: Parameters) -> None:
         self.params = params.copy()
@@ -130,12 +145,13 @@ class CvxpyStep:
         if self.parametrize:
             if self._built is None:
                 self._build_parametrized()
-            for key, value in (("a", p.a), ("b", p.b), ("A", p.A), ("theta", p.theta),
-                               ("finv", p.finv), ("w", self.w_ext)):
+            values = {"a": p.a, "b": p.b, "A": p.A, "w": self.w_ext}
+            values.update(zip(ANCHOR_KEYS, _anchor(p), strict=True))
+            for key, value in values.items():
                 self._par[key].value = value
             problem, f, tau = self._built  # type: ignore[misc]  # built just above
         else:
-            problem, f, tau = formulate(self.spec, p.a, p.b, p.A, self.w_ext, p.theta, p.finv)
+            problem, f, tau = formulate(self.spec, p.a, p.b, p.A, self.w_ext, _anchor(p))
         try:
             with warnings.catch_warnings():
                 # "solution may be inaccurate": the status says so, and every answer is

@@ -25,8 +25,8 @@ BACKENDS = ("clarabel", "cvxpy")
 MAX_DINKELBACH = 50
 MAX_REFINE = 30
 REFINE_TOL = 1e-9
-#: θ's floor relative to the capacity: first and last value (it shrinks 100× per round)
-THETA_FLOOR = (1e-2, 1e-8)
+#: θ's lower bound relative to the capacity in the majorisation (it sets curvature only)
+THETA_MIN = 0.1
 
 
 @dataclass
@@ -84,6 +84,8 @@ class ForceOptimizer:
         self.problem, self.spec, self.grasp = problem, problem.spec, problem.spec.grasp
         self.backend, self.soft, self.tol, self.parametrize = backend, soft, tol, parametrize
         self.warm_start = warm_start
+        # relative changes of an objective below this are the solver's noise (its tolerances)
+        self._noise = max(REFINE_TOL, 10.0 * tol)
         self.refine = self.spec.variable_A and soft == "refine"
         self.step = self._make_step(self.spec, problem.params, problem.w_ext, problem)
         self._mm_step: Any = None
@@ -182,35 +184,33 @@ class ForceOptimizer:
             if not iterates:
                 return self._finish(w, None, failure.result.status, base, started)
         best, fallback = self._select(iterates, w)
+        # the conservative start is a fallback too when no refinement round succeeded
+        fallback = fallback or (self._rounds == 0 and len(iterates) == 1)
         method = ("refine-fallback" if fallback else "refine") if self.refine else (
             "conservative" if spec.variable_A else "constant")
         return self._finish(w, best, "solved", base, started, method)
 
     def _refine(self, anchor, w, feasible_anchor: bool = True) -> list[_Iterate]:
-        """Majorise–minimise: re-solve with the torsion bound tight at the last forces.
+        """Majorise–minimise: re-solve with the torsion bound exact at the last forces.
 
         Each solve's answer satisfies the true criterion (the bound over-estimates
-        A(f_n)|m_n|) and is no worse than the anchor (the bound is tight there), so the
-        true objective decreases monotonically; stop when it stops improving. θ's floor
-        (for contacts whose anchor carries no torsion) shrinks from 1e-2 to 1e-8 of the
-        capacity so that such contacts may still start to twist. A warm anchor (forces for
-        another load, ``feasible_anchor=False``) has no objective value to improve on, and
-        starts at the last floor: it comes from a refined solution.
+        A(f_n)|m_n|) and is no worse than the anchor (the bound and its gradient are exact
+        there), so the true objective decreases monotonically; stop at the fixed point, when
+        it improves by no more than the solver's noise (10 tol, at least REFINE_TOL,
+        relative). A warm anchor (forces for another
+        load, ``feasible_anchor=False``) has no objective value to improve on.
         """
         spec, out = self.spec, []
         value = checks.true_objective(spec, anchor) if feasible_anchor else np.inf
-        floor = THETA_FLOOR[0] if feasible_anchor else THETA_FLOOR[1]
         try:
             while self._rounds < MAX_REFINE:
-                base = spec.majorization(anchor, floor)
+                base = spec.majorization(anchor, THETA_MIN)
                 step = self._majorized_step(base, w)
                 out.append(self._solve_fixed(step, base, self._start(anchor, base)))
                 self._rounds += 1
                 new = out[-1].true_value(spec)
-                done = value - new <= REFINE_TOL * max(1.0, abs(new)) and (
-                    floor <= THETA_FLOOR[1] or not base.floored)
+                done = value - new <= self._noise * max(1.0, abs(new))
                 anchor, value = out[-1].forces, min(value, new)
-                floor = max(floor * 0.01, THETA_FLOOR[1])
                 if done:
                     break
         except _Failure:
@@ -218,7 +218,10 @@ class ForceOptimizer:
         return out
 
     def _select(self, iterates: list[_Iterate], w) -> tuple[_Iterate | None, bool]:
-        """The valid iterate with the best objective judged by slip (own A); prefer the last."""
+        """The valid iterate with the best objective judged by slip (own A).
+
+        The last one unless an earlier one is better by more than the solver's noise.
+        """
         spec = self.spec
         valid: list[_Iterate] = []
         for rtol in (checks.SELECT_TOL, checks.ALPHA_TOL):
@@ -232,7 +235,7 @@ class ForceOptimizer:
         best_value = best.true_value(spec)
         for it in valid[:-1]:
             value = it.true_value(spec)
-            if value < best_value - 1e-9 * max(1.0, abs(best_value)):
+            if value < best_value - self._noise * max(1.0, abs(best_value)):
                 best, best_value = it, value
         return best, best is not iterates[-1]
 

@@ -13,10 +13,12 @@ Variables x = [f (m) | τ | per scenario j and contact i: u_ji ≥ ‖f_t‖, v_
   for 0 < γ < 1.
 
 Majorised soft contacts (``spec.majorize``, see :mod:`~grasp_planner.optimize.spec`) add
-p, r per (j, i): the torsion term becomes ½ (θ p + r) with r ≥ v²/θ as the SOC
-(r + θ, r − θ, 2v) and p ≥ ((f_n + δf_n)/f̄)^(−2/3) as (p, (f_n + δf_n)/f̄, 1) ∈ PowerCone(3/5).
+x, e₁, e₂, q per (j, i) (and use v): the torsion term becomes v + ȳ (x − 1) + ½ θ q with
+t = (f_n + δf_n)/f̄, x ≥ t^(−1/3) as (x, t, 1) ∈ PowerCone(3/4), the nonnegative rows
+e₁ ≥ x − 1, e₁ ≥ 0, e₂ ≥ (t − 1)/3, e₂ ≥ 0, and q ≥ e₁² + e₂² + z², z = Ā (m_n − m̄)/θ, as
+the SOC (q + 1, q − 1, 2e₁, 2e₂, 2z). All of them are of order 1 at the anchor.
 
-D = κ f_n (γ = 1) or w (γ < 1). The entries that hold a, b or A are recorded so
+D = κ f_n (γ = 1) or w (γ < 1). The entries that hold a parameter are recorded so
 that a new set of :class:`~grasp_planner.optimize.spec.Parameters` rewrites only
 those entries of A's nonzeros and b (the sparsity pattern never changes, which
 is what Clarabel's ``DefaultSolver.update`` requires).
@@ -31,7 +33,8 @@ from scipy import sparse
 
 from .spec import ContactBlock, Parameters, ProblemSpec, initial_parameters, make_spec
 
-_KINDS = {"a": 0, "b": 1, "A": 2, "theta": 3, "finv": 4}
+#: parameter kinds a coefficient can hold; "Aot" = Ā/θ, "Amot" = Ā m̄/θ (the majorisation's z)
+_KINDS = {"a": 0, "b": 1, "A": 2, "theta": 3, "finv": 4, "ybar": 5, "Aot": 6, "Amot": 7}
 
 
 @dataclass
@@ -43,8 +46,10 @@ class VariableLayout:
     u: dict[tuple[int, int], int] = field(default_factory=dict)
     v: dict[tuple[int, int], int] = field(default_factory=dict)
     w: dict[tuple[int, int], int] = field(default_factory=dict)
-    p: dict[tuple[int, int], int] = field(default_factory=dict)
-    r: dict[tuple[int, int], int] = field(default_factory=dict)
+    x: dict[tuple[int, int], int] = field(default_factory=dict)
+    e1: dict[tuple[int, int], int] = field(default_factory=dict)
+    e2: dict[tuple[int, int], int] = field(default_factory=dict)
+    q: dict[tuple[int, int], int] = field(default_factory=dict)
     n: int = 0
 
     def names(self) -> list[str]:
@@ -52,15 +57,19 @@ class VariableLayout:
         out = [f"f[{k}]" for k in range(self.forces.stop)] + [""] * (self.n - self.forces.stop)
         if self.tau is not None:
             out[self.tau] = "tau"
-        for label, table in (("u", self.u), ("v", self.v), ("w", self.w), ("p", self.p),
-                             ("r", self.r)):
+        for label, table in (("u", self.u), ("v", self.v), ("w", self.w), ("x", self.x),
+                             ("e1", self.e1), ("e2", self.e2), ("q", self.q)):
             for (j, i), k in table.items():
                 out[k] = f"{label}[j={j},i={i}]"
         return out
 
 
 class _Rows:
-    """Collects constraint rows; a coefficient is a number or a parameter (kind, j, i, coef)."""
+    """Collects constraint rows s = rhs − Σ coef x_col.
+
+    A coefficient is a number or a parameter (kind, j, i, coef); the rhs is a number, a
+    parameter, or a list of both (summed).
+    """
 
     def __init__(self) -> None:
         self.r: list[int] = []
@@ -81,11 +90,14 @@ class _Rows:
             self.r.append(row)
             self.c.append(col)
             self.v.append(float(coef))
-        if isinstance(rhs, tuple):
-            kind, j, i, scale = rhs
-            self.param_rhs.append((row, _KINDS[kind], j, i, scale))
-            rhs = 0.0
-        self.b.append(float(rhs))
+        const = 0.0
+        for term in (rhs if isinstance(rhs, list) else [rhs]):
+            if isinstance(term, tuple):
+                kind, j, i, scale = term
+                self.param_rhs.append((row, _KINDS[kind], j, i, scale))
+            else:
+                const += float(term)
+        self.b.append(const)
 
     def cone(self, kind: str, size: int, *extra) -> None:
         if kind == "nonneg" and self.cones and self.cones[-1][0] == "nonneg":
@@ -126,14 +138,18 @@ class ForceProblem:
     _b_j: np.ndarray
     _b_i: np.ndarray
     _b_coef: np.ndarray
+    _b_const: np.ndarray  # the constant part of b (the parameter terms are added to it)
+    _b_rows: np.ndarray  # the distinct rows of b that hold parameters
 
     def set_parameters(self, params: Parameters) -> tuple[np.ndarray, np.ndarray]:
         """Write ``params`` into A and b in place; return (positions in A.data, changed b rows)."""
         self.params = params
-        stack = np.stack([params.a, params.b, params.A, params.theta, params.finv])
+        stack = np.stack([params.a, params.b, params.A, params.theta, params.finv, params.ybar,
+                          params.A / params.theta, params.A * params.mbar / params.theta])
         self.A.data[self._p_pos] = self._p_coef * stack[self._p_kind, self._p_j, self._p_i]
-        self.b[self._b_row] = self._b_coef * stack[self._b_kind, self._b_j, self._b_i]
-        return self._p_pos, self._b_row
+        self.b[self._b_rows] = self._b_const[self._b_rows]
+        np.add.at(self.b, self._b_row, self._b_coef * stack[self._b_kind, self._b_j, self._b_i])
+        return self._p_pos, self._b_rows
 
     def set_load(self, w_ext) -> None:
         """Equilibrium rows G f + s = −w_ext, s = 0."""
@@ -162,7 +178,8 @@ def _layout(spec: ProblemSpec) -> VariableLayout:
             if blk.kind == "polyhedral" or spec.majorized(blk):
                 lay.v[key], k = k, k + 1
             if spec.majorized(blk):
-                lay.p[key], lay.r[key], k = k, k + 1, k + 2
+                lay.x[key], lay.e1[key], lay.e2[key], lay.q[key] = k, k + 1, k + 2, k + 3
+                k += 4
             if blk.gamma < 1.0:
                 lay.w[key], k = k, k + 1
     lay.n = k
@@ -179,11 +196,15 @@ def _minus_capacity(blk: ContactBlock, lay: VariableLayout, j: int, delta: np.nd
 
 def _torsion_terms(spec: ProblemSpec, blk: ContactBlock, lay: VariableLayout, j: int,
                    scale: float):
-    """``scale`` × the torsion term: v (= A|m_n|), or ½ (θ p + r) when majorised."""
-    key = (j, blk.index)
+    """(terms, rhs) of ``scale`` × the torsion term in a row s = rhs − Σ terms.
+
+    The term is v (= A|m_n|), or v + ȳ (x − 1) + ½ θ q when majorised.
+    """
+    key, i = (j, blk.index), blk.index
     if spec.majorized(blk):
-        return [(lay.p[key], ("theta", j, blk.index, 0.5 * scale)), (lay.r[key], 0.5 * scale)]
-    return [(lay.v[key], scale)]
+        return [(lay.v[key], scale), (lay.x[key], ("ybar", j, i, scale)),
+                (lay.q[key], ("theta", j, i, 0.5 * scale))], [("ybar", j, i, scale)]
+    return [(lay.v[key], scale)], []
 
 
 def _friction_rows(spec: ProblemSpec, lay: VariableLayout, rows: _Rows) -> None:
@@ -206,13 +227,22 @@ def _friction_rows(spec: ProblemSpec, lay: VariableLayout, rows: _Rows) -> None:
                     terms = list(cap)
                     if c != 0.0:
                         terms.append((lay.u[j, i], c))
+                    extra = []
                     if d != 0.0:
-                        terms += _torsion_terms(spec, blk, lay, j, d)
+                        torsion, extra = _torsion_terms(spec, blk, lay, j, d)
+                        terms += torsion
                     if tau is not None:
                         terms.append((tau, ("b", j, i, -1.0)))
-                    rows.add(terms, rhs)
+                    rows.add(terms, [rhs, *extra])
             if blk.gamma == 0.0:
                 rows.add([(lay.w[j, i], 1.0)], blk.kappa)
+            if spec.majorized(blk):  # e₁ ≥ (x − 1)₊, e₂ ≥ ((t − 1)/3)₊, t = (f_n + δf_n)/f̄
+                e1, e2 = lay.e1[j, i], lay.e2[j, i]
+                rows.add([(e1, -1.0), (lay.x[j, i], 1.0)], 1.0)
+                rows.add([(e1, -1.0)])
+                rows.add([(e2, -1.0), (blk.fn, ("finv", j, i, 1.0 / 3.0))],
+                         [1.0 / 3.0, ("finv", j, i, -float(delta[blk.fn]) / 3.0)])
+                rows.add([(e2, -1.0)])
     rows.cone("nonneg", len(rows.b) - sum(c[1] for c in rows.cones))
 
 
@@ -230,16 +260,20 @@ def _cone_rows(spec: ProblemSpec, lay: VariableLayout, rows: _Rows) -> None:
             rows.add([(s, -1.0)], delta[s])
             rows.add([(s + 1, -1.0)], delta[s + 1])
             if blk.kind == "ellipse" and spec.majorized(blk):
-                rows.add(_torsion_terms(spec, blk, lay, j, -1.0))
+                rows.add(*_torsion_terms(spec, blk, lay, j, -1.0))
             elif blk.kind == "ellipse":
                 rows.add([(s + 3, ("A", j, i, -1.0))], ("A", j, i, float(delta[s + 3])))
             rows.cone("soc", 4 if blk.kind == "ellipse" else 3)
-            if spec.majorized(blk):  # r ≥ v² / θ: (r + θ, r − θ, 2 v) ∈ SOC(3)
-                r, v = lay.r[j, i], lay.v[j, i]
-                rows.add([(r, -1.0)], ("theta", j, i, 1.0))
-                rows.add([(r, -1.0)], ("theta", j, i, -1.0))
-                rows.add([(v, -2.0)])
-                rows.cone("soc", 3)
+            if spec.majorized(blk):  # q ≥ e₁² + e₂² + z²: (q + 1, q − 1, 2e₁, 2e₂, 2z) ∈ SOC(5)
+                q, mn = lay.q[j, i], s + 3
+                rows.add([(q, -1.0)], 1.0)
+                rows.add([(q, -1.0)], -1.0)
+                rows.add([(lay.e1[j, i], -2.0)])
+                rows.add([(lay.e2[j, i], -2.0)])
+                # 2z = 2 Ā (m_n + δm_n − m̄_j) / θ, m̄_j the anchor's moment in this scenario
+                rows.add([(mn, ("Aot", j, i, -2.0))],
+                         [("Aot", j, i, 2.0 * float(delta[mn])), ("Amot", j, i, -2.0)])
+                rows.cone("soc", 5)
     # w ≤ κ f_n^γ as (c₁ f_n, c₂, w) ∈ PowerCone(γ) with c₁^γ c₂^(1−γ) = κ; c₁ = κ / f₀^(1−γ),
     # c₂ = κ f₀^γ put all three entries on the scale of the capacity at f₀ (an unscaled
     # (f_n, 1, w/κ) stalls Clarabel on some grasps)
@@ -252,12 +286,12 @@ def _cone_rows(spec: ProblemSpec, lay: VariableLayout, rows: _Rows) -> None:
                 rows.add([], c2)
                 rows.add([(lay.w[j, blk.index], -1.0)])
                 rows.cone("pow", 3, blk.gamma)
-            if spec.majorized(blk):  # p ≥ (f_n / f̄)^(−2/3): (p, f_n / f̄, 1) ∈ PowerCone(3/5)
-                rows.add([(lay.p[j, blk.index], -1.0)])
+            if spec.majorized(blk):  # x ≥ t^(−1/3): (x, t, 1) ∈ PowerCone(3/4)
+                rows.add([(lay.x[j, blk.index], -1.0)])
                 rows.add([(blk.fn, ("finv", j, blk.index, -1.0))],
                          ("finv", j, blk.index, float(delta[blk.fn])))
                 rows.add([], 1.0)
-                rows.cone("pow", 3, 0.6)
+                rows.cone("pow", 3, 0.75)
 
 
 def assemble(spec: ProblemSpec, params: Parameters, w_ext) -> ForceProblem:
@@ -296,13 +330,15 @@ def assemble(spec: ProblemSpec, params: Parameters, w_ext) -> ForceProblem:
         q[lay.tau] = 1.0
     else:
         q[[blk.fn for blk in spec.blocks]] = 1.0
+    b = np.array(rows.b)
     problem = ForceProblem(
         spec=spec, params=params, P=sparse.csc_matrix((lay.n, lay.n)), q=q, A=A,
-        b=np.array(rows.b), cones=rows.cones, layout=lay, w_ext=np.zeros(6),
+        b=b.copy(), cones=rows.cones, layout=lay, w_ext=np.zeros(6),
         _p_pos=pos[pe[:, 0].astype(int)], _p_kind=pe[:, 1].astype(int),
         _p_j=pe[:, 2].astype(int), _p_i=pe[:, 3].astype(int), _p_coef=pe[:, 4],
         _b_row=pr[:, 0].astype(int), _b_kind=pr[:, 1].astype(int), _b_j=pr[:, 2].astype(int),
-        _b_i=pr[:, 3].astype(int), _b_coef=pr[:, 4])
+        _b_i=pr[:, 3].astype(int), _b_coef=pr[:, 4], _b_const=b,
+        _b_rows=np.unique(pr[:, 0].astype(int)))
     problem.set_parameters(params)
     problem.set_load(w_ext)
     return problem

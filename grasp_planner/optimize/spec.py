@@ -21,15 +21,22 @@ where A_ji [1/m] is the torsion–shear ratio frozen for this solve and τ the s
 the objective minimises. N_i / D_i is the slip ratio α of the model (with the
 contact's own A(f_n) it is :func:`grasp_planner.slip.alpha`).
 
-With ``majorize`` (soft-contact refinement), a Hertz contact's torsion term A(f_n)|m_n|,
-A(f_n) = Ā (f_n / f̄)^(−1/3), is replaced by its convex upper bound at the anchor f̄
+With ``majorize`` (soft-contact refinement), a Hertz contact's torsion term
+A(f_n)|m_n| = x y, x = (f_n / f̄)^(−1/3), y = Ā |m_n|, Ā = A(f̄), is replaced by a convex
+upper bound that is exact, with the exact gradient, at the anchor (f̄, m̄) (ȳ = Ā |m̄|):
 
-    A(f_n) |m_n| = x y ≤ ½ (θ x² + y² / θ),   x = (f_n / f̄)^(−1/3),  y = Ā |m_n|,
+    x y = y + ȳ (x − 1) + (x − 1)(y − ȳ)
+        ≤ y + ȳ (x − 1) + ½ θ (φ(t) + z²),   t = f_n / f̄,  z = Ā (m_n − m̄) / θ,
 
-(AM–GM, equal when y = θ x): p ≥ (f_n / f̄)^(−2/3) (a power cone), r ≥ v² / θ with
-v ≥ Ā |m_n| (a rotated second-order cone), torsion term ½ (θ p + r). Tight at the anchor
-when θ = Ā |m̄_n|, and an over-estimate everywhere, so every solution satisfies the true
-criterion.
+because |x − 1| ≤ √φ(t) with φ(t) = ((t^(−1/3) − 1)₊)² + ((t − 1)₊ / 3)² (convex; the second
+term is the tangent at t = 1 of the concave 1 − t^(−1/3)), ||m| − |m̄|| ≤ |m − m̄| and
+AM–GM. In cone form: v ≥ Ā |m_n|, x ≥ t^(−1/3) ((x, t, 1) ∈ PowerCone(3/4)),
+e₁ ≥ (x − 1)₊, e₂ ≥ ((t − 1)/3)₊, q ≥ e₁² + e₂² + z² (a rotated second-order cone), torsion
+term v + ȳ (x − 1) + ½ θ q. Any θ > 0 keeps the bound valid and exact at the anchor, so θ
+only sets the curvature and is kept on the scale of the capacity (θ = max(ȳ, θ_min D̄)):
+unlike the AM–GM bound ½ (θ x² + y²/θ), tight only for θ = ȳ, it does not degenerate
+when the anchor's torsion ȳ tends to 0 (the |m_n| kink, where the optimum often lies).
+Every solution of the majorised program satisfies the true criterion.
 """
 
 from __future__ import annotations
@@ -83,6 +90,17 @@ class ProblemSpec:
         self.normal_index = np.array([b.fn for b in self.blocks])
         self.kappa = np.array([b.kappa for b in self.blocks])
         self.gamma = np.array([b.gamma for b in self.blocks])
+        # per-contact columns and constants for the vectorised slip_ratios
+        start = np.array([b.sl.start for b in self.blocks])
+        self._point = np.array([b.kind == "point" for b in self.blocks])
+        self._ellipse = np.array([b.kind == "ellipse" for b in self.blocks])
+        self._cols = (start, start + 1, start + 2, np.where(self._point, start + 2, start + 3))
+        self._variable = np.array([b.variable_A for b in self.blocks])
+        self._A_unit = np.array([b.A_unit for b in self.blocks])
+        k = max([len(b.facets) for b in self.blocks] + [1])
+        self._facets = np.zeros((self.n_contacts, k, 2))  # padded with (0, 0): u, v ≥ 0
+        for b in self.blocks:
+            self._facets[b.index, : len(b.facets)] = b.facets
 
     @property
     def m(self) -> int:
@@ -115,30 +133,39 @@ class ProblemSpec:
         return any(b.variable_A for b in self.blocks)
 
     def majorized(self, blk: ContactBlock) -> bool:
-        """Whether this block's torsion term is the majorised ½ (θ p + r)."""
+        """Whether this block's torsion term is majorised (see the module docstring)."""
         return self.majorize and blk.variable_A
 
-    def majorization(self, anchor, theta_floor: float = 1e-9) -> Parameters:
-        """A = Ā, θ = max(Ā |m̄_n + δm_n|, floor) [N], finv = 1 / f̄ at anchor forces (m,).
+    def majorization(self, anchor, theta_min: float = 0.1) -> Parameters:
+        """The majorisation's parameters at anchor forces (m,) (see the module docstring).
 
-        a and b are left at 1 (the caller sets them); θ's floor keeps y²/θ finite when
-        the anchor carries no torsion (the bound is then not tight at the anchor).
+        Per scenario j and variable-A contact i, at f̄ = f + δf_j: Ā = A(f̄_n), finv = 1 / f̄_n,
+        m̄ = m̄_n, ȳ = Ā |m̄_n| and θ = max(ȳ, θ_min κ f̄_n^γ) [N] (a and b are left at 1;
+        the caller sets them). Other contacts keep A, θ = finv = 1, ȳ = m̄ = 0.
         """
         f = np.asarray(anchor, dtype=float) + self.deltas
         A = self.own_A(anchor)
-        theta = np.ones_like(A)
-        finv = np.ones_like(A)
+        theta, finv = np.ones_like(A), np.ones_like(A)
+        ybar, mbar = np.zeros_like(A), np.zeros_like(A)
         floor = max(self.min_normal, A_FLOOR_FORCE)
-        floored = False
         for b in self.blocks:
             if b.variable_A:  # (whether or not this spec majorises: the parameters are the same)
-                fn = np.maximum(f[:, b.fn], floor)
-                torsion = A[:, b.index] * np.abs(f[:, b.sl.start + 3])
-                low = theta_floor * b.kappa * fn**b.gamma
-                floored = floored or bool(np.any(torsion < low))
-                theta[:, b.index] = np.maximum(torsion, low)
-                finv[:, b.index] = 1.0 / fn
-        return Parameters(np.ones_like(A), np.ones_like(A), A, theta, finv, floored)
+                i, fn = b.index, np.maximum(f[:, b.fn], floor)
+                mbar[:, i] = f[:, b.sl.start + 3]
+                ybar[:, i] = A[:, i] * np.abs(mbar[:, i])
+                theta[:, i] = np.maximum(ybar[:, i], theta_min * b.kappa * fn**b.gamma)
+                finv[:, i] = 1.0 / fn
+        return Parameters(np.ones_like(A), np.ones_like(A), A, theta, finv, ybar, mbar)
+
+    @staticmethod
+    def majorized_torsion(fn, mn, params: Parameters, j: int, i: int) -> float:
+        """The majorised torsion term [N] at f_n, m_n (see the module docstring)."""
+        A, theta = params.A[j, i], params.theta[j, i]
+        t = max(fn, 1e-300) * params.finv[j, i]
+        x = t ** (-1.0 / 3.0)
+        phi = max(x - 1.0, 0.0) ** 2 + (max(t - 1.0, 0.0) / 3.0) ** 2
+        z = A * (mn - params.mbar[j, i]) / theta
+        return A * abs(mn) + params.ybar[j, i] * (x - 1.0) + 0.5 * theta * (phi + z * z)
 
     @property
     def alpha_limit(self) -> float:
@@ -154,7 +181,7 @@ class ProblemSpec:
         """N_i [N] at nominal forces (m,) under ``params`` (row 0), shape (n,).
 
         The value the solver's constraints bound: with the frozen A, or with the
-        majorised torsion term ½ (θ (f_n/f̄)^(−2/3) + (Ā|m_n|)²/θ) (see the module docstring).
+        majorised torsion term (:meth:`majorized_torsion`).
         """
         f = np.asarray(forces, dtype=float)
         out = np.empty(self.n_contacts)
@@ -165,11 +192,10 @@ class ProblemSpec:
                 out[b.index] = u
                 continue
             i = b.index
-            v = params.A[0, i] * abs(fi[3])
             if self.majorized(b):
-                theta = params.theta[0, i]
-                x2 = (max(fi[2], 1e-300) * params.finv[0, i]) ** (-2.0 / 3.0)
-                v = 0.5 * (theta * x2 + v * v / theta)
+                v = self.majorized_torsion(fi[2], fi[3], params, 0, i)
+            else:
+                v = params.A[0, i] * abs(fi[3])
             if b.kind == "ellipse":
                 out[b.index] = math.hypot(u, v)
             else:
@@ -203,20 +229,16 @@ class ProblemSpec:
         models (vectorised over k, for the solve loop); ``exact`` is left to slip.alpha.
         """
         f = np.atleast_2d(np.asarray(states, dtype=float))
-        out = np.empty((f.shape[0], self.n_contacts))
-        for b in self.blocks:
-            fi = f[:, b.sl]
-            fn = fi[:, 2]
-            safe = np.where(fn > 0, fn, 1.0)
-            u = np.hypot(fi[:, 0], fi[:, 1])
-            if b.kind == "point":
-                N = u
-            else:
-                v = b.A_of(safe) * np.abs(fi[:, 3])
-                N = np.hypot(u, v) if b.kind == "ellipse" else np.max(
-                    b.facets[:, :1] * u + b.facets[:, 1:] * v, axis=0)
-            out[:, b.index] = np.where(fn > 0, N / (b.kappa * safe**b.gamma), np.inf)
-        return out
+        il, im, i_n, imn = self._cols
+        fn = f[:, i_n]
+        safe = np.where(fn > 0, fn, 1.0)
+        u = np.hypot(f[:, il], f[:, im])
+        A = np.where(self._variable, self._A_unit * np.cbrt(1.0 / safe), self._A_unit)
+        v = np.where(self._point, 0.0, A * np.abs(f[:, imn]))
+        poly = np.max(self._facets[:, :, 0] * u[..., None] + self._facets[:, :, 1] * v[..., None],
+                      axis=-1)
+        N = np.where(self._point, u, np.where(self._ellipse, np.hypot(u, v), poly))
+        return np.where(fn > 0, N / (self.kappa * safe**self.gamma), np.inf)
 
 
 def check_choice(kind: str, value: str, options) -> None:
