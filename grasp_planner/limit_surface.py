@@ -338,8 +338,9 @@ class ExactSurface(LimitSurface):
         tab = self._table
         return self._points(np.interp(np.linspace(0.0, 0.5 * np.pi, n), tab.theta, tab.normal))
 
-    def _unit_gauge(self, theta: np.ndarray):
-        """(g, dg/dθ) of the Hermite interpolant at polar angles θ ∈ [0, π/2]."""
+    def _unit_gauge(self, theta: np.ndarray, derivative: bool = True):
+        """(g, dg/dθ) of the Hermite interpolant at polar angles θ ∈ [0, π/2] (dg None if not
+        asked for)."""
         tab = self._table
         i = np.clip(np.searchsorted(tab.theta, theta, side="right") - 1, 0, tab.theta.size - 2)
         h = tab.theta[i + 1] - tab.theta[i]
@@ -347,11 +348,12 @@ class ExactSurface(LimitSurface):
         g0, g1, s0, s1 = tab.g[i], tab.g[i + 1], h * tab.dg[i], h * tab.dg[i + 1]
         a2 = 3.0 * (g1 - g0) - 2.0 * s0 - s1  # g = g0 + s0 t + a2 t² + a3 t³
         a3 = 2.0 * (g0 - g1) + s0 + s1
-        return g0 + t * (s0 + t * (a2 + t * a3)), (s0 + t * (2.0 * a2 + 3.0 * t * a3)) / h
+        g = g0 + t * (s0 + t * (a2 + t * a3))
+        return g, ((s0 + t * (2.0 * a2 + 3.0 * t * a3)) / h if derivative else None)
 
     def gauge(self, x, y) -> np.ndarray:
         x, y = np.broadcast_arrays(np.abs(np.asarray(x, float)), np.abs(np.asarray(y, float)))
-        g, _ = self._unit_gauge(np.arctan2(y, x))
+        g, _ = self._unit_gauge(np.arctan2(y, x), derivative=False)
         return np.hypot(x, y) * g
 
     def gauge_gradient(self, x, y):
