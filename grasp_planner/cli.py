@@ -66,10 +66,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         out = Console(stderr=to_stdout, highlight=False, width=120)
     err = Console(stderr=True, highlight=False, width=None if out.is_terminal else 200)
     try:
-        if args.samples is not None and args.samples < 0:
-            raise InputError(f"--samples: must be >= 0 (got {args.samples})")
-        if not 0.0 < args.alpha_target <= 1.0:
-            raise InputError(f"--alpha-target: must be in (0, 1] (got {args.alpha_target})")
         report = _run(args, err)
     except InputError as exc:
         err.print(f"plan-grasp: error: {exc}", markup=False, soft_wrap=True)

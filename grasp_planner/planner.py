@@ -75,6 +75,8 @@ def plan(robot=None, scene=None, *, model: str = "linear", objective: str = "min
     grasp = Grasp(hand, scene)
     cfg = scene.disturbances
     n_samples = int(cfg.samples if samples is None else samples)
+    if n_samples < 0:
+        raise InputError(f"samples: must be >= 0 (got {n_samples})")
     rng_seed = int(cfg.seed if seed is None else seed)
     notes: list[str] = []
 
@@ -88,9 +90,11 @@ def plan(robot=None, scene=None, *, model: str = "linear", objective: str = "min
 
         if sensitivity is None:
             raise GraspPlannerError("robust objective: " + notes[-1])
-        optimizer_options.setdefault("disturbances",
-                                     vertex_wrenches(cfg.force, cfg.torque, kind=robust_set))
+        vertices = optimizer_options.setdefault(
+            "disturbances", vertex_wrenches(cfg.force, cfg.torque, kind=robust_set))
         optimizer_options.setdefault("sensitivity", sensitivity)
+        notes.append(f"robust over {len(vertices)} disturbance vertices ({robust_set}: "
+                     f"force {cfg.force:g} N, torque {cfg.torque:g} N·m)")
 
     solution = optimize_forces(grasp, model=model, objective=objective, backend=backend,
                                **optimizer_options)

@@ -163,3 +163,18 @@ def test_infeasible_grasp_exits_1(tmp_path):
     assert proc.returncode == 1, proc.stderr
     report = json.loads(proc.stdout)
     assert report["status"] == "infeasible" and report["reason"]
+
+
+def test_robust_objective_cross_vertices_hold():
+    """Robust forces over the 12 cross-polytope vertices; the note says which set was used."""
+    proc = run(SPHERE, "--objective", "robust", "--robust-set", "cross", "--json", "-",
+               "--no-redistribute", "--samples", "500")
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    assert report["objective"] == "robust" and report["status"] == "holds"
+    assert any("12 disturbance vertices" in n for n in report["notes"])
+
+
+def test_negative_samples_is_bad_input():
+    proc = run(SPHERE, "--samples", "-3")
+    assert proc.returncode == 2 and "samples" in proc.stderr
