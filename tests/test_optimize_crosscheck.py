@@ -228,3 +228,52 @@ def test_robust_objective(seed):
         mm = optimize_forces(grasp, model, "max_margin")
         worst_mm = slip.margin(mm.forces + W @ S.T, grasp.contacts, model).min()
         assert t >= min(worst_mm, nominal.min()) - 1e-7
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("objective", ["max_margin", "min_alpha", "min_force", "robust"])
+def test_verifier_matches_direct_evaluation(seed, objective):
+    """The optimiser's vectorised checks (checks.Verifier) against slip.alpha / slip.margin,
+    G f + w_ext, Jᵀ f and the bounds written out directly, on random (often violating) forces."""
+    from grasp_planner.optimize.checks import ALPHA_TOL, Verifier
+    from grasp_planner.optimize.spec import make_spec
+
+    rng = np.random.default_rng(700 + seed)
+    grasp = random_grasp(rng, power_law=seed % 2 == 1, torque_limits=True)
+    S, W = random_sensitivity(grasp, rng), cross_polytope(0.1, 0.003)
+    lim, n = grasp.limits, len(grasp.contacts)
+    for model in MODELS:
+        spec = make_spec(grasp, model, objective, disturbances=W, sensitivity=S)
+        verifier = Verifier(spec)
+        for trial in range(8):
+            # trials 6, 7: small shear and torsion, so that some forces hold
+            f = rng.normal(scale=0.5 if trial < 6 else 1e-3, size=grasp.m)
+            f[grasp.normal_index] = rng.uniform(-0.2, 1.5 * lim.max_normal, n) \
+                if trial % 3 == 0 else rng.uniform(lim.min_normal, 5.0, n)
+            if trial in (1, 3, 5):  # balance the load exactly: move f onto G f = −w_ext
+                f -= np.linalg.pinv(grasp.G) @ (grasp.G @ f + grasp.w_ext)
+            ev = verifier.evaluate(f, grasp.w_ext)
+            states = f + spec.deltas  # (n_scenarios, m)
+            alpha = slip.alpha(states, grasp.contacts, model, spec.n_facets)
+            np.testing.assert_allclose(ev.alpha, alpha, rtol=1e-12, atol=1e-12)
+            fn = states[:, grasp.normal_index]
+            scale = max(1.0, np.abs(grasp.w_ext).max(), np.abs(f).max())
+            expect = {
+                "equilibrium": np.abs(grasp.G @ f + grasp.w_ext).max() > 1e-7 * scale,
+                "< min_normal": fn.min() < lim.min_normal - 1e-7 * max(1.0, lim.min_normal),
+                "> max_normal": fn[0].max() > lim.max_normal * (1 + 1e-7),
+                "joint torque": np.any(np.abs(grasp.J.T @ f) > np.asarray(lim.joint_torque)
+                                       * (1 + 1e-7) + 1e-9),
+            }
+            for key, violated in expect.items():
+                assert any(key in p for p in ev.problems) == violated, (key, ev.problems)
+            if objective == "min_force":
+                assert ev.value == pytest.approx(fn[0].sum(), rel=1e-12)
+            elif objective == "min_alpha":
+                assert ev.value == pytest.approx(alpha[0].max(), rel=1e-12)
+            else:
+                margin = slip.margin(states, grasp.contacts, model, spec.n_facets)
+                worst = -np.inf if np.any(fn <= 0) else margin.min()
+                assert ev.value == pytest.approx(-worst, rel=1e-9, abs=1e-12)
+            holds = bool(np.all(alpha <= spec.alpha_limit * (1 + ALPHA_TOL)))
+            assert ev.holds(spec.alpha_limit) == holds

@@ -22,7 +22,8 @@ Objectives (``objective=``):
   λ_k = max_i α_i(f_k), solve  min t  s.t.  g_i(f) − λ_k D_i(f) ≤ t · D_i(f_k)  (a cone
   program), set f_{k+1} to its solution and λ_{k+1} = max α(f_{k+1}) ≤ λ_k. The optimal t
   is ≤ 0 and is 0 only at the optimum; λ_k − λ* ≤ −t_k · max_i D_i(f_k)/D_i(f*), so the
-  loop stops when −t_k ≤ 10 tol. It converges at least linearly, superlinearly under
+  loop stops when −t_k ≤ 10 tol · max(1, λ_k), or when λ improves by less than that (the
+  solver's noise). It converges at least linearly, superlinearly under
   mild conditions (that is what the normalisation by D_i(f_k) buys). The first step
   (phase 1) is the max-margin program (λ = 1, D_i(f_k) replaced by 1 N), whose solution
   is feasible whenever any forces are; each step only rewrites the λ and D_i(f_k)
@@ -49,28 +50,39 @@ Soft contacts (Hertz, A(f_n) = Ā (f_n/f̄)^(−1/3)) make the torsion term A(f_
 so the criterion — non-convex in f. ``soft="conservative"``: A frozen at f_min, the
 largest value A takes on the feasible set: a tighter constraint than the true one — safe,
 one convex solve (or Dinkelbach run). ``soft="refine"`` (default): sequential refinement
-from the conservative solution by majorisation–minimisation. At the current forces f̄
-the torsion term is replaced by the convex upper bound
+from the conservative solution by majorisation–minimisation. At the anchor forces f̄ the
+torsion term x y (x = (f_n/f̄_n)^(−1/3), y = Ā|m_n|, Ā = A(f̄_n), ȳ = Ā|m̄_n|) is replaced by
+the convex upper bound (:mod:`~grasp_planner.optimize.spec`)
 
-    A(f_n)|m_n| ≤ ½ (θ (f_n/f̄)^(−2/3) + (Ā|m_n|)²/θ),   Ā = A(f̄_n),  θ = Ā|m̄_n|,
+    x y ≤ y + ȳ (x − 1) + ½ θ (φ(t) + z²),   t = f_n/f̄_n,  z = Ā (m_n − m̄_n)/θ,
+    φ(t) = ((t^(−1/3) − 1)₊)² + ((t − 1)₊/3)²,   θ = max(ȳ, 0.1 κ f̄_n^γ),
 
-(AM–GM, equal at f̄; a power cone and a rotated second-order cone), the program is
-re-solved, and f̄ moves to the new forces, until the objective stops improving (relative
-1e-9). Why the refined answer is safe: every refined solution satisfies the true
-criterion, because the bound over-estimates A(f_n)|m_n| for every force, and it is no
-worse than the previous one, because the bound is exact there — so the objective
-improves monotonically from the conservative one. It is not proven globally optimal:
-the limit is a stationary point of the non-convex problem. It is also verified, not
-trusted: every iterate is re-evaluated by :func:`grasp_planner.slip.alpha` with each
-contact's own A(f_n); iterates that break a constraint (equilibrium, bounds, α ≤ α_target
-for min_force) are discarded and the best remaining one by that independent evaluation is
-returned (``soft_method`` ``refine``, or ``refine-fallback`` when that is not the last
-iterate, e.g. the conservative start). A very-soft contact or an explicit A is constant
-(``soft_method`` ``constant``).
+exact, with the exact gradient, at the anchor for any θ > 0 (θ only sets the curvature,
+so it does not degenerate when ȳ → 0, the |m_n| kink where optima often lie); in cone
+form a PowerCone(3/4), four nonnegative rows and an SOC(5) per contact. The program is
+re-solved and f̄ moves to the new forces until the true objective improves by no more
+than the solvers' noise: max(1e-9, 10 tol), relative to max(1, |objective|). Why the
+refined answer is safe: every refined solution satisfies the true criterion, because the
+bound over-estimates A(f_n)|m_n| for every force, and it is no worse than the previous
+one, because the bound is exact there — so the objective improves monotonically from the
+conservative one. It is not proven globally optimal: the limit is a stationary point of
+the non-convex problem. A very-soft contact or an explicit A is constant (``soft_method``
+``constant``).
+
+Every answer is verified, not trusted: each solve's forces are re-evaluated
+independently of the solver (:class:`~grasp_planner.optimize.checks.Verifier`, one
+vectorised pass: G f + w_ext, the normal-force and joint-torque bounds, and α with each
+contact's own A(f_n) and the model's own curve); iterates that break a constraint
+(equilibrium, bounds, α ≤ α_target for min_force) are discarded and the best remaining
+one by that evaluation is returned (``soft_method`` ``refine``, or ``refine-fallback``
+when that is not the last iterate, e.g. the conservative start); if none remains the
+status is ``failed``.
 
 Backends: ``clarabel`` builds the standard form min qᵀx s.t. Ax + s = b, s ∈ K directly
 (:func:`build_force_problem`, :class:`ForceProblem`; no cvxpy import) and keeps the solver
-between solves (:class:`ForceOptimizer`); ``cvxpy`` writes the same program readably
+between solves (:class:`ForceOptimizer`): a new load rewrites the six equilibrium entries
+of b, a Dinkelbach step only the a, b entries of A and b, in place (``DefaultSolver.update``);
+``cvxpy`` writes the same program readably
 (a cross-check), optionally with DPP parameters.
 """
 

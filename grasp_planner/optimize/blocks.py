@@ -121,10 +121,9 @@ class Parameters:
 
     def with_ab(self, a, b) -> Parameters:
         """The same A and anchor with new (a, b) (broadcast to the parameter shape)."""
-        shape = self.A.shape
-        return Parameters(np.broadcast_to(a, shape).astype(float),
-                          np.broadcast_to(b, shape).astype(float), self.A, self.theta, self.finv,
-                          self.ybar, self.mbar)
+        new_a, new_b = np.empty(self.A.shape), np.empty(self.A.shape)
+        new_a[...], new_b[...] = a, b
+        return Parameters(new_a, new_b, self.A, self.theta, self.finv, self.ybar, self.mbar)
 
     def same_as(self, other: Parameters) -> bool:
         """Whether every array equals ``other``'s (then a solver needs no update)."""

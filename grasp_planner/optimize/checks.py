@@ -8,7 +8,7 @@ grasp itself (G f + w_ext, bounds, Jᵀ f), never with the solver's numbers.
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -23,32 +23,131 @@ SELECT_TOL = 1e-7
 BOUND_TOL = 1e-7
 
 
+class Verifier:
+    """Judges forces for one spec in a single vectorised pass (built once per optimiser).
+
+    One product y = K f with K = [G; Jᵀ rows with finite limits; the rows that pick f_l,
+    f_m, f_n, m_n of every contact] (6 + r + 4n, m) gives the equilibrium residual
+    G f + w_ext, the joint torques and the contact states; the disturbed states add δf_j.
+    From them: α_ji with each contact's own A(f_n) (``exact``: :func:`slip.alpha`), the
+    normal-force and torque bounds, and the true objective.
+    """
+
+    def __init__(self, spec: ProblemSpec):
+        self.spec, g = spec, spec.grasp
+        n, m = spec.n_contacts, spec.m
+        gather = np.concatenate(spec._cols)  # (4n,): f_l, f_m, f_n, m_n of every contact
+        T = spec.torque_rows if spec.use_torque else np.zeros((0, m))
+        self._r = T.shape[0]
+        self._K = np.vstack([g.G, T, np.eye(m)[gather]])
+        self._tlim = spec.torque_limits * (1.0 + BOUND_TOL) + 1e-9 if self._r else None
+        self._dstate = (spec.deltas[:, gather].reshape(-1, 4, n)
+                        if spec.n_scenarios > 1 else None)
+        self._fmin = spec.min_normal - BOUND_TOL * max(1.0, spec.min_normal)
+        self._fmax = spec.max_normal * (1.0 + BOUND_TOL) if spec.has_max_normal else None
+        self._unit_gamma = bool(np.all(spec.gamma == 1.0))
+        self._variable = spec._variable if np.any(spec._variable) else None
+        self._kind = next(iter(spec._kinds)) if len(spec._kinds) == 1 else "mixed"
+        self._facets = spec._facets
+
+    def evaluate(self, forces, w_ext) -> Evaluation:
+        """The :class:`Evaluation` of forces (m,) [N, N·m] under load w_ext (6,)."""
+        spec, n = self.spec, self.spec.n_contacts
+        f = np.asarray(forces, dtype=float)
+        y = self._K @ f
+        eq = y[:6] + w_ext
+        s = y[6 + self._r:].reshape(1, 4, n)
+        if self._dstate is not None:
+            s = s + self._dstate
+        fl, fm, fn, mn = s[:, 0], s[:, 1], s[:, 2], s[:, 3]  # each (n_scenarios, n)
+        positive = fn > 0
+        safe = np.where(positive, fn, 1.0)
+        D = spec.kappa * (safe if self._unit_gamma else safe**spec.gamma)
+        if spec.model == "exact":
+            states = f + spec.deltas
+            alpha = slip.alpha(states, spec.grasp.contacts, spec.model, spec.n_facets)
+            N = np.where(positive, alpha * D, np.inf)
+        else:
+            N = self._numerator(fl, fm, safe, mn)
+            alpha = np.where(positive, N / D, np.inf)
+        problems = self._problems(f, w_ext, eq, y[6:6 + self._r], fn)
+        if spec.objective == "min_force":
+            value = float(fn[0].max() if spec.norm == "max" else fn[0].sum())
+        elif spec.objective == "min_alpha":
+            value = float(alpha[0].max())
+        else:  # −(worst margin D − g) [N]; −inf margin where a contact has separated
+            value = -float(np.where(positive, D - N, -np.inf).min())
+        return Evaluation(alpha, value, problems)
+
+    def _numerator(self, fl, fm, fn, mn) -> np.ndarray:
+        """g_i with each contact's own A(f_n) at f_n > 0 (``fn`` already made positive)."""
+        spec = self.spec
+        u = np.hypot(fl, fm)
+        if self._kind == "point":
+            return u
+        A = spec._A_unit if self._variable is None else np.where(
+            self._variable, spec._A_unit * np.cbrt(1.0 / fn), spec._A_unit)
+        v = A * np.abs(mn)  # 0 for point contacts (A_unit = 0)
+        if self._kind == "ellipse":
+            return np.hypot(u, v)
+        F = self._facets
+        if F.shape[1] == 1:
+            poly = F[:, 0, 0] * u + F[:, 0, 1] * v
+        else:
+            poly = np.max(F[:, :, 0] * u[..., None] + F[:, :, 1] * v[..., None], axis=-1)
+        if self._kind == "polyhedral":
+            return poly
+        return np.where(spec._point, u, np.where(spec._ellipse, np.hypot(u, v), poly))
+
+    def _problems(self, f, w_ext, eq, tq, fn) -> tuple[str, ...]:
+        # ndarray methods: for arrays this small numpy's function wrappers cost more
+        out = []
+        res = float(np.abs(eq).max())
+        scale = max(1.0, float(np.abs(w_ext).max()), float(np.abs(f).max()))
+        if not res <= 1e-7 * scale:
+            out.append(f"equilibrium residual {res:.3g}")
+        low = float(fn.min())
+        if not low >= self._fmin:
+            out.append(f"normal force {low:.6g} N < min_normal_force")
+        if self._fmax is not None:
+            high = float(fn[0].max())
+            if not high <= self._fmax:
+                out.append(f"normal force {high:.6g} N > max_normal_force")
+        if self._tlim is not None and not (np.abs(tq) <= self._tlim).all():
+            out.append("joint torque limit exceeded")
+        return tuple(out)
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Forces judged independently of the solver.
+
+    ``alpha`` (n_scenarios, n): slip ratios at f + δf_j with each contact's own A(f_n);
+    ``value``: the true objective (lower is better: max α, −(worst margin) [N], Σ f_n or
+    max f_n [N]); ``problems``: what the forces violate besides friction (equilibrium,
+    normal-force bounds, joint torques), empty if nothing.
+    """
+
+    alpha: np.ndarray
+    value: float
+    problems: tuple[str, ...]
+
+    def holds(self, alpha_limit: float, rtol: float = ALPHA_TOL) -> bool:
+        """Whether every α ≤ α_limit (1 + rtol)."""
+        return bool((self.alpha <= alpha_limit * (1.0 + rtol)).all())
+
+
 def true_alpha(spec: ProblemSpec, forces) -> np.ndarray:
     """slip.alpha at f + δf_j for every scenario, shape (n_scenarios, n) (own A(f_n))."""
-    states = np.asarray(forces, dtype=float) + spec.deltas
-    if spec.model == "exact":
-        return slip.alpha(states, spec.grasp.contacts, spec.model, spec.n_facets)
-    return spec.slip_ratios(states)  # the same formulas, vectorised (tests compare them)
+    return Verifier(spec).evaluate(forces, np.zeros(6)).alpha
 
 
-def true_objective(spec: ProblemSpec, forces, alpha=None) -> float:
+def true_objective(spec: ProblemSpec, forces) -> float:
     """The objective value of ``forces`` judged by slip (lower is better for every objective).
 
     min_alpha: max α; max_margin / robust: −(worst margin) [N]; min_force: Σ f_n or max f_n.
-    ``alpha``: :func:`true_alpha` of the forces, if already known.
     """
-    f = np.asarray(forces, dtype=float)
-    if spec.objective == "min_force":
-        fn = f[spec.normal_index]
-        return float(np.max(fn) if spec.norm == "max" else np.sum(fn))
-    alpha = true_alpha(spec, f) if alpha is None else alpha
-    if spec.objective == "min_alpha":
-        return float(np.max(alpha[0]))
-    fn = np.clip(f[spec.normal_index] + spec.deltas[:, spec.normal_index], 0.0, None)
-    D = spec.kappa * fn**spec.gamma  # margin = D (1 − α); −inf where a contact has separated
-    with np.errstate(invalid="ignore"):
-        margin = np.where(fn > 0, D * (1.0 - alpha), -np.inf)
-    return -float(np.min(margin))
+    return Verifier(spec).evaluate(forces, np.zeros(6)).value
 
 
 def holds(spec: ProblemSpec, forces, rtol: float = ALPHA_TOL, alpha=None) -> bool:
@@ -59,22 +158,7 @@ def holds(spec: ProblemSpec, forces, rtol: float = ALPHA_TOL, alpha=None) -> boo
 
 def violations(spec: ProblemSpec, forces, w_ext) -> list[str]:
     """What ``forces`` (m,) violate besides friction: equilibrium, normal bounds, joint torques."""
-    g, f = spec.grasp, np.asarray(forces, dtype=float)
-    out = []
-    scale = max(1.0, float(np.max(np.abs(w_ext))), float(np.max(np.abs(f))))
-    res = float(np.max(np.abs(g.G @ f + w_ext)))
-    if not res <= 1e-7 * scale:
-        out.append(f"equilibrium residual {res:.3g}")
-    fn = f[spec.normal_index] + spec.deltas[:, spec.normal_index]
-    if np.any(fn < spec.min_normal - BOUND_TOL * max(1.0, spec.min_normal)):
-        out.append(f"normal force {float(np.min(fn)):.6g} N < min_normal_force")
-    if spec.has_max_normal and np.any(fn[0] > spec.max_normal * (1.0 + BOUND_TOL)):
-        out.append(f"normal force {float(np.max(fn[0])):.6g} N > max_normal_force")
-    if spec.use_torque and len(spec.torque_limits):
-        tau = np.abs(spec.torque_rows @ f)
-        if np.any(tau > spec.torque_limits * (1.0 + BOUND_TOL) + 1e-9):
-            out.append("joint torque limit exceeded")
-    return out
+    return list(Verifier(spec).evaluate(forces, np.asarray(w_ext, dtype=float)).problems)
 
 
 _STAGES = (

@@ -91,6 +91,7 @@ class ClarabelStep:
         self.problem = problem
         self.settings = clarabel_settings(tol, iterative_refinement=problem.spec.majorize)
         self._solver: clarabel.DefaultSolver | None = None
+        self._load_rows = np.arange(6)
 
     @property
     def spec(self):
@@ -98,7 +99,8 @@ class ClarabelStep:
 
     def set_parameters(self, params: Parameters) -> None:
         """New parameters (rewrites only their entries of A and b; nothing if unchanged)."""
-        if self._solver is not None and params.same_as(self.problem.params):
+        if self._solver is not None and (params is self.problem.params
+                                         or params.same_as(self.problem.params)):
             return
         pos, rows = self.problem.set_parameters(params)
         if self._solver is not None:
@@ -114,7 +116,7 @@ class ClarabelStep:
         """New external wrench (6,) [N, N·m]: only the equilibrium rows of b change."""
         self.problem.set_load(w_ext)
         if self._solver is not None:
-            self._solver.update(b=(np.arange(6), self.problem.b[:6]))
+            self._solver.update(b=(self._load_rows, self.problem.b[:6]))
 
     def _new_solver(self, settings) -> clarabel.DefaultSolver:
         p = self.problem

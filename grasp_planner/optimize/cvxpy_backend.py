@@ -77,7 +77,9 @@ def formulate(spec: ProblemSpec, a, b, A, w_ext, anchor=None):
                 cons.append(shear <= rhs)
                 continue
             if spec.majorized(blk):
-                torsion = _majorized_torsion(cp, fi, A[j, i], *(z[j, i] for z in anchor), cons)
+                ybar, finv, sq, sqf, sqa, sqam = (z[j, i] for z in anchor)
+                torsion = _majorized_torsion(cp, fi, A[j, i], ybar, finv, sq, sqf, sqa, sqam,
+                                             cons)
             else:
                 torsion = cp.abs(A[j, i] * fi[3])  # in newtons: better scaled than A·|m_n|
             if blk.kind == "ellipse":

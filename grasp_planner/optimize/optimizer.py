@@ -36,22 +36,13 @@ class _Iterate:
     forces: np.ndarray
     params: Parameters
     claim: float
-    value: float | None = None  # the true objective (checks.true_objective), once computed
-    alpha: np.ndarray | None = None  # checks.true_alpha, once computed
+    checked: checks.Evaluation | None = None  # the independent evaluation, once computed
 
-    def true_alpha(self, spec: ProblemSpec) -> np.ndarray:
-        if self.alpha is None:
-            self.alpha = checks.true_alpha(spec, self.forces)
-        return self.alpha
-
-    def true_value(self, spec: ProblemSpec) -> float:
-        if self.value is None:
-            alpha = None if spec.objective == "min_force" else self.true_alpha(spec)
-            self.value = checks.true_objective(spec, self.forces, alpha)
-        return self.value
-
-    def holds(self, spec: ProblemSpec, rtol: float = checks.ALPHA_TOL) -> bool:
-        return checks.holds(spec, self.forces, rtol, self.true_alpha(spec))
+    def check(self, verifier: checks.Verifier, w) -> checks.Evaluation:
+        """The independent evaluation of the forces under load w (computed once)."""
+        if self.checked is None:
+            self.checked = verifier.evaluate(self.forces, w)
+        return self.checked
 
 
 class _Failure(Exception):
@@ -86,7 +77,13 @@ class ForceOptimizer:
         self.warm_start = warm_start
         # relative changes of an objective below this are the solver's noise (its tolerances)
         self._noise = max(REFINE_TOL, 10.0 * tol)
-        self.refine = self.spec.variable_A and soft == "refine"
+        self._variable_A = self.spec.variable_A
+        self.refine = self._variable_A and soft == "refine"
+        self.verifier = checks.Verifier(self.spec)
+        # the conservative parameters (A at f_min) and the first solve's (a, b): the same for
+        # every load, so built once (and recognised by identity: no solver update needed)
+        self._base = initial_parameters(self.spec)
+        self._first = initial_parameters(self.spec, self._base.A)
         self.step = self._make_step(self.spec, problem.params, problem.w_ext, problem)
         self._mm_step: Any = None
         self.last: ForceSolution | None = None
@@ -123,8 +120,9 @@ class ForceOptimizer:
         spec = self.spec
         if spec.objective == "min_alpha":
             return self._dinkelbach(step, base, start)
-        first = initial_parameters(spec, base.A)
-        forces, tau = self._run(step, base.with_ab(first.a, first.b))
+        first = self._first
+        forces, tau = self._run(step, first if base is self._base else base.with_ab(first.a,
+                                                                                    first.b))
         if spec.objective == "min_force":
             fn = forces[spec.normal_index]
             return _Iterate(forces, base, float(np.max(fn) if spec.norm == "max" else fn.sum()))
@@ -161,7 +159,6 @@ class ForceOptimizer:
     # the public solve -----------------------------------------------------------------
     def solve(self, w_ext=None, warm: ForceSolution | None = None) -> ForceSolution:
         """Optimise the contact forces for load ``w_ext`` (6,) (default: the grasp's)."""
-        spec = self.spec
         w = self.grasp.w_ext if w_ext is None else np.asarray(w_ext, dtype=float)
         check_shape("w_ext", w, (6,))
         if warm is None and self.warm_start and self.last is not None:
@@ -171,7 +168,7 @@ class ForceOptimizer:
         self._solves = self._iterations = self._rounds = 0
         self._solver_status = ""
         self.step.set_load(w)
-        base = initial_parameters(spec)  # A at f_min: conservative for soft contacts
+        base = self._base  # A at f_min: conservative for soft contacts
         iterates: list[_Iterate] = []
         try:
             if self.refine and warm_f is not None:
@@ -187,7 +184,7 @@ class ForceOptimizer:
         # the conservative start is a fallback too when no refinement round succeeded
         fallback = fallback or (self._rounds == 0 and len(iterates) == 1)
         method = ("refine-fallback" if fallback else "refine") if self.refine else (
-            "conservative" if spec.variable_A else "constant")
+            "conservative" if self._variable_A else "constant")
         return self._finish(w, best, "solved", base, started, method)
 
     def _refine(self, anchor, w, feasible_anchor: bool = True) -> list[_Iterate]:
@@ -201,14 +198,14 @@ class ForceOptimizer:
         load, ``feasible_anchor=False``) has no objective value to improve on.
         """
         spec, out = self.spec, []
-        value = checks.true_objective(spec, anchor) if feasible_anchor else np.inf
+        value = self.verifier.evaluate(anchor, w).value if feasible_anchor else np.inf
         try:
             while self._rounds < MAX_REFINE:
                 base = spec.majorization(anchor, THETA_MIN)
                 step = self._majorized_step(base, w)
                 out.append(self._solve_fixed(step, base, self._start(anchor, base)))
                 self._rounds += 1
-                new = out[-1].true_value(spec)
+                new = out[-1].check(self.verifier, w).value
                 done = value - new <= self._noise * max(1.0, abs(new))
                 anchor, value = out[-1].forces, min(value, new)
                 if done:
@@ -222,19 +219,20 @@ class ForceOptimizer:
 
         The last one unless an earlier one is better by more than the solver's noise.
         """
-        spec = self.spec
+        spec, ver = self.spec, self.verifier
         valid: list[_Iterate] = []
         for rtol in (checks.SELECT_TOL, checks.ALPHA_TOL):
-            valid = [it for it in iterates if not checks.violations(spec, it.forces, w)
-                     and (spec.objective != "min_force" or it.holds(spec, rtol))]
+            valid = [it for it in iterates if not it.check(ver, w).problems
+                     and (spec.objective != "min_force"
+                          or it.check(ver, w).holds(spec.alpha_limit, rtol))]
             if valid:
                 break
         if not valid:
             return None, True
         best = valid[-1]
-        best_value = best.true_value(spec)
+        best_value = best.check(ver, w).value
         for it in valid[:-1]:
-            value = it.true_value(spec)
+            value = it.check(ver, w).value
             if value < best_value - self._noise * max(1.0, abs(best_value)):
                 best, best_value = it, value
         return best, best is not iterates[-1]
@@ -246,11 +244,12 @@ class ForceOptimizer:
         if kind == "solved" and best is None:
             status, reason = "failed", "no solve passed the independent checks (equilibrium, " \
                                        "bounds, soft-contact verification)"
-        elif kind == "solved" and best is not None and not best.holds(spec):
+        elif kind == "solved" and best is not None and not best.check(
+                self.verifier, w).holds(spec.alpha_limit):
             status = "infeasible"
             reason = checks.diagnose(spec, best.params.A, w, self._make_step)
             if spec.objective == "min_alpha":
-                best_alpha = float(np.max(best.true_alpha(spec)[0]))
+                best_alpha = float(np.max(best.check(self.verifier, w).alpha[0]))
                 reason += f" (smallest achievable max α = {best_alpha:.4g})"
         elif kind == "infeasible":
             status, reason = "infeasible", checks.diagnose(spec, base.A, w, self._make_step)
@@ -261,7 +260,8 @@ class ForceOptimizer:
             status, reason = "failed", f"solver failure ({self._solver_status})"
         forces = best.forces if (status == "optimal" and best is not None) else None
         if forces is not None and best is not None:
-            value = self._reported(best)
+            value = best.check(self.verifier, w).value
+            value = -value if spec.objective in ("max_margin", "robust") else value
         solution = ForceSolution(
             self.grasp, forces, status, reason, spec.model, spec.objective, self.backend, w,
             alpha_limit=spec.alpha_limit, n_facets=spec.n_facets, objective_value=value,
@@ -269,14 +269,10 @@ class ForceOptimizer:
             iterations=self._iterations, outer_iterations=self._solves,
             refine_iterations=self._rounds,
             solve_time=time.perf_counter() - started,
-            soft_method=method or ("conservative" if spec.variable_A else "constant"))
+            soft_method=method or ("conservative" if self._variable_A else "constant"))
         if solution.feasible:
             self.last = solution
         return solution
-
-    def _reported(self, best: _Iterate) -> float:
-        value = best.true_value(self.spec)
-        return -value if self.spec.objective in ("max_margin", "robust") else value
 
 
 def optimize_forces(grasp, model: str = "linear", objective: str = "min_alpha",

@@ -141,15 +141,50 @@ class ForceProblem:
     _b_const: np.ndarray  # the constant part of b (the parameter terms are added to it)
     _b_rows: np.ndarray  # the distinct rows of b that hold parameters
 
-    def set_parameters(self, params: Parameters) -> tuple[np.ndarray, np.ndarray]:
-        """Write ``params`` into A and b in place; return (positions in A.data, changed b rows)."""
-        self.params = params
-        stack = np.stack([params.a, params.b, params.A, params.theta, params.finv, params.ybar,
-                          params.A / params.theta, params.A * params.mbar / params.theta])
-        self.A.data[self._p_pos] = self._p_coef * stack[self._p_kind, self._p_j, self._p_i]
-        self.b[self._b_rows] = self._b_const[self._b_rows]
-        np.add.at(self.b, self._b_row, self._b_coef * stack[self._b_kind, self._b_j, self._b_i])
-        return self._p_pos, self._b_rows
+    def __post_init__(self) -> None:
+        # the entries and b rows that hold a or b only: a Dinkelbach step changes just
+        # those, so it rewrites (and hands the solver) only them
+        ab = self._p_kind <= _KINDS["b"]
+        self._ab_entries = tuple(x[ab] for x in (self._p_pos, self._p_kind, self._p_j,
+                                                 self._p_i, self._p_coef))
+        rows = np.unique(self._b_row[self._b_kind <= _KINDS["b"]])
+        terms = np.isin(self._b_row, rows)
+        self._ab_rows = rows
+        self._ab_terms = (np.searchsorted(rows, self._b_row[terms]), self._b_kind[terms],
+                          self._b_j[terms], self._b_i[terms], self._b_coef[terms])
+        self._all_terms = (np.searchsorted(self._b_rows, self._b_row), self._b_kind, self._b_j,
+                           self._b_i, self._b_coef)
+
+    def set_parameters(self, params: Parameters, changed_only: bool = True
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """Write ``params`` into A and b in place; return (positions in A.data, changed b rows).
+
+        With ``changed_only``, when A and the anchor are those of the current parameters
+        (the same arrays or equal ones) only the a and b entries are rewritten.
+        """
+        old, self.params = self.params, params
+        ab_only = changed_only and all(
+            getattr(params, k) is getattr(old, k) or np.array_equal(getattr(params, k),
+                                                                    getattr(old, k))
+            for k in Parameters.KEYS[2:])
+        if ab_only:
+            pos, kind, j, i, coef = self._ab_entries
+            rows, terms = self._ab_rows, self._ab_terms
+            needs_all = len(terms[1]) and terms[1].max() > _KINDS["b"]
+        else:
+            pos, kind, j, i, coef = self._p_pos, self._p_kind, self._p_j, self._p_i, self._p_coef
+            rows, terms, needs_all = self._b_rows, self._all_terms, True
+        if needs_all:
+            stack = np.stack([params.a, params.b, params.A, params.theta, params.finv,
+                              params.ybar, params.A / params.theta,
+                              params.A * params.mbar / params.theta])
+        else:
+            stack = np.stack([params.a, params.b])
+        self.A.data[pos] = coef * stack[kind, j, i]
+        local, bkind, bj, bi, bcoef = terms
+        self.b[rows] = self._b_const[rows] + np.bincount(
+            local, bcoef * stack[bkind, bj, bi], minlength=len(rows))
+        return pos, rows
 
     def set_load(self, w_ext) -> None:
         """Equilibrium rows G f + s = −w_ext, s = 0."""
@@ -339,7 +374,7 @@ def assemble(spec: ProblemSpec, params: Parameters, w_ext) -> ForceProblem:
         _b_row=pr[:, 0].astype(int), _b_kind=pr[:, 1].astype(int), _b_j=pr[:, 2].astype(int),
         _b_i=pr[:, 3].astype(int), _b_coef=pr[:, 4], _b_const=b,
         _b_rows=np.unique(pr[:, 0].astype(int)))
-    problem.set_parameters(params)
+    problem.set_parameters(params, changed_only=False)
     problem.set_load(w_ext)
     return problem
 

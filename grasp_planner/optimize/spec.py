@@ -90,10 +90,11 @@ class ProblemSpec:
         self.normal_index = np.array([b.fn for b in self.blocks])
         self.kappa = np.array([b.kappa for b in self.blocks])
         self.gamma = np.array([b.gamma for b in self.blocks])
-        # per-contact columns and constants for the vectorised slip_ratios
+        # per-contact columns and constants for the vectorised checks (checks.Verifier)
         start = np.array([b.sl.start for b in self.blocks])
         self._point = np.array([b.kind == "point" for b in self.blocks])
         self._ellipse = np.array([b.kind == "ellipse" for b in self.blocks])
+        self._kinds = {b.kind for b in self.blocks}
         self._cols = (start, start + 1, start + 2, np.where(self._point, start + 2, start + 3))
         self._variable = np.array([b.variable_A for b in self.blocks])
         self._A_unit = np.array([b.A_unit for b in self.blocks])
@@ -174,40 +175,48 @@ class ProblemSpec:
 
     def capacity(self, forces) -> np.ndarray:
         """D_i = κ_i f_n,i^γ_i [N] at nominal forces (m,), shape (n,); 0 where f_n ≤ 0."""
-        f = np.asarray(forces, dtype=float)
-        return np.array([b.kappa * max(f[b.fn], 0.0) ** b.gamma for b in self.blocks])
+        fn = np.maximum(np.asarray(forces, dtype=float)[self.normal_index], 0.0)
+        return self.kappa * fn**self.gamma
 
     def numerator(self, forces, params: Parameters) -> np.ndarray:
         """N_i [N] at nominal forces (m,) under ``params`` (row 0), shape (n,).
 
         The value the solver's constraints bound: with the frozen A, or with the
-        majorised torsion term (:meth:`majorized_torsion`).
+        majorised torsion term (:meth:`majorized_torsion`, here for all contacts at once).
         """
         f = np.asarray(forces, dtype=float)
-        out = np.empty(self.n_contacts)
-        for b in self.blocks:
-            fi = f[b.sl]
-            u = math.hypot(fi[0], fi[1])
-            if b.kind == "point":
-                out[b.index] = u
-                continue
-            i = b.index
-            if self.majorized(b):
-                v = self.majorized_torsion(fi[2], fi[3], params, 0, i)
-            else:
-                v = params.A[0, i] * abs(fi[3])
-            if b.kind == "ellipse":
-                out[b.index] = math.hypot(u, v)
-            else:
-                out[b.index] = float(np.max(b.facets[:, 0] * u + b.facets[:, 1] * v))
-        return out
+        il, im, i_n, imn = self._cols
+        fn, mn = f[i_n], f[imn]
+        u = np.hypot(f[il], f[im])
+        A = params.A[0]
+        v = A * np.abs(mn)
+        if self.majorize and np.any(self._variable):
+            t = np.maximum(fn, 1e-300) * params.finv[0]
+            x = t ** (-1.0 / 3.0)
+            phi = np.maximum(x - 1.0, 0.0) ** 2 + (np.maximum(t - 1.0, 0.0) / 3.0) ** 2
+            theta = params.theta[0]
+            z = A * (mn - params.mbar[0]) / theta
+            v = np.where(self._variable,
+                         v + params.ybar[0] * (x - 1.0) + 0.5 * theta * (phi + z * z), v)
+        if self._kinds == {"point"}:
+            return u
+        if self._kinds == {"ellipse"}:
+            return np.hypot(u, v)
+        F = self._facets  # the padding (0, 0) is harmless: u, v ≥ 0
+        if F.shape[1] == 1:
+            poly = F[:, 0, 0] * u + F[:, 0, 1] * v
+        else:
+            poly = np.max(F[:, :, 0] * u[:, None] + F[:, :, 1] * v[:, None], axis=-1)
+        if self._kinds == {"polyhedral"}:
+            return poly
+        return np.where(self._point, u, np.where(self._ellipse, np.hypot(u, v), poly))
 
     def model_alpha(self, forces, params: Parameters) -> np.ndarray:
         """α_i = N_i / D_i under ``params`` (the ratio the solver constrains), shape (n,)."""
         D = self.capacity(forces)
         N = self.numerator(forces, params)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(D > 0, N / np.where(D > 0, D, 1.0), np.inf)
+        positive = D > 0
+        return np.where(positive, N / np.where(positive, D, 1.0), np.inf)
 
     def own_A(self, forces) -> np.ndarray:
         """Each contact's A at f_n,i + δf_n,ji, shape (n_scenarios, n) [1/m]; 0 for point contacts.
@@ -221,24 +230,6 @@ class ProblemSpec:
     def conservative_A(self) -> np.ndarray:
         """A at the smallest allowed normal force, shape (n_scenarios, n): A(f_n) only decreases."""
         return self.own_A(np.full(self.m, -np.inf))
-
-    def slip_ratios(self, states) -> np.ndarray:
-        """α of forces (k, m) with each contact's own A(f_n), shape (k, n); inf where f_n ≤ 0.
-
-        The same values as :func:`grasp_planner.slip.alpha` for the box, linear and ellipse
-        models (vectorised over k, for the solve loop); ``exact`` is left to slip.alpha.
-        """
-        f = np.atleast_2d(np.asarray(states, dtype=float))
-        il, im, i_n, imn = self._cols
-        fn = f[:, i_n]
-        safe = np.where(fn > 0, fn, 1.0)
-        u = np.hypot(f[:, il], f[:, im])
-        A = np.where(self._variable, self._A_unit * np.cbrt(1.0 / safe), self._A_unit)
-        v = np.where(self._point, 0.0, A * np.abs(f[:, imn]))
-        poly = np.max(self._facets[:, :, 0] * u[..., None] + self._facets[:, :, 1] * v[..., None],
-                      axis=-1)
-        N = np.where(self._point, u, np.where(self._ellipse, np.hypot(u, v), poly))
-        return np.where(fn > 0, N / (self.kappa * safe**self.gamma), np.inf)
 
 
 def check_choice(kind: str, value: str, options) -> None:
