@@ -144,6 +144,14 @@ def main(argv=None) -> int:
           f"joint torque limits: {'yes' if grasp.limits.joint_torque is not None else 'no'}")
     optimize_forces(grasp)  # import and first-call costs stay out of the figures
     optimize_forces(grasp, backend="cvxpy")
+    print("optimum at the example's own load (linear model, soft=refine), both backends:")
+    for objective in ("min_alpha", "max_margin", "min_force"):
+        a, b = (optimize_forces(grasp, "linear", objective, backend)
+                for backend in ("clarabel", "cvxpy"))
+        va, vb = a.objective_value, b.objective_value
+        print(f"  {objective:10s} objective {va:.9g} (cvxpy {vb:.9g}, rel. diff "
+              f"{abs(va - vb) / max(1.0, abs(vb)):.1e})   max alpha {a.max_alpha:.6f}   "
+              f"min margin {np.min(a.margin):.6f} N")
     # soft="conservative": max_margin is one convex program per call (the backends' own
     # speed); soft="refine" (the default) adds the refinement rounds a planner pays for
     for soft in ("conservative", "refine"):
