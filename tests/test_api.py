@@ -52,3 +52,15 @@ def test_plan_matches_its_parts():
     assert np.allclose([report.joint_torques[j] for j in grasp.joint_names], tau)
     assert report.disturbances["samples"] == 500
     assert report.stiffness["after"]["alpha_max"] <= report.stiffness["before"]["alpha_max"]
+
+
+def test_readme_python_example_runs():
+    """The README's API example runs as written, from the repository root."""
+    import re
+
+    block = re.search(r"### Python API\n\n```python\n(.*?)```",
+                      (ROOT / "README.md").read_text(), re.S)
+    assert block is not None
+    out = subprocess.run([sys.executable, "-c", block.group(1)], cwd=ROOT, capture_output=True,
+                         text=True, timeout=300, check=True)
+    assert "'after'" not in out.stderr and "slip_fraction" in out.stdout
