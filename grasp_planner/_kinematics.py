@@ -26,12 +26,11 @@ import pinocchio as pin
 
 from .errors import GraspPlannerError, InputError, UnknownNameError
 from .frames import skew, tangent_basis
-from .grasp import Contact, ForceLimits
+from .grasp import DEFAULT_JOINT_STIFFNESS, Contact, ForceLimits
 from .hand import Hand, load_hand
 from .scene import Scene, load_scene
 
 SURFACE_TOLERANCE = 1e-3  # [m] how far a contact point may be from the object's surface
-_DEFAULT_JOINT_STIFFNESS = 2.0  # [N·m/rad] for joints a stiffness mapping does not name
 
 
 def contact_kinematics(hand: Hand, q, frames, offsets):
@@ -70,7 +69,7 @@ def _joint_stiffness(hand: Hand, scene: Scene) -> np.ndarray:
     spec = scene.joint_stiffness
     if not isinstance(spec, Mapping):
         return np.full(hand.nv, float(spec))
-    stiffness = np.full(hand.nv, _DEFAULT_JOINT_STIFFNESS)
+    stiffness = np.full(hand.nv, DEFAULT_JOINT_STIFFNESS)
     for name, value in spec.items():
         if name not in hand.joint_names:
             err = UnknownNameError("joint", name, hand.joint_names)

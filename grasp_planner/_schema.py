@@ -30,6 +30,7 @@ from pydantic import (
 
 from .contact import CONTACT_TYPES
 from .errors import InputError
+from .grasp import DEFAULT_JOINT_STIFFNESS, ForceLimits, PadStiffness
 from .shapes import SHAPES, Shape
 
 
@@ -237,8 +238,8 @@ def _joint_torque(value: Any) -> Any:
 
 
 class LimitsSpec(_Strict):
-    max_normal_force: Positive = Field(20.0, description="N per contact")
-    min_normal_force: NonNegative = Field(0.2, description="N per contact")
+    max_normal_force: Positive = Field(ForceLimits.max_normal, description="N per contact")
+    min_normal_force: NonNegative = Field(ForceLimits.min_normal, description="N per contact")
     joint_torque: Annotated[Any, BeforeValidator(_joint_torque)] = Field(
         "urdf", description="urdf (URDF effort limits), a number [N·m] for every joint, or none")
 
@@ -263,15 +264,18 @@ def _joint_stiffness(value: Any) -> Any:
 
 
 class PadSpec(_Strict):
-    normal: Positive = Field(2000.0, description="pad stiffness along n [N/m]")
-    tangential: Positive = Field(1000.0, description="pad stiffness along t1, t2 [N/m]")
-    torsional: Positive = Field(0.05, description="pad stiffness about n [N·m/rad]")
+    normal: Positive = Field(PadStiffness.normal, description="pad stiffness along n [N/m]")
+    tangential: Positive = Field(PadStiffness.tangential,
+                                 description="pad stiffness along t1, t2 [N/m]")
+    torsional: Positive = Field(PadStiffness.torsional,
+                                description="pad stiffness about n [N·m/rad]")
 
 
 class StiffnessSpec(_Strict):
     joint: Annotated[Any, BeforeValidator(_joint_stiffness)] = Field(
-        2.0, description="servo stiffness [N·m/rad]: one number, or a mapping joint: value "
-                         "(joints not named keep 2.0)")
+        DEFAULT_JOINT_STIFFNESS,
+        description="servo stiffness [N·m/rad]: one number, or a mapping joint: value "
+                    f"(joints not named keep {DEFAULT_JOINT_STIFFNESS})")
     pad: PadSpec = Field(default_factory=_defaults(PadSpec), description="fingertip pad stiffness")
 
 

@@ -90,15 +90,16 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _run(args, err):
-    from .errors import InputError
     from .planner import plan
 
+    # Output paths are checked before the analysis, so a typo does not cost a whole run.
+    for flag, value in (("--plot", args.plot), ("--json", args.json)):
+        if value and value != "-":
+            _check_output(flag, Path(value))
     if args.plot:
-        parent = Path(args.plot).resolve().parent
-        if not parent.is_dir():
-            raise InputError(f"--plot: folder {parent} does not exist")
-    if args.json and args.json != "-" and not Path(args.json).resolve().parent.is_dir():
-        raise InputError(f"--json: folder {Path(args.json).resolve().parent} does not exist")
+        from .plotting import plot_format
+
+        plot_format(args.plot)
     with _progress(err) as progress:
         report = plan(args.robot, args.object, model=args.model, objective=args.objective,
                       backend=args.backend, disturbances=not args.no_disturbances,
@@ -111,6 +112,15 @@ def _run(args, err):
 
         plot_report(report, args.plot)
     return report
+
+
+def _check_output(flag: str, path: Path) -> None:
+    from .errors import InputError
+
+    if path.is_dir():
+        raise InputError(f"{flag}: {path} is a folder; give a file name")
+    if not path.resolve().parent.is_dir():
+        raise InputError(f"{flag}: folder {path.resolve().parent} does not exist")
 
 
 class _progress:

@@ -102,11 +102,6 @@ class _PatchContact(ContactModel):
     A: float | None
 
     @property
-    def stress_profile(self) -> PressureProfile:
-        """Relative shear limit over the patch, τ̂(r) = p̂(r)^β."""
-        return self.friction.stress_shape(self.pressure)
-
-    @property
     def zeta(self) -> float:
         """ζ = m_max / (f_max a) of the patch's shear-limit profile."""
         return max_torsion_ratio(self.pressure, friction=self.friction)

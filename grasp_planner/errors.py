@@ -48,6 +48,12 @@ class SolverError(GraspPlannerError):
     """A numerical solver failed for a reason other than infeasibility."""
 
 
+def check_choice(kind: str, value: str, options: Iterable[str]) -> None:
+    """Raise :class:`UnknownNameError` unless ``value`` is one of ``options``."""
+    if value not in options:
+        raise UnknownNameError(kind, value, options)
+
+
 def check_shape(name: str, array, shape: tuple[int | None, ...]) -> None:
     """Raise :class:`InputError` unless ``array.shape`` matches ``shape`` (None = any size)."""
     got = getattr(array, "shape", None)

@@ -36,6 +36,12 @@ def tangent_basis(normal) -> np.ndarray:
     return np.column_stack([t1, t2, n])  # n × t1 written out: np.cross dominates this call
 
 
+def block_slices(dims) -> list[slice]:
+    """The slice of each contact's block in a stacked vector, for contact dimensions ``dims``."""
+    ends = np.cumsum(dims)
+    return [slice(int(e - d), int(e)) for d, e in zip(dims, ends, strict=True)]
+
+
 def skew(v) -> np.ndarray:
     """Cross-product matrix: skew(v) @ w = v × w."""
     x, y, z = v

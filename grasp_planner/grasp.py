@@ -15,7 +15,10 @@ import numpy as np
 
 from .contact import ContactModel
 from .errors import InputError, check_shape
-from .frames import grasp_matrix, tangent_basis
+from .frames import block_slices, grasp_matrix, tangent_basis
+
+#: Servo stiffness of a joint the object file does not name [N·m/rad].
+DEFAULT_JOINT_STIFFNESS = 2.0
 
 
 @dataclass(frozen=True)
@@ -93,7 +96,7 @@ class Grasp:
     """
 
     def __init__(self, hand, scene, q=None):
-        from ._kinematics import build_grasp  # Pinocchio is only needed for a real hand
+        from ._kinematics import build_grasp
 
         build_grasp(self, hand, scene, q)
 
@@ -166,8 +169,7 @@ class Grasp:
     @property
     def slices(self) -> list[slice]:
         """The slice of each contact's block in the stacked force vector."""
-        ends = np.cumsum(self.dims)
-        return [slice(int(e - d), int(e)) for d, e in zip(self.dims, ends, strict=True)]
+        return block_slices(self.dims)
 
     @property
     def normal_index(self) -> np.ndarray:

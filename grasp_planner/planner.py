@@ -15,21 +15,16 @@ from typing import Any
 
 import numpy as np
 
-from .errors import GraspPlannerError, InputError, UnknownNameError
+from .errors import GraspPlannerError, InputError, check_choice
 from .grasp import Grasp
 from .limit_surface import MODELS
+from .optimize import BACKENDS, OBJECTIVES
 from .report import ContactReport, Report
 
-OBJECTIVES = ("min_alpha", "max_margin", "min_force", "robust")
 #: A grasp holds when max α ≤ 1 within the solver's tolerance (min_force with
-#: alpha_target = 1 puts the worst contact exactly at the onset of slip).
+#: alpha_target = 1 puts the worst contact exactly at the onset of slip). The disturbance
+#: statistics count α ≥ 1 as slipping: a sample exactly at the onset is not safe.
 ALPHA_TOLERANCE = 1e-6
-BACKENDS = ("clarabel", "cvxpy")
-
-
-def _check_choice(kind: str, value: str, options) -> None:
-    if value not in options:
-        raise UnknownNameError(kind, value, options)
 
 
 def plan(robot=None, scene=None, *, model: str = "linear", objective: str = "min_alpha",
@@ -59,9 +54,9 @@ def plan(robot=None, scene=None, *, model: str = "linear", objective: str = "min
     from .optimize import optimize_forces
     from .scene import Scene, load_scene
 
-    _check_choice("limit-surface model", model, MODELS)
-    _check_choice("objective", objective, OBJECTIVES)
-    _check_choice("backend", backend, BACKENDS)
+    check_choice("limit-surface model", model, MODELS)
+    check_choice("objective", objective, OBJECTIVES)
+    check_choice("backend", backend, BACKENDS)
     if scene is None:
         raise InputError("plan: no object file given")
     if not isinstance(scene, Scene):

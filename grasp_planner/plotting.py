@@ -23,6 +23,18 @@ def contact_load_point(force, mu: float, A: float | None) -> tuple[float, float]
     return x, y
 
 
+def plot_format(path: str | os.PathLike) -> str:
+    """The figure format of ``path`` from its suffix (png without one); InputError if unknown."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    fmt = Path(path).suffix[1:].lower() or "png"
+    known = FigureCanvasBase.get_supported_filetypes()
+    if fmt not in known:
+        raise InputError(f"--plot: unsupported format {fmt!r}; use one of "
+                         + ", ".join(sorted(known)))
+    return fmt
+
+
 def plot_report(report: Report, path: str | os.PathLike) -> None:
     """Left: every contact's load on the normalised limit surfaces; right: α per contact."""
     import matplotlib
@@ -54,12 +66,12 @@ def plot_report(report: Report, path: str | os.PathLike) -> None:
     bars.legend(fontsize=8)
     fig.tight_layout()
     path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    tmp = path.with_name(f".{path.name}.tmp")  # the format comes from path, not from tmp
     try:
-        fig.savefig(tmp, dpi=120)
+        fig.savefig(tmp, dpi=120, format=plot_format(path))
         tmp.replace(path)
-    except ValueError as exc:
-        raise InputError(f"--plot: {exc}") from exc
+    except OSError as exc:
+        raise InputError(f"--plot: cannot write {path}: {exc.strerror}") from exc
     finally:
         plt.close(fig)
         tmp.unlink(missing_ok=True)

@@ -43,10 +43,6 @@ class Shape(ABC):
     def outward_normal(self, points) -> np.ndarray:
         """Outward unit normal ν (..., 3) at surface points (..., 3) (nearest face's off it)."""
 
-    def on_surface(self, points, tolerance: float = 1e-6) -> np.ndarray:
-        """|φ(p)| ≤ tolerance [m], shape (...)."""
-        return np.abs(self.signed_distance(points)) <= tolerance
-
     def describe(self) -> str:
         """A short form such as ``sphere(radius=0.035)``."""
         params = ", ".join(f"{k}={v}" for k, v in self.params().items())

@@ -28,6 +28,7 @@ import numpy as np
 
 from .contact import ContactModel
 from .errors import InputError
+from .frames import block_slices
 from .limit_surface import LimitSurface, get_surface
 
 
@@ -52,8 +53,7 @@ def _slices(models: Sequence[ContactModel], forces: np.ndarray) -> list[slice]:
     if forces.shape[-1] != sum(sizes):
         raise InputError(f"forces: expected last dimension {sum(sizes)} (contact dims {sizes}), "
                          f"got shape {forces.shape}")
-    ends = np.cumsum(sizes)
-    return [slice(e - s, e) for s, e in zip(sizes, ends, strict=True)]
+    return block_slices(sizes)
 
 
 def _parts(model, fi):

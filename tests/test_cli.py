@@ -178,3 +178,23 @@ def test_robust_objective_cross_vertices_hold():
 def test_negative_samples_is_bad_input():
     proc = run(SPHERE, "--samples", "-3")
     assert proc.returncode == 2 and "samples" in proc.stderr
+
+
+@pytest.mark.parametrize("flag, name, expected", [
+    ("--plot", "a_folder", "is a folder"),
+    ("--plot", "figure.xyz", "unsupported format 'xyz'"),
+    ("--json", "a_folder", "is a folder"),
+    ("--json", "missing/report.json", "does not exist"),
+])
+def test_bad_output_path_fails_before_the_analysis(tmp_path, flag, name, expected):
+    (tmp_path / "a_folder").mkdir()
+    proc = run(TRI, flag, tmp_path / name)
+    assert proc.returncode == 2 and expected in proc.stderr, proc.stderr
+    assert proc.stdout == ""  # nothing was analysed or printed
+
+
+def test_plot_without_suffix_is_png(tmp_path):
+    proc = run(TRI, "--plot", tmp_path / "figure", "--no-disturbances")
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "figure").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["figure"]

@@ -224,6 +224,11 @@ def test_infeasible_joint_torque():
     sol = optimize_forces(loose, "linear", "max_margin")
     assert sol.feasible and np.all(np.abs(sol.joint_torques) <= 0.1 + 1e-9)
     assert sol.objective_value == pytest.approx(MU * 2.0 - MASS * GRAVITY / 2, abs=1e-6)
+    # the torque limit binds: f_n = 2 N on both fingers, so τ = 0.1 N·m exactly, residual 0
+    assert np.allclose(np.abs(sol.joint_torques), 0.1, atol=1e-7)
+    assert np.all(sol.torque_residual() <= 1e-9)
+    sol.grasp.limits = ForceLimits(0.2, 10.0, [0.05, 0.2])  # the same forces, tighter joint 0
+    assert np.allclose(sol.torque_residual(), [0.05, 0.0], atol=1e-7)
 
 
 # ---------------------------------------------------------------- the standard form

@@ -142,23 +142,10 @@ def true_alpha(spec: ProblemSpec, forces) -> np.ndarray:
     return Verifier(spec).evaluate(forces, np.zeros(6)).alpha
 
 
-def true_objective(spec: ProblemSpec, forces) -> float:
-    """The objective value of ``forces`` judged by slip (lower is better for every objective).
-
-    min_alpha: max α; max_margin / robust: −(worst margin) [N]; min_force: Σ f_n or max f_n.
-    """
-    return Verifier(spec).evaluate(forces, np.zeros(6)).value
-
-
 def holds(spec: ProblemSpec, forces, rtol: float = ALPHA_TOL, alpha=None) -> bool:
     """Whether every contact keeps α ≤ α_limit (1 + rtol) in every scenario (slip, own A)."""
     alpha = true_alpha(spec, forces) if alpha is None else alpha
     return bool(np.all(alpha <= spec.alpha_limit * (1.0 + rtol)))
-
-
-def violations(spec: ProblemSpec, forces, w_ext) -> list[str]:
-    """What ``forces`` (m,) violate besides friction: equilibrium, normal bounds, joint torques."""
-    return list(Verifier(spec).evaluate(forces, np.asarray(w_ext, dtype=float)).problems)
 
 
 _STAGES = (

@@ -14,12 +14,12 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import check_shape
+from ..errors import check_choice, check_shape
 from . import checks
 from .clarabel_backend import ClarabelStep, StepResult
 from .problem import ForceProblem, assemble, build_force_problem
 from .solution import ForceSolution
-from .spec import SOFT_METHODS, Parameters, ProblemSpec, check_choice, initial_parameters
+from .spec import SOFT_METHODS, Parameters, ProblemSpec, initial_parameters
 
 BACKENDS = ("clarabel", "cvxpy")
 MAX_DINKELBACH = 50

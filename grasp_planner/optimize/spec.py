@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError, UnknownNameError, check_shape
+from ..errors import InputError, check_choice, check_shape
 from ..grasp import Grasp
 from ..limit_surface import MODELS
 from .blocks import ContactBlock, Parameters, contact_block
@@ -232,12 +232,6 @@ class ProblemSpec:
         return self.own_A(np.full(self.m, -np.inf))
 
 
-def check_choice(kind: str, value: str, options) -> None:
-    """Raise :class:`UnknownNameError` unless ``value`` is one of ``options``."""
-    if value not in options:
-        raise UnknownNameError(kind, value, options)
-
-
 def _torque_rows(grasp) -> tuple[np.ndarray, np.ndarray]:
     limits = grasp.limits.joint_torque
     if limits is None or grasp.J is None:
@@ -304,4 +298,4 @@ def initial_parameters(spec: ProblemSpec, A=None) -> Parameters:
 
 
 __all__ = ["A_FLOOR_FORCE", "NORMS", "OBJECTIVES", "SOFT_METHODS", "ContactBlock", "Parameters",
-           "ProblemSpec", "check_choice", "contact_block", "initial_parameters", "make_spec"]
+           "ProblemSpec", "contact_block", "initial_parameters", "make_spec"]
