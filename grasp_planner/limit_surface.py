@@ -286,6 +286,10 @@ class CurveExtremum(NamedTuple):
     angle: float  # polar angle θ [rad] in the normalised plane where it happens
 
 
+#: cells of the uniform θ grid on which ExactSurface.gauge evaluates its interpolant
+_UNIFORM_CELLS = 8192
+
+
 class ExactSurface(LimitSurface):
     """The exact quasi-elliptical curve of a shear-limit profile, in normalised coordinates.
 
@@ -312,6 +316,11 @@ class ExactSurface(LimitSurface):
         self.zeta = _zeta(self._stress)
         self._table = _curve_table(self._stress)
         self._facets = self._chords()
+        # The Hermite interpolant resampled on a uniform grid in θ: gauge() then finds a
+        # sample's cell by one multiplication instead of a binary search (10x faster).
+        grid = np.linspace(0.0, 0.5 * np.pi, _UNIFORM_CELLS + 1)
+        g, dg = self._unit_gauge(grid)
+        self._uniform = (grid[1] - grid[0], g, dg)
 
     def _points(self, normal_angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Exact curve points (x, y) where the outward normal has angle ν: d = ζ cot ν."""
@@ -353,8 +362,16 @@ class ExactSurface(LimitSurface):
 
     def gauge(self, x, y) -> np.ndarray:
         x, y = np.broadcast_arrays(np.abs(np.asarray(x, float)), np.abs(np.asarray(y, float)))
-        g, _ = self._unit_gauge(np.arctan2(y, x), derivative=False)
-        return np.hypot(x, y) * g
+        h, g_nodes, dg_nodes = self._uniform
+        u = np.arctan2(y, x) / h
+        i = np.minimum(u.astype(np.intp), _UNIFORM_CELLS - 1)
+        t = u - i
+        g0, g1 = g_nodes[i], g_nodes[i + 1]
+        s0, s1 = h * dg_nodes[i], h * dg_nodes[i + 1]
+        a2 = 3.0 * (g1 - g0) - 2.0 * s0 - s1
+        a3 = 2.0 * (g0 - g1) + s0 + s1
+        # sqrt(x² + y²) rather than hypot: loads are O(1) here and hypot's scaling costs 3x
+        return np.sqrt(x * x + y * y) * (g0 + t * (s0 + t * (a2 + t * a3)))
 
     def gauge_gradient(self, x, y):
         """∇α = (g cos θ − g' sin θ, g sin θ + g' cos θ): constant along rays, ∇α·(x, y) = α."""
