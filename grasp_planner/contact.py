@@ -12,7 +12,9 @@ reads ‖f_t‖ + A |m_n| ≤ f_max (= μ f_n for Coulomb friction).
 
 - :class:`PointContact`: no patch, Coulomb only, no torsion;
 - :class:`SoftContact`: an elastic spherical pad of radius R on a rigid object;
-  Hertz gives a = (3 f_n R / (4 E*))^(1/3), E* = E / (1 − ν²), so A ∝ f_n^(−1/3);
+  Hertz gives a = (3 f_n R / (4 E*))^(1/3), E* = E / (1 − ν²), so A ∝ f_n^(−1/3)
+  (R is the effective radius: the object's own curvature, 1/R_eff = 1/R + 1/R_obj,
+  is neglected, which slightly overestimates the patch on small convex objects);
 - :class:`VerySoftContact`: a flat pad with constant patch radius a, so A is constant.
 
 A = 1 / (ζ a) with ζ = :func:`grasp_planner.limit_surface.max_torsion_ratio` of the
