@@ -47,8 +47,7 @@ class Verifier:
         self._fmax = spec.max_normal * (1.0 + BOUND_TOL) if spec.has_max_normal else None
         self._unit_gamma = bool(np.all(spec.gamma == 1.0))
         self._variable = spec._variable if np.any(spec._variable) else None
-        self._kind = next(iter(spec._kinds)) if len(spec._kinds) == 1 else "mixed"
-        self._facets = spec._facets
+        self._all_points = spec._kinds == {"point"}
 
     def evaluate(self, forces, w_ext) -> Evaluation:
         """The :class:`Evaluation` of forces (m,) [N, N·m] under load w_ext (6,)."""
@@ -83,21 +82,11 @@ class Verifier:
         """g_i with each contact's own A(f_n) at f_n > 0 (``fn`` already made positive)."""
         spec = self.spec
         u = np.hypot(fl, fm)
-        if self._kind == "point":
+        if self._all_points:
             return u
         A = spec._A_unit if self._variable is None else np.where(
             self._variable, spec._A_unit * np.cbrt(1.0 / fn), spec._A_unit)
-        v = A * np.abs(mn)  # 0 for point contacts (A_unit = 0)
-        if self._kind == "ellipse":
-            return np.hypot(u, v)
-        F = self._facets
-        if F.shape[1] == 1:
-            poly = F[:, 0, 0] * u + F[:, 0, 1] * v
-        else:
-            poly = np.max(F[:, :, 0] * u[..., None] + F[:, :, 1] * v[..., None], axis=-1)
-        if self._kind == "polyhedral":
-            return poly
-        return np.where(spec._point, u, np.where(spec._ellipse, np.hypot(u, v), poly))
+        return spec.gauge(u, A * np.abs(mn))  # v = 0 for point contacts (A_unit = 0)
 
     def _problems(self, f, w_ext, eq, tq, fn) -> tuple[str, ...]:
         # ndarray methods: for arrays this small numpy's function wrappers cost more

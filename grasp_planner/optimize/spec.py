@@ -198,6 +198,13 @@ class ProblemSpec:
             z = A * (mn - params.mbar[0]) / theta
             v = np.where(self._variable,
                          v + params.ybar[0] * (x - 1.0) + 0.5 * theta * (phi + z * z), v)
+        return self.gauge(u, v)
+
+    def gauge(self, u, v) -> np.ndarray:
+        """g_i(u, v) [N] per contact (last axis n): u = ‖f_t‖, v = A|m_n| (or its bound).
+
+        Point contacts u; ellipse ‖(u, v)‖; polyhedral models max_k (c_k u + d_k v).
+        """
         if self._kinds == {"point"}:
             return u
         if self._kinds == {"ellipse"}:
@@ -206,7 +213,7 @@ class ProblemSpec:
         if F.shape[1] == 1:
             poly = F[:, 0, 0] * u + F[:, 0, 1] * v
         else:
-            poly = np.max(F[:, :, 0] * u[:, None] + F[:, :, 1] * v[:, None], axis=-1)
+            poly = np.max(F[:, :, 0] * u[..., None] + F[:, :, 1] * v[..., None], axis=-1)
         if self._kinds == {"polyhedral"}:
             return poly
         return np.where(self._point, u, np.where(self._ellipse, np.hypot(u, v), poly))
