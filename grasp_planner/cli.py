@@ -47,6 +47,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="skip the stiffness redistribution")
     parser.add_argument("--no-disturbances", action="store_true",
                         help="skip the random-disturbance analysis (and the redistribution)")
+    parser.add_argument("--simulate", action="store_true",
+                        help="verify the grasp in MuJoCo (hold, then disturbances); needs "
+                             "pip install 'grasp-planner[sim]'")
+    parser.add_argument("--export-mujoco", metavar="PATH",
+                        help="write the planned grasp as a MuJoCo MJCF scene to PATH")
     parser.add_argument("--samples", type=int, help="override the number of disturbance samples")
     parser.add_argument("--seed", type=int, help="override the disturbance seed")
     return parser
@@ -93,13 +98,18 @@ def _run(args, err):
     from .planner import plan
 
     # Output paths are checked before the analysis, so a typo does not cost a whole run.
-    for flag, value in (("--plot", args.plot), ("--json", args.json)):
+    for flag, value in (("--plot", args.plot), ("--json", args.json),
+                        ("--export-mujoco", args.export_mujoco)):
         if value and value != "-":
             _check_output(flag, Path(value))
     if args.plot:
         from .plotting import plot_format
 
         plot_format(args.plot)
+    if args.simulate or args.export_mujoco:
+        from .sim import require_mujoco
+
+        require_mujoco()
     with _progress(err) as progress:
         report = plan(args.robot, args.object, model=args.model, objective=args.objective,
                       backend=args.backend, disturbances=not args.no_disturbances,
@@ -111,6 +121,11 @@ def _run(args, err):
         from .plotting import plot_report
 
         plot_report(report, args.plot)
+    if args.simulate or args.export_mujoco:
+        from .sim.handoff import hand_off
+
+        hand_off(report, args.robot, args.object, simulate=args.simulate,
+                 export=args.export_mujoco, seed=args.seed)
     return report
 
 

@@ -53,6 +53,7 @@ class Report:
     solver: dict[str, Any]
     disturbances: dict[str, Any] | None = None
     stiffness: dict[str, Any] | None = None
+    simulation: dict[str, Any] | None = None  # MuJoCo verification (grasp_planner.sim)
     reason: str | None = None
     notes: list[str] = field(default_factory=list)
 
@@ -69,7 +70,7 @@ class Report:
     def to_dict(self) -> dict[str, Any]:
         """The JSON report (DESIGN.md §4.3); non-finite numbers become null."""
         data = asdict(self)
-        for key in ("reason", "notes"):
+        for key in ("reason", "notes", "simulation"):
             if not data[key]:
                 del data[key]
         return _finite(data)

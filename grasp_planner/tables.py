@@ -92,5 +92,7 @@ def print_report(report: Report, console: Console) -> None:
     table = stiffness_table(report)
     if table is not None:
         console.print(table)
+    if report.simulation:
+        console.print(report.simulation["summary"], markup=False)
     for note in report.notes:
         console.print(f"note: {note}", markup=False)

@@ -1,0 +1,34 @@
+"""MuJoCo hand-off: export a planned grasp as an MJCF scene and verify it in simulation.
+
+``grasp_planner.sim.params`` (the contact-parameter formulas) needs nothing beyond numpy;
+everything else needs the optional ``mujoco`` package (``pip install 'grasp-planner[sim]'``),
+imported only when a scene is built. ``grasp_planner.mujoco`` is the same API.
+
+- :func:`contact_params`: condim, friction μ μ_spin μ_roll per contact, μ_spin = μ / A(f_n)
+  = ζ μ a (MuJoCo's torque limit μ_spin f_n is the patch's m_max at the planned force);
+- :func:`build_scene` / :func:`export_mjcf`: the MjSpec / MJCF file of the grasp;
+- :class:`Simulation`: the compiled scene, stepped with measurements per contact;
+- :func:`simulate`: settle, hold, disturb and compare with the planner's predictions.
+"""
+
+from .params import DEXGRASPBENCH_SPIN, ContactParams, contact_params
+from .run import PhaseResult, Simulation
+from .scene import SimOptions, SimScene, build_scene, export_mjcf
+from .verify import SimulationResult, disturbance_set, held, simulate
+
+INSTALL_HINT = "pip install 'grasp-planner[sim]' (or: pip install mujoco)"
+
+
+def require_mujoco() -> None:
+    """Raise :class:`~grasp_planner.errors.InputError` with the install command if MuJoCo is missing."""
+    import importlib.util
+
+    from ..errors import InputError
+
+    if importlib.util.find_spec("mujoco") is None:
+        raise InputError(f"MuJoCo is not installed; {INSTALL_HINT}")
+
+
+__all__ = ["DEXGRASPBENCH_SPIN", "INSTALL_HINT", "ContactParams", "PhaseResult", "SimOptions",
+           "SimScene", "Simulation", "SimulationResult", "build_scene", "contact_params",
+           "disturbance_set", "export_mjcf", "held", "require_mujoco", "simulate"]

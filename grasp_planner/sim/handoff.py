@@ -1,0 +1,40 @@
+"""From a planner report to MuJoCo: the ``--simulate`` and ``--export-mujoco`` options."""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Monte Carlo disturbances simulated by ``plan-grasp --simulate`` (plus the twelve axis pushes)
+CLI_SAMPLES = 20
+
+
+def planned_forces(report) -> np.ndarray:
+    """The stacked planned contact forces (m,) of a report, in its contact order."""
+    return np.concatenate([np.asarray(c.force, dtype=float) for c in report.contacts])
+
+
+def hand_off(report, robot, scene, *, simulate: bool = True, export=None,
+             samples: int = CLI_SAMPLES, seed: int | None = None, options=None) -> None:
+    """Export and/or simulate the grasp of ``report``; adds the report's ``simulation`` section.
+
+    ``robot`` and ``scene`` are what the report was planned from (``robot`` None: the
+    object file's). An infeasible plan has no forces to hand off: a note says so.
+    """
+    from ..grasp import Grasp
+    from ..hand import load_hand
+    from ..scene import load_scene
+    from .scene import export_mjcf
+    from .verify import simulate as run_simulation
+
+    if report.status == "infeasible":
+        report.notes.append("no MuJoCo hand-off: the plan has no contact forces (infeasible)")
+        return
+    scene = load_scene(scene)
+    grasp = Grasp(load_hand(robot if robot is not None else scene.robot), scene)
+    forces = planned_forces(report)
+    if export:
+        export_mjcf(grasp, forces, export, options)
+        report.notes.append(f"MuJoCo scene written to {export}")
+    if simulate:
+        result = run_simulation(grasp, forces, options=options, samples=samples, seed=seed)
+        report.simulation = {"summary": result.summary(), **result.to_dict()}

@@ -1,0 +1,283 @@
+"""The MuJoCo scene of a planned grasp: MJCF built with ``mujoco.MjSpec``.
+
+- The hand comes from its URDF through MuJoCo's own URDF import, with the compiler
+  options it needs (``balanceinertia``: the Allegro URDF's inertias violate the triangle
+  inequality; ``strippath`` + ``meshdir``: its ``package://`` mesh paths; ``fusestatic``
+  off so the fingertip links keep their bodies). The hand's own geoms stay as visuals
+  (``contype = conaffinity = 0``).
+- The URDF's joint damping (3–10 N·m·s/rad) and friction loss (5–12 N·m) are far larger
+  than the torques of a grasp (≈ 0.1 N·m) and would hold the fingers by themselves;
+  they are replaced by a small damping (``joint_damping``) and no friction loss.
+- Each contact's fingertip becomes a sphere of the object file's fingertip radius R on
+  the finger's body, centred at p − R n (p the planned contact point, n the inward
+  normal), so it touches the object at p. An explicit ``<pair>`` per contact carries
+  the contact parameters of :mod:`grasp_planner.sim.params` (condim 4, friction
+  μ μ μ_spin 0 0, ``solref``/``solimp``); nothing else collides.
+- The object is a free body with the file's mass and COM (inertia of the uniform solid
+  of its shape about the COM) at the planned pose.
+- Actuation: a position actuator per joint with kp = the object file's joint stiffness
+  and a constant bias τ_ff = Jᵀ f (the planned torques), so the actuator force is
+  τ = τ_ff + k_θ (q_ref − q); gravity of the fingers is cancelled by ``gravcomp``.
+  The keyframe ``planned`` holds the planned configuration, pose and q_ref = q; the
+  file's external wrench (no MJCF equivalent) is the ``<numeric name="external_wrench">``.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from ..errors import InputError
+from .params import ContactParams, contact_params
+
+OBJECT_BODY = "object"
+OBJECT_GEOM = "object_geom"
+
+
+@dataclass
+class SimOptions:
+    """Simulation settings (SI units).
+
+    ``cone``: ``elliptic`` (this project's ellipse model; default, and needed for
+    ``impratio``) or ``pyramidal`` (a linearised cone). ``impratio`` ≈ 100 stops the
+    frictional creep of a held object under MuJoCo's soft constraints. ``solref``
+    (time constant [s], damping ratio) and ``solimp`` are MuJoCo's contact softness.
+    ``spin``: None = matched μ_spin, or a torsional coefficient [m] for every contact.
+    """
+
+    timestep: float = 1e-3
+    cone: str = "elliptic"
+    impratio: float = 100.0
+    solref: tuple[float, float] = (0.004, 1.0)
+    solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)
+    joint_damping: float = 0.02
+    spin: float | None = None
+    feed_forward: bool = True
+    force_scale: float = 1.0  # multiplies the feed-forward torques (tests: too little squeeze)
+
+
+@dataclass
+class SimScene:
+    """A built scene: the spec and the names that link it to the grasp."""
+
+    spec: object  # mujoco.MjSpec
+    params: list[ContactParams]
+    joint_names: list[str]
+    pad_geoms: list[str]
+    torques: np.ndarray  # planned τ = Jᵀ f (nv,) [N·m]
+    qpos: np.ndarray  # the keyframe
+    options: SimOptions = field(default_factory=SimOptions)
+
+
+def _urdf_with_compiler(urdf: Path) -> str:
+    """The URDF text with a ``<mujoco><compiler .../></mujoco>`` extension element."""
+    text = urdf.read_text()
+    meshes = re.findall(r'<mesh\s[^>]*filename\s*=\s*"([^"]+)"', text)
+    attrs = 'balanceinertia="true" discardvisual="false" fusestatic="false" strippath="true"'
+    if meshes:
+        attrs += f" meshdir={quoteattr(str(_mesh_dir(urdf, meshes)))}"
+    element = f"<mujoco><compiler {attrs}/></mujoco>"
+    text, n = re.subn(r"(<robot\b[^>]*>)", lambda m: m.group(1) + element, text, count=1)
+    if n != 1:
+        raise InputError(f"{urdf}: no <robot> element")
+    return text
+
+
+def _mesh_dir(urdf: Path, meshes: list[str]) -> Path:
+    """The one folder of the URDF's meshes (``package://`` resolved in example-robot-data)."""
+    dirs = {_resolve_mesh(urdf, m).parent for m in meshes}
+    if len(dirs) != 1:
+        raise InputError(f"{urdf}: meshes in {len(dirs)} folders; MuJoCo's URDF import "
+                         "takes one mesh folder")
+    return dirs.pop()
+
+
+def _resolve_mesh(urdf: Path, name: str) -> Path:
+    if name.startswith("package://"):
+        import importlib.metadata
+
+        rest = name.removeprefix("package://")
+        try:
+            files = importlib.metadata.files("example-robot-data") or []
+        except importlib.metadata.PackageNotFoundError:
+            files = []
+        for f in files:
+            if str(f).endswith(rest):
+                return Path(str(f.locate())).resolve()
+        raise InputError(f"{urdf}: mesh {name} not found (example-robot-data)")
+    path = Path(name.removeprefix("file://"))
+    return path if path.is_absolute() else (urdf.parent / path).resolve()
+
+
+def _quat_wxyz(R: np.ndarray) -> np.ndarray:
+    import mujoco
+
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).reshape(9))
+    return q
+
+
+def _shape_geom(body, shape, mass: float, com: np.ndarray) -> None:
+    """Add the object's geom and set its explicit inertial (uniform solid about the COM)."""
+    import mujoco
+
+    kind = shape.kind
+    if kind == "sphere":
+        r = shape.radius
+        geom = body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0])
+        inertia = np.full(3, 0.4 * mass * r**2)
+    elif kind == "box":
+        x, y, z = shape.size
+        geom = body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[x / 2, y / 2, z / 2])
+        inertia = mass / 12.0 * np.array([y**2 + z**2, x**2 + z**2, x**2 + y**2])
+    elif kind == "cylinder":
+        r, length = shape.radius, shape.length
+        geom = body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r, length / 2, 0])
+        side = mass * (3 * r**2 + length**2) / 12.0
+        inertia = np.array([side, side, 0.5 * mass * r**2])
+    else:  # pragma: no cover - every shape of grasp_planner.shapes is handled
+        raise InputError(f"object.shape: {kind} has no MuJoCo geom")
+    geom.name = OBJECT_GEOM
+    geom.rgba = [0.85, 0.55, 0.2, 1.0]
+    body.explicitinertial = True
+    body.mass = mass
+    body.ipos = com
+    body.inertia = inertia
+
+
+def build_scene(grasp, forces, options: SimOptions | None = None) -> SimScene:
+    """The MuJoCo spec of ``grasp`` (built from a hand and an object file) holding ``forces``.
+
+    ``forces`` (m,): the planned contact forces [f_l, f_m, f_n(, m_n)] per contact,
+    applied by the fingers to the object. Raises InputError for a grasp without a hand
+    or an object without a shape (MuJoCo needs something to collide with).
+    """
+    import mujoco
+
+    opts = options or SimOptions()
+    if grasp.hand is None or grasp.scene is None:
+        raise InputError("simulation: the grasp needs a hand and an object file "
+                         "(Grasp(hand, scene))")
+    scene, hand = grasp.scene, grasp.hand
+    if scene.object.shape is None:
+        raise InputError(f"{scene.source}: object.shape: the simulation needs the object's "
+                         "shape")
+    if opts.cone not in ("elliptic", "pyramidal"):
+        raise InputError(f"cone: must be 'elliptic' or 'pyramidal' (got {opts.cone!r})")
+    forces = np.asarray(forces, dtype=float)
+    params = contact_params(grasp, forces, opts.spin)
+    spec = mujoco.MjSpec.from_string(_urdf_with_compiler(hand.urdf_path))
+    spec.modelname = f"{grasp.robot}_{grasp.name}"
+    spec.option.timestep = opts.timestep
+    spec.option.cone = (mujoco.mjtCone.mjCONE_ELLIPTIC if opts.cone == "elliptic"
+                        else mujoco.mjtCone.mjCONE_PYRAMIDAL)
+    spec.option.impratio = opts.impratio
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.gravity = np.asarray(scene.gravity, dtype=float)
+
+    for geom in spec.geoms:
+        geom.contype = geom.conaffinity = 0
+    for body in spec.bodies:
+        if body.name != "world":
+            body.gravcomp = 1.0
+    names = list(grasp.joint_names)
+    stiffness = np.asarray(grasp.joint_stiffness, dtype=float)
+    torques = grasp.joint_torques(forces) * opts.force_scale if opts.feed_forward \
+        else np.zeros(len(names))
+    for joint in spec.joints:
+        joint.damping = [opts.joint_damping, 0.0, 0.0] if np.ndim(joint.damping) \
+            else opts.joint_damping
+        joint.frictionloss = 0.0
+    for k, name in enumerate(names):
+        act = spec.add_actuator(name=f"servo_{name}", target=name,
+                                trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act.set_to_position(kp=float(stiffness[k]))
+        act.biasprm[0] = float(torques[k])  # feed-forward: τ = τ_ff + kp (ctrl − q)
+        act.ctrllimited = 0
+        act.forcelimited = 0
+
+    # Pads: positions from the compiled model at the planned q (the kinematics of both
+    # libraries agree; a test checks the contact points).
+    model0 = spec.compile()
+    data0 = mujoco.MjData(model0)
+    q = np.asarray(grasp.q, dtype=float)
+    hand_qpos = _hand_qpos(model0, hand, names, q)
+    data0.qpos[:] = 0.0
+    data0.qpos[hand_qpos] = [q[hand.model.joints[hand.model.getJointId(n)].idx_q]
+                             for n in names]
+    mujoco.mj_kinematics(model0, data0)
+    pads = []
+    for c, p in zip(grasp.contacts, params, strict=True):
+        fid = hand.frame_id(c.frame)
+        joint = hand.model.names[hand.model.frames[fid].parentJoint]
+        bid = model0.jnt_bodyid[model0.joint(joint).id]
+        body = spec.body(model0.body(bid).name)
+        centre = c.position - p.radius * c.normal
+        R_b, x_b = data0.xmat[bid].reshape(3, 3), data0.xpos[bid]
+        pad = body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[p.radius, 0, 0],
+                            pos=R_b.T @ (centre - x_b), name=f"pad_{c.frame}")
+        pad.contype = pad.conaffinity = 0
+        pad.rgba = [0.2, 0.4, 0.9, 0.6]
+        pads.append(pad.name)
+
+    obj = scene.object
+    body = spec.worldbody.add_body(name=OBJECT_BODY, pos=obj.pose.position,
+                                   quat=_quat_wxyz(obj.pose.rotation))
+    body.add_freejoint(name="object_free")
+    _shape_geom(body, obj.shape, obj.mass, np.asarray(obj.com, dtype=float))
+    body.first_geom().contype = body.first_geom().conaffinity = 0
+    for pad, p in zip(pads, params, strict=True):
+        pair = spec.add_pair(geomname1=pad, geomname2=OBJECT_GEOM, condim=p.condim,
+                             name=f"contact_{pad.removeprefix('pad_')}")
+        pair.friction = p.friction
+        pair.solref = list(opts.solref)
+        pair.solimp = list(opts.solimp)
+
+    qpos = np.zeros(model0.nq + 7)
+    qpos[hand_qpos] = data0.qpos[hand_qpos]
+    qpos[model0.nq:model0.nq + 3] = obj.pose.position
+    qpos[model0.nq + 3:] = _quat_wxyz(obj.pose.rotation)
+    ctrl = data0.qpos[hand_qpos]
+    spec.add_key(name="planned", qpos=qpos, ctrl=ctrl)
+    # MJCF has no constant body force: the file's external wrench rides along as data and
+    # simulate() applies it through xfrc_applied.
+    spec.add_numeric(name="external_wrench",
+                     data=np.asarray(scene.external_wrench, dtype=float).tolist())
+    return SimScene(spec, params, names, pads, torques, qpos, opts)
+
+
+def _hand_qpos(model, hand, names: list[str], q) -> np.ndarray:
+    """qpos addresses in the MuJoCo model of the hand's 1-dof joints ``names``."""
+    try:
+        return np.array([model.jnt_qposadr[model.joint(n).id] for n in names])
+    except KeyError as exc:
+        raise InputError(f"{hand.urdf_path}: MuJoCo's URDF import has no joint {exc}") from None
+
+
+def export_mjcf(grasp, forces, path, options: SimOptions | None = None) -> SimScene:
+    """Write the scene's MJCF to ``path`` (atomically) and return the scene.
+
+    The file loads with ``mujoco.MjModel.from_xml_path(path)``; mesh paths are absolute.
+    """
+    from ..report import write_atomic
+
+    built = build_scene(grasp, forces, options)
+    write_atomic(Path(path), mjcf_text(built))
+    return built
+
+
+def mjcf_text(built: SimScene) -> str:
+    """The MJCF of a built scene. MjSpec.to_xml drops the URDF's ``balanceinertia``
+    (MuJoCo 3–4): it is put back, else the Allegro hand does not compile."""
+    text = built.spec.to_xml()  # type: ignore[attr-defined]
+    if "balanceinertia" not in text:
+        text = text.replace("<compiler ", '<compiler balanceinertia="true" ', 1)
+    return text
+
+
+__all__ = ["OBJECT_BODY", "OBJECT_GEOM", "SimOptions", "SimScene", "build_scene",
+           "export_mjcf", "mjcf_text"]

@@ -1,0 +1,212 @@
+"""Verify a planned grasp in MuJoCo: hold, disturb, and compare with the planner's predictions.
+
+Protocol (:func:`simulate`): from the keyframe ``planned``, settle for ``settle`` s, then
+hold under gravity and the object file's external wrench for ``hold`` s (measured: the
+contact forces against the planned ones, slip, the object's drift). From the settled
+state, each disturbance wrench δw is ramped in over ``ramp`` s (quasi-static, as the
+stiffness model assumes) and held until ``duration`` s; it is added to the file's load.
+The disturbances are the twelve ±F e_i, ±T e_i at the object file's magnitudes (the
+first six, forces along ±x, ±y, ±z, are DexGraspBench's six directions) and ``samples``
+of the planner's Monte Carlo disturbances (same radii and seed).
+
+Predictions per disturbance: the compliant force change f' = f + S δw,
+S = −K Gᵀ K_g⁻¹ (:mod:`grasp_planner.stiffness`), and α_i(f') under every limit-surface
+model; a model predicts slip when some α_i ≥ 1 (or f'_n ≤ 0). Observed (see
+:mod:`grasp_planner.sim.run`): the onset of slip (a contact reaches MuJoCo's cone) and
+gross slip (net slip > 1 mm or spin > 0.05 rad, or separation). The object is *held*
+when every contact stays and it drifts ≤ ``DRIFT_TOL`` and turns ≤ ``ROTATION_TOL``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .. import slip
+from ..limit_surface import MODELS
+from .run import PhaseResult, Simulation
+from .scene import SimOptions
+
+DRIFT_TOL = 0.01  # [m] object translation that counts as lost
+ROTATION_TOL = 0.26  # [rad] (15°) object rotation that counts as lost
+AXES = ("+Fx", "+Fy", "+Fz", "+Tx", "+Ty", "+Tz", "-Fx", "-Fy", "-Fz", "-Tx", "-Ty", "-Tz")
+
+
+def held(result: PhaseResult) -> bool:
+    """Whether the object stayed in the hand: every contact kept, drift and rotation small."""
+    return bool(result.in_contact.all() and result.drift <= DRIFT_TOL
+                and result.rotation <= ROTATION_TOL)
+
+
+@dataclass
+class Disturbance:
+    """One disturbance: its wrench, the predictions and what MuJoCo showed."""
+
+    label: str
+    wrench: np.ndarray  # (6,)
+    predicted_force: np.ndarray  # (n, d) f + S δw
+    alpha: dict[str, np.ndarray]  # model → (n,) predicted α
+    result: PhaseResult
+
+    def predicted_slip(self, model: str) -> bool:
+        return bool(np.any(self.alpha[model] >= 1.0))
+
+    def to_dict(self, frames) -> dict[str, Any]:
+        data = {"label": self.label, "wrench": self.wrench.tolist(),
+                "predicted": {"force": self.predicted_force.tolist(),
+                              "alpha": {k: v.tolist() for k, v in self.alpha.items()}},
+                "observed": self.result.to_dict(frames)}
+        data["observed"].update(onset=bool(self.result.onset().any()),
+                                slip=bool(self.result.slipping().any()),
+                                held=held(self.result))
+        return data
+
+
+@dataclass
+class SimulationResult:
+    """The MuJoCo verdict on a planned grasp (see the module docstring)."""
+
+    frames: list[str]
+    planned: np.ndarray  # (n, d) planned forces
+    params: list[Any]  # ContactParams per contact
+    options: SimOptions
+    hold_time: float
+    hold: PhaseResult
+    disturbances: list[Disturbance] = field(default_factory=list)
+
+    @property
+    def holds(self) -> bool:
+        """The object stayed through the hold phase without gross slip."""
+        return held(self.hold) and not bool(self.hold.slipping().any())
+
+    def force_error(self) -> np.ndarray:
+        """(n,) ‖f_sim − f_plan‖ / f_n,plan over [f_l, f_m, f_n] in the hold phase [-]."""
+        d = self.hold.force[:, :3] - self.planned[:, :3]
+        return np.linalg.norm(d, axis=1) / self.planned[:, 2]
+
+    def agreement(self, observed: str = "onset") -> dict[str, dict[str, int]]:
+        """Per model the 2 × 2 counts of predicted vs observed slip over the disturbances.
+
+        ``observed``: ``onset`` (a contact reached MuJoCo's cone) or ``slip`` (gross slip).
+        Keys: ``both`` (predicted and observed), ``predicted_only``, ``observed_only``,
+        ``neither``.
+        """
+        out = {}
+        for model in MODELS:
+            counts = {"both": 0, "predicted_only": 0, "observed_only": 0, "neither": 0}
+            for d in self.disturbances:
+                obs = bool(d.result.onset().any() if observed == "onset"
+                           else d.result.slipping().any())
+                pred = d.predicted_slip(model)
+                key = ("both" if obs else "predicted_only") if pred else \
+                    ("observed_only" if obs else "neither")
+                counts[key] += 1
+            out[model] = counts
+        return out
+
+    def six_direction_success(self) -> float:
+        """Fraction of DexGraspBench's six force directions under which the object is held."""
+        six = [d for d in self.disturbances if d.label[1:] in ("Fx", "Fy", "Fz")]
+        return float(np.mean([held(d.result) for d in six])) if six else float("nan")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The report's ``simulation`` section."""
+        o = self.options
+        return {
+            "engine": "mujoco",
+            "cone": o.cone, "impratio": o.impratio, "timestep": o.timestep,
+            "solref": list(o.solref), "solimp": list(o.solimp),
+            "joint_damping": o.joint_damping,
+            "contacts": {p.frame: {"condim": p.condim, "friction": p.friction,
+                                   "mu_spin": p.mu_spin, "max_torsion": p.max_torsion,
+                                   "planned_force": self.planned[i].tolist()}
+                         for i, p in enumerate(self.params)},
+            "hold": {"time": self.hold_time, "holds": self.holds,
+                     "force_error": self.force_error().tolist(),
+                     **self.hold.to_dict(self.frames)},
+            "six_direction_success": self.six_direction_success(),
+            "agreement": {"onset": self.agreement("onset"), "slip": self.agreement("slip")},
+            "disturbances": [d.to_dict(self.frames) for d in self.disturbances],
+        }
+
+    def summary(self) -> str:
+        """One line for the report table."""
+        err = float(np.max(self.force_error()))
+        agree = self.agreement("onset")
+        n = len(self.disturbances)
+
+        def score(model):
+            c = agree[model]
+            return f"{model} {c['both'] + c['neither']}/{n}"
+
+        line = (f"simulation (MuJoCo, {self.options.cone} cone): "
+                f"{'holds' if self.holds else 'DROPS'} for {self.hold_time:g} s, "
+                f"contact forces within {100 * err:.1f} % of planned, drift "
+                f"{self.hold.drift * 1e3:.2f} mm")
+        if n:
+            line += (f"; {n} disturbances: held {sum(held(d.result) for d in self.disturbances)}"
+                     f"/{n}, six-direction success {self.six_direction_success():.2f}; "
+                     "slip onset predicted = observed: "
+                     + ", ".join(score(m) for m in ("linear", "ellipse", "exact", "box")))
+        return line
+
+
+def disturbance_set(grasp, samples: int, seed: int | None = None):
+    """(labels, wrenches (k × 6)): the twelve axis pushes and ``samples`` Monte Carlo ones."""
+    from ..disturbances import sample_wrenches, vertex_wrenches
+
+    cfg = grasp.scene.disturbances
+    wrenches = [vertex_wrenches(cfg.force, cfg.torque, "cross")]
+    labels = list(AXES)
+    if samples > 0:
+        wrenches.append(sample_wrenches(cfg.force, cfg.torque, samples,
+                                        cfg.seed if seed is None else seed))
+        labels += [f"mc{k}" for k in range(samples)]
+    return labels, np.vstack(wrenches)
+
+
+def simulate(grasp, forces, *, options: SimOptions | None = None, samples: int = 20,
+             seed: int | None = None, wrenches=None, labels=None, settle: float = 0.3,
+             hold: float = 2.0, duration: float = 0.4, ramp: float = 0.15,
+             sensitivity=None) -> SimulationResult:
+    """Simulate ``grasp`` holding the planned ``forces`` (m,) in MuJoCo and compare.
+
+    ``wrenches`` (k × 6) and ``labels`` replace the default disturbance set
+    (:func:`disturbance_set`); ``samples`` = 0 and ``wrenches`` = [] run the hold only.
+    Times in seconds (module docstring). Needs the ``mujoco`` package.
+    """
+    from ..stiffness import force_sensitivity
+
+    forces = np.asarray(forces, dtype=float)
+    sim = Simulation(grasp, forces, options)
+    sim.run(settle)
+    state = sim.save()
+    hold_result = sim.run(hold)
+    dims = grasp.dims
+    planned = np.array([forces[sl] for sl in grasp.slices]) if len(set(dims)) == 1 else \
+        np.array([np.pad(forces[sl], (0, 4 - len(forces[sl]))) for sl in grasp.slices])
+    result = SimulationResult(sim.frames, planned, sim.scene.params, sim.options, hold,
+                              hold_result)
+    if wrenches is None:
+        labels, wrenches = disturbance_set(grasp, samples, seed)
+    wrenches = np.asarray(wrenches, dtype=float).reshape(-1, 6)
+    if len(wrenches) == 0:
+        return result
+    labels = list(labels) if labels is not None else [f"w{k}" for k in range(len(wrenches))]
+    S = force_sensitivity(grasp) if sensitivity is None else sensitivity
+    predicted = forces[None, :] + wrenches @ S.T
+    alphas = {m: slip.alpha(predicted, grasp.contacts, model=m) for m in MODELS}
+    for k, w in enumerate(wrenches):
+        sim.restore(state)
+        observed = sim.run(duration, w, ramp=ramp)
+        f_k = [predicted[k][sl] for sl in grasp.slices]
+        result.disturbances.append(Disturbance(
+            labels[k], w, np.array([np.pad(f, (0, 4 - len(f))) for f in f_k]),
+            {m: alphas[m][k] for m in MODELS}, observed))
+    return result
+
+
+__all__ = ["AXES", "DRIFT_TOL", "ROTATION_TOL", "Disturbance", "SimulationResult", "held",
+           "disturbance_set", "simulate"]
