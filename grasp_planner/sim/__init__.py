@@ -20,7 +20,7 @@ INSTALL_HINT = "pip install 'grasp-planner[sim]' (or: pip install mujoco)"
 
 
 def require_mujoco() -> None:
-    """Raise :class:`~grasp_planner.errors.InputError` with the install command if MuJoCo is missing."""
+    """Raise :class:`~grasp_planner.errors.InputError` naming the install command if no MuJoCo."""
     import importlib.util
 
     from ..errors import InputError

@@ -1,0 +1,122 @@
+"""MuJoCo hand-off: the exported MJCF and the simulated grasp (skipped without MuJoCo)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import grasp_planner as gp
+from grasp_planner import cli
+
+SPHERE = Path(__file__).resolve().parent.parent / "robots" / "allegro_sphere.yaml"
+
+mujoco = pytest.importorskip("mujoco")
+from grasp_planner.mujoco import SimOptions, export_mjcf, simulate  # noqa: E402
+
+
+def _hertz_spin(grasp, forces):
+    """μ_spin = ζ μ a from the closed forms: Hertz a, ζ = 3π/16, Coulomb μ."""
+    out = []
+    for c, sl in zip(grasp.contacts, grasp.slices, strict=True):
+        m = c.model
+        e_star = m.modulus / (1 - m.poisson**2)
+        a = (3 * forces[sl][2] * m.fingertip_radius / (4 * e_star)) ** (1 / 3)
+        out.append(3 * math.pi / 16 * m.friction.coefficient * a)
+    return np.array(out)
+
+
+@pytest.fixture(scope="module")
+def planned():
+    scene = gp.load_scene(SPHERE)
+    grasp = gp.Grasp(gp.load_hand("allegro_right_hand"), scene)
+    sol = gp.optimize_forces(grasp, model="linear", objective="min_alpha")
+    return grasp, sol.forces
+
+
+
+def test_exported_mjcf_loads_with_the_formulas(planned, tmp_path):
+    grasp, forces = planned
+    path = tmp_path / "grasp.xml"
+    export_mjcf(grasp, forces, path)
+    model = mujoco.MjModel.from_xml_path(str(path))
+    assert model.npair == 4 and list(model.pair_dim) == [4] * 4
+    np.testing.assert_allclose(model.pair_friction[:, 2], _hertz_spin(grasp, forces), rtol=1e-5)
+    np.testing.assert_allclose(model.pair_friction[:, :2], 0.8)
+    assert model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and model.opt.impratio == 100
+    np.testing.assert_allclose(model.opt.gravity, grasp.scene.gravity)
+    # joint impedance: kp = the file's joint stiffness, bias = feed-forward Jᵀ f
+    names = [model.joint(model.actuator_trnid[k, 0]).name for k in range(model.nu)]
+    order = [grasp.joint_names.index(n) for n in names]
+    np.testing.assert_allclose(model.actuator_gainprm[:, 0], grasp.joint_stiffness[order])
+    np.testing.assert_allclose(model.actuator_biasprm[:, 0],
+                               (grasp.J.T @ forces)[order], rtol=1e-5, atol=1e-9)
+    assert np.all(model.dof_frictionloss[:16] == 0) and np.all(model.dof_damping[:16] < 0.1)
+    body = model.body("object")
+    assert body.mass[0] == pytest.approx(0.12)
+    np.testing.assert_allclose(model.key_qpos[0][-7:-4], grasp.scene.object.pose.position,
+                               atol=1e-6)  # the MJCF keeps 6 significant digits
+
+
+def test_mujoco_and_pinocchio_kinematics_agree(planned):
+    grasp, forces = planned
+    from grasp_planner.mujoco import Simulation
+
+    sim = Simulation(grasp, forces)
+    hand = grasp.hand
+    for c in grasp.contacts:
+        pin_pos = hand.data.oMf[hand.frame_id(c.frame)].translation
+        np.testing.assert_allclose(sim.data.xpos[sim.model.body(c.frame).id], pin_pos,
+                                   atol=1e-6)
+        pad = sim.model.geom(f"pad_{c.frame}")
+        # the pad touches the object at the planned contact point
+        np.testing.assert_allclose(sim.data.geom_xpos[pad.id] + pad.size[0] * c.normal,
+                                   c.position, atol=1e-6)
+
+
+def test_planned_grasp_holds_with_the_planned_forces(planned):
+    """Feed-forward Jᵀf, no disturbance: MuJoCo's contact forces within 10 % of f_n of the
+    plan (normal forces within 3 %), the object held for 2 s, and the measured forces
+    balance the load (an independent check of the sign conventions)."""
+    grasp, forces = planned
+    result = simulate(grasp, forces, wrenches=[], hold=2.0)
+    assert result.holds and result.hold_time == 2.0
+    assert result.hold.drift < 1e-3 and np.all(result.hold.slip < 1e-3)
+    assert np.max(result.force_error()) < 0.10
+    fn_sim, fn_plan = result.hold.force[:, 2], forces[grasp.normal_index]
+    np.testing.assert_allclose(fn_sim, fn_plan, rtol=0.03)
+    residual = grasp.equilibrium_residual(result.hold.force.reshape(-1))
+    assert np.linalg.norm(residual[:3]) < 0.05 and np.linalg.norm(residual[3:]) < 5e-3
+
+
+def test_fingers_pushing_too_little_drop_the_object(planned):
+    grasp, forces = planned
+    result = simulate(grasp, forces, wrenches=[], hold=1.0,
+                      options=SimOptions(force_scale=0.1))
+    assert not result.holds
+    assert result.hold.drift > 0.01 or not result.hold.in_contact.all()
+
+
+def test_cli_simulate_reports_and_prints_the_comparison(tmp_path, capsys):
+    out, scene = tmp_path / "r.json", tmp_path / "s.xml"
+    code = cli.main(["allegro_right_hand", str(SPHERE), "--no-disturbances", "--simulate",
+                     "--json", str(out), "--export-mujoco", str(scene)])
+    assert code == 0
+    assert "simulation (MuJoCo, elliptic cone): holds for 2 s" in capsys.readouterr().out
+    sim = json.loads(out.read_text())["simulation"]
+    assert sim["hold"]["holds"] and len(sim["disturbances"]) == 12 + 20
+    assert [d["label"] for d in sim["disturbances"][:3]] == ["+Fx", "+Fy", "+Fz"]
+    for table in sim["agreement"].values():
+        assert all(sum(c.values()) == 32 for c in table.values())
+    assert mujoco.MjModel.from_xml_path(str(scene)).npair == 4
+
+
+def test_pyramidal_cone_is_selectable(planned):
+    grasp, forces = planned
+    from grasp_planner.mujoco import build_scene
+
+    model = build_scene(grasp, forces, SimOptions(cone="pyramidal")).spec.compile()
+    assert model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
