@@ -134,12 +134,12 @@ class SimulationResult:
     def summary(self) -> str:
         """One line for the report table."""
         err = float(np.max(self.force_error()))
-        agree = self.agreement("onset")
+        onset, gross = self.agreement("onset"), self.agreement("slip")
         n = len(self.disturbances)
 
         def score(model):
-            c = agree[model]
-            return f"{model} {c['both'] + c['neither']}/{n}"
+            a, b = onset[model], gross[model]
+            return f"{model} {a['both'] + a['neither']}|{b['both'] + b['neither']}"
 
         line = (f"simulation (MuJoCo, {self.options.cone} cone): "
                 f"{'holds' if self.holds else 'DROPS'} for {self.hold_time:g} s, "
@@ -148,7 +148,7 @@ class SimulationResult:
         if n:
             line += (f"; {n} disturbances: held {sum(held(d.result) for d in self.disturbances)}"
                      f"/{n}, six-direction success {self.six_direction_success():.2f}; "
-                     "slip onset predicted = observed: "
+                     f"predicted = observed slip (onset|gross) of {n}: "
                      + ", ".join(score(m) for m in ("linear", "ellipse", "exact", "box")))
         return line
 

@@ -1,0 +1,105 @@
+"""The planned grasps of the bundled examples in MuJoCo: predicted vs observed slip.
+
+For each example (robots/*.yaml; linear model, min_alpha forces): the hold (2 s, the
+file's load), then the twelve axis pushes (±F e_i, ±T e_i at the file's magnitudes; the
+six forces are DexGraspBench's six directions) and N Monte Carlo disturbances (the
+file's radii and seed), each ramped in over 0.15 s and held to 0.4 s
+(:func:`grasp_planner.sim.simulate`). Printed per example:
+
+- the hold: largest contact-force error relative to f_n, drift;
+- the 2 × 2 agreement per limit-surface model, predicted slip (some α ≥ 1 with the
+  compliant force change) against observed slip, for both observations: *onset* (a
+  contact reached MuJoCo's friction cone) and *gross* (net slip > 1 mm or spin > 0.05 rad,
+  or separation). Columns: both / predicted only / observed only / neither;
+- the six-direction success rate (object held: drift ≤ 1 cm, rotation ≤ 15°) and the
+  fraction of all disturbances held, with μ_spin matched to the patch (ζ μ a) and with
+  DexGraspBench's μ_spin = 0.02 m.
+
+    python benchmarks/simulation.py [--samples N] [--cone elliptic|pyramidal]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import grasp_planner as gp  # noqa: E402
+from grasp_planner.limit_surface import MODELS  # noqa: E402
+from grasp_planner.sim import DEXGRASPBENCH_SPIN, SimOptions, held, simulate  # noqa: E402
+
+
+def _row(counts: dict[str, int]) -> str:
+    return (f"{counts['both']:4d} {counts['predicted_only']:4d} {counts['observed_only']:4d} "
+            f"{counts['neither']:4d}")
+
+
+def run_example(path: Path, samples: int, cone: str) -> dict:
+    report = gp.plan(None, path, disturbances=False)
+    scene = gp.load_scene(path)
+    grasp = gp.Grasp(None, scene)
+    forces = np.concatenate([np.asarray(c.force) for c in report.contacts])
+    out = {}
+    for name, spin in (("matched", None), ("0.02", DEXGRASPBENCH_SPIN)):
+        t0 = time.perf_counter()
+        result = simulate(grasp, forces, samples=samples,
+                          options=SimOptions(cone=cone, spin=spin))
+        out[name] = (result, time.perf_counter() - t0)
+    return {"report": report, **out}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--samples", type=int, default=100)
+    parser.add_argument("--cone", choices=("elliptic", "pyramidal"), default="elliptic")
+    args = parser.parse_args(argv)
+    totals: dict[str, dict[str, dict[str, int]]] = {}
+    for path in sorted((ROOT / "robots").glob("*.yaml")):
+        data = run_example(path, args.samples, args.cone)
+        report = data["report"]
+        result, seconds = data["matched"]
+        fixed, _ = data["0.02"]
+        n = len(result.disturbances)
+        print(f"\n== {path.name}: {report.object} held by {report.robot} (plan: "
+              f"{report.status}, max alpha {report.max_alpha:.3f}); {n} disturbances, "
+              f"{seconds:.1f} s simulated+measured")
+        err = np.max(result.force_error())
+        print(f"hold 2 s: {'holds' if result.holds else 'DROPS'}, force error <= "
+              f"{100 * err:.1f} % of f_n, drift {result.hold.drift * 1e3:.3f} mm")
+        mus = ", ".join(f"{p.mu_spin * 1e3:.2f}" for p in result.params)
+        print(f"mu_spin matched [mm]: {mus}")
+        print(f"{'':8s} {'onset: both pred obs none':>26s}   {'gross: both pred obs none':>26s}")
+        onset, gross = result.agreement("onset"), result.agreement("slip")
+        for model in MODELS:
+            print(f"{model:8s} {_row(onset[model]):>26s}   {_row(gross[model]):>26s}")
+            for kind, table in (("onset", onset), ("gross", gross)):
+                acc = totals.setdefault(kind, {}).setdefault(
+                    model, {"both": 0, "predicted_only": 0, "observed_only": 0, "neither": 0})
+                for key, value in table[model].items():
+                    acc[key] += value
+        for label, r in (("matched", result), ("0.02 m", fixed)):
+            held_all = np.mean([held(d.result) for d in r.disturbances])
+            gross_all = np.mean([d.result.slipping().any() for d in r.disturbances])
+            print(f"mu_spin {label:8s}: six-direction success {r.six_direction_success():.2f}, "
+                  f"held {held_all:.2f} of all, gross slip in {gross_all:.2f}")
+    print("\n== all examples")
+    for kind, table in totals.items():
+        for model, c in table.items():
+            total = sum(c.values())
+            print(f"{kind:5s} {model:8s} {_row(c)}  agree {(c['both'] + c['neither']) / total:.2f}"
+                  f"  (predicted safe, observed slip: {c['observed_only']})")
+    try:
+        from grasp_planner import search_grasps  # type: ignore[attr-defined]  # noqa: F401
+    except ImportError:
+        print("\nsynthesised grasps: grasp_planner.search_grasps is not available; not included")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
