@@ -87,8 +87,12 @@ def _force_limits(hand: Hand, scene: Scene) -> ForceLimits:
         joint_torque = None
     else:
         joint_torque = np.full(hand.nv, float(torque))
+    groups: dict[str, list[int]] = {}
+    for i, c in enumerate(scene.contacts):
+        groups.setdefault(c.frame, []).append(i)
+    shared = tuple(tuple(g) for g in groups.values() if len(g) > 1)
     return ForceLimits(min_normal=scene.min_normal_force, max_normal=scene.max_normal_force,
-                       joint_torque=joint_torque)
+                       joint_torque=joint_torque, shared_normal=shared)
 
 
 def _normals(scene: Scene, positions: np.ndarray, tolerance: float) -> np.ndarray:

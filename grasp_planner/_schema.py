@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import re
 import typing
 from collections.abc import Mapping
 from typing import Annotated, Any, Literal
@@ -24,14 +25,19 @@ from pydantic import (
     Discriminator,
     Field,
     Tag,
+    StrictBool,
     ValidationError,
     model_validator,
 )
 
 from .contact import CONTACT_TYPES
-from .errors import InputError
+from .errors import InputError, printable, quote
 from .grasp import DEFAULT_JOINT_STIFFNESS, ForceLimits, PadStiffness
 from .shapes import SHAPES, Shape
+
+
+#: The most contacts an object file may list (a hand has a handful; each costs solver rows).
+MAX_CONTACTS = 64
 
 
 class _FieldError(ValueError):
@@ -68,7 +74,7 @@ class _Strict(BaseModel):
             known = list(cls.model_fields)
             for key in data:
                 if key not in known:
-                    close = difflib.get_close_matches(str(key), known, n=3, cutoff=0.5)
+                    close = difflib.get_close_matches(str(key)[:100], known, n=3, cutoff=0.5)
                     hint = ("did you mean " + ", ".join(repr(c) for c in close) + "?" if close
                             else "known keys: " + ", ".join(known))
                     raise _FieldError(str(key), f"unknown key; {hint}")
@@ -100,14 +106,14 @@ def _shape(value: Any) -> Shape | None:
         return value
     kinds = ", ".join(SHAPES)
     if not isinstance(value, Mapping) or len(value) != 1:
-        raise ValueError(f"must be one of {{{kinds}}} with its parameters (got {value!r})")
+        raise ValueError(f"must be one of {{{kinds}}} with its parameters (got {quote(value)})")
     (kind, params), = value.items()
     if kind not in SHAPES:
         raise _FieldError(str(kind), f"unknown shape; known: {kinds}")
     cls = SHAPES[kind]
     names = [f.name for f in dataclasses.fields(cls) if f.init]  # type: ignore[arg-type]
     if not isinstance(params, Mapping):
-        raise _FieldError(kind, f"expected a mapping of {', '.join(names)} (got {params!r})")
+        raise _FieldError(kind, f"expected a mapping of {', '.join(names)} (got {quote(params)})")
     for key in params:
         if key not in names:
             raise _FieldError(f"{kind}.{key}", f"unknown key; known keys: {', '.join(names)}")
@@ -117,7 +123,7 @@ def _shape(value: Any) -> Shape | None:
         val = params[key]
         numbers = val if isinstance(val, list) else [val]
         if not all(isinstance(x, int | float) and not isinstance(x, bool) for x in numbers):
-            raise _FieldError(f"{kind}.{key}", f"must be numbers (got {val!r})")
+            raise _FieldError(f"{kind}.{key}", f"must be numbers (got {quote(val)})")
     try:
         return cls(**{k: tuple(v) if isinstance(v, list) else float(v) for k, v in params.items()})
     except InputError as exc:
@@ -192,7 +198,7 @@ def _normal(value: Any) -> Any:
     if (isinstance(value, list | tuple) and len(value) == 3 and all(map(_is_number, value))
             and np.linalg.norm(np.asarray(value, dtype=float)) > 1e-12):
         return [float(x) for x in value]
-    raise ValueError(f"must be auto or a non-zero vector [x, y, z] (got {value!r})")
+    raise ValueError(f"must be auto or a non-zero vector [x, y, z] (got {quote(value)})")
 
 
 class ContactSpec(_Strict):
@@ -204,6 +210,9 @@ class ContactSpec(_Strict):
     friction: Friction = Field(default_factory=_defaults(CoulombSpec), description="{mu: 0.5}")
     patch: PatchSpec | None = Field(None, description="patch parameters (see PatchSpec)")
     A: Positive | None = Field(None, description="explicit torsion–shear ratio [1/m]")
+    distinct_patch: StrictBool = Field(
+        False, description="true on every contact of a frame that has several: distinct "
+                           "patches of one fingertip, sharing its max_normal_force")
 
     @model_validator(mode="after")
     def _patch_matches_model(self) -> ContactSpec:
@@ -234,7 +243,7 @@ def _joint_torque(value: Any) -> Any:
         return "urdf"
     if _positive_number(value):
         return float(value)
-    raise ValueError(f"must be urdf, a number > 0 [N·m] or none (got {value!r})")
+    raise ValueError(f"must be urdf, a number > 0 [N·m] or none (got {quote(value)})")
 
 
 class LimitsSpec(_Strict):
@@ -255,11 +264,11 @@ def _joint_stiffness(value: Any) -> Any:
     if isinstance(value, Mapping):
         for key, x in value.items():
             if not _positive_number(x):
-                raise _FieldError(str(key), f"must be a number > 0 [N·m/rad] (got {x!r})")
+                raise _FieldError(str(key), f"must be a number > 0 [N·m/rad] (got {quote(x)})")
         return {str(k): float(x) for k, x in value.items()}
     if not _positive_number(value):
         raise ValueError(f"must be a number > 0 [N·m/rad] or a mapping joint: value "
-                         f"(got {value!r})")
+                         f"(got {quote(value)})")
     return float(value)
 
 
@@ -292,10 +301,10 @@ def _configuration(value: Any) -> dict[str, float]:
     if value is None:
         return {}
     if not isinstance(value, Mapping):
-        raise ValueError(f"must be a mapping joint: angle [rad] (got {value!r})")
+        raise ValueError(f"must be a mapping joint: angle [rad] (got {quote(value)})")
     for key, x in value.items():
         if not _is_number(x):
-            raise _FieldError(str(key), f"must be a number [rad] (got {x!r})")
+            raise _FieldError(str(key), f"must be a number [rad] (got {quote(x)})")
     return {str(k): float(x) for k, x in value.items()}
 
 
@@ -306,10 +315,28 @@ class SceneSpec(_Strict):
     object: ObjectSpec
     gravity: Vec3 = Field([0.0, 0.0, -9.81], description="gravity in the hand frame [m/s²]")
     external_wrench: Vec6 = Field([0.0] * 6, description="[f; m] at the COM, hand frame")
-    contacts: list[ContactSpec] = Field(min_length=1, description="at least one (required)")
+    contacts: list[ContactSpec] = Field(min_length=1, max_length=MAX_CONTACTS,
+                                        description="at least one (required)")
     limits: LimitsSpec = Field(default_factory=_defaults(LimitsSpec))
     stiffness: StiffnessSpec = Field(default_factory=_defaults(StiffnessSpec))
     disturbances: DisturbanceSpec = Field(default_factory=_defaults(DisturbanceSpec))
+
+    @model_validator(mode="after")
+    def _one_contact_per_frame(self) -> SceneSpec:
+        first: dict[str, int] = {}
+        for j, c in enumerate(self.contacts):
+            i = first.setdefault(c.frame, j)
+            if i == j:
+                continue
+            if not (c.distinct_patch and self.contacts[i].distinct_patch):
+                raise _FieldError(f"contacts[{j}].frame", f"{quote(c.frame)} is also the frame "
+                                  f"of contacts[{i}]; two contacts on one fingertip would double "
+                                  "its force limits: remove one, or set distinct_patch: true on "
+                                  "both (they then share max_normal_force)")
+            if np.allclose(c.offset, self.contacts[i].offset, atol=1e-6):
+                raise _FieldError(f"contacts[{j}].offset", f"the same point as contacts[{i}] "
+                                  f"on {quote(c.frame)}; distinct patches need distinct offsets")
+        return self
 
 
 
@@ -352,6 +379,8 @@ def schema_defaults() -> dict[str, Any]:
 def _location(loc: tuple, extra: str = "") -> str:
     text = ""
     for part in loc:
+        if isinstance(part, str):
+            part = printable(part) if len(part) <= 40 else printable(part[:37]) + "..."
         if isinstance(part, int):
             text += f"[{part}]"
         elif isinstance(part, str) and part.startswith("~"):
@@ -359,6 +388,7 @@ def _location(loc: tuple, extra: str = "") -> str:
         elif part:
             text += f".{part}" if text else str(part)
     if extra:
+        extra = printable(extra) if len(extra) <= 80 else printable(extra[:77]) + "..."
         text += f".{extra}" if text else extra
     return text
 
@@ -366,7 +396,7 @@ def _location(loc: tuple, extra: str = "") -> str:
 def _problem(error: Any) -> tuple[str, str]:
     """(extra sub-path, problem) of one pydantic error."""
     kind, ctx, value = error["type"], error.get("ctx") or {}, error.get("input")
-    got = f" (got {value!r})"
+    got = f" (got {quote(value)})"
     if isinstance(ctx.get("error"), _FieldError):
         return ctx["error"].subpath, str(ctx["error"])
     if kind == "value_error":
@@ -383,7 +413,11 @@ def _problem(error: Any) -> tuple[str, str]:
             return "", "must list at least one contact"
         n = ctx.get("min_length") if kind == "too_short" else ctx.get("max_length")
         return "", f"expected {n} entries{got}"
-    message = error["msg"].replace("Input should be", "must be")
+    if kind in ("model_type", "dict_type", "model_attributes_type"):
+        return "", f"must be a mapping of fields{got}"
+    # pydantic names the schema's classes ("instance of ContactSpec"); the user wrote none
+    message = re.sub(r" or (an )?instance of \w+", "", error["msg"])
+    message = printable(message.replace("Input should be", "must be"))
     return "", f"{message}{got}"
 
 

@@ -27,6 +27,7 @@ import numpy as np
 
 from . import slip
 from .errors import InputError, check_shape
+from .sections import DisturbanceSection, WorstPush, WorstSample
 from .stiffness import check_resisted
 
 
@@ -103,21 +104,26 @@ class DisturbanceStats:
     contact_slip_fraction: np.ndarray
     worst_alpha: np.ndarray = field(repr=False)
 
+    def section(self, worst: WorstDirections | None = None) -> DisturbanceSection:
+        """The report's ``disturbances`` section (with the first-order ``worst`` pushes)."""
+        pushes = {} if worst is None else {
+            frame: WorstPush(w.tolist(), float(r))
+            for frame, w, r in zip(worst.frames, worst.wrenches, worst.rates, strict=True)}
+        return DisturbanceSection(
+            samples=self.samples, slip_fraction=self.slip_fraction, alpha_p50=self.alpha_p50,
+            alpha_p95=self.alpha_p95, alpha_max=self.alpha_max, model=self.model,
+            worst_sample=WorstSample(self.worst_index, self.worst_wrench.tolist(),
+                                     self.worst_contact),
+            first_slip=dict(zip(self.frames, self.first_slip.tolist(), strict=True)),
+            contact_slip_fraction=dict(zip(self.frames, self.contact_slip_fraction.tolist(),
+                                           strict=True)),
+            worst_directions=pushes)
+
     def to_dict(self) -> dict:
-        """The report's ``disturbances`` block (DESIGN.md §4.3) plus extras."""
-        return {
-            "samples": self.samples,
-            "slip_fraction": self.slip_fraction,
-            "alpha_p50": self.alpha_p50,
-            "alpha_p95": self.alpha_p95,
-            "alpha_max": self.alpha_max,
-            "model": self.model,
-            "worst_sample": {"index": self.worst_index, "wrench": self.worst_wrench.tolist(),
-                             "contact": self.worst_contact},
-            "first_slip": dict(zip(self.frames, self.first_slip.tolist(), strict=True)),
-            "contact_slip_fraction": dict(zip(self.frames, self.contact_slip_fraction.tolist(),
-                                              strict=True)),
-        }
+        """JSON data of :meth:`section` without the worst directions (non-finite → None)."""
+        data = self.section().to_dict()
+        del data["worst_directions"]
+        return data
 
 
 def _check_inputs(grasp, forces, S, wrenches=None):

@@ -3,7 +3,35 @@
 from __future__ import annotations
 
 import difflib
+import reprlib
 from collections.abc import Iterable
+from typing import Any
+
+#: The longest value quoted in a message [characters]; longer ones are cut with "...".
+QUOTE_LIMIT = 60
+
+_repr = reprlib.Repr()
+_repr.maxstring = _repr.maxother = QUOTE_LIMIT
+_repr.maxlist = _repr.maxtuple = _repr.maxdict = _repr.maxset = 6
+_repr.maxlevel = 3
+
+
+def quote(value: Any, limit: int = QUOTE_LIMIT) -> str:
+    """A short, printable ``repr`` of ``value`` for a message: bounded in time and length.
+
+    reprlib stops at a few items and levels, so a huge (or self-referencing) input
+    costs no more than a small one; control characters come out escaped.
+    """
+    text = printable(_repr.repr(value))
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def printable(text: str) -> str:
+    """``text`` with control characters escaped (\\x1b, \\n, ...): safe on one terminal line."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
+                   for c in text)
 
 
 class GraspPlannerError(Exception):
@@ -23,17 +51,22 @@ class UnknownNameError(InputError, KeyError):
 
     def __init__(self, kind: str, name: str, known: Iterable[str]):
         known = list(known)
-        close = difflib.get_close_matches(name, known, n=5, cutoff=0.5)
+        close = (difflib.get_close_matches(name, known, n=5, cutoff=0.5) if len(name) <= 200
+                 else [])
         if close:
-            hint = "did you mean " + ", ".join(repr(c) for c in close) + "?"
+            hint = "did you mean " + ", ".join(quote(c) for c in close) + "?"
         else:
-            shown = ", ".join(repr(k) for k in known[:12])
+            shown = ", ".join(quote(k) for k in known[:12])
             hint = f"known: {shown}" + (", ..." if len(known) > 12 else "")
-        super().__init__(f"unknown {kind} {name!r}; {hint}")
+        super().__init__(f"unknown {kind} {quote(name)}; {hint}")
         self.kind, self.name, self.known = kind, name, known
 
     def __str__(self) -> str:  # KeyError would otherwise quote the message
         return str(self.args[0])
+
+
+class ResourceError(InputError):
+    """An input that would need more memory or time than this machine can give (a count)."""
 
 
 class InfeasibleError(GraspPlannerError):

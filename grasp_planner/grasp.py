@@ -67,11 +67,16 @@ class Contact:
 
 @dataclass(frozen=True)
 class ForceLimits:
-    """Bounds on the contact forces: f_min ≤ f_n ≤ f_max [N] and |τ_j| ≤ τ_max,j [N·m]."""
+    """Bounds on the contact forces: f_min ≤ f_n ≤ f_max [N] and |τ_j| ≤ τ_max,j [N·m].
+
+    ``shared_normal``: groups of contact indices (distinct patches of one fingertip) whose
+    normal forces share the limit, Σ_{i ∈ group} f_n,i ≤ f_max.
+    """
 
     min_normal: float = 0.2
     max_normal: float = 20.0
     joint_torque: np.ndarray | None = None  # (nv,), inf for an unlimited joint; None = no limit
+    shared_normal: tuple[tuple[int, ...], ...] = ()
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.min_normal < self.max_normal:

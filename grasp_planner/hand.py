@@ -21,6 +21,8 @@ from __future__ import annotations
 import functools
 import importlib.metadata
 import os
+import sys
+import tempfile
 import threading
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
@@ -29,7 +31,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .errors import InputError, UnknownNameError
+from .errors import InputError, UnknownNameError, printable
+from .files import MAX_URDF_FILE, read_input
 
 _ROBOTS_DIR = ("cmeel.prefix", "share", "example-robot-data", "robots")
 
@@ -79,8 +82,12 @@ def resolve_robot(robot: str | os.PathLike,
     index = _robot_index()
     is_path = (isinstance(robot, os.PathLike) or text.endswith(".urdf") or "/" in text
                or os.sep in text or (text not in index and (base / text).is_file()))
+    if not is_path and text not in index and (base / text).is_dir():
+        raise InputError(f"{printable(text)}: is a folder, not a URDF file or a robot name")
     if is_path:
         path = (base / Path(text).expanduser()).resolve()
+        if path.is_dir():
+            raise InputError(f"{printable(text)}: is a folder, not a URDF file")
         return path.stem, path
     if text not in index:
         err = UnknownNameError("robot", text, index)
@@ -92,16 +99,57 @@ def resolve_robot(robot: str | os.PathLike,
 
 
 def _parse_urdf(path: Path) -> pin.Model:
-    if not path.is_file():
-        raise InputError(f"{path}: URDF file not found")
+    """The Pinocchio model of a URDF file; InputError (one line) for anything unusable.
+
+    urdfdom prints its complaints ("Error: ... at line 607 in joint.cpp") on file
+    descriptor 2; they are captured around the parse and folded into the message.
+    """
+    name = printable(str(path))
+    text = read_input(path, "URDF file", MAX_URDF_FILE)
     try:
-        ET.parse(path)
+        ET.fromstring(text)
     except ET.ParseError as exc:
-        raise InputError(f"{path}: not valid XML ({exc})") from exc
-    try:
-        return pin.buildModelFromUrdf(str(path))
-    except (ValueError, RuntimeError) as exc:
-        raise InputError(f"{path}: not a valid URDF model ({exc})") from exc
+        raise InputError(f"{name}: not valid XML ({exc})") from None
+    with _captured_stderr() as captured:
+        try:
+            model = pin.buildModelFromXML(text)
+        except (ValueError, RuntimeError) as exc:
+            model, error = None, exc
+    if model is None:
+        detail = "; ".join(captured.lines) or printable(str(error))
+        raise InputError(f"{name}: not a valid URDF model ({detail[:300]})")
+    if model.njoints <= 1:
+        raise InputError(f"{name}: the URDF has no movable joints (a hand needs at least one)")
+    return model
+
+
+class _captured_stderr:
+    """Capture what native code writes to file descriptor 2 (urdfdom's ``Error:`` lines).
+
+    ``lines``: the messages, without urdfdom's "at line N in file.cpp" locations.
+    """
+
+    def __init__(self):
+        self.lines: list[str] = []
+
+    def __enter__(self):
+        sys.stderr.flush()
+        self._file = tempfile.TemporaryFile()
+        self._saved = os.dup(2)
+        os.dup2(self._file.fileno(), 2)
+        return self
+
+    def __exit__(self, *exc):
+        os.dup2(self._saved, 2)
+        os.close(self._saved)
+        self._file.seek(0)
+        text = self._file.read(64 * 1024).decode("utf-8", "replace")
+        self._file.close()
+        for line in text.splitlines():
+            line = line.strip()
+            if line and not line.startswith("at line "):
+                self.lines.append(printable(line.removeprefix("Error:").strip()))
+        return False
 
 
 class Hand:

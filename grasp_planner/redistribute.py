@@ -47,6 +47,7 @@ from scipy.special import expit
 from . import slip
 from .disturbances import DisturbanceStats, evaluate_disturbances
 from .errors import InputError, check_shape
+from .sections import GraspStiffnessChange, StiffnessSection, StiffnessSide
 from .stiffness import (
     contact_stiffness,
     finger_incidence,
@@ -89,23 +90,25 @@ class Redistribution:
     note: str = ""
     optimizer: dict = field(default_factory=dict)
 
-    def _side(self, scale, stats: DisturbanceStats) -> dict:
-        return {"scale": dict(zip(self.names, np.asarray(scale, float).tolist(), strict=True)),
-                "slip_fraction": stats.slip_fraction, "alpha_max": stats.alpha_max,
-                "alpha_p95": stats.alpha_p95}
+    def _side(self, scale, stats: DisturbanceStats) -> StiffnessSide:
+        return StiffnessSide(dict(zip(self.names, np.asarray(scale, float).tolist(), strict=True)),
+                             stats.slip_fraction, stats.alpha_max, stats.alpha_p95)
+
+    def section(self) -> StiffnessSection:
+        """The report's ``stiffness`` section: ``before``/``after`` and how they were found."""
+        return StiffnessSection(
+            before=self._side(np.ones_like(self.scale), self.before),
+            after=self._side(self.scale, self.after),
+            per=self.per, objective=self.objective, model=self.model,
+            worst_finger=self.worst_finger,
+            grasp_stiffness=GraspStiffnessChange(self.logdet_ratio, self.min_ratio,
+                                                 self.max_ratio, self.constraint,
+                                                 self.stiffness_tolerance),
+            improved=self.improved, note=self.note)
 
     def to_dict(self) -> dict:
-        """The report's ``stiffness`` block (DESIGN.md §4.3): ``before``/``after`` plus extras."""
-        return {
-            "before": self._side(np.ones_like(self.scale), self.before),
-            "after": self._side(self.scale, self.after),
-            "per": self.per, "objective": self.objective, "model": self.model,
-            "worst_finger": self.worst_finger,
-            "grasp_stiffness": {"logdet_ratio": self.logdet_ratio, "min_ratio": self.min_ratio,
-                                "max_ratio": self.max_ratio, "constraint": self.constraint,
-                                "tolerance": self.stiffness_tolerance},
-            "improved": self.improved, "note": self.note,
-        }
+        """JSON data of :meth:`section` (non-finite numbers → None)."""
+        return self.section().to_dict()
 
 
 class _Problem:

@@ -1,16 +1,26 @@
-"""The planner's report: a typed object whose ``to_dict()`` is the JSON of DESIGN.md §4.3."""
+"""The planner's report: typed sections whose ``to_dict()`` is the JSON report.
+
+``status`` is the verdict about the grasp under its nominal load:
+
+- ``holds``: forces exist within every limit with max α ≤ 1 (exit code 0);
+- ``slips``: the load can be balanced within the normal-force and joint-torque limits,
+  but not inside the friction limits — the report gives the best forces found and
+  ``best_max_alpha`` (> 1), the smallest max α the limits allow (exit code 1);
+- ``infeasible``: no forces balance the load within the limits at all (exit code 1);
+- ``failed``: the solver failed numerically; not a verdict about the grasp (exit code 3).
+"""
 
 from __future__ import annotations
 
 import json
-import math
 import os
-import tempfile
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from dataclasses import dataclass, field
 from typing import Any
 
-STATUSES = ("holds", "slips", "infeasible")
+from .sections import DisturbanceSection, SolverSection, StiffnessSection, to_jsonable
+
+#: The CLI's exit codes, by status (2 is bad input).
+EXIT_CODES = {"holds": 0, "slips": 1, "infeasible": 1, "failed": 3}
 
 
 @dataclass
@@ -37,7 +47,15 @@ class ContactReport:
 
 @dataclass
 class Report:
-    """Everything :func:`grasp_planner.plan` found about one grasp."""
+    """Everything :func:`grasp_planner.plan` found about one grasp (see the module docstring).
+
+    ``com`` (3,) [m]: the object's centre of mass in the hand frame; ``w_ext`` (6,)
+    [N, N·m]: the load about it (gravity plus the external wrench), so that G and the
+    equilibrium G f + w_ext = 0 can be rebuilt from the report alone. ``best_max_alpha``:
+    the smallest max α the limits allow (set when that is known: min_alpha, or slips).
+    ``contact_check``: how the contact points were checked against the object
+    (``surface`` within a tolerance, or ``unchecked`` without an object shape).
+    """
 
     robot: str
     object: str
@@ -50,9 +68,13 @@ class Report:
     contacts: list[ContactReport]
     joint_torques: dict[str, float]
     internal_forces: list[float]
-    solver: dict[str, Any]
-    disturbances: dict[str, Any] | None = None
-    stiffness: dict[str, Any] | None = None
+    solver: SolverSection
+    com: list[float] = field(default_factory=list)
+    w_ext: list[float] = field(default_factory=list)
+    best_max_alpha: float | None = None
+    contact_check: str = "surface"
+    disturbances: DisturbanceSection | None = None
+    stiffness: StiffnessSection | None = None
     simulation: dict[str, Any] | None = None  # MuJoCo verification (grasp_planner.sim)
     reason: str | None = None
     notes: list[str] = field(default_factory=list)
@@ -64,44 +86,26 @@ class Report:
 
     @property
     def exit_code(self) -> int:
-        """The CLI's exit code: 0 the grasp holds, 1 it cannot hold the object."""
-        return 0 if self.holds else 1
+        """The CLI's exit code: 0 holds, 1 slips or infeasible, 3 solver failure."""
+        return EXIT_CODES[self.status]
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON report (DESIGN.md §4.3); non-finite numbers become null."""
-        data = asdict(self)
+        """The JSON report; non-finite numbers become null, empty ``reason``/``notes``/``simulation`` go."""
+        data = to_jsonable(self)
         for key in ("reason", "notes", "simulation"):
             if not data[key]:
                 del data[key]
-        return _finite(data)
+        return data
 
     def to_json(self, indent: int | None = 2) -> str:
         """The report as JSON text (strict: no NaN/Infinity)."""
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
 
     def write_json(self, path: str | os.PathLike) -> None:
-        """Write the JSON report atomically (a temporary file renamed into place)."""
-        write_atomic(Path(path), self.to_json() + "\n")
+        """Write the JSON report: atomically to a regular file, in place to a device or FIFO."""
+        from .files import write_output
+
+        write_output(path, self.to_json() + "\n", flag="--json")
 
 
-def _finite(value):
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_finite(v) for v in value]
-    return value
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` so that readers never see a half-written file."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent or ".")
-    try:
-        with os.fdopen(fd, "w") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+__all__ = ["EXIT_CODES", "ContactReport", "Report"]

@@ -67,7 +67,8 @@ from ._schema import (
     schema_defaults,
 )
 from .contact import ContactModel, make_contact
-from .errors import GraspPlannerError, InputError
+from .errors import GraspPlannerError, InputError, printable, quote
+from .files import MAX_OBJECT_FILE, read_input
 from .friction import Coulomb, FrictionLaw, PowerLaw
 from .grasp import PadStiffness
 from .hand import _robot_index, resolve_robot
@@ -169,8 +170,8 @@ class Scene:
                   base_dir: str | os.PathLike | None = None, path: Path | None = None) -> Scene:
         """Validate ``data`` (the parsed YAML); ``source`` names it in error messages."""
         if not isinstance(data, Mapping):
-            raise InputError(f"{source}: expected a mapping of fields at the top level "
-                             f"(got {type(data).__name__})")
+            raise InputError(f"{source}: expected a mapping of fields (robot, object, "
+                             f"contacts, ...) at the top level (got {quote(data)})")
         try:
             spec = SceneSpec.model_validate(data)
         except ValidationError as exc:
@@ -309,32 +310,72 @@ def _mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = Fals
 _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping)
 
 
+#: The most YAML nodes an object file may expand to, aliases counted at every use (the
+#: shipped files have about 300); a "billion laughs" file is refused before it is built.
+MAX_YAML_NODES = 100_000
+#: The deepest nesting of an object file (the schema needs 5 levels).
+MAX_YAML_DEPTH = 32
+
+
+def _check_expansion(node: yaml.Node, name: str) -> None:
+    """InputError if the node tree, aliases expanded, exceeds the size or depth bounds."""
+    stack = [(node, 1)]
+    count = 0
+    while stack:
+        current, depth = stack.pop()
+        count += 1
+        if count > MAX_YAML_NODES:
+            raise InputError(f"{name}: too many YAML nodes (more than {MAX_YAML_NODES} with "
+                             "aliases expanded); an object file needs a few hundred")
+        if depth > MAX_YAML_DEPTH:
+            raise InputError(f"{name}: YAML nested too deeply (more than {MAX_YAML_DEPTH} "
+                             "levels)")
+        if isinstance(current, yaml.SequenceNode):
+            stack.extend((child, depth + 1) for child in current.value)
+        elif isinstance(current, yaml.MappingNode):
+            for key, value in current.value:
+                stack.append((key, depth + 1))
+                stack.append((value, depth + 1))
+
+
+def parse_yaml(text: str, name: str) -> Any:
+    """The YAML document ``text`` (safe loader, duplicate keys refused, bounded expansion)."""
+    loader = _UniqueKeyLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _check_expansion(node, name)
+        return loader.construct_document(node)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise InputError(f"{name}: invalid YAML{at}: {printable(str(problem))[:200]}") from None
+    finally:
+        loader.dispose()
+
+
 def load_scene(source: str | os.PathLike | Mapping | Scene) -> Scene:
-    """Read and validate an object file (YAML, DESIGN.md §4.1), or a mapping of the same fields.
+    """Read and validate an object file (YAML, see the module docstring), or a mapping.
+
+    Only a regular file of at most :data:`~grasp_planner.files.MAX_OBJECT_FILE` bytes is
+    read; YAML aliases may not expand beyond :data:`MAX_YAML_NODES` nodes.
 
     Raises:
-        InputError: a missing or unreadable file, bad YAML, or a field that is missing,
-            unknown or wrong; one line ``file: field.path: problem``.
+        InputError: a missing, unreadable, empty or oversized file, bad YAML, or a field
+            that is missing, unknown or wrong; one line ``file: field.path: problem``.
     """
     if isinstance(source, Scene):
         return source
     if isinstance(source, Mapping):
         return Scene.from_dict(source)
-    name = os.fspath(source)
-    path = Path(name).expanduser()
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{name}: object file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{name}: cannot read ({exc})") from None
-    try:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise InputError(f"{name}: invalid YAML{at}: {problem}") from None
+    name = printable(os.fspath(source))
+    path = Path(os.fspath(source)).expanduser()
+    text = read_input(path, "object file", MAX_OBJECT_FILE)
+    data = parse_yaml(text, name)
+    if data is None:
+        raise InputError(f"{name}: the object file is empty")
     return Scene.from_dict(data, source=name, base_dir=path.resolve().parent,
                            path=path.resolve())
 

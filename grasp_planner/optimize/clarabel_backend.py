@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import clarabel
 import numpy as np
+from scipy import sparse
 
 from ..errors import SolverError
 from .problem import ForceProblem
@@ -122,6 +123,28 @@ class ClarabelStep:
         p = self.problem
         return clarabel.DefaultSolver(p.P, p.q, p.A, p.b, clarabel_cones(p.cones), settings)
 
+    def _scaled(self, sol):
+        """Re-solve a failed program with its columns rescaled, x = D x'.
+
+        Clarabel equilibrates rows and columns itself, but a program with coefficients
+        12 orders of magnitude apart (μ = 1e12) still stalls or is declared unbounded
+        with every variable bounded. Column scalings D = diag(1/√c_j) and diag(1/c_j),
+        c_j the largest |A_ij| of column j, leave the cones unchanged (they act on
+        s = b − A x); the first that solves wins. Returns (solution, D or None).
+        """
+        p = self.problem
+        colmax = np.maximum(abs(p.A).max(axis=0).toarray().ravel(), 1e-300)
+        for power in (0.5, 1.0):
+            d = colmax ** -power
+            D = sparse.diags(d)
+            retry = clarabel_settings(self.settings.tol_feas, 400, iterative_refinement=True)
+            scaled = clarabel.DefaultSolver(sparse.csc_matrix(D @ p.P @ D), d * p.q,
+                                            sparse.csc_matrix(p.A @ D), p.b,
+                                            clarabel_cones(p.cones), retry).solve()
+            if classify(str(scaled.status)) == "solved":
+                return scaled, d
+        return sol, None
+
     def solve(self) -> StepResult:
         p = self.problem
         start = time.perf_counter()
@@ -140,6 +163,9 @@ class ClarabelStep:
                 again = self._new_solver(retry).solve()
                 if str(again.status) in _DEFINITE or classify(status) == "failed":
                     sol = again
+            scale = None
+            if classify(str(sol.status)) in ("failed", "unbounded"):
+                sol, scale = self._scaled(sol)
         except BaseException as exc:  # the Rust extension raises PanicException (BaseException)
             if isinstance(exc, KeyboardInterrupt | SystemExit):
                 raise
@@ -147,7 +173,7 @@ class ClarabelStep:
         elapsed = time.perf_counter() - start
         status = str(sol.status)
         kind = classify(status)
-        x = np.asarray(sol.x)
+        x = np.asarray(sol.x) if scale is None else scale * np.asarray(sol.x)
         forces = p.forces_of(x) if kind == "solved" else None
         tau = p.tau_of(x) if kind == "solved" else float("nan")
         return StepResult(kind, forces, tau, int(sol.iterations), elapsed, status)

@@ -246,7 +246,9 @@ class ForceOptimizer:
                                        "bounds, soft-contact verification)"
         elif kind == "solved" and best is not None and not best.check(
                 self.verifier, w).holds(spec.alpha_limit):
-            status = "infeasible"
+            # the forces balance the load within the bounds (they passed the checks) but not
+            # inside the friction limits: the grasp slips; keep them as the best found
+            status = "slips"
             reason = checks.diagnose(spec, best.params.A, w, self._make_step)
             if spec.objective == "min_alpha":
                 best_alpha = float(np.max(best.check(self.verifier, w).alpha[0]))
@@ -258,7 +260,7 @@ class ForceOptimizer:
                                         "(is max_normal_force infinite?)")
         elif kind != "solved":
             status, reason = "failed", f"solver failure ({self._solver_status})"
-        forces = best.forces if (status == "optimal" and best is not None) else None
+        forces = best.forces if (status in ("optimal", "slips") and best is not None) else None
         if forces is not None and best is not None:
             value = best.check(self.verifier, w).value
             value = -value if spec.objective in ("max_margin", "robust") else value

@@ -9,7 +9,6 @@ violates α_i ≤ α_limit or its normal-force bounds, in newtons).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -17,18 +16,7 @@ import numpy as np
 
 from .. import slip
 from ..grasp import Grasp
-
-
-def _jsonable(value):
-    if isinstance(value, np.ndarray):
-        return [_jsonable(v) for v in value.tolist()]
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, float | np.floating):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
+from ..sections import to_jsonable
 
 
 @dataclass
@@ -36,15 +24,19 @@ class ForceSolution:
     """Contact forces that hold the object, with their slip ratios and how they were found.
 
     Attributes:
-        forces: stacked contact forces (m,) [N, N·m], or None when not ``feasible``.
-        status: ``optimal`` | ``infeasible`` | ``failed``; ``feasible``: forces hold the object.
-        reason: why not (``infeasible`` / ``failed``), else "".
+        forces: stacked contact forces (m,) [N, N·m]: the optimum (``optimal``), the best
+            forces found (``slips``), or None (``infeasible``, ``failed``).
+        status: ``optimal``; ``slips`` (the forces balance the load within the normal-force
+            and torque bounds but some α_i exceeds the limit); ``infeasible`` (no forces
+            balance the load within the bounds); ``failed`` (a numerical failure).
+            ``feasible``: the forces hold the object (``optimal``).
+        reason: why not (``slips`` / ``infeasible`` / ``failed``), else "".
         alpha, margin (n,): slip ratio α_i and margin f_max − g [N] (slip.alpha / slip.margin);
             NaN when there are no forces.
         A (n,): each contact's torsion–shear ratio A(f_n) [1/m] (inf for point contacts);
             patch_radius (n,) [m].
         max_alpha, worst_contact: max_i α_i and its index (None without forces). For an
-            infeasible ``min_alpha`` problem ``best_max_alpha`` is the smallest max α
+            slipping ``min_alpha`` problem ``best_max_alpha`` is the smallest max α
             the limits allow (> 1).
         objective_value: the achieved objective, recomputed from the forces: max α
             (min_alpha), min margin [N] (max_margin), Σ f_n or max f_n [N] (min_force),
@@ -193,7 +185,7 @@ class ForceSolution:
                 "max_alpha", "worst_contact", "best_max_alpha", "forces", "alpha", "margin", "A",
                 "patch_radius", "w_ext", "particular", "internal", "joint_torques", "solver_status",
                 "iterations", "outer_iterations", "refine_iterations", "solve_time", "soft_method")
-        return {k: _jsonable(getattr(self, k)) for k in keys}
+        return {k: to_jsonable(getattr(self, k)) for k in keys}
 
     def __repr__(self) -> str:
         return (f"<ForceSolution {self.status} {self.objective}/{self.model}: max α = "

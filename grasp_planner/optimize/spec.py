@@ -240,15 +240,29 @@ class ProblemSpec:
 
 
 def _torque_rows(grasp) -> tuple[np.ndarray, np.ndarray]:
+    """The linear rows |r·f| ≤ limit: finite joint torques |Jᵀ f| ≤ τ_max, then the shared
+    normal-force limits Σ f_n ≤ f_max of distinct patches on one fingertip (f_n ≥ 0)."""
+    rows, lims = _shared_normal_rows(grasp)
     limits = grasp.limits.joint_torque
     if limits is None or grasp.J is None:
-        return np.zeros((0, grasp.m)), np.zeros(0)
+        return rows, lims
     limits = np.asarray(limits, dtype=float)
     check_shape("limits.joint_torque", limits, (grasp.J.shape[1],))
     if np.any(limits < 0):
         raise InputError("limits.joint_torque: must be >= 0 N·m")
     keep = np.isfinite(limits)
-    return grasp.J.T[keep], limits[keep]
+    return np.vstack([grasp.J.T[keep], rows]), np.concatenate([limits[keep], lims])
+
+
+def _shared_normal_rows(grasp) -> tuple[np.ndarray, np.ndarray]:
+    groups = getattr(grasp.limits, "shared_normal", ())
+    if not groups or not math.isfinite(grasp.limits.max_normal):
+        return np.zeros((0, grasp.m)), np.zeros(0)
+    rows = np.zeros((len(groups), grasp.m))
+    normal = grasp.normal_index
+    for r, group in enumerate(groups):
+        rows[r, normal[list(group)]] = 1.0
+    return rows, np.full(len(groups), float(grasp.limits.max_normal))
 
 
 def _scenarios(grasp, disturbances, sensitivity) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

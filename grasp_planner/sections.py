@@ -1,0 +1,140 @@
+"""Typed sections of the planner's report, and the one JSON serialiser of the package.
+
+The analysis modules build these objects (:meth:`DisturbanceStats.section`,
+:meth:`Redistribution.section`, the planner's :class:`SolverSection`); the report holds
+them, the tables and figures read their attributes, and JSON comes from
+:func:`to_jsonable`. The field names are the report's JSON keys, in the order written.
+Units: forces [N], torques [N·m], times [s]; α is unit-free.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+def to_jsonable(value: Any) -> Any:
+    """``value`` as plain JSON data: dataclasses and mappings → dicts, arrays and sequences →
+    lists, numpy scalars → Python numbers, and every non-finite float (inf, NaN) → None.
+
+    The single serialiser of non-finite numbers: strict JSON has no Infinity or NaN.
+    """
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: to_jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, dict):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, list | tuple):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    if isinstance(value, int | np.integer):
+        return int(value)
+    if isinstance(value, float | np.floating):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
+class _Section:
+    def to_dict(self) -> dict[str, Any]:
+        """This section as JSON data (non-finite numbers → None)."""
+        return to_jsonable(self)
+
+
+@dataclass
+class WorstSample(_Section):
+    """The sampled disturbance with the largest α: its index, wrench (6,) and worst contact."""
+
+    index: int
+    wrench: list[float]
+    contact: str
+
+
+@dataclass
+class WorstPush(_Section):
+    """First-order hardest push on one contact: wrench δw* (6,) [N, N·m], rate of V [N]."""
+
+    wrench: list[float]
+    rate: float
+
+
+@dataclass
+class DisturbanceSection(_Section):
+    """Monte Carlo slip statistics over random disturbance wrenches (``disturbances``).
+
+    ``first_slip``: per contact, the fraction of slipping samples in which it has the
+    largest α; ``contact_slip_fraction``: the fraction of all samples in which it slips;
+    ``worst_directions``: per contact, :class:`WorstPush`.
+    """
+
+    samples: int
+    slip_fraction: float
+    alpha_p50: float
+    alpha_p95: float
+    alpha_max: float
+    model: str
+    worst_sample: WorstSample
+    first_slip: dict[str, float]
+    contact_slip_fraction: dict[str, float]
+    worst_directions: dict[str, WorstPush] = field(default_factory=dict)
+
+
+@dataclass
+class StiffnessSide(_Section):
+    """One side of the redistribution: scale per finger or joint, slip fraction, α max, p95."""
+
+    scale: dict[str, float]
+    slip_fraction: float
+    alpha_max: float
+    alpha_p95: float
+
+
+@dataclass
+class GraspStiffnessChange(_Section):
+    """How the grasp stiffness moved: log det ratio and the extreme principal ratios."""
+
+    logdet_ratio: float
+    min_ratio: float
+    max_ratio: float
+    constraint: str
+    tolerance: float
+
+
+@dataclass
+class StiffnessSection(_Section):
+    """The stiffness redistribution (``stiffness``): ``before`` and ``after``, and how."""
+
+    before: StiffnessSide
+    after: StiffnessSide
+    per: str
+    objective: str
+    model: str
+    worst_finger: str
+    grasp_stiffness: GraspStiffnessChange
+    improved: bool
+    note: str
+
+
+@dataclass
+class SolverSection(_Section):
+    """How the forces were found (``solver``): backend, its last status, iterations, time.
+
+    ``outer_iterations``: convex solves (Dinkelbach steps and soft-contact refinements);
+    ``soft_contacts``: how soft contacts' A(f_n) was handled.
+    """
+
+    backend: str
+    status: str
+    iterations: int
+    solve_time_s: float
+    outer_iterations: int = 0
+    soft_contacts: str | None = None
+
+
+__all__ = ["DisturbanceSection", "GraspStiffnessChange", "SolverSection", "StiffnessSection",
+           "StiffnessSide", "WorstPush", "WorstSample", "to_jsonable"]
