@@ -24,8 +24,8 @@ from pydantic import (
     ConfigDict,
     Discriminator,
     Field,
-    Tag,
     StrictBool,
+    Tag,
     ValidationError,
     model_validator,
 )
@@ -34,7 +34,6 @@ from .contact import CONTACT_TYPES
 from .errors import InputError, printable, quote
 from .grasp import DEFAULT_JOINT_STIFFNESS, ForceLimits, PadStiffness
 from .shapes import SHAPES, Shape
-
 
 #: The most contacts an object file may list (a hand has a handful; each costs solver rows).
 MAX_CONTACTS = 64
@@ -410,7 +409,10 @@ def _problem(error: Any) -> tuple[str, str]:
         return "", f"must be {bounds[kind]} {limit:g}{got}"
     if kind in ("too_short", "too_long"):
         if ctx.get("field_type") == "List" and error["loc"] and error["loc"][-1] == "contacts":
-            return "", "must list at least one contact"
+            if kind == "too_short":
+                return "", "must list at least one contact"
+            return "", (f"at most {MAX_CONTACTS} contacts (got {ctx.get('actual_length')}); "
+                        "a hand has a handful")
         n = ctx.get("min_length") if kind == "too_short" else ctx.get("max_length")
         return "", f"expected {n} entries{got}"
     if kind in ("model_type", "dict_type", "model_attributes_type"):

@@ -1,7 +1,19 @@
 """``plan-grasp ROBOT OBJECT``: the command-line front end (parsing and printing only).
 
-Exit codes: 0 the grasp holds, 1 it cannot hold the object (infeasible, or slips
-under the nominal load), 2 bad input (one line on standard error, no traceback).
+Exit codes:
+
+- 0: the grasp holds (``status: holds``);
+- 1: it cannot hold the object: ``slips`` (the load can be balanced within the force and
+  torque limits, but not inside the friction limits; the best forces and
+  ``best_max_alpha`` are reported) or ``infeasible`` (no forces balance the load within
+  the limits);
+- 2: bad input or an unusable output: one line on standard error naming the file,
+  the field or the option and the problem;
+- 3: the analysis failed (``status: failed``: the solver failed numerically even after
+  rescaling and retrying, or an internal error): not a verdict about the grasp.
+
+Whatever goes wrong, standard error gets one line and no traceback (set
+``GRASP_PLANNER_DEBUG=1`` to see the traceback of an internal error).
 """
 
 from __future__ import annotations
@@ -11,7 +23,29 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-EXIT_HOLDS, EXIT_FAILS, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_HOLDS, EXIT_FAILS, EXIT_BAD_INPUT, EXIT_FAILED = 0, 1, 2, 3
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (no usage block): ``plan-grasp: error: ...``, exit 2."""
+
+    def error(self, message: str):  # type: ignore[override]
+        raise _UsageError(message)
+
+
+class _UsageError(Exception):
+    pass
+
+
+def _say(line: str) -> None:
+    """One line on standard error, control characters escaped; never raises."""
+    from .errors import printable
+
+    try:
+        sys.stderr.write(printable(line.replace("\n", " ")) + "\n")
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        pass
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -19,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .limit_surface import MODELS
     from .planner import BACKENDS, OBJECTIVES
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="plan-grasp",
         description="Contact forces with the largest margin against slip for a multi-finger "
                     "grasp with soft fingertips (Howe-Kao-Cutkosky criterion).",
@@ -58,11 +92,34 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``plan-grasp``; returns the exit code."""
-    args = build_parser().parse_args(argv)
-    from rich.console import Console
+    """Run ``plan-grasp``; returns the exit code (see the module docstring)."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        _say("plan-grasp: interrupted")
+        return 130
+    except MemoryError:
+        _say("plan-grasp: error: out of memory; lower --samples or the number of contacts")
+        return EXIT_BAD_INPUT
+    except Exception as exc:  # a bug: one line, the traceback only on request
+        import os
 
-    from .errors import GraspPlannerError, InputError
+        if os.environ.get("GRASP_PLANNER_DEBUG"):
+            raise
+        _say(f"plan-grasp: internal error: {type(exc).__name__}: {str(exc)[:300]} "
+             "(GRASP_PLANNER_DEBUG=1 shows the traceback)")
+        return EXIT_FAILED
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    from .errors import GraspPlannerError, InputError, SolverError
+
+    try:
+        args = build_parser().parse_args(argv)
+    except _UsageError as exc:
+        _say(f"plan-grasp: error: {exc}")
+        return EXIT_BAD_INPUT
+    from rich.console import Console
 
     to_stdout = args.json == "-"
     # Piped output keeps whole frame names instead of rich's 80-column default.
@@ -73,35 +130,66 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         report = _run(args, err)
     except InputError as exc:
-        err.print(f"plan-grasp: error: {exc}", markup=False, soft_wrap=True)
+        _say(f"plan-grasp: error: {exc}")
         return EXIT_BAD_INPUT
+    except SolverError as exc:
+        _say(f"plan-grasp: failed: {exc}")
+        return EXIT_FAILED
     except GraspPlannerError as exc:
-        err.print(f"plan-grasp: {exc}", markup=False, soft_wrap=True)
+        _say(f"plan-grasp: {exc}")
         return EXIT_FAILS
     from .tables import print_report
 
-    print_report(report, out)
-    if args.json:
-        if to_stdout:
-            sys.stdout.write(report.to_json() + "\n")
-        else:
-            try:
-                report.write_json(args.json)
-            except OSError as exc:
-                err.print(f"plan-grasp: error: --json: cannot write {args.json}: {exc.strerror}",
-                          markup=False)
-                return EXIT_BAD_INPUT
+    try:
+        print_report(report, out)
+        if args.json:
+            report.write_json(args.json)
+        sys.stdout.flush()
+    except (OSError, InputError) as exc:
+        _silence_stdout()
+        what = exc if isinstance(exc, InputError) else f"cannot write the output: " \
+            f"{exc.strerror or exc}"
+        _say(f"plan-grasp: error: {what}")
+        return EXIT_BAD_INPUT
     return report.exit_code
 
 
-def _run(args, err):
-    from .planner import plan
+def _silence_stdout() -> None:
+    """Point fd 1 at /dev/null so that the interpreter's last flush cannot fail again."""
+    import os
 
-    # Output paths are checked before the analysis, so a typo does not cost a whole run.
-    for flag, value in (("--plot", args.plot), ("--json", args.json),
-                        ("--export-mujoco", args.export_mujoco)):
-        if value and value != "-":
-            _check_output(flag, Path(value))
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 1)
+        os.close(devnull)
+    except OSError:
+        pass
+
+
+def _run(args, err):
+    import math
+
+    from .errors import InputError
+    from .files import check_outputs
+    from .planner import check_samples, check_seed, plan
+    from .scene import load_scene
+
+    if args.samples is not None:
+        check_samples(args.samples, "--samples")
+    if args.seed is not None:
+        check_seed(args.seed, "--seed")
+    if not (math.isfinite(args.alpha_target) and args.alpha_target > 0):
+        raise InputError(f"--alpha-target: must be a finite number > 0 "
+                         f"(got {args.alpha_target:g})")
+    scene = load_scene(args.object)
+    robot = args.robot if args.robot is not None else scene.robot
+    # Output paths are checked before the analysis, so a typo does not cost a whole run,
+    # and an output may not overwrite an input or the other output.
+    inputs = [args.object, scene.path]
+    if robot is not None and Path(str(robot)).is_file():
+        inputs.append(str(robot))
+    check_outputs([("--json", args.json), ("--plot", args.plot),
+                   ("--export-mujoco", args.export_mujoco)], inputs)
     if args.plot:
         from .plotting import plot_format
 
@@ -111,7 +199,7 @@ def _run(args, err):
 
         require_mujoco()
     with _progress(err) as progress:
-        report = plan(args.robot, args.object, model=args.model, objective=args.objective,
+        report = plan(robot, scene, model=args.model, objective=args.objective,
                       backend=args.backend, disturbances=not args.no_disturbances,
                       redistribute=not args.no_redistribute, samples=args.samples,
                       seed=args.seed, progress=progress, robust_set=args.robust_set,
@@ -127,15 +215,6 @@ def _run(args, err):
         hand_off(report, args.robot, args.object, simulate=args.simulate,
                  export=args.export_mujoco, seed=args.seed)
     return report
-
-
-def _check_output(flag: str, path: Path) -> None:
-    from .errors import InputError
-
-    if path.is_dir():
-        raise InputError(f"{flag}: {path} is a folder; give a file name")
-    if not path.resolve().parent.is_dir():
-        raise InputError(f"{flag}: folder {path.resolve().parent} does not exist")
 
 
 class _progress:

@@ -104,14 +104,18 @@ def check_outputs(outputs: Sequence[tuple[str, str | None]],
             key: tuple = ("-",)
         else:
             path = Path(value)
-            if value.endswith(("/", os.sep)) or path.is_dir():
+            if path.is_dir():
                 raise InputError(f"{flag}: {_show(value)} is a folder; give a file name")
+            if value.endswith(("/", os.sep)):
+                raise InputError(f"{flag}: {_show(value)} names a folder (trailing "
+                                 f"{value[-1]!r}); give a file name")
             parent = path.resolve().parent
             if not parent.is_dir():
                 raise InputError(f"{flag}: folder {_show(parent)} does not exist")
             ident = _identity(path)
             if ident in ins:
-                raise InputError(f"{flag}: {_show(value)} is an input ({_show(ins[ident])}); "
+                same = "" if os.fspath(ins[ident]) == value else f" ({_show(ins[ident])})"
+                raise InputError(f"{flag}: {_show(value)} is an input{same}; "
                                  "it would be overwritten")
             key = ident if ident is not None else ("new", str(path.resolve()))
         if key in seen:

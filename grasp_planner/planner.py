@@ -10,16 +10,18 @@ the steps it does not need.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from .errors import GraspPlannerError, InputError, check_choice
+from .errors import GraspPlannerError, InputError, check_choice, quote
 from .grasp import Grasp
 from .limit_surface import MODELS
 from .optimize import BACKENDS, OBJECTIVES
 from .report import ContactReport, Report
+from .sections import SolverSection
 
 #: A grasp holds when max α ≤ 1 within the solver's tolerance (min_force with
 #: alpha_target = 1 puts the worst contact exactly at the onset of slip). The disturbance
@@ -66,14 +68,22 @@ def plan(robot=None, scene=None, *, model: str = "linear", objective: str = "min
         if robot is None:
             raise InputError(f"{scene.source}: robot: no robot given on the command line "
                              "or in the object file")
+    if objective == "min_alpha" and not scene.min_normal_force > 0:
+        raise scene.error("limits.min_normal_force", f"must be > 0 for objective min_alpha "
+                          f"(got {scene.min_normal_force:g}; a contact with f_n = 0 has "
+                          "α = inf); raise it or use --objective max_margin or min_force")
+    cfg = scene.disturbances
+    n_samples = check_samples(cfg.samples if samples is None else samples,
+                              "samples" if samples is not None
+                              else f"{scene.source}: disturbances.samples")
+    rng_seed = check_seed(cfg.seed if seed is None else seed,
+                          "seed" if seed is not None else f"{scene.source}: disturbances.seed")
     hand = robot if isinstance(robot, Hand) else load_hand(robot)
     grasp = Grasp(hand, scene)
-    cfg = scene.disturbances
-    n_samples = int(cfg.samples if samples is None else samples)
-    if n_samples < 0:
-        raise InputError(f"samples: must be >= 0 (got {n_samples})")
-    rng_seed = int(cfg.seed if seed is None else seed)
     notes: list[str] = []
+    if scene.object.shape is None:
+        notes.append("contacts not checked against the object: it has no shape, so the "
+                     "explicit normals and contact points are trusted")
 
     sensitivity = None
     if objective == "robust" or disturbances:
@@ -93,12 +103,86 @@ def plan(robot=None, scene=None, *, model: str = "linear", objective: str = "min
 
     solution = optimize_forces(grasp, model=model, objective=objective, backend=backend,
                                **optimizer_options)
-    report = _report(grasp, solution, model, objective)
+    threshold = float(optimizer_options.get("alpha_target", 1.0)) \
+        if objective == "min_force" else 1.0
+    best_alpha = solution.best_max_alpha
+    if solution.forces is None and solution.status == "infeasible" and objective == "min_force":
+        # α ≤ alpha_target is a constraint of min_force: without it the load may still be
+        # balanced within the limits; the min_alpha forces say how close the grasp comes
+        fallback = optimize_forces(grasp, model=model, objective="min_alpha", backend=backend)
+        if fallback.forces is not None:
+            notes.append(f"min_force: no forces keep every α <= {threshold:g}; the forces "
+                         f"shown minimise max α instead")
+            solution, best_alpha = fallback, fallback.max_alpha
+    report = _report(grasp, solution, model, objective, threshold)
+    if report.status == "slips" and best_alpha is None:
+        best = optimize_forces(grasp, model=model, objective="min_alpha", backend=backend)
+        best_alpha = best.max_alpha if best.forces is not None else None
+    if objective == "min_alpha" and solution.forces is not None:
+        best_alpha = solution.max_alpha
+    report.best_max_alpha = best_alpha
+    report.contact_check = "surface" if scene.object.shape is not None else "unchecked"
     report.notes.extend(notes)
-    if solution.feasible and disturbances and sensitivity is not None and n_samples > 0:
+    if report.status == "holds" and disturbances and sensitivity is not None and n_samples > 0:
         _disturbance_sections(report, grasp, solution.forces, sensitivity, model, cfg,
                               n_samples, rng_seed, redistribute, progress)
     return report
+
+
+#: Bytes of memory one disturbance sample costs at its peak: the wrench (6 doubles), its
+#: worst α and the per-chunk temporaries, times a margin for the redistribution's copies.
+BYTES_PER_SAMPLE = 8 * (6 + 1) * 4
+#: Samples allowed whatever the memory: 10⁸ take minutes already.
+MAX_SAMPLES = 10**8
+
+
+def available_memory() -> int:
+    """Bytes this process may still allocate: free RAM, and the address-space limit if set."""
+    import resource
+
+    free = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft != resource.RLIM_INFINITY:
+        try:
+            with open("/proc/self/statm") as handle:
+                used = int(handle.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+        except OSError:
+            used = 0
+        free = min(free, soft - used)
+    return max(int(free), 0)
+
+
+def _whole(value, where: str) -> int:
+    """``value`` as an int if it is a whole number (not a bool), else InputError."""
+    try:
+        if isinstance(value, bool) or int(value) != value:
+            raise ValueError
+        return int(value)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(f"{where}: must be a whole number (got {quote(value)})") from None
+
+
+def check_samples(value, where: str = "samples") -> int:
+    """The number of disturbance samples as an int >= 0, refused (ResourceError) when the
+    samples would not fit in half the available memory or exceed :data:`MAX_SAMPLES`."""
+    from .errors import ResourceError
+
+    n = _whole(value, where)
+    if n < 0:
+        raise InputError(f"{where}: must be >= 0 (got {n})")
+    limit = min(MAX_SAMPLES, available_memory() // 2 // BYTES_PER_SAMPLE)
+    if n > limit:
+        raise ResourceError(f"{where}: {n} samples need about {n * BYTES_PER_SAMPLE / 2**30:.3g} "
+                            f"GiB; at most {limit} fit in the memory available here")
+    return n
+
+
+def check_seed(value, where: str = "seed") -> int:
+    """The disturbance seed as an int >= 0 (numpy's generators refuse negative seeds)."""
+    seed = _whole(value, where)
+    if seed < 0:
+        raise InputError(f"{where}: must be >= 0 (got {seed})")
+    return seed
 
 
 def _sensitivity(grasp: Grasp):
@@ -118,28 +202,28 @@ def _disturbance_sections(report, grasp, forces, sensitivity, model, cfg, n_samp
     wrenches = sample_wrenches(cfg.force, cfg.torque, n_samples, seed)
     stats = evaluate_disturbances(grasp, forces, sensitivity, wrenches, model=model,
                                   progress=progress)
-    report.disturbances = stats.to_dict()
     # Which push (within the disturbance radii) raises each finger's V fastest, to first order.
     worst = worst_directions(grasp, forces, sensitivity, model, cfg.force, cfg.torque)
-    report.disturbances["worst_directions"] = {
-        frame: {"wrench": w.tolist(), "rate": float(r)}
-        for frame, w, r in zip(worst.frames, worst.wrenches, worst.rates, strict=True)
-    }
+    report.disturbances = stats.section(worst)
     if redistribute:
-        from .stiffness import redistribute as redistribute_stiffness
+        from .redistribute import redistribute as redistribute_stiffness
 
-        result = redistribute_stiffness(grasp, forces, wrenches, model=model)
-        report.stiffness = result.to_dict()
+        report.stiffness = redistribute_stiffness(grasp, forces, wrenches, model=model).section()
 
 
-def _report(grasp: Grasp, solution, model: str, objective: str) -> Report:
+def _status(solution, threshold: float) -> str:
+    """holds / slips / infeasible / failed of the nominal forces (see :mod:`.report`)."""
+    if solution.forces is None:
+        return "failed" if solution.status == "failed" else "infeasible"
+    return "holds" if solution.max_alpha <= threshold * (1.0 + ALPHA_TOLERANCE) else "slips"
+
+
+def _report(grasp: Grasp, solution, model: str, objective: str, threshold: float = 1.0) -> Report:
     frames = [c.frame for c in grasp.contacts]
-    if not solution.feasible:
-        status = "infeasible"
-    else:
-        status = "holds" if solution.max_alpha <= 1.0 + ALPHA_TOLERANCE else "slips"
+    status = _status(solution, threshold)
+    has_forces = solution.forces is not None
     contacts = []
-    forces = solution.forces if solution.forces is not None else np.full(grasp.m, np.nan)
+    forces = solution.forces if has_forces else np.full(grasp.m, np.nan)
     for i, (c, sl) in enumerate(zip(grasp.contacts, grasp.slices, strict=True)):
         f = forces[sl]
         fn = float(f[2])
@@ -157,23 +241,18 @@ def _report(grasp: Grasp, solution, model: str, objective: str) -> Report:
     if solution.joint_torques is not None and grasp.joint_names is not None:
         torques = dict(zip(grasp.joint_names, map(float, solution.joint_torques), strict=True))
     internal = solution.internal.tolist() if solution.internal is not None else []
-    worst = frames[solution.worst_contact] if solution.feasible else None
+    worst = frames[solution.worst_contact] if has_forces else None
     return Report(
         robot=grasp.robot, object=grasp.name, model=model, objective=objective, status=status,
-        max_alpha=float(solution.max_alpha), worst_contact=worst,
-        min_margin=float(np.min(solution.margin)) if solution.feasible else float("nan"),
+        max_alpha=float(solution.max_alpha) if has_forces else float("nan"),
+        worst_contact=worst,
+        min_margin=float(np.min(solution.margin)) if has_forces else float("nan"),
         contacts=contacts, joint_torques=torques, internal_forces=internal,
-        solver=_solver_dict(solution), reason=solution.reason,
+        solver=SolverSection(
+            backend=solution.backend, status=str(solution.solver_status),
+            iterations=int(solution.iterations), solve_time_s=float(solution.solve_time),
+            outer_iterations=int(solution.outer_iterations),
+            soft_contacts=solution.soft_method),
+        com=grasp.com.tolist(), w_ext=solution.w_ext.tolist(),
+        reason=solution.reason or None,
     )
-
-
-def _solver_dict(solution) -> dict[str, Any]:
-    return {
-        "backend": solution.backend,
-        "status": str(solution.solver_status),
-        "iterations": int(solution.iterations),
-        "solve_time_s": float(solution.solve_time),
-        "outer_iterations": int(getattr(solution, "outer_iterations", 0)),
-        "soft_contacts": getattr(solution, "soft_method", None),
-    }
-

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, printable
 from .limit_surface import get_surface
 from .report import Report
 
@@ -49,7 +49,7 @@ def plot_report(report: Report, path: str | os.PathLike) -> None:
     for c in report.contacts:
         px, py = contact_load_point(c.force, c.mu, c.A)
         if np.isfinite(px):
-            ax.plot(px, py, "o", label=f"{c.frame} (α={c.alpha:.2f})")
+            ax.plot(px, py, "o", label=f"{printable(c.frame)} (α={c.alpha:.2f})")
     ax.set_xlabel("‖f_t‖ / f_max")
     ax.set_ylabel("|m_n| / m_max")
     ax.set_xlim(0, 1.15)
@@ -65,13 +65,13 @@ def plot_report(report: Report, path: str | os.PathLike) -> None:
     bars.tick_params(axis="x", labelrotation=30)
     bars.legend(fontsize=8)
     fig.tight_layout()
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")  # the format comes from path, not from tmp
+    from io import BytesIO
+
+    from .files import write_output
+
+    buffer = BytesIO()  # rendered first, then written like the JSON report (files.write_output)
     try:
-        fig.savefig(tmp, dpi=120, format=plot_format(path))
-        tmp.replace(path)
-    except OSError as exc:
-        raise InputError(f"--plot: cannot write {path}: {exc.strerror}") from exc
+        fig.savefig(buffer, dpi=120, format=plot_format(path))
     finally:
         plt.close(fig)
-        tmp.unlink(missing_ok=True)
+    write_output(path, buffer.getvalue(), flag="--plot")

@@ -45,6 +45,17 @@ class _Section:
         """This section as JSON data (non-finite numbers → None)."""
         return to_jsonable(self)
 
+    # Shim: the sections used to be dicts; ``section["key"]`` still reads the attribute.
+    def __getitem__(self, key: str) -> Any:
+        try:
+            return getattr(self, key)
+        except AttributeError:
+            raise KeyError(key) from None
+
+    def get(self, key: str, default: Any = None) -> Any:
+        """Shim of ``dict.get`` for code written when the sections were dicts."""
+        return getattr(self, key, default)
+
 
 @dataclass
 class WorstSample(_Section):

@@ -8,7 +8,9 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
+from .errors import printable
 from .report import Report
+from .sections import WorstPush
 
 
 def _num(value, fmt: str = ".3g", zero: float = 1e-9) -> str:
@@ -22,8 +24,8 @@ def _num(value, fmt: str = ".3g", zero: float = 1e-9) -> str:
 
 def contact_table(report: Report) -> Table:
     """Per contact: frame, model, f_n, ‖f_t‖, m_n, A, α, margin; the worst contact in bold red."""
-    table = Table(title=f"{report.object} held by {report.robot} — model {report.model}, "
-                        f"objective {report.objective}")
+    table = Table(title=printable(f"{report.object} held by {report.robot} — model "
+                                  f"{report.model}, objective {report.objective}"))
     for name, justify in (("contact", "left"), ("model", "left"), ("f_n [N]", "right"),
                           ("|f_t| [N]", "right"), ("m_n [N·m]", "right"), ("A [1/m]", "right"),
                           ("alpha", "right"), ("margin [N]", "right")):
@@ -32,7 +34,7 @@ def contact_table(report: Report) -> Table:
         f = c.force
         m_n = f[3] if len(f) == 4 else None
         style = "bold red" if c.frame == report.worst_contact else None
-        table.add_row(c.frame + (" ◀ worst" if style else ""), c.model, _num(f[2]),
+        table.add_row(printable(c.frame) + (" ◀ worst" if style else ""), c.model, _num(f[2]),
                       _num(float(np.hypot(f[0], f[1]))), _num(m_n), _num(c.A, ".4g"),
                       _num(c.alpha, ".3f"), _num(c.margin), style=style)
     return table
@@ -40,59 +42,61 @@ def contact_table(report: Report) -> Table:
 
 def stiffness_table(report: Report) -> Table | None:
     """Before/after the stiffness redistribution: scale per finger, slip fraction, worst α."""
-    if not report.stiffness:
+    if report.stiffness is None:
         return None
-    before, after = report.stiffness["before"], report.stiffness["after"]
+    before, after = report.stiffness.before, report.stiffness.after
     table = Table(title="stiffness redistribution")
     table.add_column("", justify="left")
     table.add_column("before", justify="right")
     table.add_column("after", justify="right")
-    for key in before["scale"]:
-        table.add_row(f"scale {key}", _num(before["scale"][key]), _num(after["scale"][key]))
-    table.add_row("slip fraction", _num(before["slip_fraction"], ".4f"),
-                  _num(after["slip_fraction"], ".4f"))
-    table.add_row("worst alpha", _num(before["alpha_max"], ".3f"), _num(after["alpha_max"], ".3f"))
+    for key in before.scale:
+        table.add_row(f"scale {printable(key)}", _num(before.scale[key]), _num(after.scale[key]))
+    table.add_row("slip fraction", _num(before.slip_fraction, ".4f"),
+                  _num(after.slip_fraction, ".4f"))
+    table.add_row("worst alpha", _num(before.alpha_max, ".3f"), _num(after.alpha_max, ".3f"))
     return table
 
 
-def worst_push_table(worst: dict) -> Table:
+def worst_push_table(worst: dict[str, WorstPush]) -> Table:
     """Per contact the disturbance (within the radii) that raises its V fastest, and the rate."""
     table = Table(title="hardest push per contact (first order)")
     for name in ("contact", "force [N]", "torque [N·m]", "δV [N]"):
         table.add_column(name, justify="left" if name == "contact" else "right")
-    for frame, entry in worst.items():
-        w = entry["wrench"]
-        table.add_row(frame, " ".join(_num(v, "+.2f") for v in w[:3]),
-                      " ".join(_num(v, "+.3f") for v in w[3:]), _num(entry["rate"], ".3g"))
+    for frame, push in worst.items():
+        w = push.wrench
+        table.add_row(printable(frame), " ".join(_num(v, "+.2f") for v in w[:3]),
+                      " ".join(_num(v, "+.3f") for v in w[3:]), _num(push.rate, ".3g"))
     return table
 
 
 def print_report(report: Report, console: Console) -> None:
     """Print the contact table, status, solver line, disturbances and stiffness sections."""
     console.print(contact_table(report))
-    colour = {"holds": "green", "slips": "red", "infeasible": "red"}[report.status]
-    line = f"[{colour}]status: {report.status}[/]"
-    if report.status != "infeasible":
-        line += (f"   max alpha {report.max_alpha:.3f} at {report.worst_contact}"
-                 f"   min margin {report.min_margin:.3g} N")
+    colour = {"holds": "green", "slips": "red", "infeasible": "red", "failed": "yellow"}
+    line = f"[{colour[report.status]}]status: {report.status}[/]"
+    if report.worst_contact is not None:
+        line += (f"   max alpha {_num(report.max_alpha, '.3f')} at "
+                 f"{printable(report.worst_contact)}   min margin {_num(report.min_margin)} N")
+    if report.status == "slips" and report.best_max_alpha is not None:
+        line += f"   best achievable max alpha {_num(report.best_max_alpha, '.4g')}"
     console.print(line)
     if report.reason:
-        console.print(f"reason: {report.reason}", markup=False)
+        console.print(f"reason: {printable(report.reason)}", markup=False)
     s = report.solver
-    console.print(f"solver: {s['backend']} {s['status']}, {s['iterations']} iterations, "
-                  f"{s['solve_time_s'] * 1e3:.2f} ms", markup=False)
-    if report.disturbances:
-        d = report.disturbances
-        console.print(f"disturbances: {d['samples']} samples, slip fraction "
-                      f"{d['slip_fraction']:.4f}, alpha p50 {_num(d['alpha_p50'], '.3f')}, "
-                      f"p95 {_num(d['alpha_p95'], '.3f')}, max {_num(d['alpha_max'], '.3f')}",
+    console.print(f"solver: {s.backend} {s.status}, {s.iterations} iterations, "
+                  f"{s.solve_time_s * 1e3:.2f} ms", markup=False)
+    d = report.disturbances
+    if d is not None:
+        console.print(f"disturbances: {d.samples} samples, slip fraction "
+                      f"{d.slip_fraction:.4f}, alpha p50 {_num(d.alpha_p50, '.3f')}, "
+                      f"p95 {_num(d.alpha_p95, '.3f')}, max {_num(d.alpha_max, '.3f')}",
                       markup=False)
-        if d.get("worst_directions"):
-            console.print(worst_push_table(d["worst_directions"]))
+        if d.worst_directions:
+            console.print(worst_push_table(d.worst_directions))
     table = stiffness_table(report)
     if table is not None:
         console.print(table)
     if report.simulation:
         console.print(report.simulation["summary"], markup=False)
     for note in report.notes:
-        console.print(f"note: {note}", markup=False)
+        console.print(f"note: {printable(note)}", markup=False)

@@ -50,8 +50,17 @@ def test_plan_matches_its_parts():
                                               rel=1e-6)
     tau = grasp.joint_torques(forces)
     assert np.allclose([report.joint_torques[j] for j in grasp.joint_names], tau)
+    assert report.disturbances.samples == 500
+    assert report.stiffness.after.alpha_max <= report.stiffness.before.alpha_max
+    # the typed sections are what the JSON writes (one serialiser), keys as documented
+    data = report.to_dict()
+    assert data["disturbances"] == report.disturbances.to_dict()
+    assert list(data["stiffness"]["after"]) == ["scale", "slip_fraction", "alpha_max", "alpha_p95"]
+    assert data["solver"]["backend"] == report.solver.backend == "clarabel"
+    # shim: dict-style access of the sections (they were dicts) reads the same values
     assert report.disturbances["samples"] == 500
-    assert report.stiffness["after"]["alpha_max"] <= report.stiffness["before"]["alpha_max"]
+    assert report.stiffness["after"]["alpha_max"] == report.stiffness.after.alpha_max
+    assert report.disturbances.get("no_such_key") is None
 
 
 def test_readme_python_example_runs():

@@ -22,9 +22,13 @@ def run(*args, cwd=ROOT):
 
 
 def rebuild_G(report) -> np.ndarray:
-    """The grasp matrix from the report's contact frames alone (DESIGN.md §2, independent of G)."""
+    """The grasp matrix from the report alone: its contact frames and its ``com``.
+
+    Written from the convention (columns t1, t2, n and, for a soft contact, the moment n
+    about the normal; moments about the COM), independent of the package's G.
+    """
     blocks = []
-    com = np.asarray(report["_com"])
+    com = np.asarray(report["com"])
     for c in report["contacts"]:
         t1, t2 = map(np.asarray, c["tangents"])
         n = np.asarray(c["normal"])
@@ -46,6 +50,12 @@ def _scene_load(path: Path):
     return data, w
 
 
+def balance_residual(report) -> np.ndarray:
+    """G f + w_ext from the report alone (G rebuilt, f and w_ext as reported)."""
+    f = np.concatenate([c["force"] for c in report["contacts"]])
+    return rebuild_G(report) @ f + np.asarray(report["w_ext"])
+
+
 @pytest.fixture(scope="module")
 def sphere_json():
     proc = run("allegro_right_hand", SPHERE, "--json", "-", "--samples", "2000")
@@ -65,20 +75,19 @@ def test_json_stdout_is_the_report_alone(sphere_json):
 
 
 def test_report_forces_balance_the_load_rebuilt_from_frames(sphere_json):
-    """G rebuilt from position/normal/tangents and f from the report: G f + w_ext = 0."""
+    """G rebuilt from the report's contact frames and COM, f and w_ext from the report alone:
+    G f + w_ext = 0; the reported COM and load are the object file's (checked independently)."""
     from scipy.spatial.transform import Rotation
 
+    assert np.allclose(balance_residual(sphere_json), 0.0, atol=1e-6)
     data, w = _scene_load(SPHERE)
     pose = data["object"]["pose"]
-    if "rpy" in pose:
-        rot = Rotation.from_euler("xyz", pose["rpy"])  # URDF rpy: fixed axes X, Y, Z
-    else:
-        rot = Rotation.from_quat(pose["quaternion"])  # [x, y, z, w]
-    com = np.asarray(data["object"].get("com", [0, 0, 0]), float)
-    sphere_json["_com"] = np.asarray(pose["position"], float) + rot.apply(com)
-    G = rebuild_G(sphere_json)
-    f = np.concatenate([c["force"] for c in sphere_json["contacts"]])
-    assert np.allclose(G @ f + w, 0.0, atol=1e-6)
+    rot = Rotation.from_euler("xyz", pose["rpy"])  # URDF rpy: fixed axes X, Y, Z
+    com = np.asarray(pose["position"], float) + rot.apply(data["object"].get("com", [0, 0, 0]))
+    np.testing.assert_allclose(sphere_json["com"], com, atol=1e-12)
+    np.testing.assert_allclose(sphere_json["w_ext"], w, atol=1e-12)
+    assert sphere_json["contact_check"] == "surface"
+    assert sphere_json["best_max_alpha"] == pytest.approx(sphere_json["max_alpha"])
 
 
 def test_report_alpha_and_margin_follow_from_its_forces(sphere_json):
@@ -156,13 +165,29 @@ def test_missing_file_unknown_robot_bad_yaml(tmp_path):
     assert "Traceback" not in proc.stderr
 
 
-def test_infeasible_grasp_exits_1(tmp_path):
-    """A load far beyond the normal-force limits cannot be held."""
+def test_a_load_beyond_friction_slips_with_its_best_forces(tmp_path):
+    """500 N down: the normal-force limits allow a balance, friction does not. The report
+    says ``slips`` (exit 1) with forces that balance the load and the best max α."""
     path = _sphere_with(tmp_path, lambda d: d.update(external_wrench=[0, 0, -500.0, 0, 0, 0]))
     proc = run(path, "--json", "-", "--no-disturbances")
     assert proc.returncode == 1, proc.stderr
     report = json.loads(proc.stdout)
-    assert report["status"] == "infeasible" and report["reason"]
+    assert report["status"] == "slips" and report["reason"]
+    assert np.allclose(balance_residual(report), 0.0, atol=1e-5)
+    alphas = [c["alpha"] for c in report["contacts"]]
+    assert report["max_alpha"] == pytest.approx(max(alphas)) and max(alphas) > 1.0
+    assert report["best_max_alpha"] == pytest.approx(report["max_alpha"])
+    assert max(c["force"][2] for c in report["contacts"]) <= 15.0 + 1e-6
+
+
+def test_no_balance_within_the_limits_is_infeasible(tmp_path):
+    """Joint torques capped at 1 mN·m cannot carry the ball's weight: ``infeasible``."""
+    path = _sphere_with(tmp_path, lambda d: d["limits"].update(joint_torque=0.001))
+    proc = run(path, "--json", "-", "--no-disturbances")
+    assert proc.returncode == 1, proc.stderr
+    report = json.loads(proc.stdout)
+    assert report["status"] == "infeasible" and "joint torque" in report["reason"]
+    assert report["max_alpha"] is None and report["best_max_alpha"] is None
 
 
 def test_robust_objective_cross_vertices_hold():

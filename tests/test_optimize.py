@@ -199,10 +199,19 @@ def test_infeasible_reasons(objective, backend):
     }
     for expect, grasp in cases.items():
         sol = optimize_forces(grasp, "linear", objective, backend)
-        assert sol.status == "infeasible" and not sol.feasible, expect
-        assert sol.forces is None and expect.strip() in sol.reason
-        assert np.all(np.isnan(sol.alpha)) and sol.worst_contact is None
+        assert not sol.feasible and expect.strip() in sol.reason, expect
         json.dumps(sol.to_dict())
+        if expect.startswith("normal") and objective != "min_force":
+            # a balance within the bounds exists, friction cannot be met: slips, with the
+            # best forces found (they balance the load, some α > 1)
+            assert sol.status == "slips", expect
+            assert np.allclose(grasp.G @ sol.forces + grasp.w_ext, 0.0, atol=1e-7)
+            assert sol.max_alpha > 1.0 and sol.worst_contact is not None
+            continue
+        # no force balance within the bounds (min_force: none inside α <= 1 either)
+        assert sol.status == "infeasible", expect
+        assert sol.forces is None
+        assert np.all(np.isnan(sol.alpha)) and sol.worst_contact is None
     sol = optimize_forces(cases["normal force limits"], "linear", objective, backend)
     if objective == "min_alpha":  # the best the limits allow: (m g/2) / (μ f_max) > 1
         assert sol.max_alpha == pytest.approx(MASS * GRAVITY / 2 / (0.02 * FMAX), rel=1e-7)
@@ -216,8 +225,14 @@ def test_infeasible_joint_torque():
                                   [c.normal for c in grasp.contacts], grasp.models, np.zeros(3),
                                   grasp.w_ext, J=J, limits=ForceLimits(0.2, 10.0, [0.05, 0.05]))
     sol = optimize_forces(limited, "linear", "max_margin")
-    # |τ| ≤ 0.05 N·m caps f_n at 1 N: μ f_n = 0.8 N < m g/2 = 0.98 N
-    assert sol.status == "infeasible" and "joint torque limits" in sol.reason
+    # |τ| ≤ 0.05 N·m caps f_n at 1 N: μ f_n = 0.8 N < m g/2 = 0.98 N; the load can be
+    # balanced within the limits, friction cannot hold it: slips, at the torque limit
+    assert sol.status == "slips" and "joint torque limits" in sol.reason
+    assert np.all(np.abs(sol.joint_torques) <= 0.05 + 1e-9)
+    best = optimize_forces(limited, "linear", "min_alpha")
+    assert best.status == "slips"
+    assert best.max_alpha == pytest.approx(MASS * GRAVITY / 2 / (MU * 1.0), rel=1e-6)
+    assert best.best_max_alpha == pytest.approx(best.max_alpha)
     loose = Grasp.from_contacts([c.position for c in grasp.contacts],
                                 [c.normal for c in grasp.contacts], grasp.models, np.zeros(3),
                                 grasp.w_ext, J=J, limits=ForceLimits(0.2, 10.0, [0.1, 0.1]))

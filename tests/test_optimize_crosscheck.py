@@ -53,8 +53,8 @@ def test_backends_agree(seed):
             b = optimize_forces(grasp, model, objective, "cvxpy")
             where = f"seed {seed} {model} {objective}"
             assert a.status == b.status, where
-            assert a.status in ("optimal", "infeasible"), (where, a.reason)
-            if a.status == "infeasible":
+            assert a.status in ("optimal", "slips", "infeasible"), (where, a.reason)
+            if a.status != "optimal":
                 assert a.reason == b.reason, where
                 if objective == "min_alpha":
                     assert a.best_max_alpha == pytest.approx(b.best_max_alpha, abs=1e-6)

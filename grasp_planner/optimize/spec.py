@@ -285,7 +285,7 @@ def make_spec(grasp, model: str = "linear", objective: str = "min_alpha", *,
     check_choice("objective", objective, OBJECTIVES)
     check_choice("norm", norm, NORMS)
     if not (alpha_target > 0 and math.isfinite(alpha_target)):
-        raise InputError(f"alpha_target: must be > 0 (got {alpha_target})")
+        raise InputError(f"alpha_target: must be a finite number > 0 (got {alpha_target})")
     if objective == "min_alpha" and not grasp.limits.min_normal > 0:
         raise InputError("objective 'min_alpha': needs limits.min_normal > 0 (a slack contact "
                          "has α = inf); use 'max_margin' or 'min_force'")
