@@ -129,7 +129,7 @@ class _captured_stderr:
     ``lines``: the messages, without urdfdom's "at line N in file.cpp" locations.
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.lines: list[str] = []
 
     def __enter__(self):
