@@ -90,7 +90,7 @@ class Report:
         return EXIT_CODES[self.status]
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON report; non-finite numbers become null, empty ``reason``/``notes``/``simulation`` go."""
+        """The JSON report; non-finite numbers become null; empty optional sections go."""
         data = to_jsonable(self)
         for key in ("reason", "notes", "simulation"):
             if not data[key]:

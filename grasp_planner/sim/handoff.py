@@ -26,8 +26,9 @@ def hand_off(report, robot, scene, *, simulate: bool = True, export=None,
     from .scene import export_mjcf
     from .verify import simulate as run_simulation
 
-    if report.status == "infeasible":
-        report.notes.append("no MuJoCo hand-off: the plan has no contact forces (infeasible)")
+    if report.status in ("infeasible", "failed"):
+        report.notes.append(f"no MuJoCo hand-off: the plan has no contact forces "
+                            f"({report.status})")
         return
     scene = load_scene(scene)
     grasp = Grasp(load_hand(robot if robot is not None else scene.robot), scene)

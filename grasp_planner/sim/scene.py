@@ -263,10 +263,10 @@ def export_mjcf(grasp, forces, path, options: SimOptions | None = None) -> SimSc
 
     The file loads with ``mujoco.MjModel.from_xml_path(path)``; mesh paths are absolute.
     """
-    from ..report import write_atomic
+    from ..files import write_output
 
     built = build_scene(grasp, forces, options)
-    write_atomic(Path(path), mjcf_text(built))
+    write_output(path, mjcf_text(built), flag="--export-mujoco")
     return built
 
 
