@@ -61,14 +61,14 @@ def synthetic_grasp():
 
 
 def load_examples(paths):
-    from grasp_planner.hand import load_hand
+    from grasp_planner.kinematics import build_grasp
     from grasp_planner.scene import load_scene
 
     out = []
     for p in paths:
         try:
             scene = load_scene(p)
-            grasp = Grasp(load_hand(scene.robot or "allegro_right_hand"), scene)
+            grasp = build_grasp(scene.robot or "allegro_right_hand", scene)
             d = scene.disturbances
             out.append((Path(p).stem, grasp, (d.force, d.torque)))
         except (GraspPlannerError, ImportError, NotImplementedError) as exc:

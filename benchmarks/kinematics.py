@@ -4,9 +4,9 @@ Prints the median time per call [µs] over repeats of:
 
 - ``load_hand("allegro_right_hand")`` parsing the URDF (``cache=False``) and cached;
 - ``load_scene`` of robots/allegro_sphere.yaml (YAML + validation);
-- ``Grasp(hand, scene)``: the whole construction (FK, Jacobians, G, limits);
+- ``build_grasp(hand, scene)``: the whole construction (FK, Jacobians, G, limits);
 - the kinematics alone: Pinocchio FK + frame Jacobians of the 4 contacts
-  (``_kinematics.contact_kinematics``), and the grasp matrix G from the contact frames.
+  (``kinematics.contact_kinematics``), and the grasp matrix G from the contact frames.
 
     python benchmarks/kinematics.py [--repeat N]
 """
@@ -21,10 +21,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from grasp_planner._kinematics import contact_kinematics  # noqa: E402
 from grasp_planner.frames import grasp_matrix  # noqa: E402
-from grasp_planner.grasp import Grasp  # noqa: E402
 from grasp_planner.hand import load_hand  # noqa: E402
+from grasp_planner.kinematics import build_grasp, contact_kinematics  # noqa: E402
 from grasp_planner.scene import load_scene  # noqa: E402
 
 EXAMPLE = ROOT / "robots" / "allegro_sphere.yaml"
@@ -47,8 +46,8 @@ def main(argv=None) -> int:
     cached = median_us(lambda: load_hand("allegro_right_hand"), r, 2000)
     scene_load = median_us(lambda: load_scene(EXAMPLE), r, 20)
     scene = load_scene(EXAMPLE)
-    construct = median_us(lambda: Grasp(hand, scene), r, 200)
-    grasp = Grasp(hand, scene)
+    construct = median_us(lambda: build_grasp(hand, scene), r, 200)
+    grasp = build_grasp(hand, scene)
     frames = [c.frame for c in scene.contacts]
     offsets = [c.offset for c in scene.contacts]
     kin = median_us(lambda: contact_kinematics(hand, grasp.q, frames, offsets), r, 500)
@@ -62,7 +61,7 @@ def main(argv=None) -> int:
     print(f"  load_hand, cached                    {cached:10.2f} µs   "
           f"({cold / cached:,.0f}x faster)")
     print(f"  load_scene (YAML + validation)       {scene_load:10.1f} µs")
-    print(f"  Grasp(hand, scene)                   {construct:10.1f} µs")
+    print(f"  build_grasp(hand, scene)             {construct:10.1f} µs")
     print(f"    FK + 4 contact Jacobians           {kin:10.1f} µs")
     print(f"    grasp matrix G                     {g_time:10.1f} µs")
     return 0

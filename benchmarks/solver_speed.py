@@ -35,19 +35,16 @@ sys.path.insert(0, str(ROOT))
 
 from grasp_planner.grasp import Grasp  # noqa: E402
 from grasp_planner.optimize import ForceOptimizer, optimize_forces  # noqa: E402
-from grasp_planner.optimize.reference import sphere_grasp  # noqa: E402
+from grasp_planner.problems import sphere_grasp  # noqa: E402
 
 
 def load_example() -> tuple[Grasp, str]:
     """The Allegro sphere grasp, or a synthetic stand-in if it cannot be built."""
     path = ROOT / "robots" / "allegro_sphere.yaml"
     try:
-        from grasp_planner.hand import load_hand
-        from grasp_planner.scene import load_scene
+        from grasp_planner.kinematics import build_grasp
 
-        scene = load_scene(path)
-        hand = load_hand(scene.robot)
-        return Grasp(hand, scene), f"Allegro example ({path.relative_to(ROOT)})"
+        return build_grasp(None, path), f"Allegro example ({path.relative_to(ROOT)})"
     except Exception as exc:  # any failure: say so and fall back
         return sphere_grasp(4, radius=0.045, mass=0.12), (
             f"synthetic 4-contact sphere grasp (Allegro example unavailable: {exc})")

@@ -8,7 +8,7 @@ import grasp_planner as gp
 
 scene = gp.load_scene(Path(__file__).resolve().parents[1] / "robots" / "allegro_sphere.yaml")
 hand = gp.load_hand("allegro_right_hand")
-grasp = gp.Grasp(hand, scene)                       # G (6 × m), J (m × 16), w_ext (6,)
+grasp = gp.build_grasp(hand, scene)                 # G (6 × m), J (m × 16), w_ext (6,)
 solution = gp.optimize_forces(grasp, model="linear", objective="min_alpha")
 for contact, sl, a in zip(grasp.contacts, grasp.slices, solution.alpha, strict=True):
     print(f"{contact.frame:>14}  f = {np.round(solution.forces[sl], 4)}  alpha = {a:.3f}")

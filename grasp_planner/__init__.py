@@ -10,11 +10,10 @@ per-finger slip ratio α_i, the potential V and its change δV, and Kao & Cutkos
 stiffness model for disturbances.
 """
 
-from . import disturbances, limit_surface, slip, stiffness
+from . import disturbances, limit_surface, problems, redistribute, slip, stiffness
 from .contact import ContactModel, PointContact, SoftContact, VerySoftContact, make_contact
 from .errors import (
     GraspPlannerError,
-    InfeasibleError,
     InputError,
     SingularGraspError,
     SolverError,
@@ -23,6 +22,7 @@ from .errors import (
 from .friction import Coulomb, PowerLaw
 from .grasp import Contact, ForceLimits, Grasp, PadStiffness
 from .hand import Hand, known_robots, load_hand
+from .kinematics import build_grasp
 from .optimize import ForceOptimizer, ForceSolution, build_force_problem, optimize_forces
 from .planner import plan
 from .report import ContactReport, Report
@@ -41,7 +41,6 @@ __all__ = [
     "Grasp",
     "GraspPlannerError",
     "Hand",
-    "InfeasibleError",
     "InputError",
     "PadStiffness",
     "PointContact",
@@ -54,6 +53,7 @@ __all__ = [
     "UnknownNameError",
     "VerySoftContact",
     "build_force_problem",
+    "build_grasp",
     "disturbances",
     "known_robots",
     "limit_surface",
@@ -62,6 +62,8 @@ __all__ = [
     "make_contact",
     "optimize_forces",
     "plan",
+    "problems",
+    "redistribute",
     "slip",
     "stiffness",
 ]

@@ -1,4 +1,4 @@
-"""The object-file schema (DESIGN.md §4.1), validated by pydantic v2, and its error lines.
+"""The object-file schema (docs/object-file.md), validated by pydantic v2, and its error lines.
 
 Every field with a default has it here, in ``Field(default, description=...)``;
 :func:`schema_defaults` lists them by dotted path (the patch defaults are those of
@@ -32,11 +32,13 @@ from pydantic import (
 
 from .contact import CONTACT_TYPES
 from .errors import InputError, printable, quote
-from .grasp import DEFAULT_JOINT_STIFFNESS, ForceLimits, PadStiffness
+from .grasp import ForceLimits, PadStiffness
 from .shapes import SHAPES, Shape
 
 #: The most contacts an object file may list (a hand has a handful; each costs solver rows).
 MAX_CONTACTS = 64
+#: Servo stiffness of a joint the object file does not name [N·m/rad].
+DEFAULT_JOINT_STIFFNESS = 2.0
 
 
 class _FieldError(ValueError):

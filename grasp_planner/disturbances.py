@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import slip
-from .errors import InputError, check_shape
+from .errors import InputError, check_choice, check_shape
 from .sections import DisturbanceSection, WorstPush, WorstSample
 from .stiffness import check_resisted
 
@@ -59,15 +59,18 @@ def sample_wrenches(force_radius, torque_radius, n: int, seed=0) -> np.ndarray:
     return np.hstack([_uniform_ball(rng, n, D[0]), _uniform_ball(rng, n, D[3])])
 
 
+#: the vertex sets of :func:`vertex_wrenches`
+VERTEX_SETS = ("cross", "box")
+
+
 def vertex_wrenches(force_radius, torque_radius, kind: str = "cross") -> np.ndarray:
     """Extreme wrenches (k × 6): ``cross`` ±F e_i, ±T e_i (12 rows); ``box`` all (±F,…,±T) (64)."""
     D = _radii(force_radius, torque_radius)
+    check_choice("vertex-set kind", kind, VERTEX_SETS)
     if kind == "cross":
         E = np.vstack([np.eye(6), -np.eye(6)])
-    elif kind == "box":
+    else:  # box
         E = np.array(np.meshgrid(*[[-1.0, 1.0]] * 6, indexing="ij")).reshape(6, -1).T
-    else:
-        raise InputError(f"vertex_wrenches: kind must be 'cross' or 'box' (got {kind!r})")
     return E * D
 
 
@@ -230,5 +233,6 @@ def worst_directions(grasp, forces, S, model: str = "linear", force_radius: floa
     return WorstDirections(tuple(c.frame for c in grasp.contacts), U, U * D, rates)
 
 
-__all__ = ["sample_wrenches", "vertex_wrenches", "rigid_sensitivity", "DisturbanceStats",
-           "disturbed_alpha", "evaluate_disturbances", "WorstDirections", "worst_directions"]
+__all__ = ["VERTEX_SETS", "sample_wrenches", "vertex_wrenches", "rigid_sensitivity",
+           "DisturbanceStats", "disturbed_alpha", "evaluate_disturbances", "WorstDirections",
+           "worst_directions"]

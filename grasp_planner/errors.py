@@ -69,16 +69,23 @@ class ResourceError(InputError):
     """An input that would need more memory or time than this machine can give (a count)."""
 
 
-class InfeasibleError(GraspPlannerError):
-    """The problem has no solution: e.g. the contacts cannot balance the load."""
-
-
 class SingularGraspError(GraspPlannerError):
     """The grasp stiffness is singular: the object can move without loading any contact."""
 
 
 class SolverError(GraspPlannerError):
     """A numerical solver failed for a reason other than infeasibility."""
+
+
+def with_context(prefix: str, exc: GraspPlannerError) -> GraspPlannerError:
+    """``exc`` with its message prefixed by ``prefix`` (``"file: field: "``); same type and data.
+
+    The one way context is added to an error raised below: ``raise with_context(...) from
+    None`` keeps the subclass (e.g. :class:`UnknownNameError` and its ``known`` names).
+    """
+    message = exc.args[0] if exc.args else str(exc)
+    exc.args = (f"{prefix}{message}",) + exc.args[1:]
+    return exc
 
 
 def check_choice(kind: str, value: str, options: Iterable[str]) -> None:
@@ -93,5 +100,6 @@ def check_shape(name: str, array, shape: tuple[int | None, ...]) -> None:
     if got is None or len(got) != len(shape) or any(
         s is not None and g != s for g, s in zip(got, shape, strict=True)
     ):
-        want = tuple("*" if s is None else s for s in shape)
+        want = ", ".join("*" if s is None else str(s) for s in shape)
+        want = f"({want},)" if len(shape) == 1 else f"({want})"
         raise InputError(f"{name}: expected shape {want}, got {got}")

@@ -1,6 +1,6 @@
 """A grasp: contact frames, grasp matrix G, hand Jacobian J and the load to resist.
 
-Conventions (DESIGN.md §2): everything in the hand frame; stacked contact forces
+Conventions (docs/conventions.md): everything in the hand frame; stacked contact forces
 f (m,), m = Σ d_i, each block in its contact frame ([f_l, f_m, f_n(, m_n)]) and
 applied by the finger to the object; equilibrium G f + w_ext = 0; joint torques
 τ = Jᵀ f.
@@ -8,17 +8,15 @@ applied by the finger to the object; equilibrium G f + w_ext = 0; joint torques
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import warnings
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .contact import ContactModel
-from .errors import InputError, check_shape
+from .errors import GraspPlannerError, InputError, check_shape
 from .frames import block_slices, grasp_matrix, tangent_basis
-
-#: Servo stiffness of a joint the object file does not name [N·m/rad].
-DEFAULT_JOINT_STIFFNESS = 2.0
 
 
 @dataclass(frozen=True)
@@ -85,7 +83,11 @@ class ForceLimits:
 
 
 class Grasp:
-    """Contacts on an object held by a hand, with G, J and the external load.
+    """Contacts on an object, with G, J and the external load: plain data, no robot.
+
+    ``Grasp(contacts, com, w_ext=None, *, J=None, ...)`` builds one from
+    :class:`Contact` objects; :meth:`from_contacts` from points and normals;
+    :func:`grasp_planner.kinematics.build_grasp` from a hand, an object file and q.
 
     Attributes:
         contacts: per contact its ``frame``, ``position`` (3,), ``rotation`` (3, 3), ``model``.
@@ -95,49 +97,29 @@ class Grasp:
         com: object centre of mass in the hand frame (3,) [m].
         limits: :class:`ForceLimits`.
         joint_stiffness: servo stiffness per joint (nv,) [N·m/rad], or None.
+        name: object name; robot: hand name ("" without a hand).
         q: joint configuration (nq,) or None.
         joint_names: names of the nv joint velocity coordinates (columns of J), or None.
-        hand, scene: what the grasp was built from (None for :meth:`from_contacts`).
+        hand, scene: what the grasp was built from, or None.
+
+    Deprecated: ``Grasp(hand, scene, q=None)`` — a first argument that is not a sequence
+    of :class:`Contact` — still builds the grasp through
+    :func:`~grasp_planner.kinematics.build_grasp`, with a :class:`DeprecationWarning`.
     """
 
-    def __init__(self, hand, scene, q=None):
-        from ._kinematics import build_grasp
-
-        build_grasp(self, hand, scene, q)
-
-    @classmethod
-    def from_contacts(cls, positions, normals, models: Sequence[ContactModel], com,
-                      w_ext=None, *, J=None, limits: ForceLimits | None = None,
-                      frames: Sequence[str] | None = None, joint_stiffness=None,
-                      pads: Sequence[PadStiffness] | None = None, name: str = "object") -> Grasp:
-        """A grasp given directly by contact points (n, 3) and inward normals (n, 3), hand frame.
-
-        Used for analysis without a robot (and by the tests as an independent reference).
-        """
-        positions = np.asarray(positions, dtype=float)
-        normals = np.asarray(normals, dtype=float)
-        n = len(models)
-        check_shape("positions", positions, (n, 3))
-        check_shape("normals", normals, (n, 3))
-        contacts = [
-            Contact(
-                frame=frames[i] if frames else f"contact_{i}",
-                position=positions[i].copy(),
-                rotation=tangent_basis(normals[i]),
-                model=models[i],
-                pad=pads[i] if pads else PadStiffness(),
-            )
-            for i in range(n)
-        ]
-        self = cls.__new__(cls)
-        self._assign(contacts, com=com, w_ext=w_ext, J=J, limits=limits,
-                     joint_stiffness=joint_stiffness, name=name)
-        return self
-
-    def _assign(self, contacts, *, com, w_ext, J, limits, joint_stiffness, name, q=None,
-                joint_names=None, robot: str = "", hand=None, scene=None) -> None:
+    def __init__(self, contacts, com=None, w_ext=None, *, J=None,
+                 limits: ForceLimits | None = None, joint_stiffness=None, name: str = "object",
+                 robot: str = "", q=None, joint_names=None, hand=None, scene=None):
+        if not _is_contact_sequence(contacts):
+            # the deprecated Grasp(hand, scene, q): the positional slots hold hand, scene, q
+            built = _deprecated_build(contacts, com, w_ext if w_ext is not None else q)
+            self.__dict__.update(built.__dict__)
+            return
+        if com is None:
+            raise InputError("com: the object's centre of mass (3,) [m] is required")
         self.contacts: tuple[Contact, ...] = tuple(contacts)
-        self.com = np.asarray(com, dtype=float).reshape(3)
+        self.com = np.asarray(com, dtype=float)
+        check_shape("com", self.com, (3,))
         self.G = grasp_matrix([c.position for c in self.contacts],
                               [c.rotation for c in self.contacts],
                               [c.dim for c in self.contacts], self.com)
@@ -155,6 +137,34 @@ class Grasp:
         self.joint_names = list(joint_names) if joint_names is not None else None
         self.hand = hand
         self.scene = scene
+
+    @classmethod
+    def from_contacts(cls, positions, normals, models: Sequence[ContactModel], com,
+                      w_ext=None, *, J=None, limits: ForceLimits | None = None,
+                      frames: Sequence[str] | None = None, joint_stiffness=None,
+                      pads: Sequence[PadStiffness] | None = None, name: str = "object") -> Grasp:
+        """A grasp given directly by contact points (n, 3) and inward normals (n, 3), hand frame.
+
+        Each contact frame is ``tangent_basis(normal)``; ``frames`` default to
+        ``contact_0``, ``contact_1``, ...; ``pads`` to :class:`PadStiffness`.
+        """
+        positions = np.asarray(positions, dtype=float)
+        normals = np.asarray(normals, dtype=float)
+        n = len(models)
+        check_shape("positions", positions, (n, 3))
+        check_shape("normals", normals, (n, 3))
+        contacts = [
+            Contact(
+                frame=frames[i] if frames else f"contact_{i}",
+                position=positions[i].copy(),
+                rotation=tangent_basis(normals[i]),
+                model=models[i],
+                pad=pads[i] if pads else PadStiffness(),
+            )
+            for i in range(n)
+        ]
+        return cls(contacts, com, w_ext, J=J, limits=limits, joint_stiffness=joint_stiffness,
+                   name=name)
 
     @property
     def models(self) -> list[ContactModel]:
@@ -194,3 +204,23 @@ class Grasp:
     def __repr__(self) -> str:
         frames = ", ".join(c.frame for c in self.contacts)
         return f"<Grasp {self.name!r}: {len(self.contacts)} contacts ({frames}), m={self.m}>"
+
+
+def _is_contact_sequence(value) -> bool:
+    return (isinstance(value, Sequence) and not isinstance(value, str)
+            and all(isinstance(c, Contact) for c in value))
+
+
+#: hand + scene → Grasp for the deprecated ``Grasp(hand, scene, q)``. Installed by
+#: :mod:`grasp_planner.kinematics` when it is imported (the package imports it), so that
+#: this data module never imports the construction module above it.
+_hand_scene_builder: Callable[..., Grasp] | None = None
+
+
+def _deprecated_build(hand, scene, q) -> Grasp:
+    warnings.warn("Grasp(hand, scene, q) is deprecated; use "
+                  "grasp_planner.kinematics.build_grasp(hand, scene, q)",
+                  DeprecationWarning, stacklevel=3)
+    if _hand_scene_builder is None:  # only if grasp_planner.kinematics was never imported
+        raise GraspPlannerError("Grasp(hand, scene): import grasp_planner.kinematics first")
+    return _hand_scene_builder(hand, scene, q)

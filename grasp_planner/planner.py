@@ -18,6 +18,7 @@ import numpy as np
 
 from .errors import GraspPlannerError, InputError, check_choice, quote
 from .grasp import Grasp
+from .kinematics import build_grasp, resolve
 from .limit_surface import MODELS
 from .optimize import BACKENDS, OBJECTIVES
 from .report import ContactReport, Report
@@ -33,7 +34,7 @@ def plan(robot=None, scene=None, *, model: str = "linear", objective: str = "min
          backend: str = "clarabel", disturbances: bool = True, redistribute: bool = True,
          samples: int | None = None, seed: int | None = None, robust_set: str = "box",
          progress: Callable[[int, int], None] | None = None, **optimizer_options: Any) -> Report:
-    """Analyse a grasp and return its report (DESIGN.md §4.3).
+    """Analyse a grasp and return its report (docs/report.md).
 
     Args:
         robot: a URDF path, an example-robot-data name, a loaded :class:`~grasp_planner.hand.Hand`,
@@ -52,22 +53,12 @@ def plan(robot=None, scene=None, *, model: str = "linear", objective: str = "min
         progress: called as ``progress(done, total)`` while disturbances are evaluated.
         **optimizer_options: passed to :func:`~grasp_planner.optimize.optimize_forces`.
     """
-    from .hand import Hand, load_hand
     from .optimize import optimize_forces
-    from .scene import Scene, load_scene
 
     check_choice("limit-surface model", model, MODELS)
     check_choice("objective", objective, OBJECTIVES)
     check_choice("backend", backend, BACKENDS)
-    if scene is None:
-        raise InputError("plan: no object file given")
-    if not isinstance(scene, Scene):
-        scene = load_scene(scene)
-    if robot is None:
-        robot = scene.robot
-        if robot is None:
-            raise InputError(f"{scene.source}: robot: no robot given on the command line "
-                             "or in the object file")
+    hand, scene = resolve(robot, scene)
     if objective == "min_alpha" and not scene.min_normal_force > 0:
         raise scene.error("limits.min_normal_force", f"must be > 0 for objective min_alpha "
                           f"(got {scene.min_normal_force:g}; a contact with f_n = 0 has "
@@ -78,8 +69,7 @@ def plan(robot=None, scene=None, *, model: str = "linear", objective: str = "min
                               else f"{scene.source}: disturbances.samples")
     rng_seed = check_seed(cfg.seed if seed is None else seed,
                           "seed" if seed is not None else f"{scene.source}: disturbances.seed")
-    hand = robot if isinstance(robot, Hand) else load_hand(robot)
-    grasp = Grasp(hand, scene)
+    grasp = build_grasp(hand, scene)
     notes: list[str] = []
     if scene.object.shape is None:
         notes.append("contacts not checked against the object: it has no shape, so the "

@@ -46,7 +46,7 @@ from scipy.special import expit
 
 from . import slip
 from .disturbances import DisturbanceStats, evaluate_disturbances
-from .errors import InputError, check_shape
+from .errors import InputError, check_choice, check_shape
 from .sections import GraspStiffnessChange, StiffnessSection, StiffnessSide
 from .stiffness import (
     contact_stiffness,
@@ -58,6 +58,8 @@ from .stiffness import (
 )
 
 OBJECTIVES = ("max_alpha", "slip_fraction")
+PER = ("finger", "joint")
+CONSTRAINTS = ("band", "floor")
 
 
 @dataclass
@@ -143,7 +145,11 @@ class _Problem:
         return np.exp(self.M @ np.asarray(x, dtype=float))
 
     def state(self, x) -> dict:
-        """K, K_g, S and the gradient pieces at x (cached for the last few x)."""
+        """K, K_g, S and the gradient pieces at x (cached for the last few x).
+
+        ``dS_a``, ``dS_b`` (m × nv, 6 × nv): columns a_j = (I + S G) u_j and
+        b_j = K_g⁻¹ G u_j of the rank-one ∂S/∂log s_j = −a_j b_jᵀ / K_θj (module docstring).
+        """
         key = np.asarray(x, dtype=float).tobytes()
         if key in self._cache:
             return self._cache[key]
@@ -155,7 +161,7 @@ class _Problem:
         U = K @ g.J  # columns u_j
         GU = g.G @ U
         st = {"K": K, "Kg": Kg, "S": S, "inv_k": 1.0 / k_theta, "GU": GU,
-              "A": U + S @ GU, "Bm": cho_solve(cho_factor(Kg), GU)}
+              "dS_a": U + S @ GU, "dS_b": cho_solve(cho_factor(Kg), GU)}
         if len(self._cache) > 8:
             self._cache.clear()
         self._cache[key] = st
@@ -211,7 +217,7 @@ class _Problem:
         Mg = np.zeros((self.grasp.m, 6))  # Σ_k g_k δw_kᵀ, g_k = stacked w_ik ∇α_ik
         for i, sl in enumerate(self.grasp.slices):
             Mg[sl] = (w[i][:, None] * da[i]).T @ self.W
-        d_log_s = -np.einsum("mj,mj->j", st["A"], Mg @ st["Bm"]) * st["inv_k"]
+        d_log_s = -np.einsum("mj,mj->j", st["dS_a"], Mg @ st["dS_b"]) * st["inv_k"]
         return self.M.T @ d_log_s
 
     def metric(self, x) -> tuple[float, float]:
@@ -353,12 +359,9 @@ def redistribute(grasp, forces, wrenches, model: str = "linear", bounds=(0.25, 4
         raise InputError(f"bounds: need 0 < lo <= 1 <= hi < inf (got {bounds})")
     if not 0 <= stiffness_tolerance < 1:
         raise InputError(f"stiffness_tolerance: must be in [0, 1) (got {stiffness_tolerance})")
-    if per not in ("finger", "joint"):
-        raise InputError(f"per: must be 'finger' or 'joint' (got {per!r})")
-    if constraint not in ("band", "floor"):
-        raise InputError(f"constraint: must be 'band' or 'floor' (got {constraint!r})")
-    if objective not in OBJECTIVES:
-        raise InputError(f"objective: must be one of {', '.join(OBJECTIVES)} (got {objective!r})")
+    check_choice("per", per, PER)
+    check_choice("constraint", constraint, CONSTRAINTS)
+    check_choice("objective", objective, OBJECTIVES)
 
     rng = np.random.default_rng(seed)
     sub = wrenches if len(wrenches) <= n_opt else \
@@ -411,4 +414,4 @@ def redistribute(grasp, forces, wrenches, model: str = "linear", bounds=(0.25, 4
         note=note, optimizer=info)
 
 
-__all__ = ["redistribute", "Redistribution", "OBJECTIVES"]
+__all__ = ["CONSTRAINTS", "OBJECTIVES", "PER", "Redistribution", "redistribute"]

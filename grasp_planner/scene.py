@@ -1,4 +1,4 @@
-"""Object files (DESIGN.md §4.1): the object, its pose, the contacts and the load.
+"""Object files (docs/object-file.md): the object, its pose, the contacts and the load.
 
 ``load_scene(path)`` reads a YAML object file, validates it (pydantic v2; unknown
 keys are errors) and returns a :class:`Scene` whose contact models, friction
@@ -6,33 +6,10 @@ laws, shape and pad stiffness are built objects. Every problem is one
 :class:`~grasp_planner.errors.InputError` line naming the file, the field path
 and what is wrong, e.g. ``object.yaml: contacts[2].friction.mu: must be > 0 (got -0.3)``.
 
-The defaults live in one place, the ``Field(default, description=...)`` of the
-schema classes in :mod:`grasp_planner._schema`; :func:`schema_defaults` lists
-them. In short:
-
-========================  ==================================================
-``robot``                 none (give the hand to ``Grasp``)
-``configuration``         {} (the hand's neutral pose); ``auto`` is not supported yet
-``object.name``           "object"
-``object.com``            [0, 0, 0] m, object frame
-``object.shape``          none (then every contact needs an explicit normal)
-``gravity``               [0, 0, −9.81] m/s², hand frame
-``external_wrench``       [0, 0, 0, 0, 0, 0] N, N·m at the COM, hand frame
-``contacts[].offset``     [0, 0, 0] m (the frame's origin)
-``contacts[].normal``     auto (minus the shape's outward normal)
-``contacts[].model``      soft
-``contacts[].friction``   {mu: 0.5}; power-law exponent 2/3
-``contacts[].patch``      soft: {fingertip_radius: 0.012 m, modulus: 2.0e6 Pa,
-                          poisson: 0.5, pressure: hertz}; very_soft: {radius:
-                          0.005 m, pressure: uniform}
-``contacts[].A``          none (from the patch)
-``limits``                {max_normal_force: 20 N, min_normal_force: 0.2 N,
-                          joint_torque: urdf}
-``stiffness``             {joint: 2.0 N·m/rad, pad: {normal: 2000 N/m,
-                          tangential: 1000 N/m, torsional: 0.05 N·m/rad}}
-``disturbances``          {force: 1.0 N, torque: 0.05 N·m, samples: 10000, seed: 0}
-========================  ==================================================
-
+Every field, with its unit, frame and default, is in docs/object-file.md (checked
+against the schema by the tests). The defaults live in one place, the
+``Field(default, description=...)`` of the schema classes in
+:mod:`grasp_planner._schema`; :func:`schema_defaults` lists them by dotted path.
 ``object.mass``, ``object.pose`` and ``contacts`` are required.
 
 Conventions: the pose maps object coordinates to hand coordinates,
@@ -67,19 +44,12 @@ from ._schema import (
     schema_defaults,
 )
 from .contact import ContactModel, make_contact
-from .errors import GraspPlannerError, InputError, printable, quote
+from .errors import GraspPlannerError, InputError, printable, quote, with_context
 from .files import MAX_OBJECT_FILE, read_input
 from .friction import Coulomb, FrictionLaw, PowerLaw
 from .grasp import PadStiffness
 from .hand import _robot_index, resolve_robot
 from .shapes import Shape
-
-
-def _reraise_with(prefix: str, exc: GraspPlannerError) -> GraspPlannerError:
-    """The same error with its message prefixed by ``prefix`` (file and field)."""
-    exc.args = (f"{prefix}{exc.args[0] if exc.args else exc}",) + exc.args[1:]
-    return exc
-
 
 # ---------------------------------------------------------------- the scene
 
@@ -163,7 +133,6 @@ class Scene:
     joint_stiffness: float | Mapping[str, float]
     pad: PadStiffness
     disturbances: DisturbanceSpec
-    spec: SceneSpec
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "<dict>",
@@ -192,7 +161,7 @@ class Scene:
                     params["A"] = c.A
                 model = make_contact(c.model, friction=_friction(c.friction), **params)
             except GraspPlannerError as exc:
-                raise _reraise_with(f"{source}: {where}.", exc) from None
+                raise with_context(f"{source}: {where}.", exc) from None
             normal = None if isinstance(c.normal, str) else np.array(c.normal, dtype=float)
             if normal is not None:
                 normal = normal / np.linalg.norm(normal)
@@ -211,7 +180,7 @@ class Scene:
             joint_torque=spec.limits.joint_torque,
             joint_stiffness=spec.stiffness.joint,
             pad=PadStiffness(**spec.stiffness.pad.model_dump()),
-            disturbances=spec.disturbances, spec=spec,
+            disturbances=spec.disturbances,
         )
 
     @property
@@ -233,7 +202,7 @@ class Scene:
             message = exc.args[0] if exc.args else str(exc)
             prefix = f"{self.source}: " if message.startswith("configuration") \
                 else f"{self.source}: configuration: "
-            raise _reraise_with(prefix, exc) from None
+            raise with_context(prefix, exc) from None
 
     def __repr__(self) -> str:
         shape = self.object.shape.describe() if self.object.shape else "no shape"
@@ -280,7 +249,7 @@ def _robot(robot: str | None, base_dir: Path | None, source: str) -> str | Path 
     try:
         name, path = resolve_robot(robot, base_dir)
     except GraspPlannerError as exc:
-        raise _reraise_with(f"{source}: robot: ", exc) from None
+        raise with_context(f"{source}: robot: ", exc) from None
     if _robot_index().get(robot) == path:
         return robot
     if not path.is_file():
@@ -357,7 +326,7 @@ def parse_yaml(text: str, name: str) -> Any:
 
 
 def load_scene(source: str | os.PathLike | Mapping | Scene) -> Scene:
-    """Read and validate an object file (YAML, see the module docstring), or a mapping.
+    """Read and validate an object file (YAML; docs/object-file.md), or a mapping of its fields.
 
     Only a regular file of at most :data:`~grasp_planner.files.MAX_OBJECT_FILE` bytes is
     read; YAML aliases may not expand beyond :data:`MAX_YAML_NODES` nodes.

@@ -36,7 +36,7 @@ from collections.abc import Mapping
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve, eigh
 
-from .errors import InputError, SingularGraspError, check_shape
+from .errors import InputError, SingularGraspError, UnknownNameError, check_shape
 
 #: relative eigenvalue below which a (length-scaled) stiffness is treated as singular
 SINGULAR_RTOL = 1e-9
@@ -126,8 +126,6 @@ def finger_scale_to_joint_scale(grasp, finger_scale) -> np.ndarray:
     if isinstance(finger_scale, Mapping):
         unknown = [k for k in finger_scale if k not in frames]
         if unknown:
-            from .errors import UnknownNameError
-
             raise UnknownNameError("contact frame", unknown[0], frames)
         finger_scale = [finger_scale.get(f, 1.0) for f in frames]
     s = np.asarray(finger_scale, dtype=float)
@@ -222,17 +220,6 @@ def stiffness_change(Kg_before, Kg_after) -> tuple[float, float, float]:
     return float(np.sum(np.log(lam))), float(lam[0]), float(lam[-1])
 
 
-def redistribute(grasp, forces, wrenches, **options):
-    """Stiffness redistribution: :func:`grasp_planner.redistribute.redistribute` (same arguments).
-
-    Lives in its own module (it needs the disturbance statistics); re-exported here so that
-    ``stiffness`` offers the whole model (DESIGN.md §4.4).
-    """
-    from .redistribute import redistribute as _redistribute
-
-    return _redistribute(grasp, forces, wrenches, **options)
-
-
 __all__ = ["pad_compliance", "contact_stiffness", "finger_joints", "finger_incidence",
            "finger_scale_to_joint_scale", "grasp_stiffness", "grasp_length", "check_resisted",
-           "force_sensitivity", "stiffness_change", "redistribute", "SINGULAR_RTOL"]
+           "force_sensitivity", "stiffness_change", "SINGULAR_RTOL"]

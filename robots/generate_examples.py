@@ -47,6 +47,7 @@ sys.path.insert(0, str(HERE.parent))
 
 from grasp_planner.grasp import Grasp  # noqa: E402
 from grasp_planner.hand import Hand, load_hand  # noqa: E402
+from grasp_planner.kinematics import build_grasp  # noqa: E402
 from grasp_planner.scene import load_scene  # noqa: E402
 from grasp_planner.shapes import Box, Cylinder, Shape, Sphere  # noqa: E402
 
@@ -398,7 +399,7 @@ def force_closure(grasp: Grasp, mu: float = 0.5) -> bool:
 def check(path: Path) -> None:
     """Reload a written file and verify contact, normals and holdability."""
     scene = load_scene(path)
-    grasp = Grasp(None, scene)
+    grasp = build_grasp(None, scene)
     hand = grasp.hand
     data = hand.data
     pin.framesForwardKinematics(hand.model, data, grasp.q)

@@ -40,7 +40,7 @@ def test_plan_matches_its_parts():
     """plan() reports what optimize_forces and slip give for the same grasp."""
     scene = gp.load_scene(ROOT / "robots" / "allegro_sphere.yaml")
     report = gp.plan("allegro_right_hand", scene, objective="max_margin", samples=500)
-    grasp = gp.Grasp(gp.load_hand("allegro_right_hand"), scene)
+    grasp = gp.build_grasp("allegro_right_hand", scene)
     solution = gp.optimize_forces(grasp, objective="max_margin")
     forces = np.concatenate([c.force for c in report.contacts])
     assert np.allclose(forces, solution.forces, atol=1e-6)

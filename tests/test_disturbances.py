@@ -18,33 +18,16 @@ from grasp_planner.disturbances import (
 from grasp_planner.errors import InputError, SingularGraspError
 from grasp_planner.friction import Coulomb
 from grasp_planner.grasp import Grasp, PadStiffness
+from grasp_planner.problems import squeeze_forces, tetra_grasp
 from grasp_planner.stiffness import force_sensitivity
-
-TETRA = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], float) / np.sqrt(3)
 
 
 def make_grasp(seed=0, models=None, pads=None, squeeze=3.0):
-    """Four contacts on a 35 mm sphere, a random finger Jacobian, squeeze + gravity forces."""
-    rng = np.random.default_rng(seed)
+    """Four mixed contacts on a 35 mm sphere, a random finger Jacobian, squeeze + gravity."""
     models = models or [SoftContact(Coulomb(0.5)), SoftContact(Coulomb(0.9)),
                         VerySoftContact(Coulomb(0.9)), PointContact(Coulomb(0.9))]
-    dims = [m.dim for m in models]
-    J = np.zeros((sum(dims), 12))
-    row = 0
-    for i, d in enumerate(dims):
-        lever = np.array([0.05, 0.05, 0.05, 0.5])[:d, None]  # [m/rad] and [rad/rad]
-        J[row:row + d, 3 * i:3 * i + 3] = rng.normal(size=(d, 3)) * lever
-        row += d
-    g = Grasp.from_contacts(0.035 * TETRA, -TETRA, models, [0, 0, 0],
-                            w_ext=[0, 0, -0.1 * 9.81, 0, 0, 0], J=J,
-                            joint_stiffness=rng.uniform(1, 3, 12), pads=pads)
-    f0 = np.zeros(g.m)
-    f0[g.normal_index] = squeeze
-    for i, (c, sl) in enumerate(zip(g.contacts, g.slices, strict=True)):
-        if c.dim == 4:  # some torsion, so that no contact sits on the kink at m_n = 0
-            f0[sl.start + 3] = 0.001 * (-1) ** i
-    forces = f0 - np.linalg.pinv(g.G) @ g.equilibrium_residual(f0)
-    return g, forces
+    g = tetra_grasp(models, pads=pads, seed=seed)
+    return g, squeeze_forces(g, squeeze)
 
 
 def test_sample_wrenches_are_uniform_in_the_balls():

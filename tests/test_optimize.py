@@ -28,7 +28,7 @@ from grasp_planner.optimize import (
     solve_force_problem,
 )
 from grasp_planner.optimize.clarabel_backend import ClarabelStep, StepResult
-from grasp_planner.optimize.reference import GRAVITY, pinch, sphere_grasp
+from grasp_planner.problems import GRAVITY, pinch, sphere_grasp
 
 ROOT = Path(__file__).resolve().parents[1]
 MASS, RADIUS, MU, FMAX = 0.2, 0.03, 0.8, 10.0
@@ -410,7 +410,7 @@ def test_bad_input():
 
 def test_default_path_does_not_import_cvxpy():
     code = ("import sys; from grasp_planner.optimize import optimize_forces; "
-            "from grasp_planner.optimize.reference import sphere_grasp; "
+            "from grasp_planner.problems import sphere_grasp; "
             "s = optimize_forces(sphere_grasp(4)); assert s.feasible, s.reason; "
             "assert 'cvxpy' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True)

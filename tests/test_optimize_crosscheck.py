@@ -19,7 +19,7 @@ from scipy.linalg import null_space
 from grasp_planner import slip
 from grasp_planner.limit_surface import MODELS
 from grasp_planner.optimize import optimize_forces
-from grasp_planner.optimize.reference import random_grasp
+from grasp_planner.problems import random_grasp
 
 OBJECTIVES = ("min_alpha", "max_margin", "min_force")
 

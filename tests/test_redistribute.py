@@ -11,33 +11,20 @@ from grasp_planner.disturbances import evaluate_disturbances, sample_wrenches
 from grasp_planner.errors import InputError
 from grasp_planner.friction import Coulomb
 from grasp_planner.grasp import Grasp
+from grasp_planner.problems import TETRA, squeeze_forces, tetra_grasp
 from grasp_planner.stiffness import (
     contact_stiffness,
     force_sensitivity,
     grasp_stiffness,
     stiffness_change,
 )
-from grasp_planner.stiffness import redistribute as redistribute_reexport
-
-TETRA = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], float) / np.sqrt(3)
 
 
 def make_grasp(mus=(0.4, 0.9, 0.9, 0.9), seed=0, nj=4):
     """Four soft fingers on a sphere; finger 0 has the lowest friction (the clear worst)."""
-    rng = np.random.default_rng(seed)
-    J = np.zeros((16, 4 * nj))
-    for i in range(4):
-        block = rng.normal(size=(4, nj))
-        block[:3] *= 0.05
-        block[3] *= 0.5
-        J[4 * i:4 * i + 4, nj * i:nj * (i + 1)] = block
-    g = Grasp.from_contacts(0.035 * TETRA, -TETRA, [SoftContact(Coulomb(mu)) for mu in mus],
-                            [0, 0, 0], w_ext=[0, 0, -0.1 * 9.81, 0, 0, 0], J=J,
-                            joint_stiffness=np.full(4 * nj, 2.0))
-    f0 = np.zeros(16)
-    f0[g.normal_index] = 3.0
-    f0[3::4] = [0.001, -0.001, 0.001, -0.001]
-    return g, f0 - np.linalg.pinv(g.G) @ g.equilibrium_residual(f0)
+    g = tetra_grasp([SoftContact(Coulomb(mu)) for mu in mus], joints_per_finger=nj,
+                    joint_stiffness=np.full(4 * nj, 2.0), seed=seed)
+    return g, squeeze_forces(g)
 
 
 @pytest.fixture(scope="module")
@@ -103,7 +90,6 @@ def test_to_dict_matches_the_report_layout(case):
     assert set(d["before"]) >= {"scale", "slip_fraction", "alpha_max"}
     assert d["before"]["scale"] == {f"contact_{i}": 1.0 for i in range(4)}
     assert list(d["after"]["scale"]) == [f"contact_{i}" for i in range(4)]
-    assert redistribute_reexport(g, f, W[:1000]).to_dict() == d  # same call through stiffness
     json.dumps(d, allow_nan=False)
 
 

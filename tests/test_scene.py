@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 from grasp_planner.contact import PointContact, SoftContact, VerySoftContact
 from grasp_planner.errors import InputError, UnknownNameError
 from grasp_planner.friction import Coulomb, PowerLaw
-from grasp_planner.grasp import Grasp
+from grasp_planner.kinematics import build_grasp
 from grasp_planner.scene import Scene, load_scene, schema_defaults
 from grasp_planner.shapes import Box, Cylinder, Sphere
 
@@ -224,7 +224,7 @@ def test_unknown_frame_names_the_file_and_the_contact(tmp_path):
     data = mutate(["contacts", 0, "frame"], "link_3_tip")
     file = write(tmp_path, data)
     with pytest.raises(UnknownNameError) as info:
-        Grasp(None, file)
+        build_grasp(None, file)
     message = str(info.value)
     assert message.startswith(f"{file}: contacts[0].frame: unknown frame 'link_3_tip'")
     assert "did you mean 'link_3.0_tip'" in message
@@ -234,14 +234,14 @@ def test_unknown_joints_in_configuration_and_stiffness(tmp_path):
     data = mutate(["configuration"], {"joint_1": 0.3})
     with pytest.raises(UnknownNameError, match=r"^<dict>: configuration: unknown joint "
                                                r"'joint_1'; did you mean 'joint_1\.0'"):
-        Grasp(None, Scene.from_dict(data))
+        build_grasp(None, Scene.from_dict(data))
     data = mutate(["configuration"], {"joint_1.0": 2.5})
     with pytest.raises(InputError, match=r"configuration\.joint_1\.0: 2\.5 is outside"):
-        Grasp(None, Scene.from_dict(data))
+        build_grasp(None, Scene.from_dict(data))
     data = mutate(["stiffness"], {"joint": {"joint_99": 1.0}})
     with pytest.raises(UnknownNameError, match=r"^<dict>: stiffness\.joint: unknown joint "
                                                r"'joint_99'"):
-        Grasp(None, Scene.from_dict(data))
+        build_grasp(None, Scene.from_dict(data))
 
 
 def test_load_scene_accepts_a_mapping_and_a_scene():

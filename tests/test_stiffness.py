@@ -21,6 +21,7 @@ from grasp_planner.errors import (
 )
 from grasp_planner.friction import Coulomb
 from grasp_planner.grasp import Grasp, PadStiffness
+from grasp_planner.problems import TETRA, tetra_grasp
 from grasp_planner.stiffness import (
     contact_stiffness,
     finger_joints,
@@ -31,29 +32,12 @@ from grasp_planner.stiffness import (
     stiffness_change,
 )
 
-TETRA = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], float) / np.sqrt(3)
-
 
 def make_grasp(seed=0, palm=True, pads=None, kinds=("soft",) * 4, radius=0.035):
     """Four contacts on a sphere; 3 joints per finger plus (palm=True) one joint moving two."""
-    rng = np.random.default_rng(seed)
     models = [SoftContact(Coulomb(0.8)) if k == "soft" else PointContact(Coulomb(0.8))
               for k in kinds]
-    dims = [m.dim for m in models]
-    m, nj = sum(dims), 3
-    nv = nj * len(models) + (1 if palm else 0)
-    J = np.zeros((m, nv))
-    row = 0
-    for i, d in enumerate(dims):
-        block = rng.normal(size=(d, nj))
-        block[:3] *= 0.05  # [m/rad] lever arms of a few cm
-        J[row:row + d, nj * i:nj * (i + 1)] = block
-        if palm and i < 2:
-            J[row:row + d, -1] = rng.normal(size=d) * 0.04
-        row += d
-    k = rng.uniform(1.0, 4.0, nv)
-    return Grasp.from_contacts(radius * TETRA, -TETRA, models, [0, 0, 0], J=J,
-                               joint_stiffness=k, pads=pads)
+    return tetra_grasp(models, radius=radius, palm=palm, pads=pads, mass=0.0, seed=seed)
 
 
 def spring_network_forces(grasp, dw, joint_scale=None):
@@ -278,11 +262,11 @@ def test_allegro_sensitivity(name):
     if not (ROBOTS / name).exists():
         pytest.skip(f"robots/{name} not there yet")
     try:
-        from grasp_planner.hand import load_hand
+        from grasp_planner.kinematics import build_grasp
         from grasp_planner.scene import load_scene
 
         scene = load_scene(ROBOTS / name)
-        grasp = Grasp(load_hand(scene.robot or "allegro_right_hand"), scene)
+        grasp = build_grasp(scene.robot or "allegro_right_hand", scene)
     except (ImportError, NotImplementedError, GraspPlannerError) as exc:  # pragma: no cover
         pytest.skip(f"real-hand example does not load (tested by its own tests): {exc}")
     S = force_sensitivity(grasp)

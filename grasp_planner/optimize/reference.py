@@ -1,123 +1,16 @@
-"""Reference grasps without a robot, shared by the tests, examples and benchmarks.
+"""Deprecated: the reference grasps moved to :mod:`grasp_planner.problems`.
 
-- :func:`pinch`: two fingers squeeze a sphere of radius R along x (contacts at ±R x̂,
-  inward normals ∓x̂), gravity along −z (a tangent of both contacts), an optional
-  torque T about the pinch axis x, which only the contacts' torsion m_n can resist.
-  By symmetry each contact carries f_t = m g / 2 and |m_n| = T / 2 and, pressing at
-  f_n, has α = g(m g / 2, A T / 2) / (μ f_n) (linear: (m g/2 + A T/2) / (μ f_n)).
-- :func:`sphere_grasp`: n contacts spread over a sphere (a Fibonacci lattice, or
-  random points), mixed contact types, any load.
-- :func:`random_grasp`: random contacts on a sphere or a box with random types,
-  friction and load, for randomised cross-checks.
+Importing this module warns and re-exports the same objects.
 """
 
 from __future__ import annotations
 
-import numpy as np
+import warnings
 
-from ..contact import ContactModel, PointContact, SoftContact, VerySoftContact
-from ..friction import Coulomb, PowerLaw
-from ..grasp import ForceLimits, Grasp
+from ..problems import GRAVITY, fibonacci_sphere, pinch, random_grasp, random_model, sphere_grasp
 
-GRAVITY = 9.81
+warnings.warn("grasp_planner.optimize.reference is deprecated; use grasp_planner.problems",
+              DeprecationWarning, stacklevel=2)
 
-
-def pinch(models: list[ContactModel], radius: float = 0.03, mass: float = 0.2,
-          torque: float = 0.0, limits: ForceLimits | None = None) -> Grasp:
-    """Two-finger pinch of a sphere (see the module docstring); ``models`` has 2 entries."""
-    positions = np.array([[radius, 0.0, 0.0], [-radius, 0.0, 0.0]])
-    normals = np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
-    w_ext = np.array([0.0, 0.0, -mass * GRAVITY, torque, 0.0, 0.0])
-    return Grasp.from_contacts(positions, normals, models, com=np.zeros(3), w_ext=w_ext,
-                               limits=limits or ForceLimits(0.2, 10.0), name="pinch")
-
-
-def fibonacci_sphere(n: int) -> np.ndarray:
-    """n well-spread unit vectors (n, 3) (golden-angle spiral)."""
-    k = np.arange(n) + 0.5
-    z = 1.0 - 2.0 * k / n
-    phi = np.pi * (1.0 + 5.0**0.5) * k
-    r = np.sqrt(1.0 - z * z)
-    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
-
-
-def random_model(rng: np.random.Generator, kind: str | None = None,
-                 power_law: bool = False) -> ContactModel:
-    """A contact model of ``kind`` (random if None) with random friction and patch."""
-    kind = kind or str(rng.choice(["point", "soft", "very_soft"]))
-    if kind == "point":
-        return PointContact(Coulomb(float(rng.uniform(0.4, 1.2))))
-    # c ≈ 40 Pa^(1/3) gives an apparent μ of order 1 at these loads and patch sizes
-    friction = PowerLaw(float(rng.uniform(30.0, 50.0)), 2.0 / 3.0) if power_law else Coulomb(
-        float(rng.uniform(0.4, 1.2)))
-    if kind == "soft":
-        return SoftContact(friction, fingertip_radius=float(rng.uniform(0.008, 0.015)),
-                           modulus=float(rng.uniform(1e6, 4e6)))
-    if rng.uniform() < 0.5:
-        return VerySoftContact(friction, radius=float(rng.uniform(0.003, 0.008)))
-    return VerySoftContact(friction, A=float(rng.uniform(150.0, 600.0)))
-
-
-def sphere_grasp(n: int, radius: float = 0.04, mass: float = 0.1, models=None,
-                 w_ext=None, limits: ForceLimits | None = None, directions=None) -> Grasp:
-    """n contacts on a sphere at ``directions`` (n, 3) (default: a Fibonacci lattice).
-
-    ``models``: one model for all, a list, or None (soft Hertz contacts, μ = 0.8);
-    ``w_ext`` defaults to gravity −z on ``mass`` [kg].
-    """
-    dirs = fibonacci_sphere(n) if directions is None else np.asarray(directions, dtype=float)
-    dirs = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
-    if models is None:
-        models = SoftContact(Coulomb(0.8))
-    if isinstance(models, ContactModel):
-        models = [models] * n
-    if w_ext is None:
-        w_ext = np.array([0.0, 0.0, -mass * GRAVITY, 0.0, 0.0, 0.0])
-    return Grasp.from_contacts(radius * dirs, -dirs, list(models), com=np.zeros(3), w_ext=w_ext,
-                               limits=limits or ForceLimits(0.2, 20.0), name=f"sphere_{n}")
-
-
-def _box_points(rng: np.random.Generator, n: int, half: np.ndarray):
-    faces = rng.permutation(np.repeat(np.arange(6), (n + 5) // 6))[:n]
-    points, normals = [], []
-    for face in faces:
-        axis, sign = face // 2, 1.0 if face % 2 == 0 else -1.0
-        p = rng.uniform(-0.8, 0.8, 3) * half
-        p[axis] = sign * half[axis]
-        normal = np.zeros(3)
-        normal[axis] = -sign
-        points.append(p)
-        normals.append(normal)
-    return np.array(points), np.array(normals)
-
-
-def random_grasp(rng: np.random.Generator, n: int | None = None, shape: str | None = None,
-                 kinds=None, power_law: bool = False, torque_limits: bool = False) -> Grasp:
-    """A random grasp: 3–5 contacts on a sphere or box, mixed types, random load.
-
-    ``kinds``: list of contact kinds (default random); ``power_law`` uses elastomer
-    friction on the patch contacts; ``torque_limits`` adds a random 8-joint Jacobian
-    with limits loose enough to be active only sometimes.
-    """
-    n = n or (len(kinds) if kinds else int(rng.integers(3, 6)))
-    shape = shape or str(rng.choice(["sphere", "box"]))
-    if shape == "sphere":
-        dirs = rng.normal(size=(n, 3))
-        dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-        radius = float(rng.uniform(0.03, 0.06))
-        points, normals = radius * dirs, -dirs
-    else:
-        points, normals = _box_points(rng, n, rng.uniform(0.02, 0.05, 3))
-    kinds = kinds or [None] * n
-    models = [random_model(rng, k, power_law) for k in kinds]
-    direction = rng.normal(size=3)
-    force = float(rng.uniform(0.3, 3.0)) * direction / np.linalg.norm(direction)
-    w_ext = np.concatenate([force, rng.uniform(-0.01, 0.01, 3)])
-    J = joint_torque = None
-    m = sum(mdl.dim for mdl in models)
-    if torque_limits:
-        J = rng.normal(scale=0.03, size=(m, 8))
-        joint_torque = np.full(8, float(rng.uniform(0.3, 1.0)))
-    limits = ForceLimits(float(rng.uniform(0.1, 0.5)), float(rng.uniform(8.0, 20.0)), joint_torque)
-    return Grasp.from_contacts(points, normals, models, com=np.zeros(3), w_ext=w_ext, J=J,
-                               limits=limits, name=f"random_{shape}_{n}")
+__all__ = ["GRAVITY", "fibonacci_sphere", "pinch", "random_grasp", "random_model",
+           "sphere_grasp"]

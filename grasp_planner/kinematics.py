@@ -1,4 +1,9 @@
-"""Grasp kinematics: contact frames, hand Jacobian and load from a hand, an object file and q.
+"""Building a grasp: hand + object file + q → :class:`~grasp_planner.grasp.Grasp`.
+
+The one place that resolves the robot (a :class:`~grasp_planner.hand.Hand`, a URDF path,
+a robot name, or the object file's ``robot``) and the scene (:func:`resolve`), and the
+one place that turns them into contact frames, the hand Jacobian and the load
+(:func:`build_grasp`). Frames and signs: docs/conventions.md.
 
 For contact i on finger frame f with placement (R_f, o) in the hand frame at q:
 
@@ -24,13 +29,38 @@ from collections.abc import Mapping
 import numpy as np
 import pinocchio as pin
 
-from .errors import GraspPlannerError, InputError, UnknownNameError
+from . import grasp as _grasp
+from ._schema import DEFAULT_JOINT_STIFFNESS
+from .errors import GraspPlannerError, InputError, UnknownNameError, with_context
 from .frames import skew, tangent_basis
-from .grasp import DEFAULT_JOINT_STIFFNESS, Contact, ForceLimits
+from .grasp import Contact, ForceLimits, Grasp
 from .hand import Hand, load_hand
 from .scene import Scene, load_scene
 
-SURFACE_TOLERANCE = 1e-3  # [m] how far a contact point may be from the object's surface
+#: [m] how far a contact point may be from the object's surface (``surface_tolerance``)
+SURFACE_TOLERANCE = 1e-3
+
+
+def resolve(robot, scene) -> tuple[Hand, Scene]:
+    """The loaded hand and scene of a robot and an object file.
+
+    Args:
+        robot: a :class:`Hand`, a URDF path, an example-robot-data name, or None for the
+            object file's ``robot``.
+        scene: a :class:`Scene`, an object-file path or a mapping of its fields.
+
+    Raises:
+        InputError: no object file, no robot anywhere, or one that cannot be loaded.
+    """
+    if scene is None:
+        raise InputError("no object file given")
+    scene = load_scene(scene)
+    if robot is None:
+        if scene.robot is None:
+            raise InputError(f"{scene.source}: robot: no robot given (argument or command "
+                             "line) and the object file names none")
+        robot = scene.robot
+    return load_hand(robot), scene
 
 
 def contact_kinematics(hand: Hand, q, frames, offsets):
@@ -72,9 +102,8 @@ def _joint_stiffness(hand: Hand, scene: Scene) -> np.ndarray:
     stiffness = np.full(hand.nv, DEFAULT_JOINT_STIFFNESS)
     for name, value in spec.items():
         if name not in hand.joint_names:
-            err = UnknownNameError("joint", name, hand.joint_names)
-            err.args = (f"{scene.source}: stiffness.joint: {err}",)
-            raise err
+            raise with_context(f"{scene.source}: stiffness.joint: ",
+                               UnknownNameError("joint", name, hand.joint_names))
         stiffness[hand.joint_names.index(name)] = value
     return stiffness
 
@@ -125,11 +154,11 @@ def _normals(scene: Scene, positions: np.ndarray, tolerance: float) -> np.ndarra
     return normals
 
 
-def build_grasp(grasp, hand, scene, q=None, *, surface_tolerance: float = SURFACE_TOLERANCE):
-    """Fill ``grasp`` (a :class:`~grasp_planner.grasp.Grasp`) from a hand, an object file and q.
+def build_grasp(hand, scene, q=None, *,
+                surface_tolerance: float = SURFACE_TOLERANCE) -> Grasp:
+    """The :class:`~grasp_planner.grasp.Grasp` of a hand holding the object of a file at q.
 
     Args:
-        grasp: the Grasp being initialised.
         hand: a :class:`Hand`, a URDF path or a robot name; None uses ``scene.robot``.
         scene: a :class:`Scene`, an object file path or a mapping.
         q: joint configuration (nq,); None uses the scene's configuration.
@@ -137,22 +166,18 @@ def build_grasp(grasp, hand, scene, q=None, *, surface_tolerance: float = SURFAC
 
     Raises:
         InputError: unknown frame (UnknownNameError), contact point off the surface,
-            ``normal: auto`` without a shape, bad q.
+            ``normal: auto`` without a shape, bad q, no robot.
     """
-    scene = load_scene(scene)
-    if hand is None:
-        if scene.robot is None:
-            raise InputError(f"{scene.source}: robot: no hand given and the file names none")
-        hand = scene.robot
-    hand = load_hand(hand)
+    hand, scene = resolve(hand, scene)
     q = scene.configuration_for(hand) if q is None else hand.check_configuration(q)
+    if not surface_tolerance >= 0:
+        raise InputError(f"surface_tolerance: must be >= 0 m (got {surface_tolerance})")
     frames = [c.frame for c in scene.contacts]
     for c in scene.contacts:
         try:
             hand.frame_id(c.frame)
         except GraspPlannerError as exc:
-            exc.args = (f"{scene.source}: {c.field}.frame: {exc.args[0]}",)
-            raise
+            raise with_context(f"{scene.source}: {c.field}.frame: ", exc) from None
     stiffness, limits = _joint_stiffness(hand, scene), _force_limits(hand, scene)
     positions, linear, angular = contact_kinematics(
         hand, q, frames, [c.offset for c in scene.contacts])
@@ -166,8 +191,12 @@ def build_grasp(grasp, hand, scene, q=None, *, surface_tolerance: float = SURFAC
         rows.append(rotation.T @ linear[i])
         if c.model.dim == 4:
             rows.append((rotation[:, 2] @ angular[i])[None, :])
-    grasp._assign(contacts, com=scene.object.com_in_hand, w_ext=scene.w_ext, J=np.vstack(rows),
-                  limits=limits, joint_stiffness=stiffness,
-                  name=scene.object.name, q=q, joint_names=hand.joint_names, robot=hand.name,
-                  hand=hand, scene=scene)
-    return grasp
+    return Grasp(contacts, scene.object.com_in_hand, scene.w_ext, J=np.vstack(rows),
+                 limits=limits, joint_stiffness=stiffness, name=scene.object.name,
+                 robot=hand.name, q=q, joint_names=hand.joint_names, hand=hand, scene=scene)
+
+
+# Grasp(hand, scene, q), deprecated, builds through this module (see grasp_planner.grasp).
+_grasp._hand_scene_builder = build_grasp
+
+__all__ = ["SURFACE_TOLERANCE", "build_grasp", "contact_kinematics", "resolve"]
