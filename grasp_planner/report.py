@@ -1,4 +1,4 @@
-"""The planner's report: typed sections whose ``to_dict()`` is the JSON report.
+"""The planner's report: typed sections whose ``to_dict()`` is the JSON report (docs/report.md).
 
 ``status`` is the verdict about the grasp under its nominal load:
 

@@ -2,7 +2,7 @@
 
 Every shape is a solid with a signed distance φ(p) [m] (negative inside, zero on
 the surface, positive outside) and an outward unit normal ν(p) at the surface;
-the inward contact normal of DESIGN.md §2 is n = −ν. Points broadcast: ``p`` has
+the inward contact normal (docs/conventions.md) is n = −ν. Points broadcast: ``p`` has
 shape (..., 3), φ has shape (...), ν shape (..., 3).
 
 - :class:`Sphere` of radius r centred on the origin: φ = ‖p‖ − r, ν = p / ‖p‖.
