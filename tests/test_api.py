@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import types
 from pathlib import Path
 
 import numpy as np
@@ -15,8 +16,23 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.parametrize("name", gp.__all__)
-def test_every_public_name_exists(name):
-    assert getattr(gp, name) is not None
+def test_every_public_name_is_what_it_says(name):
+    """Each name of ``__all__`` is the package's own object under its own name."""
+    obj = getattr(gp, name)
+    if isinstance(obj, types.ModuleType):
+        assert obj.__name__ == f"grasp_planner.{name}"
+    else:
+        assert obj.__name__ == name and obj.__module__.startswith("grasp_planner.")
+        assert getattr(sys.modules[obj.__module__], name) is obj  # defined where it claims
+
+
+def test_all_lists_every_public_name_once():
+    assert len(set(gp.__all__)) == len(gp.__all__) and gp.__all__ == sorted(gp.__all__)
+    public = {name for name, obj in vars(gp).items()
+              if not name.startswith("_") and not isinstance(obj, types.ModuleType)}
+    assert public == set(gp.__all__) - {n for n in gp.__all__
+                                        if isinstance(getattr(gp, n), types.ModuleType)}
+    assert "InfeasibleError" not in public  # removed: nothing raised it
 
 
 def test_default_path_does_not_import_cvxpy():

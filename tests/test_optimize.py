@@ -17,7 +17,7 @@ from scipy.optimize import brentq
 
 from grasp_planner import slip
 from grasp_planner.contact import PointContact, SoftContact, VerySoftContact
-from grasp_planner.errors import InputError, SolverError, UnknownNameError
+from grasp_planner.errors import InputError, UnknownNameError
 from grasp_planner.friction import Coulomb, PowerLaw
 from grasp_planner.grasp import ForceLimits, Grasp
 from grasp_planner.limit_surface import get_surface
@@ -402,10 +402,12 @@ def test_bad_input():
     slack = sphere_grasp(3, limits=ForceLimits(0.0, 10.0))
     with pytest.raises(InputError, match="min_normal"):
         optimize_forces(slack, objective="min_alpha")
-    assert optimize_forces(slack, objective="max_margin").status in ("optimal", "infeasible")
+    # max_margin needs no f_min > 0: with f_min = 0 it still finds forces that hold
+    loose = optimize_forces(slack, objective="max_margin")
+    assert loose.status == "optimal" and loose.margin.min() > 0
+    np.testing.assert_allclose(slack.equilibrium_residual(loose.forces), 0.0, atol=1e-7)
     with pytest.raises(InputError, match=r"w_ext"):
         ForceOptimizer(grasp).solve(np.zeros(3))
-    assert issubclass(SolverError, Exception)
 
 
 def test_default_path_does_not_import_cvxpy():
