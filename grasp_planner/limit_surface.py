@@ -279,6 +279,20 @@ def _curve_table(stress: PressureProfile) -> _Table:
     return _Table(d, x, y, theta, normal, g, g * np.tan(normal - theta))
 
 
+def _hermite(t, h, g0, g1, dg0, dg1, derivative: bool = False):
+    """The cubic Hermite interpolant of g on cells of width h, at t ∈ [0, 1] within each cell.
+
+    From the end values g0, g1 and slopes dg0, dg1 (per unit θ): with s = h · dg,
+    g = g0 + s0 t + a2 t² + a3 t³, a2 = 3 (g1 − g0) − 2 s0 − s1, a3 = 2 (g0 − g1) + s0 + s1.
+    Returns (g, dg/dθ), the derivative None unless asked for.
+    """
+    s0, s1 = h * dg0, h * dg1
+    a2 = 3.0 * (g1 - g0) - 2.0 * s0 - s1
+    a3 = 2.0 * (g0 - g1) + s0 + s1
+    g = g0 + t * (s0 + t * (a2 + t * a3))
+    return g, ((s0 + t * (2.0 * a2 + 3.0 * t * a3)) / h if derivative else None)
+
+
 class CurveExtremum(NamedTuple):
     """Where a simple model departs most from the exact curve."""
 
@@ -353,25 +367,17 @@ class ExactSurface(LimitSurface):
         tab = self._table
         i = np.clip(np.searchsorted(tab.theta, theta, side="right") - 1, 0, tab.theta.size - 2)
         h = tab.theta[i + 1] - tab.theta[i]
-        t = (theta - tab.theta[i]) / h
-        g0, g1, s0, s1 = tab.g[i], tab.g[i + 1], h * tab.dg[i], h * tab.dg[i + 1]
-        a2 = 3.0 * (g1 - g0) - 2.0 * s0 - s1  # g = g0 + s0 t + a2 t² + a3 t³
-        a3 = 2.0 * (g0 - g1) + s0 + s1
-        g = g0 + t * (s0 + t * (a2 + t * a3))
-        return g, ((s0 + t * (2.0 * a2 + 3.0 * t * a3)) / h if derivative else None)
+        return _hermite((theta - tab.theta[i]) / h, h, tab.g[i], tab.g[i + 1], tab.dg[i],
+                        tab.dg[i + 1], derivative)
 
     def gauge(self, x, y) -> np.ndarray:
         x, y = np.broadcast_arrays(np.abs(np.asarray(x, float)), np.abs(np.asarray(y, float)))
         h, g_nodes, dg_nodes = self._uniform
         u = np.arctan2(y, x) / h
         i = np.minimum(u.astype(np.intp), _UNIFORM_CELLS - 1)
-        t = u - i
-        g0, g1 = g_nodes[i], g_nodes[i + 1]
-        s0, s1 = h * dg_nodes[i], h * dg_nodes[i + 1]
-        a2 = 3.0 * (g1 - g0) - 2.0 * s0 - s1
-        a3 = 2.0 * (g0 - g1) + s0 + s1
+        g, _ = _hermite(u - i, h, g_nodes[i], g_nodes[i + 1], dg_nodes[i], dg_nodes[i + 1])
         # sqrt(x² + y²) rather than hypot: loads are O(1) here and hypot's scaling costs 3x
-        return np.sqrt(x * x + y * y) * (g0 + t * (s0 + t * (a2 + t * a3)))
+        return np.sqrt(x * x + y * y) * g
 
     def gauge_gradient(self, x, y):
         """∇α = (g cos θ − g' sin θ, g sin θ + g' cos θ): constant along rays, ∇α·(x, y) = α."""

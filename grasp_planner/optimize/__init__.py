@@ -50,16 +50,10 @@ Soft contacts (Hertz, A(f_n) = Ā (f_n/f̄)^(−1/3)) make the torsion term A(f_
 so the criterion — non-convex in f. ``soft="conservative"``: A frozen at f_min, the
 largest value A takes on the feasible set: a tighter constraint than the true one — safe,
 one convex solve (or Dinkelbach run). ``soft="refine"`` (default): sequential refinement
-from the conservative solution by majorisation–minimisation. At the anchor forces f̄ the
-torsion term x y (x = (f_n/f̄_n)^(−1/3), y = Ā|m_n|, Ā = A(f̄_n), ȳ = Ā|m̄_n|) is replaced by
-the convex upper bound (:mod:`~grasp_planner.optimize.spec`)
-
-    x y ≤ y + ȳ (x − 1) + ½ θ (φ(t) + z²),   t = f_n/f̄_n,  z = Ā (m_n − m̄_n)/θ,
-    φ(t) = ((t^(−1/3) − 1)₊)² + ((t − 1)₊/3)²,   θ = max(ȳ, 0.1 κ f̄_n^γ),
-
-exact, with the exact gradient, at the anchor for any θ > 0 (θ only sets the curvature,
-so it does not degenerate when ȳ → 0, the |m_n| kink where optima often lie); in cone
-form a PowerCone(3/4), four nonnegative rows and an SOC(5) per contact. The program is
+from the conservative solution by majorisation–minimisation: at the anchor forces f̄ the
+torsion term is replaced by a convex upper bound that is exact, with the exact gradient,
+at the anchor (derived once, in :mod:`~grasp_planner.optimize.spec`; in cone
+form a PowerCone(3/4), four nonnegative rows and an SOC(5) per contact). The program is
 re-solved and f̄ moves to the new forces until the true objective improves by no more
 than the solvers' noise: max(1e-9, 10 tol), relative to max(1, |objective|). Why the
 refined answer is safe: every refined solution satisfies the true criterion, because the

@@ -126,17 +126,6 @@ class Evaluation:
         return bool((self.alpha <= alpha_limit * (1.0 + rtol)).all())
 
 
-def true_alpha(spec: ProblemSpec, forces) -> np.ndarray:
-    """slip.alpha at f + δf_j for every scenario, shape (n_scenarios, n) (own A(f_n))."""
-    return Verifier(spec).evaluate(forces, np.zeros(6)).alpha
-
-
-def holds(spec: ProblemSpec, forces, rtol: float = ALPHA_TOL, alpha=None) -> bool:
-    """Whether every contact keeps α ≤ α_limit (1 + rtol) in every scenario (slip, own A)."""
-    alpha = true_alpha(spec, forces) if alpha is None else alpha
-    return bool(np.all(alpha <= spec.alpha_limit * (1.0 + rtol)))
-
-
 _STAGES = (
     ("friction", "no contact forces balance the load within the friction limits"),
     ("max_normal", "the normal force limits: balancing the load within the friction limits "

@@ -31,11 +31,10 @@ THETA_MIN = 0.1
 
 @dataclass
 class _Iterate:
-    """Forces from one convex solve, its parameters, and the value the solver claims."""
+    """Forces from one convex solve (or Dinkelbach run) and the parameters it used."""
 
     forces: np.ndarray
     params: Parameters
-    claim: float
     checked: checks.Evaluation | None = None  # the independent evaluation, once computed
 
     def check(self, verifier: checks.Verifier, w) -> checks.Evaluation:
@@ -121,12 +120,9 @@ class ForceOptimizer:
         if spec.objective == "min_alpha":
             return self._dinkelbach(step, base, start)
         first = self._first
-        forces, tau = self._run(step, first if base is self._base else base.with_ab(first.a,
-                                                                                    first.b))
-        if spec.objective == "min_force":
-            fn = forces[spec.normal_index]
-            return _Iterate(forces, base, float(np.max(fn) if spec.norm == "max" else fn.sum()))
-        return _Iterate(forces, base, -tau)
+        forces, _ = self._run(step, first if base is self._base else base.with_ab(first.a,
+                                                                                  first.b))
+        return _Iterate(forces, base)
 
     def _dinkelbach(self, step, base: Parameters, start) -> _Iterate:
         """min_f max_i N_i/D_i for fixed ``base``; see the package docstring."""
@@ -145,7 +141,7 @@ class ForceOptimizer:
                 f, lam = f_new, lam_new
             if -t <= eps * max(1.0, lam) or progress <= eps * max(1.0, lam):
                 break
-        return _Iterate(f, base, lam)
+        return _Iterate(f, base)
 
     def _start(self, forces, params: Parameters):
         if self.spec.objective != "min_alpha" or forces is None:
