@@ -43,7 +43,7 @@ def _row(counts: dict[str, int]) -> str:
 def run_example(path: Path, samples: int, cone: str) -> dict:
     report = gp.plan(None, path, disturbances=False)
     scene = gp.load_scene(path)
-    grasp = gp.Grasp(None, scene)
+    grasp = gp.build_grasp(None, scene)
     forces = np.concatenate([np.asarray(c.force) for c in report.contacts])
     out = {}
     for name, spin in (("matched", None), ("0.02", DEXGRASPBENCH_SPIN)):

@@ -32,7 +32,7 @@ LAYERS = [
     ["redistribute"],
     ["optimize"],  # the subpackage: optimize and optimize.*
     ["planner", "report"],
-    ["tables", "plotting"],
+    ["tables", "plotting", "sim", "mujoco"],  # sim: the subpackage, sim and sim.*
     ["cli"],
     ["__init__"],
 ]

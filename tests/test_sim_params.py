@@ -20,7 +20,7 @@ SPHERE = ROBOTS / "allegro_sphere.yaml"
 @pytest.fixture(scope="module")
 def planned():
     scene = gp.load_scene(SPHERE)
-    grasp = gp.Grasp(gp.load_hand("allegro_right_hand"), scene)
+    grasp = gp.build_grasp("allegro_right_hand", scene)
     sol = gp.optimize_forces(grasp, model="linear", objective="min_alpha")
     return grasp, sol.forces
 

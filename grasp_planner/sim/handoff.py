@@ -20,9 +20,7 @@ def hand_off(report, robot, scene, *, simulate: bool = True, export=None,
     ``robot`` and ``scene`` are what the report was planned from (``robot`` None: the
     object file's). An infeasible plan has no forces to hand off: a note says so.
     """
-    from ..grasp import Grasp
-    from ..hand import load_hand
-    from ..scene import load_scene
+    from ..kinematics import build_grasp
     from .scene import export_mjcf
     from .verify import simulate as run_simulation
 
@@ -30,8 +28,7 @@ def hand_off(report, robot, scene, *, simulate: bool = True, export=None,
         report.notes.append(f"no MuJoCo hand-off: the plan has no contact forces "
                             f"({report.status})")
         return
-    scene = load_scene(scene)
-    grasp = Grasp(load_hand(robot if robot is not None else scene.robot), scene)
+    grasp = build_grasp(robot, scene)
     forces = planned_forces(report)
     if export:
         export_mjcf(grasp, forces, export, options)

@@ -161,7 +161,7 @@ def build_scene(grasp, forces, options: SimOptions | None = None) -> SimScene:
     opts = options or SimOptions()
     if grasp.hand is None or grasp.scene is None:
         raise InputError("simulation: the grasp needs a hand and an object file "
-                         "(Grasp(hand, scene))")
+                         "(build_grasp(hand, scene))")
     scene, hand = grasp.scene, grasp.hand
     if scene.object.shape is None:
         raise InputError(f"{scene.source}: object.shape: the simulation needs the object's "
