@@ -12,7 +12,7 @@ import yaml
 from pydantic import BaseModel
 
 from grasp_planner import _schema
-from grasp_planner.cli import EXIT_BAD_INPUT, EXIT_FAILS, EXIT_HOLDS, build_parser
+from grasp_planner.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_FAILS, EXIT_HOLDS, build_parser
 from grasp_planner.scene import Scene, schema_defaults
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -134,7 +134,7 @@ def test_cli_page_lists_every_option_and_the_exit_codes():
                    for part in cells[0].split(",") if part.strip("` ").startswith("--")}
     assert options - documented == set()
     codes = {int(m) for m in re.findall(r"^\| (\d) \|", text, re.M)}
-    assert codes == {EXIT_HOLDS, EXIT_FAILS, EXIT_BAD_INPUT}
+    assert codes == {EXIT_HOLDS, EXIT_FAILS, EXIT_BAD_INPUT, EXIT_FAILED}
 
 
 @pytest.fixture(scope="module")

@@ -20,7 +20,7 @@ PACKAGE = ROOT / "grasp_planner"
 #: layer only the cycle test applies. A new module needs a line here.
 LAYERS = [
     ["errors"],
-    ["frames", "pressure", "friction", "shapes"],
+    ["frames", "pressure", "friction", "shapes", "files", "sections"],
     ["limit_surface"],
     ["contact"],
     ["grasp"],

@@ -7,21 +7,26 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from scipy.optimize import linprog
 
 import grasp_planner as gp
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture(scope="module")
-def twisted():
-    """The tri_hand ball twisted by 0.02 N·m about z: only friction (μ = 0.2) resists it."""
+def twisted_ball(mu: float):
+    """The tri_hand ball twisted by 0.02 N·m about z: only friction (μ) resists the twist."""
     data = yaml.safe_load((ROOT / "robots" / "tri_hand_sphere.yaml").read_text())
     data["robot"] = str(ROOT / "robots" / "tri_hand.urdf")
     data["external_wrench"] = [0, 0, 0, 0, 0, 0.02]
     for contact in data["contacts"]:
-        contact["friction"] = {"mu": 0.2}
+        contact["friction"] = {"mu": mu}
     return gp.load_scene(data)
+
+
+@pytest.fixture(scope="module")
+def twisted():
+    return twisted_ball(0.2)
 
 
 def independent_alpha(report, scene) -> np.ndarray:
@@ -29,13 +34,30 @@ def independent_alpha(report, scene) -> np.ndarray:
     return gp.slip.alpha(forces, gp.build_grasp(None, scene).contacts)
 
 
-def test_a_grasp_that_slips_is_reported_slips(twisted):
-    # min_force with α ≤ 1.5 allowed: the least squeeze leaves the contacts past the onset
-    report = gp.plan(None, twisted, objective="min_force", alpha_target=1.5,
-                     disturbances=False)
-    alpha = independent_alpha(report, twisted)
-    assert alpha.max() == pytest.approx(1.5, rel=1e-6)
-    assert report.max_alpha == pytest.approx(alpha.max(), rel=1e-9)
+def holdable_outer(grasp, mu: float) -> bool:
+    """LP with the friction circle relaxed to its circumscribed octagon and no torque limits:
+    if even this has no solution, no forces hold the grasp (point contacts)."""
+    rows = []
+    for sl in grasp.slices:
+        for k in range(8):
+            row = np.zeros(grasp.m)
+            row[sl.start:sl.start + 3] = [np.cos(k * np.pi / 4), np.sin(k * np.pi / 4), -mu]
+            rows.append(row)
+    bounds = [(None, None), (None, None), (grasp.limits.min_normal, grasp.limits.max_normal)] \
+        * len(grasp.contacts)
+    res = linprog(np.zeros(grasp.m), A_ub=np.array(rows), b_ub=np.zeros(len(rows)),
+                  A_eq=grasp.G, b_eq=-grasp.w_ext, bounds=bounds, method="highs")
+    return res.status == 0
+
+
+def test_a_grasp_that_slips_is_reported_slips():
+    scene = twisted_ball(0.05)
+    grasp = gp.build_grasp(None, scene)
+    assert not holdable_outer(grasp, 0.05) and holdable_outer(grasp, 0.2)  # the LP can tell
+    report = gp.plan(None, scene, disturbances=False)
+    alpha = independent_alpha(report, scene)
+    assert alpha.max() > 1.5  # the best forces found, judged here, slip
+    assert report.max_alpha == pytest.approx(alpha.max(), rel=1e-6)
     assert report.status == "slips" and not report.holds and report.exit_code == 1
 
 
