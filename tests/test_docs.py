@@ -167,12 +167,15 @@ def test_report_page_documents_every_key(report):
 def test_no_file_points_outside_the_repository():
     name = "DESIGN" + ".md"
     suffixes = {".py", ".md", ".yaml", ".yml", ".toml", ".txt", ".cfg", ".urdf"}
-    skip = {".git", ".venv", "venv", "build", "dist", "__pycache__", ".mypy_cache",
-            ".ruff_cache", ".pytest_cache"}
-    offenders = [str(p.relative_to(ROOT)) for p in ROOT.rglob("*")
-                 if p.suffix in suffixes and p.is_file()
-                 and not skip & set(p.relative_to(ROOT).parts)
-                 and name in p.read_text(encoding="utf-8", errors="replace")]
+    # the project's own folders only: a CI virtual environment may sit in the checkout
+    files = [p for folder in ("grasp_planner", "tests", "docs", "benchmarks", "examples",
+                              "robots", ".ci")
+             for p in (ROOT / folder).rglob("*") if p.is_file()
+             and (p.suffix in suffixes or p.parent.name == ".ci")]
+    files += [p for p in ROOT.iterdir() if p.is_file() and p.suffix in suffixes]
+    assert len(files) > 50
+    offenders = [str(p.relative_to(ROOT)) for p in files
+                 if name in p.read_text(encoding="utf-8", errors="replace")]
     assert offenders == []
 
 
