@@ -255,7 +255,7 @@ def _torque_rows(grasp) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _shared_normal_rows(grasp) -> tuple[np.ndarray, np.ndarray]:
-    groups = getattr(grasp.limits, "shared_normal", ())
+    groups = grasp.limits.shared_normal
     if not groups or not math.isfinite(grasp.limits.max_normal):
         return np.zeros((0, grasp.m)), np.zeros(0)
     rows = np.zeros((len(groups), grasp.m))
