@@ -7,7 +7,8 @@ is not importable, a least-squares squeeze: f = f₀ − G⁺(G f₀ + w_ext)), 
 - per limit-surface model (box / ellipse / linear / exact): slip fraction and the
   distribution of the per-sample worst α, with the forces optimised under that model
   and with the linear-model forces judged by every model;
-- rigid (δf = −G⁺ δw) against compliant (δf = −K Gᵀ K_g⁻¹ δw) force changes;
+- rigid (δf = −G⁺ δw) against compliant (δf = −K Gᵀ K_g⁻¹ δw) force changes, the pads'
+  stiffness evaluated at each set of nominal forces (grasp_planner.pad.at_forces);
 - before/after the stiffness redistribution (per finger and per joint);
 - timings, including 10⁶ disturbances × 4 contacts.
 
@@ -34,8 +35,9 @@ from grasp_planner.disturbances import (  # noqa: E402
 )
 from grasp_planner.errors import GraspPlannerError  # noqa: E402
 from grasp_planner.friction import Coulomb  # noqa: E402
-from grasp_planner.grasp import Grasp  # noqa: E402
+from grasp_planner.grasp import Grasp, PadStiffness  # noqa: E402
 from grasp_planner.limit_surface import MODELS  # noqa: E402
+from grasp_planner.pad import at_forces  # noqa: E402
 from grasp_planner.redistribute import redistribute  # noqa: E402
 from grasp_planner.slip import alpha  # noqa: E402
 from grasp_planner.stiffness import force_sensitivity  # noqa: E402
@@ -45,7 +47,7 @@ ORDER = ("box", "ellipse", "linear", "exact")
 
 def synthetic_grasp():
     """A thumb opposing three fingers on a 70 mm ball (soft tips, μ 0.5 on the thumb, 0.9
-    on the others), a random 4-joint Jacobian per finger, 2 N·m/rad joints."""
+    on the others), a random 4-joint Jacobian per finger, 2 N·m/rad joints, Hertz pads."""
     rng = np.random.default_rng(0)
     az = np.array([np.pi, 0.45, 0.0, -0.45])
     el = np.array([0.0, 0.35, 0.0, -0.35])
@@ -56,7 +58,8 @@ def synthetic_grasp():
         J[4 * i:4 * i + 4, 4 * i:4 * i + 4] = block
     models = [SoftContact(Coulomb(mu)) for mu in (0.5, 0.9, 0.9, 0.9)]
     g = Grasp.from_contacts(0.035 * V, -V, models, [0, 0, 0], w_ext=[0, 0, -0.12 * 9.81, 0, 0, 0],
-                            J=J, joint_stiffness=np.full(16, 2.0), name="synthetic")
+                            J=J, joint_stiffness=np.full(16, 2.0), name="synthetic",
+                            pads=[PadStiffness(None, None, None, "model")] * 4)
     return g, (1.0, 0.03)
 
 
@@ -102,7 +105,6 @@ HEAD = f"{'slip':>8} {'α p50':>8} {'α p95':>8} {'α max':>8}  worst contact"
 def run_example(name, grasp, radii, objective, n, seed, histograms):
     F, T = radii
     W = sample_wrenches(F, T, n, seed)
-    S = force_sensitivity(grasp)
     S_rigid = rigid_sensitivity(grasp)
     print(f"\n== {name} / {objective}: {len(grasp.contacts)} contacts, m={grasp.m}, "
           f"nv={grasp.J.shape[1] if grasp.J is not None else 0}; "
@@ -117,8 +119,10 @@ def run_example(name, grasp, radii, objective, n, seed, histograms):
             print(f"  {model:8} {how}")
             continue
         forces_by_model[model] = f
+        held = at_forces(grasp, f)  # pad stiffness at these forces
+        S = force_sensitivity(held)
         t = time.perf_counter()
-        st = evaluate_disturbances(grasp, f, S, W, model)
+        st = evaluate_disturbances(held, f, S, W, model)
         dt = time.perf_counter() - t
         nominal = float(np.max(alpha(f, grasp.contacts, model)))
         print(f"  {model:8} {nominal:7.3f} {fmt_stats(st)}   ({dt * 1e3:.0f} ms)")
@@ -126,6 +130,8 @@ def run_example(name, grasp, radii, objective, n, seed, histograms):
         print("  no linear-model forces: skipping the rest")
         return
     f = forces_by_model["linear"]
+    grasp = at_forces(grasp, f)
+    S = force_sensitivity(grasp)
     print(f"  linear-model forces judged by every model (compliant δf)\n  {'model':8} {HEAD}")
     hist = {}
     for model in ORDER:
@@ -157,6 +163,7 @@ def run_example(name, grasp, radii, objective, n, seed, histograms):
 
 def timing(grasp, forces, radii, n=10**6, repeats=3):
     W = sample_wrenches(*radii, n, seed=1)
+    grasp = at_forces(grasp, forces)
     S = force_sensitivity(grasp)
     nc = len(grasp.contacts)
     print(f"\n== timing: {n} disturbances × {nc} contacts ({grasp.name}), best of {repeats}")

@@ -10,7 +10,7 @@ per-finger slip ratio α_i, the potential V and its change δV, and Kao & Cutkos
 stiffness model for disturbances.
 """
 
-from . import disturbances, limit_surface, problems, redistribute, slip, stiffness
+from . import disturbances, limit_surface, pad, problems, redistribute, slip, stiffness
 from .contact import ContactModel, PointContact, SoftContact, VerySoftContact, make_contact
 from .errors import (
     GraspPlannerError,
@@ -61,6 +61,7 @@ __all__ = [
     "load_scene",
     "make_contact",
     "optimize_forces",
+    "pad",
     "plan",
     "problems",
     "redistribute",

@@ -176,15 +176,17 @@ Friction = Annotated[
 Pressure = Literal["hertz", "uniform"] | Positive
 
 _PATCH_FIELDS = {"point": (), "soft": ("fingertip_radius", "modulus", "poisson", "pressure"),
-                 "very_soft": ("radius", "pressure")}
+                 "very_soft": ("radius", "pressure", "modulus", "poisson", "thickness")}
 
 
 class PatchSpec(_Strict):
     fingertip_radius: Positive | None = Field(None, description="soft: pad radius R [m], 0.012")
-    modulus: Positive | None = Field(None, description="soft: Young's modulus E [Pa], 2.0e6")
+    modulus: Positive | None = Field(None, description="pad Young's modulus E [Pa], 2.0e6")
     poisson: Annotated[Number, Field(ge=0, le=0.5)] | None = Field(
-        None, description="soft: Poisson ratio ν, 0.5")
+        None, description="pad Poisson ratio ν, 0.5")
     radius: Positive | None = Field(None, description="very_soft: patch radius [m], 0.005")
+    thickness: Positive | None = Field(
+        None, description="very_soft: pad layer thickness [m] (pad stiffness); none: half-space")
     pressure: Pressure | None = Field(
         None, description="hertz | uniform | Xydas–Kao k; soft: hertz, very_soft: uniform")
 
@@ -214,6 +216,8 @@ class ContactSpec(_Strict):
     distinct_patch: StrictBool = Field(
         False, description="true on every contact of a frame that has several: distinct "
                            "patches of one fingertip, sharing its max_normal_force")
+    pad_stiffness: PadSpec | None = Field(
+        None, description="this contact's pad stiffness, over stiffness.pad (same keys)")
 
     @model_validator(mode="after")
     def _patch_matches_model(self) -> ContactSpec:
@@ -224,6 +228,9 @@ class ContactSpec(_Strict):
                     hint = (f"{self.model} patch keys: {', '.join(allowed)}" if allowed
                             else "a point contact has no patch")
                     raise _FieldError(f"patch.{key}", f"not used by model {self.model}; {hint}")
+        if (self.model == "point" and self.pad_stiffness is not None
+                and self.pad_stiffness.torsional is not None):
+            raise _FieldError("pad_stiffness.torsional", "a point contact transmits no torsion")
         if self.model == "point" and self.A is not None:
             raise _FieldError("A", "a point contact transmits no torsion")
         if self.model == "point" and not isinstance(self.friction, CoulombSpec):
@@ -274,11 +281,18 @@ def _joint_stiffness(value: Any) -> Any:
 
 
 class PadSpec(_Strict):
-    normal: Positive = Field(PadStiffness.normal, description="pad stiffness along n [N/m]")
-    tangential: Positive = Field(PadStiffness.tangential,
-                                 description="pad stiffness along t1, t2 [N/m]")
-    torsional: Positive = Field(PadStiffness.torsional,
-                                description="pad stiffness about n [N·m/rad]")
+    """Explicit pad stiffness; a component left out comes from the contact model."""
+
+    normal: Positive | None = Field(None, description="pad stiffness along n [N/m]")
+    tangential: Positive | None = Field(None, description="pad stiffness along t1, t2 [N/m]")
+    torsional: Positive | None = Field(None, description="pad stiffness about n [N·m/rad]")
+
+    def stiffness(self, under: PadStiffness | None = None) -> PadStiffness:
+        """These components over ``under``'s (missing ones stay None), source ``file``."""
+        def pick(name: str) -> float | None:
+            value = getattr(self, name)
+            return getattr(under, name) if value is None and under is not None else value
+        return PadStiffness(pick("normal"), pick("tangential"), pick("torsional"), "file")
 
 
 class StiffnessSpec(_Strict):
@@ -286,7 +300,10 @@ class StiffnessSpec(_Strict):
         DEFAULT_JOINT_STIFFNESS,
         description="servo stiffness [N·m/rad]: one number, or a mapping joint: value "
                     f"(joints not named keep {DEFAULT_JOINT_STIFFNESS})")
-    pad: PadSpec = Field(default_factory=_defaults(PadSpec), description="fingertip pad stiffness")
+    pad: PadSpec | None = Field(
+        None, description="pad stiffness of every contact {normal, tangential, torsional}; "
+                          "none (or a component left out): from the contact model at the "
+                          "planned normal force (grasp_planner.pad)")
 
 
 class DisturbanceSpec(_Strict):

@@ -15,7 +15,9 @@ reads ‖f_t‖ + A |m_n| ≤ f_max (= μ f_n for Coulomb friction).
   Hertz gives a = (3 f_n R / (4 E*))^(1/3), E* = E / (1 − ν²), so A ∝ f_n^(−1/3)
   (R is the effective radius: the object's own curvature, 1/R_eff = 1/R + 1/R_obj,
   is neglected, which slightly overestimates the patch on small convex objects);
-- :class:`VerySoftContact`: a flat pad with constant patch radius a, so A is constant.
+- :class:`VerySoftContact`: a flat pad with constant patch radius a, so A is constant
+  (its modulus, Poisson ratio and optional thickness only set the pad stiffness,
+  :mod:`grasp_planner.pad`).
 
 A = 1 / (ζ a) with ζ = :func:`grasp_planner.limit_surface.max_torsion_ratio` of the
 patch's shear-limit profile, unless an explicit A is given.
@@ -168,10 +170,17 @@ class SoftContact(_PatchContact):
 
 @dataclass(frozen=True)
 class VerySoftContact(_PatchContact):
-    """Flat pad with constant patch radius [m]; default uniform pressure."""
+    """Flat pad with constant patch radius [m]; default uniform pressure.
+
+    ``modulus`` E [Pa], ``poisson`` ν and ``thickness`` h [m] (None: a half-space) of the
+    pad give its stiffness (:mod:`grasp_planner.pad`), not its capacity.
+    """
 
     friction: FrictionLaw = field(default_factory=lambda: Coulomb(0.5))
     radius: float = 0.005
+    modulus: float = 2.0e6
+    poisson: float = 0.5
+    thickness: float | None = None
     pressure: PressureProfile = field(default_factory=lambda: as_profile("uniform"))
     A: float | None = None
     name: str = field(default="very_soft", init=False)
@@ -180,6 +189,12 @@ class VerySoftContact(_PatchContact):
     def __post_init__(self) -> None:
         if not self.radius > 0:
             raise InputError(f"patch.radius: must be > 0 (got {self.radius})")
+        if not self.modulus > 0:
+            raise InputError(f"patch.modulus: must be > 0 (got {self.modulus})")
+        if not 0.0 <= self.poisson <= 0.5:
+            raise InputError(f"patch.poisson: must be in [0, 0.5] (got {self.poisson})")
+        if self.thickness is not None and not self.thickness > 0:
+            raise InputError(f"patch.thickness: must be > 0 (got {self.thickness})")
         object.__setattr__(self, "pressure", as_profile(self.pressure))
         self._check_A()
 

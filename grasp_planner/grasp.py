@@ -21,18 +21,39 @@ from .frames import block_slices, grasp_matrix, tangent_basis
 
 @dataclass(frozen=True)
 class PadStiffness:
-    """Fingertip pad stiffness: normal [N/m], tangential [N/m], torsional [N·m/rad]."""
+    """Fingertip pad stiffness: normal [N/m], tangential [N/m], torsional [N·m/rad].
 
-    normal: float = 2000.0
-    tangential: float = 1000.0
-    torsional: float = 0.05
+    A component None is taken from the contact model at the planned normal force
+    (:func:`grasp_planner.pad.at_forces`); ``source`` says where the numbers come from:
+    ``default`` (these constants), ``file``, ``hertz``, ``flat_punch``, ``layer`` or
+    ``file+<model>`` (see :mod:`grasp_planner.pad`).
+    """
+
+    normal: float | None = 2000.0
+    tangential: float | None = 1000.0
+    torsional: float | None = 0.05
+    source: str = "default"
+
+    @property
+    def is_complete(self) -> bool:
+        """Whether every component is a number (no contact-model value still missing)."""
+        return None not in (self.normal, self.tangential, self.torsional)
 
     def compliance(self, dim: int) -> np.ndarray:
         """Diagonal pad compliance C_pad (dim × dim) in contact coordinates [l, m, n(, θ)]."""
+        if self.normal is None or self.tangential is None or self.torsional is None:
+            raise InputError("pad stiffness: taken from the contact model at the planned "
+                             "normal force; evaluate it first with "
+                             "grasp_planner.pad.at_forces(grasp, forces)")
         diag = [1.0 / self.tangential, 1.0 / self.tangential, 1.0 / self.normal]
         if dim == 4:
             diag.append(1.0 / self.torsional)
         return np.diag(diag)
+
+    def to_dict(self) -> dict:
+        """``{normal, tangential, torsional, source}`` (the report's ``pad_stiffness``)."""
+        return {"normal": self.normal, "tangential": self.tangential,
+                "torsional": self.torsional, "source": self.source}
 
 
 @dataclass(frozen=True)
@@ -146,7 +167,9 @@ class Grasp:
         """A grasp given directly by contact points (n, 3) and inward normals (n, 3), hand frame.
 
         Each contact frame is ``tangent_basis(normal)``; ``frames`` default to
-        ``contact_0``, ``contact_1``, ...; ``pads`` to :class:`PadStiffness`.
+        ``contact_0``, ``contact_1``, ...; ``pads`` to the constant :class:`PadStiffness`
+        (a component None comes from the contact model at the planned force,
+        :func:`grasp_planner.pad.at_forces`).
         """
         positions = np.asarray(positions, dtype=float)
         normals = np.asarray(normals, dtype=float)

@@ -187,7 +187,7 @@ def build_grasp(hand, scene, q=None, *,
     for i, c in enumerate(scene.contacts):
         rotation = tangent_basis(normals[i])
         contacts.append(Contact(frame=c.frame, position=positions[i], rotation=rotation,
-                                model=c.model, pad=scene.pad))
+                                model=c.model, pad=c.pad))
         rows.append(rotation.T @ linear[i])
         if c.model.dim == 4:
             rows.append((rotation[:, 2] @ angular[i])[None, :])

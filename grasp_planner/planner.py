@@ -3,7 +3,10 @@
 ``plan`` chains the library's steps — load the hand (Pinocchio) and the scene, build
 the grasp (G, J, w_ext), optimise the contact forces (Clarabel), evaluate the slip
 ratios α_i and margins, then, when the grasp holds, the compliant force changes
-under random disturbances and the stiffness redistribution. Each step is a public
+under random disturbances and the stiffness redistribution. Pad stiffnesses the object
+file leaves out depend on the normal force (:mod:`grasp_planner.pad`): the disturbance
+analysis, the redistribution and the report use them at the planned forces, and the
+``robust`` objective iterates its force change to that fixed point. Each step is a public
 function of its own module, so a planner calling this thousands of times can skip
 the steps it does not need.
 """
@@ -28,6 +31,10 @@ from .sections import SolverSection
 #: alpha_target = 1 puts the worst contact exactly at the onset of slip). The disturbance
 #: statistics count α ≥ 1 as slipping: a sample exactly at the onset is not safe.
 ALPHA_TOLERANCE = 1e-6
+#: robust objective with force-dependent pads: at most this many solves, stopping when
+#: no pad stiffness changes by more than PAD_RTOL between two of them (the map contracts
+#: by about ½ per solve on the Allegro ball)
+PAD_ITERATIONS, PAD_RTOL = 12, 1e-3
 
 
 def plan(robot=None, scene=None, *, model: str = "linear", objective: str = "min_alpha",
@@ -76,23 +83,17 @@ def plan(robot=None, scene=None, *, model: str = "linear", objective: str = "min
                      "explicit normals and contact points are trusted")
 
     sensitivity = None
-    if objective == "robust" or disturbances:
-        sensitivity, note = _sensitivity(grasp)
-        if note:
-            notes.append(note)
     if objective == "robust":
         from .disturbances import vertex_wrenches
 
-        if sensitivity is None:
-            raise GraspPlannerError("robust objective: " + notes[-1])
         vertices = optimizer_options.setdefault(
             "disturbances", vertex_wrenches(cfg.force, cfg.torque, kind=robust_set))
-        optimizer_options.setdefault("sensitivity", sensitivity)
+        solution, grasp, sensitivity, note = _robust(grasp, model, backend, optimizer_options)
         notes.append(f"robust over {len(vertices)} disturbance vertices ({robust_set}: "
-                     f"force {cfg.force:g} N, torque {cfg.torque:g} N·m)")
-
-    solution = optimize_forces(grasp, model=model, objective=objective, backend=backend,
-                               **optimizer_options)
+                     f"force {cfg.force:g} N, torque {cfg.torque:g} N·m){note}")
+    else:
+        solution = optimize_forces(grasp, model=model, objective=objective, backend=backend,
+                                   **optimizer_options)
     threshold = float(optimizer_options.get("alpha_target", 1.0)) \
         if objective == "min_force" else 1.0
     best_alpha = solution.best_max_alpha
@@ -104,6 +105,12 @@ def plan(robot=None, scene=None, *, model: str = "linear", objective: str = "min
             notes.append(f"min_force: no forces keep every α <= {threshold:g}; the forces "
                          f"shown minimise max α instead")
             solution, best_alpha = fallback, fallback.max_alpha
+    if objective != "robust" and solution.forces is not None:
+        grasp = _at_planned_forces(grasp, solution.forces)
+        if disturbances:
+            sensitivity, note = _sensitivity(grasp)
+            if note:
+                notes.append(note)
     report = _report(grasp, solution, model, objective, threshold)
     if report.status == "slips" and best_alpha is None:
         best = optimize_forces(grasp, model=model, objective="min_alpha", backend=backend)
@@ -175,6 +182,54 @@ def check_seed(value, where: str = "seed") -> int:
     return seed
 
 
+def _at_planned_forces(grasp: Grasp, forces) -> Grasp:
+    from .pad import at_forces
+
+    return at_forces(grasp, forces)
+
+
+def _robust(grasp: Grasp, model: str, backend: str, options: dict):
+    """(solution, grasp with pads at its forces, S, note) of the robust objective.
+
+    S depends on the pads, and force-dependent pads on the forces: start from the
+    ``max_margin`` forces, then re-solve with S at the last forces until the pads settle.
+    """
+    from .optimize import optimize_forces
+    from .pad import depends_on_forces, pad_change
+
+    given = options.pop("sensitivity", None)
+    iterate = given is None and depends_on_forces(grasp)
+    forces: Any = np.zeros(grasp.m)
+    if iterate:
+        start = optimize_forces(grasp, model=model, objective="max_margin", backend=backend,
+                                **{k: v for k, v in options.items() if k in ("soft", "tol")})
+        if start.feasible:
+            forces = start.forces
+    note = ""
+    for solves in range(1, PAD_ITERATIONS + 1):
+        resolved = _at_planned_forces(grasp, forces)
+        S = given
+        if S is None:
+            S, problem = _sensitivity(resolved)
+            if S is None:
+                raise GraspPlannerError(f"robust objective: {problem}")
+        solution = optimize_forces(grasp, model=model, objective="robust", backend=backend,
+                                   sensitivity=S, **options)
+        if solution.forces is None:  # no planned forces: the report shows only the file's pads
+            return solution, grasp, None, note
+        if not iterate:
+            return solution, _at_planned_forces(grasp, solution.forces), S, note
+        forces = solution.forces
+        after = _at_planned_forces(grasp, forces)
+        change = pad_change(resolved, after)
+        note = (f"; pad stiffness at the planned forces after {solves} robust solve"
+                f"{'s' if solves > 1 else ''} (last change {change:.1e})")
+        if change <= PAD_RTOL:
+            break
+    S, _ = _sensitivity(after)
+    return solution, after, S, note
+
+
 def _sensitivity(grasp: Grasp):
     from .errors import SingularGraspError
     from .stiffness import contact_stiffness, force_sensitivity
@@ -226,6 +281,7 @@ def _report(grasp: Grasp, solution, model: str, objective: str, threshold: float
             A=float(solution.A[i]) if c.model.has_torsion else None,
             patch_radius=float(solution.patch_radius[i]),
             alpha=float(solution.alpha[i]), margin=float(solution.margin[i]),
+            pad_stiffness=c.pad.to_dict() if c.pad.is_complete else None,
         ))
     torques = {}
     if solution.joint_torques is not None and grasp.joint_names is not None:

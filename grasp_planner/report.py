@@ -29,7 +29,11 @@ class ContactReport:
 
     ``force`` is [f_l, f_m, f_n, m_n] ([f_l, f_m, f_n] for a point contact) [N, N·m];
     ``mu`` the effective friction coefficient f_max / f_n (μ itself for Coulomb friction);
-    ``A`` [1/m]; ``patch_radius`` [m]; ``alpha`` eq. 3; ``margin`` = −V [N].
+    ``A`` [1/m]; ``patch_radius`` [m]; ``alpha`` eq. 3; ``margin`` = −V [N];
+    ``pad_stiffness`` the pad used by the stiffness model, at the planned force:
+    ``{normal [N/m], tangential [N/m], torsional [N·m/rad], source}`` with source
+    ``hertz``, ``flat_punch``, ``layer``, ``file``, ``file+<model>`` or ``default``
+    (:mod:`grasp_planner.pad`); None when the pad depends on forces the plan does not have.
     """
 
     frame: str
@@ -43,6 +47,7 @@ class ContactReport:
     patch_radius: float
     alpha: float
     margin: float
+    pad_stiffness: dict[str, Any] | None = None
 
 
 @dataclass

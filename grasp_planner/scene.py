@@ -12,6 +12,10 @@ against the schema by the tests). The defaults live in one place, the
 :mod:`grasp_planner._schema`; :func:`schema_defaults` lists them by dotted path.
 ``object.mass``, ``object.pose`` and ``contacts`` are required.
 
+Pad stiffness, per component: ``contacts[i].pad_stiffness`` (default none; the same keys
+as ``stiffness.pad``) over ``stiffness.pad`` over the contact model at the planned normal
+force (point contacts: the constant :class:`~grasp_planner.grasp.PadStiffness` defaults).
+
 Conventions: the pose maps object coordinates to hand coordinates,
 p_hand = R p_obj + t, with R from ``rpy`` (URDF convention, R = Rz(y) Ry(p) Rx(r))
 or from a unit ``quaternion`` [x, y, z, w] (at most one of the two; neither is the
@@ -34,6 +38,7 @@ from pydantic import ValidationError
 
 from ._schema import (
     ConstantSpec,
+    ContactSpec,
     CoulombSpec,
     DisturbanceSpec,
     PatchSpec,
@@ -109,6 +114,7 @@ class ContactInput:
     normal: np.ndarray | None
     model: ContactModel
     field: str  # "contacts[i]", for error messages
+    pad: PadStiffness = PadStiffness(None, None, None, "model")  # None: from the model
 
 
 @dataclass(frozen=True, eq=False)
@@ -116,7 +122,8 @@ class Scene:
     """A validated object file. ``robot`` is an example-robot-data name, a resolved Path or None.
 
     ``joint_torque`` is ``"urdf"``, a number [N·m] or None; ``joint_stiffness`` a number
-    [N·m/rad] or a mapping joint → value; ``pad`` the pad stiffness of every contact.
+    [N·m/rad] or a mapping joint → value; ``pad`` the file's ``stiffness.pad`` (None when
+    absent; each contact's own, resolved pad is ``contacts[i].pad``).
     """
 
     source: str
@@ -131,7 +138,7 @@ class Scene:
     min_normal_force: float
     joint_torque: str | float | None
     joint_stiffness: float | Mapping[str, float]
-    pad: PadStiffness
+    pad: PadStiffness | None
     disturbances: DisturbanceSpec
 
     @classmethod
@@ -166,7 +173,7 @@ class Scene:
             if normal is not None:
                 normal = normal / np.linalg.norm(normal)
             contacts.append(ContactInput(c.frame, np.array(c.offset, dtype=float), normal,
-                                         model, where))
+                                         model, where, _pad(spec, c)))
         return cls(
             source=source, path=path, robot=_robot(spec.robot, base_dir, source),
             configuration=dict(spec.configuration),  # type: ignore[arg-type]
@@ -179,7 +186,7 @@ class Scene:
             min_normal_force=spec.limits.min_normal_force,
             joint_torque=spec.limits.joint_torque,
             joint_stiffness=spec.stiffness.joint,
-            pad=PadStiffness(**spec.stiffness.pad.model_dump()),
+            pad=spec.stiffness.pad.stiffness() if spec.stiffness.pad is not None else None,
             disturbances=spec.disturbances,
         )
 
@@ -234,6 +241,14 @@ def _friction(spec: CoulombSpec | PowerSpec | ConstantSpec) -> FrictionLaw:
     if isinstance(spec, ConstantSpec):
         return PowerLaw(spec.strength, 0.0)
     return Coulomb(spec.mu)
+
+
+def _pad(spec: SceneSpec, contact: ContactSpec) -> PadStiffness:
+    """The contact's pad: its own ``pad_stiffness`` over ``stiffness.pad``; None: the model's."""
+    common = spec.stiffness.pad.stiffness() if spec.stiffness.pad is not None else None
+    if contact.pad_stiffness is not None:
+        return contact.pad_stiffness.stiffness(common)
+    return common if common is not None else PadStiffness(None, None, None, "model")
 
 
 def _patch_params(patch: PatchSpec | None) -> dict[str, Any]:

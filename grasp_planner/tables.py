@@ -7,6 +7,7 @@ import math
 import numpy as np
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
 
 from .errors import printable
 from .report import Report
@@ -37,6 +38,23 @@ def contact_table(report: Report) -> Table:
         table.add_row(printable(c.frame) + (" ◀ worst" if style else ""), c.model, _num(f[2]),
                       _num(float(np.hypot(f[0], f[1]))), _num(m_n), _num(c.A, ".4g"),
                       _num(c.alpha, ".3f"), _num(c.margin), style=style)
+    return table
+
+
+def pad_table(report: Report) -> Table | None:
+    """Per contact the pad stiffness the stiffness model used (at the planned forces)."""
+    if not any(c.pad_stiffness for c in report.contacts):
+        return None
+    table = Table(title="pad stiffness at the planned forces")
+    for name in ("contact", "source", "k_n [kN/m]", "k_t [kN/m]", "k_θ [N·m/rad]"):
+        # Text: "[kN/m]" would otherwise be read as console markup
+        table.add_column(Text(name), justify="left" if name in ("contact", "source") else "right")
+    for c in report.contacts:
+        k = c.pad_stiffness
+        if k:
+            table.add_row(printable(c.frame), k["source"], _num(k["normal"] / 1e3),
+                          _num(k["tangential"] / 1e3),
+                          _num(k["torsional"]) if c.model != "point" else "—")
     return table
 
 
@@ -85,7 +103,10 @@ def print_report(report: Report, console: Console) -> None:
     s = report.solver
     console.print(f"solver: {s.backend} {s.status}, {s.iterations} iterations, "
                   f"{s.solve_time_s * 1e3:.2f} ms", markup=False)
+    pads = pad_table(report)
     d = report.disturbances
+    if pads is not None and d is not None:
+        console.print(pads)
     if d is not None:
         console.print(f"disturbances: {d.samples} samples, slip fraction "
                       f"{d.slip_fraction:.4f}, alpha p50 {_num(d.alpha_p50, '.3f')}, "

@@ -83,10 +83,6 @@ stiffness:
     joint_13.0: 4.0
     joint_14.0: 4.0
     joint_15.0: 4.0
-  pad:
-    normal: 2000.0
-    tangential: 1000.0
-    torsional: 0.05
 disturbances:
   force: 1.0
   torque: 0.05

@@ -128,9 +128,9 @@ EXAMPLES = [
             # A sideways push and a twist about the vertical: shear and torsion both matter.
             "external_wrench": [0.5, 0.0, 0.0, 0.0, 0.0, 0.03],
             "limits": {"max_normal_force": 15.0, "min_normal_force": 0.5, "joint_torque": "urdf"},
+            # No stiffness.pad: the pads' stiffness follows from the Hertz patch above.
             "stiffness": {"joint": {"joint_12.0": 4.0, "joint_13.0": 4.0, "joint_14.0": 4.0,
-                                    "joint_15.0": 4.0},
-                          "pad": {"normal": 2000.0, "tangential": 1000.0, "torsional": 0.05}},
+                                    "joint_15.0": 4.0}},
             "disturbances": {"force": 1.0, "torque": 0.05, "samples": 10000, "seed": 0},
         },
     ),

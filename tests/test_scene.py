@@ -72,7 +72,7 @@ def test_defaults_from_a_minimal_file(tmp_path):
     assert c.model.pressure.name == "hertz" and c.model.A is None
     assert (scene.max_normal_force, scene.min_normal_force) == (20.0, 0.2)
     assert scene.joint_torque == "urdf" and scene.joint_stiffness == 2.0
-    assert (scene.pad.normal, scene.pad.tangential, scene.pad.torsional) == (2000.0, 1000.0, 0.05)
+    assert scene.pad is None and not c.pad.is_complete  # pads from the contact model
     d = scene.disturbances
     assert (d.force, d.torque, d.samples, d.seed) == (1.0, 0.05, 10000, 0)
     np.testing.assert_allclose(scene.w_ext, [0, 0, -0.981, 0, 0, 0])
@@ -84,8 +84,10 @@ def test_schema_defaults_lists_every_default():
     assert defaults["contacts[].model"] == "soft" and defaults["contacts[].normal"] == "auto"
     assert defaults["contacts[].patch (soft)"] == {
         "fingertip_radius": 0.012, "modulus": 2.0e6, "poisson": 0.5, "pressure": "hertz"}
-    assert defaults["contacts[].patch (very_soft)"] == {"radius": 0.005, "pressure": "uniform"}
-    assert defaults["stiffness.pad.torsional"] == 0.05 and defaults["disturbances.seed"] == 0
+    assert defaults["contacts[].patch (very_soft)"] == {
+        "radius": 0.005, "pressure": "uniform", "modulus": 2.0e6, "poisson": 0.5,
+        "thickness": None}
+    assert defaults["stiffness.pad"] is None and defaults["disturbances.seed"] == 0
     assert "object.mass" not in defaults and "object.pose" not in defaults
 
 

@@ -269,6 +269,11 @@ def test_allegro_sensitivity(name):
         grasp = build_grasp(scene.robot or "allegro_right_hand", scene)
     except (ImportError, NotImplementedError, GraspPlannerError) as exc:  # pragma: no cover
         pytest.skip(f"real-hand example does not load (tested by its own tests): {exc}")
+    from grasp_planner.pad import at_forces
+
+    f = np.zeros(grasp.m)
+    f[grasp.normal_index] = 3.0  # the pads' contact-mechanics stiffness at 3 N
+    grasp = at_forces(grasp, f)
     S = force_sensitivity(grasp)
     np.testing.assert_allclose(grasp.G @ S, -np.eye(6), atol=1e-10)
     for dw in np.random.default_rng(0).normal(size=(2, 6)) * [1, 1, 1, 0.05, 0.05, 0.05]:

@@ -177,6 +177,7 @@ def simulate(grasp, forces, *, options: SimOptions | None = None, samples: int =
     (:func:`disturbance_set`); ``samples`` = 0 and ``wrenches`` = [] run the hold only.
     Times in seconds (module docstring). Needs the ``mujoco`` package.
     """
+    from ..pad import at_forces
     from ..stiffness import force_sensitivity
 
     forces = np.asarray(forces, dtype=float)
@@ -195,7 +196,8 @@ def simulate(grasp, forces, *, options: SimOptions | None = None, samples: int =
     if len(wrenches) == 0:
         return result
     labels = list(labels) if labels is not None else [f"w{k}" for k in range(len(wrenches))]
-    S = force_sensitivity(grasp) if sensitivity is None else sensitivity
+    # the predicted change uses the pads' stiffness at the planned forces (grasp_planner.pad)
+    S = force_sensitivity(at_forces(grasp, forces)) if sensitivity is None else sensitivity
     predicted = forces[None, :] + wrenches @ S.T
     alphas = {m: slip.alpha(predicted, grasp.contacts, model=m) for m in MODELS}
     for k, w in enumerate(wrenches):
