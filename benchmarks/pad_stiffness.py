@@ -42,7 +42,7 @@ def with_pads(grasp, pads):
 
 def run(path: Path, objective: str, wrenches) -> None:
     scene = gp.load_scene(path)
-    grasp = gp.Grasp(gp.load_hand(scene.robot or "allegro_right_hand"), scene)
+    grasp = gp.build_grasp(gp.load_hand(scene.robot or "allegro_right_hand"), scene)
     forces = gp.optimize_forces(grasp, objective=objective).forces
     model_pads = [c.pad for c in at_forces(grasp, forces).contacts]
     old = PadStiffness()

@@ -204,6 +204,21 @@ def _normal(value: Any) -> Any:
     raise ValueError(f"must be auto or a non-zero vector [x, y, z] (got {quote(value)})")
 
 
+class PadSpec(_Strict):
+    """Explicit pad stiffness; a component left out comes from the contact model."""
+
+    normal: Positive | None = Field(None, description="pad stiffness along n [N/m]")
+    tangential: Positive | None = Field(None, description="pad stiffness along t1, t2 [N/m]")
+    torsional: Positive | None = Field(None, description="pad stiffness about n [N·m/rad]")
+
+    def stiffness(self, under: PadStiffness | None = None) -> PadStiffness:
+        """These components over ``under``'s (missing ones stay None), source ``file``."""
+        def pick(name: str) -> float | None:
+            value = getattr(self, name)
+            return getattr(under, name) if value is None and under is not None else value
+        return PadStiffness(pick("normal"), pick("tangential"), pick("torsional"), "file")
+
+
 class ContactSpec(_Strict):
     frame: str = Field(description="Pinocchio frame of the finger link (required)")
     offset: Vec3 = Field([0.0, 0.0, 0.0], description="contact point in that frame [m]")
@@ -278,21 +293,6 @@ def _joint_stiffness(value: Any) -> Any:
         raise ValueError(f"must be a number > 0 [N·m/rad] or a mapping joint: value "
                          f"(got {quote(value)})")
     return float(value)
-
-
-class PadSpec(_Strict):
-    """Explicit pad stiffness; a component left out comes from the contact model."""
-
-    normal: Positive | None = Field(None, description="pad stiffness along n [N/m]")
-    tangential: Positive | None = Field(None, description="pad stiffness along t1, t2 [N/m]")
-    torsional: Positive | None = Field(None, description="pad stiffness about n [N·m/rad]")
-
-    def stiffness(self, under: PadStiffness | None = None) -> PadStiffness:
-        """These components over ``under``'s (missing ones stay None), source ``file``."""
-        def pick(name: str) -> float | None:
-            value = getattr(self, name)
-            return getattr(under, name) if value is None and under is not None else value
-        return PadStiffness(pick("normal"), pick("tangential"), pick("torsional"), "file")
 
 
 class StiffnessSpec(_Strict):

@@ -203,7 +203,7 @@ def sphere_plan():
 
 def test_plan_uses_and_reports_the_pads_at_the_planned_forces(sphere_plan):
     scene, report = sphere_plan
-    grasp = Grasp(gp.load_hand("allegro_right_hand"), scene)
+    grasp = gp.build_grasp(gp.load_hand("allegro_right_hand"), scene)
     forces = np.concatenate([c.force for c in report.contacts])
     for c, model in zip(report.contacts, grasp.models, strict=True):
         assert _close(c.pad_stiffness, model_pad_stiffness(model, c.force[2]))
@@ -223,7 +223,7 @@ def test_robust_plan_iterates_to_pads_at_its_own_forces():
                      samples=200, redistribute=False)
     assert report.status == "holds"
     assert any("pad stiffness at the planned forces after" in n for n in report.notes)
-    grasp = Grasp(gp.load_hand("allegro_right_hand"), scene)
+    grasp = gp.build_grasp(gp.load_hand("allegro_right_hand"), scene)
     for c, model in zip(report.contacts, grasp.models, strict=True):
         assert _close(c.pad_stiffness, model_pad_stiffness(model, c.force[2]))
     # the robust forces keep every vertex disturbance inside the limit surface with the
