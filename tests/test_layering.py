@@ -27,7 +27,7 @@ LAYERS = [
     ["problems", "hand", "_schema", "scene"],
     ["kinematics"],
     ["slip"],
-    ["stiffness"],
+    ["stiffness", "pad"],  # pad: the pads' stiffness at the planned forces
     ["disturbances"],
     ["redistribute"],
     ["optimize"],  # the subpackage: optimize and optimize.*
