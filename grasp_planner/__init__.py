@@ -24,8 +24,9 @@ from .grasp import Contact, ForceLimits, Grasp, PadStiffness
 from .hand import Hand, known_robots, load_hand
 from .kinematics import build_grasp
 from .optimize import ForceOptimizer, ForceSolution, build_force_problem, optimize_forces
-from .planner import plan
+from .planner import analyse, plan
 from .report import ContactReport, Report
+from .result import PlanResult
 from .scene import Scene, load_scene
 
 __version__ = "0.1.0"
@@ -43,6 +44,7 @@ __all__ = [
     "Hand",
     "InputError",
     "PadStiffness",
+    "PlanResult",
     "PointContact",
     "PowerLaw",
     "Report",
@@ -52,6 +54,7 @@ __all__ = [
     "SolverError",
     "UnknownNameError",
     "VerySoftContact",
+    "analyse",
     "build_force_problem",
     "build_grasp",
     "disturbances",

@@ -60,7 +60,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("robot", nargs="?", help="URDF path or example-robot-data name "
                         "(e.g. allegro_right_hand); may be omitted if the object file names one")
-    parser.add_argument("object", help="object file (YAML)")
+    parser.add_argument("object", nargs="?",
+                        help="object file (YAML), or the name of a bundled example "
+                             "(e.g. allegro_sphere; see --list-examples)")
     parser.add_argument("--model", choices=MODELS, default="linear",
                         help="limit-surface model (default: linear)")
     parser.add_argument("--objective", choices=OBJECTIVES, default="min_alpha",
@@ -77,6 +79,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="write the JSON report to PATH ('-' for standard output)")
     parser.add_argument("--plot", metavar="PATH",
                         help="write a figure of the contacts on their limit surfaces (PNG/PDF/SVG)")
+    parser.add_argument("--html", metavar="PATH",
+                        help="write the grasp in 3-D as one self-contained HTML page "
+                             "(needs the viz extra: pip install 'grasp-planner[viz]')")
     parser.add_argument("--no-redistribute", action="store_true",
                         help="skip the stiffness redistribution")
     parser.add_argument("--no-disturbances", action="store_true",
@@ -86,9 +91,20 @@ def build_parser() -> argparse.ArgumentParser:
                              "pip install 'grasp-planner[sim]'")
     parser.add_argument("--export-mujoco", metavar="PATH",
                         help="write the planned grasp as a MuJoCo MJCF scene to PATH")
+    parser.add_argument("--list-hands", action="store_true",
+                        help="list the known robots that are hands, with their fingertip frames")
+    parser.add_argument("--list-examples", action="store_true",
+                        help="list the bundled example object files")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     parser.add_argument("--samples", type=int, help="override the number of disturbance samples")
     parser.add_argument("--seed", type=int, help="override the disturbance seed")
     return parser
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -119,6 +135,16 @@ def _main(argv: Sequence[str] | None) -> int:
     except _UsageError as exc:
         _say(f"plan-grasp: error: {exc}")
         return EXIT_BAD_INPUT
+    if args.list_hands or args.list_examples:
+        from .catalog import catalog_text
+
+        sys.stdout.write(catalog_text(hands=args.list_hands, examples=args.list_examples))
+        return EXIT_HOLDS
+    if args.object is None:  # one positional: it is the object file
+        if args.robot is None:
+            _say("plan-grasp: error: the following arguments are required: object")
+            return EXIT_BAD_INPUT
+        args.robot, args.object = None, args.robot
     from rich.console import Console
 
     to_stdout = args.json == "-"
@@ -169,9 +195,10 @@ def _silence_stdout() -> None:
 def _run(args, err):
     import math
 
+    from .catalog import find_example, looks_like_name
     from .errors import InputError
     from .files import check_outputs
-    from .planner import check_samples, check_seed, plan
+    from .planner import analyse, check_samples, check_seed
     from .scene import load_scene
 
     if args.samples is not None:
@@ -181,6 +208,8 @@ def _run(args, err):
     if not (math.isfinite(args.alpha_target) and args.alpha_target > 0):
         raise InputError(f"--alpha-target: must be a finite number > 0 "
                          f"(got {args.alpha_target:g})")
+    if looks_like_name(args.object):
+        args.object = str(find_example(args.object))
     scene = load_scene(args.object)
     robot = args.robot if args.robot is not None else scene.robot
     # Output paths are checked before the analysis, so a typo does not cost a whole run,
@@ -188,7 +217,7 @@ def _run(args, err):
     inputs = [args.object, scene.path]
     if robot is not None and Path(str(robot)).is_file():
         inputs.append(str(robot))
-    check_outputs([("--json", args.json), ("--plot", args.plot),
+    check_outputs([("--json", args.json), ("--plot", args.plot), ("--html", args.html),
                    ("--export-mujoco", args.export_mujoco)], inputs)
     if args.plot:
         from .plotting import plot_format
@@ -198,17 +227,26 @@ def _run(args, err):
         from .sim import require_mujoco
 
         require_mujoco()
-    with _progress(err) as progress:
-        report = plan(robot, scene, model=args.model, objective=args.objective,
-                      backend=args.backend, disturbances=not args.no_disturbances,
-                      redistribute=not args.no_redistribute, samples=args.samples,
-                      seed=args.seed, progress=progress, robust_set=args.robust_set,
-                      **({"alpha_target": args.alpha_target} if args.objective == "min_force"
-                         else {}))
-    if args.plot:
-        from .plotting import plot_report
+    if args.html:
+        from .html_view import require_viz
 
-        plot_report(report, args.plot)
+        require_viz()
+    with _progress(err) as progress:
+        result = analyse(robot, scene, model=args.model, objective=args.objective,
+                         backend=args.backend, disturbances=not args.no_disturbances,
+                         redistribute=not args.no_redistribute, samples=args.samples,
+                         seed=args.seed, progress=progress, robust_set=args.robust_set,
+                         **({"alpha_target": args.alpha_target} if args.objective == "min_force"
+                            else {}))
+    report = result.report
+    if args.plot:
+        from .plotting import plot_result
+
+        plot_result(result, args.plot)
+    if args.html:
+        from .html_view import write_html
+
+        write_html(result, args.html)
     if args.simulate or args.export_mujoco:
         from .sim.handoff import hand_off
 

@@ -25,6 +25,7 @@ from .kinematics import build_grasp, resolve
 from .limit_surface import MODELS
 from .optimize import BACKENDS, OBJECTIVES
 from .report import ContactReport, Report
+from .result import PlanResult
 from .sections import SolverSection
 
 #: A grasp holds when max α ≤ 1 within the solver's tolerance (min_force with
@@ -37,11 +38,21 @@ ALPHA_TOLERANCE = 1e-6
 PAD_ITERATIONS, PAD_RTOL = 12, 1e-3
 
 
-def plan(robot=None, scene=None, *, model: str = "linear", objective: str = "min_alpha",
-         backend: str = "clarabel", disturbances: bool = True, redistribute: bool = True,
-         samples: int | None = None, seed: int | None = None, robust_set: str = "box",
-         progress: Callable[[int, int], None] | None = None, **optimizer_options: Any) -> Report:
-    """Analyse a grasp and return its report (docs/report.md).
+def plan(robot=None, scene=None, **options: Any) -> Report:
+    """Analyse a grasp and return its report (docs/report.md): :func:`analyse`'s ``report``.
+
+    Takes the keyword arguments of :func:`analyse`; use :func:`analyse` to keep the grasp,
+    the forces and the disturbance samples (for figures, :mod:`grasp_planner.plotting`).
+    """
+    return analyse(robot, scene, **options).report
+
+
+def analyse(robot=None, scene=None, *, model: str = "linear", objective: str = "min_alpha",
+            backend: str = "clarabel", disturbances: bool = True, redistribute: bool = True,
+            samples: int | None = None, seed: int | None = None, robust_set: str = "box",
+            progress: Callable[[int, int], None] | None = None,
+            **optimizer_options: Any) -> PlanResult:
+    """Analyse a grasp: its report plus the grasp, forces and disturbance samples behind it.
 
     Args:
         robot: a URDF path, an example-robot-data name, a loaded :class:`~grasp_planner.hand.Hand`,
@@ -120,10 +131,10 @@ def plan(robot=None, scene=None, *, model: str = "linear", objective: str = "min
     report.best_max_alpha = best_alpha
     report.contact_check = "surface" if scene.object.shape is not None else "unchecked"
     report.notes.extend(notes)
+    result = PlanResult(report, grasp, forces=solution.forces, sensitivity=sensitivity)
     if report.status == "holds" and disturbances and sensitivity is not None and n_samples > 0:
-        _disturbance_sections(report, grasp, solution.forces, sensitivity, model, cfg,
-                              n_samples, rng_seed, redistribute, progress)
-    return report
+        _disturbance_sections(result, cfg, n_samples, rng_seed, redistribute, model, progress)
+    return result
 
 
 #: Bytes of memory one disturbance sample costs at its peak: the wrench (6 doubles), its
@@ -240,20 +251,25 @@ def _sensitivity(grasp: Grasp):
         return None, f"no compliant force change: {exc}"
 
 
-def _disturbance_sections(report, grasp, forces, sensitivity, model, cfg, n_samples, seed,
-                          redistribute, progress) -> None:
+def _disturbance_sections(result: PlanResult, cfg, n_samples, seed, redistribute, model,
+                          progress) -> None:
     from .disturbances import evaluate_disturbances, sample_wrenches, worst_directions
 
-    wrenches = sample_wrenches(cfg.force, cfg.torque, n_samples, seed)
+    report, grasp, forces, sensitivity = (result.report, result.grasp, result.forces,
+                                          result.sensitivity)
+    wrenches = result.wrenches = sample_wrenches(cfg.force, cfg.torque, n_samples, seed)
     stats = evaluate_disturbances(grasp, forces, sensitivity, wrenches, model=model,
                                   progress=progress)
+    result.before = stats
     # Which push (within the disturbance radii) raises each finger's V fastest, to first order.
-    worst = worst_directions(grasp, forces, sensitivity, model, cfg.force, cfg.torque)
+    worst = result.worst = worst_directions(grasp, forces, sensitivity, model, cfg.force,
+                                            cfg.torque)
     report.disturbances = stats.section(worst)
     if redistribute:
         from .redistribute import redistribute as redistribute_stiffness
 
-        report.stiffness = redistribute_stiffness(grasp, forces, wrenches, model=model).section()
+        result.redistribution = redistribute_stiffness(grasp, forces, wrenches, model=model)
+        report.stiffness = result.redistribution.section()
 
 
 def _status(solution, threshold: float) -> str:

@@ -1,0 +1,151 @@
+"""What ``plan-grasp`` knows without a checkout: bundled examples and the robots that are hands.
+
+Bundled examples: the object files and ``tri_hand.urdf`` of the repository's ``robots/``
+folder, installed as the package data ``grasp_planner/examples/`` (pyproject maps that
+package onto ``robots/``, so there is one copy of each file). A source checkout reads
+``robots/`` directly. An example's name is its file stem (``allegro_sphere``).
+
+Hands: a robot is listed as a hand when its kinematic tree has at least
+:data:`MIN_FINGERS` serial branches (fingers) of at least two joints each and every
+branch tip lies within :data:`MAX_SPAN` of the root at the neutral configuration —
+that keeps the Allegro hands and drops arms (one branch), grippers (two), quadrupeds
+(legs of about 0.3 m and more) and humanoids. A finger's tip frame is the body frame of
+its last link farthest from that link's joint.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UnknownNameError
+
+MIN_FINGERS = 3
+MAX_SPAN = 0.25  # [m]
+
+
+def examples_dir() -> Path | None:
+    """The folder of bundled examples: installed package data, else the checkout's robots/."""
+    here = Path(__file__).resolve().parent
+    for folder in (here / "examples", here.parent / "robots"):
+        if (folder / "tri_hand.urdf").is_file():
+            return folder
+    return None
+
+
+def bundled_examples() -> dict[str, Path]:
+    """Bundled object files by name (file stem), sorted."""
+    folder = examples_dir()
+    if folder is None:
+        return {}
+    return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
+
+
+def find_example(name: str) -> Path:
+    """The bundled object file called ``name``; UnknownNameError with the closest names."""
+    found = bundled_examples()
+    if name not in found:
+        err = UnknownNameError("example", name, list(found))
+        err.args = (f"{name}: no such file, and {err}",)
+        raise err
+    return found[name]
+
+
+def looks_like_name(text: str) -> bool:
+    """True for a bare name (no folder, no suffix) that is not an existing file."""
+    path = Path(text)
+    return not path.suffix and len(path.parts) == 1 and not path.exists()
+
+
+def finger_tips(hand) -> list[str]:
+    """Tip frame of each finger of ``hand`` (see the module docstring); [] if not a hand."""
+    import pinocchio as pin
+
+    model = hand.model
+    children: dict[int, list[int]] = {j: [] for j in range(model.njoints)}
+    for j in range(1, model.njoints):
+        children[model.parents[j]].append(j)
+    data = model.createData()
+    pin.forwardKinematics(model, data, hand.neutral())
+    pin.updateFramePlacements(model, data)
+    tips = []
+    for leaf in (j for j in range(1, model.njoints) if not children[j]):
+        depth, j = 0, leaf  # joints from the leaf up to the branch point (or the root)
+        while j != 0:
+            depth += 1
+            if len(children[model.parents[j]]) > 1:
+                break
+            j = model.parents[j]
+        if depth < 2:
+            return []
+        origin = np.asarray(data.oMi[leaf].translation)
+        frames = [f for f in range(model.nframes) if model.frames[f].parentJoint == leaf
+                  and model.frames[f].type == pin.FrameType.BODY]
+        if not frames:
+            return []
+        tip = max(frames, key=lambda f: (np.linalg.norm(data.oMf[f].translation - origin), f))
+        if np.linalg.norm(data.oMf[tip].translation - data.oMi[0].translation) > MAX_SPAN:
+            return []
+        tips.append(model.frames[tip].name)
+    return tips if len(tips) >= MIN_FINGERS else []
+
+
+@functools.cache
+def known_hands() -> dict[str, list[str]]:
+    """Example-robot-data robots and bundled URDFs that are hands → their fingertip frames."""
+    from .errors import GraspPlannerError
+    from .hand import known_robots, load_hand
+
+    names: list[str | Path] = list(known_robots())
+    folder = examples_dir()
+    if folder is not None:
+        names += sorted(folder.glob("*.urdf"))
+    hands = {}
+    for robot in names:
+        try:
+            with _quiet_stderr():  # urdfdom prints its parse errors straight to fd 2
+                hand = load_hand(robot)
+        except GraspPlannerError:  # a URDF Pinocchio cannot read is not a hand we can plan for
+            continue
+        tips = finger_tips(hand)
+        if tips:
+            key = robot.name if isinstance(robot, Path) else robot
+            hands[key] = tips
+    return hands
+
+
+def catalog_text(hands: bool = True, examples: bool = True) -> str:
+    """The text of ``plan-grasp --list-hands`` / ``--list-examples``."""
+    lines = []
+    if hands:
+        lines.append("hands (robot: fingertip frames):")
+        lines += [f"  {name}: {', '.join(tips)}" for name, tips in known_hands().items()]
+    if examples:
+        folder = examples_dir()
+        lines.append(f"bundled examples ({folder}):" if folder else "bundled examples: none")
+        lines += [f"  {name}" for name in bundled_examples()]
+    return "\n".join(lines) + "\n"
+
+
+@contextlib.contextmanager
+def _quiet_stderr():
+    try:
+        saved = os.dup(2)
+    except OSError:  # no file descriptor 2: nothing to silence
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+__all__ = ["MAX_SPAN", "MIN_FINGERS", "bundled_examples", "catalog_text", "examples_dir",
+           "find_example", "finger_tips", "known_hands", "looks_like_name"]

@@ -1,0 +1,103 @@
+"""Every report the CLI writes fits the shipped JSON Schema; the README lists the schema's keys."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import pytest
+
+from grasp_planner import cli
+from grasp_planner.catalog import bundled_examples
+from grasp_planner.report import ContactReport, Report
+from grasp_planner.report_schema import schema, schema_keys, validate
+
+jsonschema = pytest.importorskip("jsonschema")
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _cli_report(tmp_path, *args) -> dict:
+    out = tmp_path / "report.json"
+    code = cli.main([*map(str, args), "--json", str(out)])
+    data = json.loads(out.read_text())
+    assert code == (0 if data["status"] == "holds" else 1)
+    return data
+
+
+def test_the_schema_is_a_valid_draft_2020_12_schema():
+    jsonschema.Draft202012Validator.check_schema(schema())
+
+
+@pytest.mark.parametrize("name", sorted(bundled_examples()))
+def test_every_bundled_example_report_validates(tmp_path, name):
+    data = _cli_report(tmp_path, name, "--samples", "300")
+    validate(data)
+    assert data["disturbances"]["samples"] == 300 and "stiffness" in data
+
+
+@pytest.mark.parametrize("args", [
+    ("--objective", "max_margin", "--no-disturbances"),
+    ("--objective", "min_force", "--no-redistribute", "--samples", "200"),
+    ("--objective", "robust", "--samples", "200", "--no-redistribute"),
+    ("--model", "exact", "--no-disturbances"),
+    ("--model", "box", "--no-disturbances"),
+])
+def test_objectives_and_models_validate(tmp_path, args):
+    validate(_cli_report(tmp_path, "allegro_sphere", *args))
+
+
+def test_infeasible_report_validates_and_the_schema_rejects_wrong_reports(tmp_path):
+    import yaml
+
+    path = bundled_examples()["tri_hand_sphere"]
+    data = yaml.safe_load(path.read_text())
+    data["object"]["mass"] = 50.0
+    data["robot"] = str(path.with_name(data["robot"]))
+    heavy = tmp_path / "heavy.yaml"
+    heavy.write_text(yaml.safe_dump(data))
+    report = _cli_report(tmp_path, heavy)
+    assert report["status"] == "infeasible"
+    validate(report)
+    no_model = {k: v for k, v in report.items() if k != "model"}
+    for broken in ({**report, "status": "wobbly"}, no_model,
+                   {**report, "contacts": [{**report["contacts"][0], "force": [1.0]}]}):
+        with pytest.raises(jsonschema.ValidationError):
+            validate(broken)
+
+
+def _nodes(s: dict) -> dict:
+    """The schema node of each report type (dataclass) of grasp_planner.sections/report."""
+    from grasp_planner import sections
+
+    props = s["properties"]
+    dist, stiff = props["disturbances"], props["stiffness"]
+    return {Report: s, ContactReport: s["$defs"]["contact"],
+            sections.SolverSection: props["solver"], sections.DisturbanceSection: dist,
+            sections.WorstSample: dist["properties"]["worst_sample"],
+            sections.WorstPush: dist["properties"]["worst_directions"]["additionalProperties"],
+            sections.StiffnessSection: stiff, sections.StiffnessSide: s["$defs"]["side"],
+            sections.GraspStiffnessChange: stiff["properties"]["grasp_stiffness"]}
+
+
+def test_the_schema_has_exactly_the_fields_of_the_report_types():
+    """Keys = dataclass fields; required = fields without a default. A new field of a report
+    type must be added to grasp_planner/report.schema.json (and the README list regenerated)."""
+    for cls, node in _nodes(schema()).items():
+        fields = dataclasses.fields(cls)
+        assert set(node["properties"]) == {f.name for f in fields}, cls.__name__
+        no_default = {f.name for f in fields if f.default is dataclasses.MISSING
+                      and f.default_factory is dataclasses.MISSING}
+        assert set(node.get("required", ())) == no_default, cls.__name__
+
+
+def test_the_report_page_documents_exactly_the_schema_keys():
+    """docs/report.md: every schema key appears, and its tables' key column names no other."""
+    import re
+
+    text = (ROOT / "docs" / "report.md").read_text()
+    documented = set(re.findall(r"`([A-Za-z_0-9]+)`", text))
+    assert schema_keys() - documented == set(), "keys of the schema missing from docs/report.md"
+    first_column = {k for line in re.findall(r"^\| ([^|]*) \|", text, re.M)
+                    for k in re.findall(r"`([A-Za-z_0-9]+)`", line)}
+    assert first_column - schema_keys() == set(), "docs/report.md lists keys the schema lacks"
