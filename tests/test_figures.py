@@ -90,7 +90,7 @@ def test_result_disturbed_matches_the_monte_carlo(results, name):
     np.testing.assert_allclose(a.max(axis=1), result.worst_alpha(), rtol=1e-12)
     _, a_after = result.disturbed(after=True)
     np.testing.assert_allclose(a_after.max(axis=1), result.worst_alpha(after=True), rtol=1e-9)
-    assert result.report.stiffness["after"]["slip_fraction"] == pytest.approx(
+    assert result.report.stiffness.after.slip_fraction == pytest.approx(
         np.mean(a_after.max(axis=1) >= 1.0))
 
 
