@@ -28,8 +28,7 @@ from .planner import analyse, plan
 from .report import ContactReport, Report
 from .result import PlanResult
 from .scene import Scene, load_scene
-
-__version__ = "0.1.0"
+from .version import __version__ as __version__
 
 __all__ = [
     "Contact",

@@ -125,7 +125,7 @@ def test_cone_half_angle_and_force_arrows():
 
 
 def test_skeleton_ends_at_the_finger_frames(results):
-    from grasp_planner._kinematics import contact_kinematics
+    from grasp_planner.kinematics import contact_kinematics
 
     grasp = results["allegro_sphere"].grasp
     frames = [c.frame for c in grasp.contacts]

@@ -19,20 +19,21 @@ PACKAGE = ROOT / "grasp_planner"
 #: Layers from the bottom: a module may import modules of its own layer or below. Inside a
 #: layer only the cycle test applies. A new module needs a line here.
 LAYERS = [
-    ["errors"],
+    ["errors", "version"],
     ["frames", "pressure", "friction", "shapes", "files", "sections"],
     ["limit_surface"],
     ["contact"],
     ["grasp"],
     ["problems", "hand", "_schema", "scene"],
-    ["kinematics"],
+    ["kinematics", "catalog"],
     ["slip"],
     ["stiffness", "pad"],  # pad: the pads' stiffness at the planned forces
     ["disturbances"],
     ["redistribute"],
     ["optimize"],  # the subpackage: optimize and optimize.*
-    ["planner", "report"],
-    ["tables", "plotting", "sim", "mujoco"],  # sim: the subpackage, sim and sim.*
+    ["planner", "report", "result", "report_schema"],
+    ["tables", "plotting", "geometry3d", "html_view", "browser", "sim",
+     "mujoco"],  # sim: the subpackage, sim and sim.*
     ["cli"],
     ["__init__"],
 ]
