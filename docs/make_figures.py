@@ -1,6 +1,7 @@
 """Regenerate every image the README shows (run from anywhere: ``python docs/make_figures.py``).
 
-- ``docs/report_allegro_sphere.png``: ``plan-grasp allegro_sphere --plot`` (the report figure);
+- ``docs/report_allegro_sphere.png``, ``docs/report_allegro_box.png``: ``plan-grasp NAME
+  --plot`` (the report figure) for the ball and the very-soft box grasp;
 - ``docs/grasp_html.png``: a headless-Chromium screenshot of ``plan-grasp allegro_sphere
   --html`` (needs the ``viz`` extra, ``websockets`` and ``/usr/bin/chromium``);
 - ``docs/limit_surfaces.png`` and ``docs/limit_curves_forces.png``: Figures 1 and 2 of
@@ -46,6 +47,8 @@ def main(argv=None) -> int:
     limit_surfaces.figure2(DOCS / "limit_curves_forces.png")
     result = analyse("allegro_right_hand", find_example("allegro_sphere"))
     plot_result(result, DOCS / "report_allegro_sphere.png")
+    plot_result(analyse("allegro_right_hand", find_example("allegro_box")),
+                DOCS / "report_allegro_box.png")
     with tempfile.TemporaryDirectory() as tmp:
         page = Path(tmp) / "grasp.html"
         write_html(result, page)
@@ -58,7 +61,7 @@ def main(argv=None) -> int:
         subprocess.run([sys.executable, str(ROOT / "benchmarks" / "disturbances.py"),
                         "--samples", "100000", "--figure", str(DOCS / "disturbances.png"),
                         "--no-timing"], check=True, stdout=subprocess.DEVNULL)
-    for name in ("report_allegro_sphere", "grasp_html", "limit_surfaces",
+    for name in ("report_allegro_sphere", "report_allegro_box", "grasp_html", "limit_surfaces",
                  "limit_curves_forces", "disturbances"):
         print(DOCS / f"{name}.png")
     return 0
