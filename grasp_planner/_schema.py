@@ -96,7 +96,8 @@ class PoseSpec(_Strict):
     def _one_rotation(self) -> PoseSpec:
         if self.rpy is not None and self.quaternion is not None:
             raise ValueError("give rpy or quaternion, not both")
-        if self.quaternion is not None and not np.linalg.norm(self.quaternion) > 1e-9:
+        if self.quaternion is not None and not (np.isfinite(np.linalg.norm(self.quaternion))
+                                                 and np.linalg.norm(self.quaternion) > 1e-9):
             raise _FieldError("quaternion", f"must be non-zero (got {self.quaternion})")
         return self
 
@@ -192,7 +193,10 @@ class PatchSpec(_Strict):
 
 
 def _is_number(x: Any) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+    try:
+        return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+    except OverflowError:  # an int beyond the float range
+        return False
 
 
 def _normal(value: Any) -> Any:
@@ -200,7 +204,9 @@ def _normal(value: Any) -> Any:
         return value
     if (isinstance(value, list | tuple) and len(value) == 3 and all(map(_is_number, value))
             and np.linalg.norm(np.asarray(value, dtype=float)) > 1e-12):
-        return [float(x) for x in value]
+        v = np.asarray(value, dtype=float)
+        v /= np.abs(v).max()  # a unit direction whatever the scale (1e308 would overflow)
+        return (v / np.linalg.norm(v)).tolist()
     raise ValueError(f"must be auto or a non-zero vector [x, y, z] (got {quote(value)})")
 
 

@@ -128,7 +128,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(argv: Sequence[str] | None) -> int:
+    import warnings
+
     from .errors import GraspPlannerError, InputError, SolverError
+
+    # numpy's overflow warnings on absurd inputs would add lines to the one-line contract;
+    # every answer is verified independently of the arithmetic that warned
+    warnings.simplefilter("ignore", RuntimeWarning)
 
     try:
         args = build_parser().parse_args(argv)

@@ -37,6 +37,7 @@ import yaml
 from pydantic import ValidationError
 
 from ._schema import (
+    MAX_CONTACTS,
     ConstantSpec,
     ContactSpec,
     CoulombSpec,
@@ -148,6 +149,10 @@ class Scene:
         if not isinstance(data, Mapping):
             raise InputError(f"{source}: expected a mapping of fields (robot, object, "
                              f"contacts, ...) at the top level (got {quote(data)})")
+        contacts = data.get("contacts")
+        if isinstance(contacts, list) and len(contacts) > MAX_CONTACTS:  # before validating each
+            raise InputError(f"{source}: contacts: at most {MAX_CONTACTS} contacts (got "
+                             f"{len(contacts)}); a hand has a handful")
         try:
             spec = SceneSpec.model_validate(data)
         except ValidationError as exc:
@@ -331,6 +336,8 @@ def parse_yaml(text: str, name: str) -> Any:
             return None
         _check_expansion(node, name)
         return loader.construct_document(node)
+    except (ValueError, OverflowError) as exc:  # e.g. an integer of more than 4300 digits
+        raise InputError(f"{name}: a value cannot be read ({quote(str(exc), 120)})") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
