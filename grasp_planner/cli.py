@@ -57,6 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="plan-grasp",
         description="Contact forces with the largest margin against slip for a multi-finger "
                     "grasp with soft fingertips (Howe-Kao-Cutkosky criterion).",
+        epilog="exit codes: 0 holds, 1 slips or infeasible, 2 bad input, 3 the solver failed",
     )
     parser.add_argument("robot", nargs="?", help="URDF path or example-robot-data name "
                         "(e.g. allegro_right_hand); may be omitted if the object file names one")
