@@ -336,6 +336,8 @@ def parse_yaml(text: str, name: str) -> Any:
             return None
         _check_expansion(node, name)
         return loader.construct_document(node)
+    except InputError:
+        raise
     except (ValueError, OverflowError) as exc:  # e.g. an integer of more than 4300 digits
         raise InputError(f"{name}: a value cannot be read ({quote(str(exc), 120)})") from None
     except yaml.YAMLError as exc:

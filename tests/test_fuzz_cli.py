@@ -27,6 +27,7 @@ import hashlib
 import os
 import resource
 import shutil
+import stat
 import subprocess
 import sys
 import threading
@@ -196,7 +197,10 @@ def fixed_cases() -> list[Case]:
              setup=lambda f: (f / "sub").mkdir()),
         Case("json-new-folder-slash", [err, "--json", "newdir/"], bad),
         Case("json-empty", [err, "--json", ""], bad),
-        Case("json-dev-null", [err, "--no-disturbances", "--json", "/dev/null"], {0}),
+        # a link to the device, never the device itself: a renaming writer would replace the
+        # system's /dev/null (the link's replacement is caught as a changed file instead)
+        Case("json-link-to-dev-null", [err, "--no-disturbances", "--json", "null"], {0},
+             setup=lambda f: (f / "null").symlink_to(os.devnull)),
     ]
     for c in cases:
         c.setup = _setups(_writer(err, good), c.setup) if c.setup else _writer(err, good)
@@ -263,7 +267,9 @@ def _limit_memory() -> None:
 def _snapshot(folder: Path) -> dict[str, str]:
     out = {}
     for path in folder.rglob("*"):
-        if path.is_file() and not path.is_symlink():
+        if path.is_symlink():
+            out[str(path.relative_to(folder))] = "-> " + os.readlink(path)
+        elif path.is_file():
             out[str(path.relative_to(folder))] = hashlib.sha256(path.read_bytes()).hexdigest()
     return out
 
@@ -323,6 +329,7 @@ def summary(outcomes: list[Outcome]) -> str:
 
 def test_hostile_corpus(tmp_path):
     outcomes = run_corpus(fixed_cases() + random_cases(12, seed=8), tmp_path)
+    assert stat.S_ISCHR(os.stat(os.devnull).st_mode)
     failures = {o.case.name: (o.problems(), o.stderr[:300]) for o in outcomes if o.problems()}
     assert not failures, failures
     codes = collections.Counter(o.code for o in outcomes)

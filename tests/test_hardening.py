@@ -11,6 +11,7 @@ import os
 import stat
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,7 @@ from grasp_planner.contact import PointContact
 from grasp_planner.errors import InputError, ResourceError, printable, quote
 from grasp_planner.friction import Coulomb
 from grasp_planner.grasp import ForceLimits, Grasp
+from grasp_planner.kinematics import build_grasp
 from grasp_planner.optimize import optimize_forces
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -91,7 +93,7 @@ def test_distinct_patches_in_the_file_share_the_limit(tmp_path):
         d["contacts"].append(second)
 
     scene = gp.load_scene(edited(tmp_path, edit))
-    grasp = gp.Grasp(gp.load_hand("allegro_right_hand"), scene)
+    grasp = build_grasp(gp.load_hand("allegro_right_hand"), scene)
     assert grasp.limits.shared_normal == ((0, 4),)
     report = gp.plan("allegro_right_hand", scene, disturbances=False)
     fn = [c.force[2] for c in report.contacts]
@@ -181,13 +183,23 @@ def test_bad_output_paths_are_refused_and_nothing_changes(capsys, tmp_path, flag
 
 
 def test_devices_and_links_are_written_in_place(capsys, tmp_path):
+    """Through a link to /dev/null: a rename would replace the link (and, given the device
+    path itself, the system's /dev/null — so the test never names it directly)."""
     link = tmp_path / "to_null"
     link.symlink_to(os.devnull)
-    for target in (os.devnull, link):
-        code, _, err = plan_grasp(capsys, TRI, "--no-disturbances", "--json", target)
+    for flag in ("--json", "--plot"):
+        code, _, err = plan_grasp(capsys, TRI, "--no-disturbances", flag, link)
         assert code == 0, err
+        assert link.is_symlink() and os.readlink(link) == os.devnull
     assert stat.S_ISCHR(os.stat(os.devnull).st_mode)
-    assert link.is_symlink() and os.readlink(link) == os.devnull
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    received = []
+    reader = threading.Thread(target=lambda: received.append(fifo.read_text()))
+    reader.start()
+    code, _, err = plan_grasp(capsys, TRI, "--no-disturbances", "--json", fifo)
+    reader.join(timeout=30)
+    assert code == 0 and stat.S_ISFIFO(fifo.stat().st_mode) and '"status": "holds"' in received[0]
     real = tmp_path / "real.json"
     real.write_text("old")
     (tmp_path / "via_link.json").symlink_to(real)
