@@ -361,6 +361,6 @@ def test_an_unexpected_error_is_one_line_exit_3(capsys, monkeypatch):
     def boom(*args, **kwargs):
         raise ZeroDivisionError("boom")
 
-    monkeypatch.setattr(planner, "plan", boom)
+    monkeypatch.setattr(planner, "analyse", boom)
     code, _, err = plan_grasp(capsys, TRI)
     assert code == 3 and "internal error: ZeroDivisionError: boom" in one_line_error(err)
