@@ -3,13 +3,13 @@
 For each example (robots/*.yaml; linear model, min_alpha forces): the hold (2 s, the
 file's load), then the twelve axis pushes (±F e_i, ±T e_i at the file's magnitudes; the
 six forces are DexGraspBench's six directions) and N Monte Carlo disturbances (the
-file's radii and seed), each ramped in over 0.15 s and held to 0.4 s
+file's radii and seed), each ramped in over 0.5 s and held to 0.8 s
 (:func:`grasp_planner.sim.simulate`). Printed per example:
 
 - the hold: largest contact-force error relative to f_n, drift;
 - the 2 × 2 agreement per limit-surface model, predicted slip (some α ≥ 1 with the
   compliant force change) against observed slip, for both observations: *onset* (a
-  contact reached MuJoCo's friction cone) and *gross* (net slip > 1 mm or spin > 0.05 rad,
+  contact reached MuJoCo's friction cone) and *gross* (net slip > 1 mm or spin > 0.1 rad,
   or separation). Columns: both / predicted only / observed only / neither;
 - the six-direction success rate (object held: drift ≤ 1 cm, rotation ≤ 15°) and the
   fraction of all disturbances held, with μ_spin matched to the patch (ζ μ a) and with
@@ -69,9 +69,11 @@ def main(argv=None) -> int:
         print(f"\n== {path.name}: {report.object} held by {report.robot} (plan: "
               f"{report.status}, max alpha {report.max_alpha:.3f}); {n} disturbances, "
               f"{seconds:.1f} s simulated+measured")
-        err = np.max(result.force_error())
-        print(f"hold 2 s: {'holds' if result.holds else 'DROPS'}, force error <= "
-              f"{100 * err:.1f} % of f_n, drift {result.hold.drift * 1e3:.3f} mm")
+        err, err_n = np.max(result.force_error()), np.max(result.force_error(False))
+        fn = ", ".join(f"{v:.3g}" for v in result.planned[:, 2])
+        print(f"hold 2 s: {'holds' if result.holds else 'DROPS'}, force error <= {err_n:.3f} N"
+              f" (<= {100 * err:.1f} % of the contact's f_n; planned f_n {fn} N), drift "
+              f"{result.hold.drift * 1e3:.3f} mm, rotation {result.hold.rotation:.4f} rad")
         mus = ", ".join(f"{p.mu_spin * 1e3:.2f}" for p in result.params)
         print(f"mu_spin matched [mm]: {mus}")
         print(f"{'':8s} {'onset: both pred obs none':>26s}   {'gross: both pred obs none':>26s}")
@@ -83,6 +85,11 @@ def main(argv=None) -> int:
                     model, {"both": 0, "predicted_only": 0, "observed_only": 0, "neither": 0})
                 for key, value in table[model].items():
                     acc[key] += value
+        dfn_obs, dfn_pred = result.force_change()
+        rel = np.linalg.norm(dfn_obs - dfn_pred, axis=1) / np.maximum(
+            np.linalg.norm(dfn_pred, axis=1), 1e-9)
+        print(f"normal-force change, MuJoCo vs S δw: median error {np.median(rel):.2f}, "
+              f"p90 {np.quantile(rel, 0.9):.2f} of |δf_n predicted| ")
         for label, r in (("matched", result), ("0.02 m", fixed)):
             held_all = np.mean([held(d.result) for d in r.disturbances])
             gross_all = np.mean([d.result.slipping().any() for d in r.disturbances])

@@ -29,7 +29,9 @@ import numpy as np
 from .scene import OBJECT_BODY, SimOptions, build_scene
 
 SLIP_TOL = 1e-3  # [m] net tangential slip that counts as slipping
-SPIN_TOL = 0.05  # [rad] net relative spin that counts as slipping (≈ 3°)
+# [rad] net relative spin that counts as slipping: MuJoCo's soft torsion lets a stuck
+# fingertip turn by up to ≈ 0.065 rad on the Allegro ball (cone use 0.9, slow ramp)
+SPIN_TOL = 0.1
 ONSET_CONE = 0.99  # cone use at which a contact is sliding (MuJoCo sits inside it when stuck)
 
 
@@ -37,7 +39,7 @@ ONSET_CONE = 0.99  # cone use at which a contact is sliding (MuJoCo sits inside 
 class PhaseResult:
     """What one phase (hold, or one disturbance) showed; arrays have one row per contact."""
 
-    force: np.ndarray  # (n, 4) mean [f_l, f_m, f_n, m_n] over the last third [N, N·m]
+    force: np.ndarray  # (n, 4) mean [f_l, f_m, f_n, m_n], last third [N, N·m]
     cone: np.ndarray  # (n,) peak use of MuJoCo's friction cone (1 = on the cone: sliding)
     slip: np.ndarray  # (n,) net tangential slip [m]
     spin: np.ndarray  # (n,) net relative spin [rad]
@@ -203,7 +205,7 @@ class Simulation:
         import mujoco
 
         m, d = self.model, self.data
-        dt = m.opt.timestep
+        dt = float(m.opt.timestep)
         steps = max(int(round(duration / dt)), 1)
         extra = np.zeros(6) if wrench is None else np.asarray(wrench, dtype=float)
         pos0, rot0 = self._poses()
@@ -216,19 +218,22 @@ class Simulation:
         p_obj = (points - pos0[0]) @ rot0[0]
         p_pad = np.einsum("kji,kj->ki", rot0[1:], points - pos0[1:])
         peak_v, peak_w, peak_c = np.zeros(self.n), np.zeros(self.n), np.zeros(self.n)
-        tail = max(steps // 3, 1)
-        acc = np.zeros((self.n, 4))
+        tail = steps - max(steps // 3, 1)
+        acc, n_acc = np.zeros((self.n, 4)), 0
+        ramp_steps = int(round(ramp / dt)) if ramp > 0 else 0
         for s in range(steps):
-            t = (s + 1) * dt
-            scale = min(t / ramp, 1.0) if ramp > 0 else 1.0
-            d.xfrc_applied[self.body] = self.load + scale * extra
+            if s <= ramp_steps:
+                scale = min((s + 1) / ramp_steps, 1.0) if ramp_steps else 1.0
+                d.xfrc_applied[self.body] = self.load + scale * extra
             mujoco.mj_step(m, d)
             if s % sample_every == 0 or s == steps - 1:
                 v, w = self._velocities(points)
                 peak_v, peak_w = np.maximum(peak_v, v), np.maximum(peak_w, w)
-                peak_c = np.maximum(peak_c, self.forces()[2])
-            if s >= steps - tail:
-                acc += self.forces()[0]
+                f_now, _, use = self.forces()
+                peak_c = np.maximum(peak_c, use)
+                if s >= tail:
+                    acc += f_now
+                    n_acc += 1
         force, in_contact, _ = self.forces()
         pos1, rot1 = self._poses()
         a = p_obj @ rot1[0].T + pos1[0]
@@ -241,8 +246,8 @@ class Simulation:
             R_o = rot1[0] @ rot0[0].T
             R_p = rot1[k + 1] @ rot0[k + 1].T
             spin[k] = abs(_rotation_vector(R_p.T @ R_o) @ normals[k])
-        return PhaseResult(force=acc / tail, cone=peak_c, slip=slip, spin=spin, slip_speed=peak_v,
-                           spin_speed=peak_w, in_contact=in_contact,
+        return PhaseResult(force=acc / max(n_acc, 1), cone=peak_c, slip=slip, spin=spin,
+                           slip_speed=peak_v, spin_speed=peak_w, in_contact=in_contact,
                            drift=float(np.linalg.norm(pos1[0] - pos0[0])),
                            rotation=_rotation_angle(rot1[0] @ rot0[0].T))
 

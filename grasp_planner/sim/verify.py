@@ -4,7 +4,8 @@ Protocol (:func:`simulate`): from the keyframe ``planned``, settle for ``settle`
 hold under gravity and the object file's external wrench for ``hold`` s (measured: the
 contact forces against the planned ones, slip, the object's drift). From the settled
 state, each disturbance wrench δw is ramped in over ``ramp`` s (quasi-static, as the
-stiffness model assumes) and held until ``duration`` s; it is added to the file's load.
+stiffness model assumes: with a 0.15 s ramp the object's own dynamics already pushed
+contacts onto their cones) and held until ``duration`` s; it adds to the file's load.
 The disturbances are the twelve ±F e_i, ±T e_i at the object file's magnitudes (the
 first six, forces along ±x, ±y, ±z, are DexGraspBench's six directions) and ``samples``
 of the planner's Monte Carlo disturbances (same radii and seed).
@@ -13,7 +14,7 @@ Predictions per disturbance: the compliant force change f' = f + S δw,
 S = −K Gᵀ K_g⁻¹ (:mod:`grasp_planner.stiffness`), and α_i(f') under every limit-surface
 model; a model predicts slip when some α_i ≥ 1 (or f'_n ≤ 0). Observed (see
 :mod:`grasp_planner.sim.run`): the onset of slip (a contact reaches MuJoCo's cone) and
-gross slip (net slip > 1 mm or spin > 0.05 rad, or separation). The object is *held*
+gross slip (net slip > 1 mm or spin > 0.1 rad, or separation). The object is *held*
 when every contact stays and it drifts ≤ ``DRIFT_TOL`` and turns ≤ ``ROTATION_TOL``.
 """
 
@@ -75,16 +76,33 @@ class SimulationResult:
     hold_time: float
     hold: PhaseResult
     disturbances: list[Disturbance] = field(default_factory=list)
+    reference: PhaseResult | None = None  # the disturbance protocol with δw = 0
+
+    def force_change(self) -> tuple[np.ndarray, np.ndarray]:
+        """(observed, predicted) normal-force changes (k, n) [N] of the disturbances.
+
+        Observed: f_n at the end of the disturbance minus f_n at the end of the same run
+        without disturbance (:attr:`reference`, which cancels any creep of the hold);
+        predicted: the n-components of S δw.
+        """
+        if self.reference is None or not self.disturbances:
+            return np.zeros((0, len(self.frames))), np.zeros((0, len(self.frames)))
+        base = self.reference.force[:, 2]
+        obs = np.array([d.result.force[:, 2] - base for d in self.disturbances])
+        pred = np.array([d.predicted_force[:, 2] - self.planned[:, 2]
+                         for d in self.disturbances])
+        return obs, pred
 
     @property
     def holds(self) -> bool:
         """The object stayed through the hold phase without gross slip."""
         return held(self.hold) and not bool(self.hold.slipping().any())
 
-    def force_error(self) -> np.ndarray:
-        """(n,) ‖f_sim − f_plan‖ / f_n,plan over [f_l, f_m, f_n] in the hold phase [-]."""
-        d = self.hold.force[:, :3] - self.planned[:, :3]
-        return np.linalg.norm(d, axis=1) / self.planned[:, 2]
+    def force_error(self, relative: bool = True) -> np.ndarray:
+        """(n,) ‖f_sim − f_plan‖ over [f_l, f_m, f_n] in the hold phase: divided by the
+        contact's planned f_n (``relative``) or in newtons."""
+        err = np.linalg.norm(self.hold.force[:, :3] - self.planned[:, :3], axis=1)
+        return err / self.planned[:, 2] if relative else err
 
     def agreement(self, observed: str = "onset") -> dict[str, dict[str, int]]:
         """Per model the 2 × 2 counts of predicted vs observed slip over the disturbances.
@@ -125,6 +143,7 @@ class SimulationResult:
                          for i, p in enumerate(self.params)},
             "hold": {"time": self.hold_time, "holds": self.holds,
                      "force_error": self.force_error().tolist(),
+                     "force_error_N": self.force_error(False).tolist(),
                      **self.hold.to_dict(self.frames)},
             "six_direction_success": self.six_direction_success(),
             "agreement": {"onset": self.agreement("onset"), "slip": self.agreement("slip")},
@@ -133,7 +152,7 @@ class SimulationResult:
 
     def summary(self) -> str:
         """One line for the report table."""
-        err = float(np.max(self.force_error()))
+        err, err_n = float(np.max(self.force_error())), float(np.max(self.force_error(False)))
         onset, gross = self.agreement("onset"), self.agreement("slip")
         n = len(self.disturbances)
 
@@ -143,7 +162,7 @@ class SimulationResult:
 
         line = (f"simulation (MuJoCo, {self.options.cone} cone): "
                 f"{'holds' if self.holds else 'DROPS'} for {self.hold_time:g} s, "
-                f"contact forces within {100 * err:.1f} % of planned, drift "
+                f"contact forces within {err_n:.2g} N ({100 * err:.1f} % of f_n) of planned, drift "
                 f"{self.hold.drift * 1e3:.2f} mm")
         if n:
             line += (f"; {n} disturbances: held {sum(held(d.result) for d in self.disturbances)}"
@@ -169,7 +188,7 @@ def disturbance_set(grasp, samples: int, seed: int | None = None):
 
 def simulate(grasp, forces, *, options: SimOptions | None = None, samples: int = 20,
              seed: int | None = None, wrenches=None, labels=None, settle: float = 0.3,
-             hold: float = 2.0, duration: float = 0.4, ramp: float = 0.15,
+             hold: float = 2.0, duration: float = 0.8, ramp: float = 0.5,
              sensitivity=None) -> SimulationResult:
     """Simulate ``grasp`` holding the planned ``forces`` (m,) in MuJoCo and compare.
 
@@ -196,6 +215,8 @@ def simulate(grasp, forces, *, options: SimOptions | None = None, samples: int =
     if len(wrenches) == 0:
         return result
     labels = list(labels) if labels is not None else [f"w{k}" for k in range(len(wrenches))]
+    sim.restore(state)
+    result.reference = sim.run(duration, None, ramp=ramp)
     # the predicted change uses the pads' stiffness at the planned forces (grasp_planner.pad)
     S = force_sensitivity(at_forces(grasp, forces)) if sensitivity is None else sensitivity
     predicted = forces[None, :] + wrenches @ S.T
