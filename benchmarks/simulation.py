@@ -11,6 +11,7 @@ file's radii and seed), each ramped in over 0.5 s and held to 0.8 s
   compliant force change) against observed slip, for both observations: *onset* (a
   contact reached MuJoCo's friction cone) and *gross* (net slip > 1 mm or spin > 0.1 rad,
   or separation). Columns: both / predicted only / observed only / neither;
+- how well the compliant force change S δw predicts MuJoCo's where MuJoCo stays elastic;
 - the six-direction success rate (object held: drift ≤ 1 cm, rotation ≤ 15°) and the
   fraction of all disturbances held, with μ_spin matched to the patch (ζ μ a) and with
   DexGraspBench's μ_spin = 0.02 m.
@@ -85,11 +86,11 @@ def main(argv=None) -> int:
                     model, {"both": 0, "predicted_only": 0, "observed_only": 0, "neither": 0})
                 for key, value in table[model].items():
                     acc[key] += value
-        dfn_obs, dfn_pred = result.force_change()
-        rel = np.linalg.norm(dfn_obs - dfn_pred, axis=1) / np.maximum(
-            np.linalg.norm(dfn_pred, axis=1), 1e-9)
-        print(f"normal-force change, MuJoCo vs S δw: median error {np.median(rel):.2f}, "
-              f"p90 {np.quantile(rel, 0.9):.2f} of |δf_n predicted| ")
+        fc = result.force_change_error()
+        if fc["disturbances"]:
+            print(f"force change S δw vs MuJoCo over the {fc['disturbances']} disturbances "
+                  "without slip onset, relative error: "
+                  + ", ".join(f"{k} {fc[k]:.2f}" for k in ("f_l", "f_m", "f_n", "m_n")))
         for label, r in (("matched", result), ("0.02 m", fixed)):
             held_all = np.mean([held(d.result) for d in r.disturbances])
             gross_all = np.mean([d.result.slipping().any() for d in r.disturbances])

@@ -100,17 +100,20 @@ def test_fingers_pushing_too_little_drop_the_object(planned):
     assert result.hold.drift > 0.01 or not result.hold.in_contact.all()
 
 
-def test_cli_simulate_reports_and_prints_the_comparison(tmp_path, capsys):
+def test_cli_simulate_reports_and_prints_the_comparison(tmp_path, capsys, monkeypatch):
+    from grasp_planner.sim import handoff
+
+    monkeypatch.setattr(handoff, "CLI_SAMPLES", 2)  # the twelve axis pushes + 2 (test time)
     out, scene = tmp_path / "r.json", tmp_path / "s.xml"
     code = cli.main(["allegro_right_hand", str(SPHERE), "--no-disturbances", "--simulate",
                      "--json", str(out), "--export-mujoco", str(scene)])
     assert code == 0
     assert "simulation (MuJoCo, elliptic cone): holds for 2 s" in capsys.readouterr().out
     sim = json.loads(out.read_text())["simulation"]
-    assert sim["hold"]["holds"] and len(sim["disturbances"]) == 12 + 20
+    assert sim["hold"]["holds"] and len(sim["disturbances"]) == 12 + 2
     assert [d["label"] for d in sim["disturbances"][:3]] == ["+Fx", "+Fy", "+Fz"]
     for table in sim["agreement"].values():
-        assert all(sum(c.values()) == 32 for c in table.values())
+        assert all(sum(c.values()) == 14 for c in table.values())
     assert mujoco.MjModel.from_xml_path(str(scene)).npair == 4
 
 

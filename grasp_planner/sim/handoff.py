@@ -14,11 +14,12 @@ def planned_forces(report) -> np.ndarray:
 
 
 def hand_off(report, robot, scene, *, simulate: bool = True, export=None,
-             samples: int = CLI_SAMPLES, seed: int | None = None, options=None) -> None:
+             samples: int | None = None, seed: int | None = None, options=None) -> None:
     """Export and/or simulate the grasp of ``report``; adds the report's ``simulation`` section.
 
     ``robot`` and ``scene`` are what the report was planned from (``robot`` None: the
-    object file's). An infeasible plan has no forces to hand off: a note says so.
+    object file's). ``samples``: Monte Carlo disturbances to simulate (default
+    :data:`CLI_SAMPLES`). An infeasible plan has no forces to hand off: a note says so.
     """
     from ..kinematics import build_grasp
     from .scene import export_mjcf
@@ -34,5 +35,6 @@ def hand_off(report, robot, scene, *, simulate: bool = True, export=None,
         export_mjcf(grasp, forces, export, options)
         report.notes.append(f"MuJoCo scene written to {export}")
     if simulate:
-        result = run_simulation(grasp, forces, options=options, samples=samples, seed=seed)
+        result = run_simulation(grasp, forces, options=options, seed=seed,
+                                samples=CLI_SAMPLES if samples is None else samples)
         report.simulation = {"summary": result.summary(), **result.to_dict()}

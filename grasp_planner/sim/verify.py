@@ -78,20 +78,25 @@ class SimulationResult:
     disturbances: list[Disturbance] = field(default_factory=list)
     reference: PhaseResult | None = None  # the disturbance protocol with δw = 0
 
-    def force_change(self) -> tuple[np.ndarray, np.ndarray]:
-        """(observed, predicted) normal-force changes (k, n) [N] of the disturbances.
+    def force_change_error(self) -> dict[str, float | int]:
+        """How well S δw predicts MuJoCo's force change where MuJoCo stays elastic.
 
-        Observed: f_n at the end of the disturbance minus f_n at the end of the same run
-        without disturbance (:attr:`reference`, which cancels any creep of the hold);
-        predicted: the n-components of S δw.
+        Over the disturbances with no slip onset in MuJoCo: observed δf = f at the end of
+        the disturbance minus f at the end of the same run without one (:attr:`reference`,
+        which cancels any creep of the hold); per component c of [f_l, f_m, f_n, m_n] the
+        relative error ‖δf_c,obs − (S δw)_c‖ / ‖δf_c,obs‖ over all those contacts.
         """
-        if self.reference is None or not self.disturbances:
-            return np.zeros((0, len(self.frames))), np.zeros((0, len(self.frames)))
-        base = self.reference.force[:, 2]
-        obs = np.array([d.result.force[:, 2] - base for d in self.disturbances])
-        pred = np.array([d.predicted_force[:, 2] - self.planned[:, 2]
-                         for d in self.disturbances])
-        return obs, pred
+        elastic = [d for d in self.disturbances if not d.result.onset().any()]
+        out: dict[str, float | int] = {"disturbances": len(elastic)}
+        if self.reference is None or not elastic:
+            return out
+        obs = np.array([d.result.force - self.reference.force for d in elastic])
+        pred = np.array([d.predicted_force - self.planned for d in elastic])
+        for j, name in enumerate(("f_l", "f_m", "f_n", "m_n")):
+            scale = np.linalg.norm(obs[..., j])
+            out[name] = float(np.linalg.norm(obs[..., j] - pred[..., j]) / scale) \
+                if scale > 0 else float("nan")
+        return out
 
     @property
     def holds(self) -> bool:
@@ -146,6 +151,7 @@ class SimulationResult:
                      "force_error_N": self.force_error(False).tolist(),
                      **self.hold.to_dict(self.frames)},
             "six_direction_success": self.six_direction_success(),
+            "force_change_error": self.force_change_error(),
             "agreement": {"onset": self.agreement("onset"), "slip": self.agreement("slip")},
             "disturbances": [d.to_dict(self.frames) for d in self.disturbances],
         }
