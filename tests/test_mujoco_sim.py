@@ -123,3 +123,16 @@ def test_pyramidal_cone_is_selectable(planned):
 
     model = build_scene(grasp, forces, SimOptions(cone="pyramidal")).spec.compile()
     assert model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+
+
+def test_predicted_torsional_slip_shows_in_mujoco(planned):
+    """A twist of 0.05 N·m about z: the planner predicts slip (α > 1) and MuJoCo's contacts
+    reach their cone and spin; a 1 N push along x: neither predicts nor shows slip."""
+    grasp, forces = planned
+    wrenches = [[0, 0, 0, 0, 0, 0.05], [1.0, 0, 0, 0, 0, 0]]
+    result = simulate(grasp, forces, wrenches=wrenches, labels=["+Tz", "+Fx"], hold=0.1)
+    twist, push = result.disturbances
+    assert twist.predicted_slip("linear") and twist.result.onset().any()
+    assert np.max(twist.result.spin) > 10 * np.max(push.result.spin)
+    assert not push.predicted_slip("linear") and not push.result.onset().any()
+    assert push.result.drift < 2e-3
