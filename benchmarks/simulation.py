@@ -8,8 +8,9 @@ file's radii and seed), each ramped in over 0.5 s and held to 0.8 s
 
 - the hold: largest contact-force error relative to f_n, drift;
 - the 2 × 2 agreement per limit-surface model, predicted slip (some α ≥ 1 with the
-  compliant force change) against observed slip, for both observations: *onset* (a
-  contact reached MuJoCo's friction cone) and *gross* (net slip > 1 mm or spin > 0.1 rad,
+  compliant force change) against observed slip, for both observations: *onset* (the
+  disturbance brought a contact onto MuJoCo's friction cone; contacts already on it
+  without disturbance are listed and not counted) and *gross* (net slip > 1 mm or spin > 0.1 rad,
   or separation). Columns: both / predicted only / observed only / neither;
 - how well the compliant force change S δw predicts MuJoCo's where MuJoCo stays elastic;
 - the six-direction success rate (object held: drift ≤ 1 cm, rotation ≤ 15°) and the
@@ -75,6 +76,8 @@ def main(argv=None) -> int:
         print(f"hold 2 s: {'holds' if result.holds else 'DROPS'}, force error <= {err_n:.3f} N"
               f" (<= {100 * err:.1f} % of the contact's f_n; planned f_n {fn} N), drift "
               f"{result.hold.drift * 1e3:.3f} mm, rotation {result.hold.rotation:.4f} rad")
+        if result.on_cone():
+            print(f"on MuJoCo's cone without disturbance: {', '.join(result.on_cone())}")
         mus = ", ".join(f"{p.mu_spin * 1e3:.2f}" for p in result.params)
         print(f"mu_spin matched [mm]: {mus}")
         print(f"{'':8s} {'onset: both pred obs none':>26s}   {'gross: both pred obs none':>26s}")

@@ -59,7 +59,7 @@ class Disturbance:
                 "predicted": {"force": self.predicted_force.tolist(),
                               "alpha": {k: v.tolist() for k, v in self.alpha.items()}},
                 "observed": self.result.to_dict(frames)}
-        data["observed"].update(onset=bool(self.result.onset().any()),
+        data["observed"].update(onset=bool(self.result.onset().any()),  # incl. already on it
                                 slip=bool(self.result.slipping().any()),
                                 held=held(self.result))
         return data
@@ -78,6 +78,17 @@ class SimulationResult:
     disturbances: list[Disturbance] = field(default_factory=list)
     reference: PhaseResult | None = None  # the disturbance protocol with δw = 0
 
+    def on_cone(self) -> list[str]:
+        """Contacts on MuJoCo's friction cone (sliding) without any disturbance."""
+        run = self.reference if self.reference is not None else self.hold
+        return [f for f, on in zip(self.frames, run.onset(), strict=True) if on]
+
+    def onset(self, d: Disturbance) -> np.ndarray:
+        """(n,) bool: contacts the disturbance brought onto MuJoCo's cone, not counting those
+        already on it in the same run without disturbance (:attr:`reference`)."""
+        already = self.reference.onset() if self.reference is not None else False
+        return d.result.onset() & ~already
+
     def force_change_error(self) -> dict[str, float | int]:
         """How well S δw predicts MuJoCo's force change where MuJoCo stays elastic.
 
@@ -86,7 +97,7 @@ class SimulationResult:
         which cancels any creep of the hold); per component c of [f_l, f_m, f_n, m_n] the
         relative error ‖δf_c,obs − (S δw)_c‖ / ‖δf_c,obs‖ over all those contacts.
         """
-        elastic = [d for d in self.disturbances if not d.result.onset().any()]
+        elastic = [d for d in self.disturbances if not self.onset(d).any()]
         out: dict[str, float | int] = {"disturbances": len(elastic)}
         if self.reference is None or not elastic:
             return out
@@ -112,7 +123,7 @@ class SimulationResult:
     def agreement(self, observed: str = "onset") -> dict[str, dict[str, int]]:
         """Per model the 2 × 2 counts of predicted vs observed slip over the disturbances.
 
-        ``observed``: ``onset`` (a contact reached MuJoCo's cone) or ``slip`` (gross slip).
+        ``observed``: ``onset`` (:meth:`onset`) or ``slip`` (gross slip).
         Keys: ``both`` (predicted and observed), ``predicted_only``, ``observed_only``,
         ``neither``.
         """
@@ -120,7 +131,7 @@ class SimulationResult:
         for model in MODELS:
             counts = {"both": 0, "predicted_only": 0, "observed_only": 0, "neither": 0}
             for d in self.disturbances:
-                obs = bool(d.result.onset().any() if observed == "onset"
+                obs = bool(self.onset(d).any() if observed == "onset"
                            else d.result.slipping().any())
                 pred = d.predicted_slip(model)
                 key = ("both" if obs else "predicted_only") if pred else \
@@ -149,6 +160,7 @@ class SimulationResult:
             "hold": {"time": self.hold_time, "holds": self.holds,
                      "force_error": self.force_error().tolist(),
                      "force_error_N": self.force_error(False).tolist(),
+                     "on_cone": self.on_cone(),
                      **self.hold.to_dict(self.frames)},
             "six_direction_success": self.six_direction_success(),
             "force_change_error": self.force_change_error(),
@@ -170,6 +182,8 @@ class SimulationResult:
                 f"{'holds' if self.holds else 'DROPS'} for {self.hold_time:g} s, "
                 f"contact forces within {err_n:.2g} N ({100 * err:.1f} % of f_n) of planned, drift "
                 f"{self.hold.drift * 1e3:.2f} mm")
+        if self.on_cone():
+            line += f", on MuJoCo's cone undisturbed: {', '.join(self.on_cone())}"
         if n:
             line += (f"; {n} disturbances: held {sum(held(d.result) for d in self.disturbances)}"
                      f"/{n}, six-direction success {self.six_direction_success():.2f}; "
