@@ -136,3 +136,15 @@ def test_predicted_torsional_slip_shows_in_mujoco(planned):
     assert np.max(twist.result.spin) > 10 * np.max(push.result.spin)
     assert not push.predicted_slip("linear") and not push.result.onset().any()
     assert push.result.drift < 2e-3
+
+
+def test_point_contacts_simulate_and_report():
+    """tri_hand: three point contacts (condim 3) through the whole report section."""
+    scene = gp.load_scene(SPHERE.parent / "tri_hand_sphere.yaml")
+    grasp = gp.Grasp(None, scene)
+    forces = gp.optimize_forces(grasp).forces
+    result = simulate(grasp, forces, samples=1, hold=0.5)
+    assert [p.condim for p in result.params] == [3, 3, 3]
+    assert result.holds and np.max(result.force_error()) < 0.05
+    data = json.loads(json.dumps(result.to_dict()))
+    assert len(data["disturbances"]) == 13 and data["force_change_error"]["disturbances"] >= 0

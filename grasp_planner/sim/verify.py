@@ -70,7 +70,7 @@ class SimulationResult:
     """The MuJoCo verdict on a planned grasp (see the module docstring)."""
 
     frames: list[str]
-    planned: np.ndarray  # (n, d) planned forces
+    planned: np.ndarray  # (n, 4) planned forces [f_l, f_m, f_n, m_n] (m_n = 0: point contact)
     params: list[Any]  # ContactParams per contact
     options: SimOptions
     hold_time: float
@@ -224,9 +224,8 @@ def simulate(grasp, forces, *, options: SimOptions | None = None, samples: int =
     sim.run(settle)
     state = sim.save()
     hold_result = sim.run(hold)
-    dims = grasp.dims
-    planned = np.array([forces[sl] for sl in grasp.slices]) if len(set(dims)) == 1 else \
-        np.array([np.pad(forces[sl], (0, 4 - len(forces[sl]))) for sl in grasp.slices])
+    # [f_l, f_m, f_n, m_n] per contact; m_n = 0 for a point contact
+    planned = np.array([np.pad(forces[sl], (0, 4 - len(forces[sl]))) for sl in grasp.slices])
     result = SimulationResult(sim.frames, planned, sim.scene.params, sim.options, hold,
                               hold_result)
     if wrenches is None:
