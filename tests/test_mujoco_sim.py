@@ -141,7 +141,7 @@ def test_predicted_torsional_slip_shows_in_mujoco(planned):
 def test_point_contacts_simulate_and_report():
     """tri_hand: three point contacts (condim 3) through the whole report section."""
     scene = gp.load_scene(SPHERE.parent / "tri_hand_sphere.yaml")
-    grasp = gp.Grasp(None, scene)
+    grasp = gp.build_grasp(None, scene)
     forces = gp.optimize_forces(grasp).forces
     result = simulate(grasp, forces, samples=1, hold=0.5)
     assert [p.condim for p in result.params] == [3, 3, 3]
