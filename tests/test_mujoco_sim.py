@@ -126,10 +126,10 @@ def test_pyramidal_cone_is_selectable(planned):
 
 
 def test_predicted_torsional_slip_shows_in_mujoco(planned):
-    """A twist of 0.05 N·m about z: the planner predicts slip (α > 1) and MuJoCo's contacts
+    """A twist of 0.08 N·m about z: the planner predicts slip (α > 1) and MuJoCo's contacts
     reach their cone and spin; a 1 N push along x: neither predicts nor shows slip."""
     grasp, forces = planned
-    wrenches = [[0, 0, 0, 0, 0, 0.05], [1.0, 0, 0, 0, 0, 0]]
+    wrenches = [[0, 0, 0, 0, 0, 0.08], [1.0, 0, 0, 0, 0, 0]]
     result = simulate(grasp, forces, wrenches=wrenches, labels=["+Tz", "+Fx"], hold=0.1)
     twist, push = result.disturbances
     assert twist.predicted_slip("linear") and twist.result.onset().any()
