@@ -1,31 +1,37 @@
-"""Force-optimiser speed: the Clarabel backend against cvxpy, and time against contact count.
+"""Force-optimiser speed: one-shot calls on fresh grasps, warm re-solves, and their baselines.
 
-Usage: ``python benchmarks/solver_speed.py [--repeats N] [--quick]``
+Usage: ``python benchmarks/solver_speed.py [--repeats N] [--cvxpy-repeats N] [--quick]``
 
-For the Allegro example (robots/allegro_sphere.yaml; a synthetic 4-contact sphere grasp
-if it cannot be loaded) and the objectives max_margin and min_alpha, the median
-wall-clock time of one call (the whole answer: every Dinkelbach step and soft-contact
-refinement round) with a random load each time, for
+On the Allegro example (robots/allegro_sphere.yaml: 4 soft Hertz contacts, m = 16, joint
+torque limits; a synthetic 4-contact sphere grasp if it cannot be loaded), every call gets
+a *fresh grasp*: the example with its contacts moved by a few millimetres, its normals
+tilted, its Jacobian and load perturbed — same contact layout, new G, J and w_ext. Rows,
+each the median CPU time of one call (``time.process_time``; the machine is shared, so
+CPU time, medians, and the variants interleaved call by call):
 
-- clarabel fresh:  ``optimize_forces`` (build the matrices and the solver, then solve);
-- clarabel warm:   ``ForceOptimizer.solve(w_ext)`` (data update of b, solver kept);
-- cvxpy DPP:       the cvxpy backend with w_ext and the parameters as ``cp.Parameter``,
-                   canonicalised once, re-solved;
-- cvxpy rebuild:   the cvxpy backend building the problem on every call;
+- one-shot, layout seen:  ``optimize_forces(grasp)`` (the solver kept for the layout; only
+  the new grasp's numbers are written into it);
+- one-shot, new layout:   ``optimize_forces(grasp, cache=False)`` (matrices and solver
+  built from nothing, as for a layout never seen);
+- warm, same grasp:       ``ForceOptimizer.solve(w_ext)`` (a new load only);
+- cvxpy rebuild:          the cvxpy backend building its problem on every call;
+- bare Clarabel:          the Clarabel calls alone on the prebuilt matrices of the same
+  program (solver construction, data updates and solves; no checks, no Python between
+  solves beyond the Dinkelbach λ and D): the floor any wrapper can reach;
 
-each with soft="conservative" (max_margin: one convex program per call) and the default
-soft="refine"; then the ratios per convex solve side by side, and the clarabel times
-for synthetic sphere grasps with 2 to 20 soft contacts. Prints figures only: nothing
-here asserts a speed.
+for max_margin and min_alpha, soft="conservative" (A frozen at f_min: constant-A
+programs) and the default soft="refine". The targets (not asserted anywhere) are printed
+beside the measured ratios. Then the clarabel times for synthetic sphere grasps with 2 to
+20 soft contacts.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
-from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -50,113 +56,183 @@ def load_example() -> tuple[Grasp, str]:
             f"synthetic 4-contact sphere grasp (Allegro example unavailable: {exc})")
 
 
-def loads(grasp: Grasp, n: int, seed: int = 0) -> np.ndarray:
-    """n loads (n, 6): the grasp's w_ext plus a random 0.2 N / 0.005 N·m disturbance."""
+def fresh_grasps(grasp: Grasp, n: int, seed: int = 0) -> list[Grasp]:
+    """n grasps of ``grasp``'s layout: contacts moved ~3 mm, normals tilted, J and load changed."""
     rng = np.random.default_rng(seed)
-    return grasp.w_ext + np.hstack([rng.normal(scale=0.2, size=(n, 3)),
-                                    rng.normal(scale=0.005, size=(n, 3))])
-
-
-def with_load(grasp: Grasp, w) -> Grasp:
-    return Grasp.from_contacts([c.position for c in grasp.contacts],
-                               [c.normal for c in grasp.contacts], grasp.models, grasp.com, w,
-                               J=grasp.J, limits=grasp.limits, frames=[c.frame for c in
-                                                                       grasp.contacts])
-
-
-def median_time(calls) -> tuple[float, float, int]:
-    """(median seconds per call, median convex solves per call, feasible count)."""
-    times, solves, ok = [], [], 0
-    for call in calls:
-        start = time.perf_counter()
-        sol = call()
-        times.append(time.perf_counter() - start)
-        solves.append(sol.outer_iterations)
-        ok += sol.feasible
-    return statistics.median(times), statistics.median(solves), ok
-
-
-def compare(grasp: Grasp, objective: str, soft: str, repeats: int,
-            cvxpy_repeats: int) -> dict[str, tuple]:
-    W = loads(grasp, repeats)
-    grasps = [with_load(grasp, w) for w in W]  # built before timing: not part of a solve
-    options = {"soft": soft}
-    out = {}
-    out["clarabel fresh"] = median_time(
-        (lambda g=g: optimize_forces(g, "linear", objective, **options)) for g in grasps)
-    opt = ForceOptimizer(grasp, "linear", objective, **options)
-    opt.solve()  # the first call builds the solver
-    out["clarabel warm"] = median_time((lambda w=w: opt.solve(w)) for w in W)
-    dpp = ForceOptimizer(grasp, "linear", objective, "cvxpy", parametrize=True, **options)
-    dpp.solve()  # canonicalisation happens once, here
-    out["cvxpy DPP"] = median_time((lambda w=w: dpp.solve(w)) for w in W[:cvxpy_repeats])
-    out["cvxpy rebuild"] = median_time(
-        (lambda g=g: optimize_forces(g, "linear", objective, "cvxpy", parametrize=False,
-                                     **options)) for g in grasps[:cvxpy_repeats])
+    out = []
+    for _ in range(n):
+        normals = np.array([c.normal for c in grasp.contacts])
+        normals = normals + 0.1 * rng.normal(size=normals.shape)
+        positions = np.array([c.position for c in grasp.contacts])
+        positions = positions + 0.003 * rng.normal(size=positions.shape)
+        w = grasp.w_ext + np.concatenate([rng.normal(scale=0.2, size=3),
+                                          rng.normal(scale=0.005, size=3)])
+        J = None if grasp.J is None else grasp.J * (1.0 + 0.05 * rng.normal(size=grasp.J.shape))
+        out.append(Grasp.from_contacts(positions, normals, grasp.models, grasp.com, w, J=J,
+                                       limits=grasp.limits,
+                                       frames=[c.frame for c in grasp.contacts]))
     return out
 
 
-def print_comparison(title: str, result: dict[str, tuple]) -> None:
-    print(f"\n{title}, median per call:")
-    per_solve = {k: t / max(s, 1) for k, (t, s, _) in result.items()}
-    for name, (t, solves, ok) in result.items():
-        print(f"  {name:15s} {t * 1e3:9.3f} ms/call  {solves:4.0f} solves/call  "
-              f"{per_solve[name] * 1e3:7.3f} ms/solve   (holds {ok})")
-    fresh, warm = per_solve["clarabel fresh"], per_solve["clarabel warm"]
-    dpp, rebuild = per_solve["cvxpy DPP"], per_solve["cvxpy rebuild"]
-    print(f"  per solve: cvxpy rebuild / clarabel fresh = {rebuild / fresh:6.1f}x, "
-          f"/ clarabel warm = {rebuild / warm:6.1f}x (target >= 50x)")
-    print(f"             cvxpy DPP / clarabel warm = {dpp / warm:6.1f}x (target >= 8x), "
-          f"/ clarabel fresh = {dpp / fresh:6.1f}x")
+def bare_clarabel(grasp: Grasp, objective: str):
+    """A call doing only the Clarabel work of the conservative program(s) of ``grasp``.
+
+    max_margin: construct the solver, solve once. min_alpha: the normalised Dinkelbach
+    loop (the optimiser's rule: stop at −t ≤ 10 tol max(1, λ)), each step a partial data
+    update of the a, b entries. The matrices are built beforehand (not timed).
+    """
+    import clarabel
+
+    from grasp_planner.optimize.clarabel_backend import clarabel_cones, clarabel_settings
+    from grasp_planner.optimize.problem import assemble
+    from grasp_planner.optimize.spec import initial_parameters, make_spec
+
+    spec = make_spec(grasp, "linear", objective)
+    first = initial_parameters(spec)
+    problem = assemble(spec, first, grasp.w_ext)
+    P, A = problem.P, problem.A.copy()
+    q, b, cones = problem.q, problem.b.copy(), clarabel_cones(problem.cones)
+    settings = clarabel_settings(1e-9, iterative_refinement=False)
+    pos, kind, j, i, coef = problem._ab_entries
+    rows, (local, bkind, bj, bi, bcoef) = problem._ab_rows, problem._ab_terms
+    const = problem.slots.b_const[rows]
+    fslice, tau = problem.layout.forces, problem.layout.tau
+    assert not problem._ab_needs_all  # a Dinkelbach step writes only a and b here
+
+    def call():
+        solver = clarabel.DefaultSolver(P, q, A, b, cones, settings)
+        sol = solver.solve()
+        if objective == "max_margin":
+            return 1
+        solves = 1
+        f = np.asarray(sol.x)[fslice]
+        lam = float(np.max(spec.model_alpha(f, first)))
+        for _ in range(50):
+            D = spec.capacity(f)
+            stack = np.stack([np.full_like(D, lam)[None], D[None]])
+            solver.update(A=(pos, coef * stack[kind, j, i]),
+                          b=(rows, const + np.bincount(local, bcoef * stack[bkind, bj, bi],
+                                                       minlength=len(rows))))
+            sol = solver.solve()
+            solves += 1
+            f_new, t = np.asarray(sol.x)[fslice], float(sol.x[tau])
+            lam_new = float(np.max(spec.model_alpha(f_new, first)))
+            progress = lam - lam_new
+            if lam_new < lam:
+                f, lam = f_new, lam_new
+            if -t <= 1e-8 * max(1.0, lam) or progress <= 1e-8 * max(1.0, lam):
+                break
+        return solves
+    return call
 
 
-def scaling(counts, repeats: int) -> None:
-    print("\ntime vs number of contacts (synthetic sphere, soft Hertz contacts, linear model, "
-          "clarabel, soft=refine):")
-    print("   n   m  objective   fresh [ms]  warm [ms]  solves/call  warm ms/solve  holds")
-    for n in counts:
-        grasp = sphere_grasp(n, radius=0.04, mass=0.1)
-        W = loads(grasp, repeats, seed=n)
-        grasps = [with_load(grasp, w) for w in W]
-        for objective in ("max_margin", "min_alpha"):
-            fresh = median_time(partial(optimize_forces, g, "linear", objective) for g in grasps)
-            opt = ForceOptimizer(grasp, "linear", objective)
-            opt.solve()
-            warm = median_time(partial(opt.solve, w) for w in W)
-            print(f"  {n:2d}  {grasp.m:2d}  {objective:10s} {fresh[0] * 1e3:10.3f} "
-                  f"{warm[0] * 1e3:10.3f}  {warm[1]:11.0f}  {warm[0] / warm[1] * 1e3:13.3f}  "
-                  f"{warm[2]:3d}/{repeats}")
+def measure(variants: dict, n: int) -> dict[str, tuple[float, float, float]]:
+    """Interleaved: call k of every variant, then call k + 1 ... (median ms, solves, IPM it.)."""
+    times: dict[str, list] = {k: [] for k in variants}
+    solves: dict[str, list] = {k: [] for k in variants}
+    iters: dict[str, list] = {k: [] for k in variants}
+    for k in range(n):
+        for name, (calls, limit) in variants.items():
+            if k >= limit:
+                continue
+            start = time.process_time()
+            out = calls(k)
+            times[name].append(time.process_time() - start)
+            solves[name].append(out if isinstance(out, int) else out.cone_solves)
+            iters[name].append(0 if isinstance(out, int) else out.iterations)
+    return {k: (statistics.median(times[k]) * 1e3, statistics.median(solves[k]),
+                statistics.median(iters[k])) for k in variants if times[k]}
+
+
+def compare(grasp: Grasp, objective: str, soft: str, repeats: int, cvxpy_repeats: int):
+    grasps = fresh_grasps(grasp, repeats, seed=hash((objective, soft)) % 1000)
+    loads = [g.w_ext for g in grasps]
+    optimize_forces(grasp, "linear", objective, soft=soft)  # the layout is now "seen"
+    opt = ForceOptimizer(grasp, "linear", objective, soft=soft)
+    opt.solve()
+    variants = {
+        "one-shot, layout seen": (
+            lambda k: optimize_forces(grasps[k], "linear", objective, soft=soft), repeats),
+        "one-shot, new layout": (
+            lambda k: optimize_forces(grasps[k], "linear", objective, soft=soft, cache=False),
+            repeats),
+        "warm, same grasp": (lambda k: opt.solve(loads[k]), repeats),
+        "cvxpy rebuild": (
+            lambda k: optimize_forces(grasps[k], "linear", objective, "cvxpy", soft=soft,
+                                      parametrize=False), cvxpy_repeats),
+    }
+    if soft == "conservative":
+        bare = [bare_clarabel(g, objective) for g in grasps]
+        variants["bare Clarabel"] = (lambda k: bare[k](), repeats)
+    return measure(variants, repeats)
+
+
+def print_rows(title: str, rows: dict) -> None:
+    print(f"\n{title} (median CPU time per call)")
+    for name, (ms, solves, iters) in rows.items():
+        extra = f"  {iters:5.0f} IPM iterations" if iters else ""
+        print(f"  {name:22s} {ms:8.3f} ms  {solves:4.0f} solves{extra}")
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=60, help="calls per clarabel figure")
-    parser.add_argument("--cvxpy-repeats", type=int, default=20, help="calls per cvxpy figure")
+    parser.add_argument("--cvxpy-repeats", type=int, default=15, help="calls per cvxpy figure")
     parser.add_argument("--quick", action="store_true", help="fewer calls and contact counts")
     args = parser.parse_args(argv)
-    repeats, cvxpy_repeats = (10, 5) if args.quick else (args.repeats, args.cvxpy_repeats)
+    repeats, cvxpy_repeats = (12, 4) if args.quick else (args.repeats, args.cvxpy_repeats)
     grasp, label = load_example()
+    load = os.getloadavg()
     print(f"grasp: {label}: {len(grasp.contacts)} contacts "
           f"({', '.join(sorted({c.model.name for c in grasp.contacts}))}), m = {grasp.m}, "
           f"joint torque limits: {'yes' if grasp.limits.joint_torque is not None else 'no'}")
-    optimize_forces(grasp)  # import and first-call costs stay out of the figures
-    optimize_forces(grasp, backend="cvxpy")
-    print("optimum at the example's own load (linear model, soft=refine), both backends:")
-    for objective in ("min_alpha", "max_margin", "min_force"):
-        a, b = (optimize_forces(grasp, "linear", objective, backend)
-                for backend in ("clarabel", "cvxpy"))
-        va, vb = a.objective_value, b.objective_value
-        print(f"  {objective:10s} objective {va:.9g} (cvxpy {vb:.9g}, rel. diff "
-              f"{abs(va - vb) / max(1.0, abs(vb)):.1e})   max alpha {a.max_alpha:.6f}   "
-              f"min margin {np.min(a.margin):.6f} N")
-    # soft="conservative": max_margin is one convex program per call (the backends' own
-    # speed); soft="refine" (the default) adds the refinement rounds a planner pays for
+    print(f"machine: {os.cpu_count()} cores, load average {load[0]:.1f} / {load[1]:.1f} / "
+          f"{load[2]:.1f} (1 / 5 / 15 min) at the start")
+    optimize_forces(grasp, backend="cvxpy")  # import and first-call costs stay out
+    results = {}
     for soft in ("conservative", "refine"):
         for objective in ("max_margin", "min_alpha"):
-            title = f"{objective}, soft={soft} (linear model)"
-            print_comparison(title, compare(grasp, objective, soft, repeats, cvxpy_repeats))
+            rows = compare(grasp, objective, soft, repeats, cvxpy_repeats)
+            results[objective, soft] = rows
+            print_rows(f"{objective}, soft={soft}, linear model, a fresh grasp per call", rows)
+
+    mm_c, ma_c = results["max_margin", "conservative"], results["min_alpha", "conservative"]
+    mm_r, ma_r = results["max_margin", "refine"], results["min_alpha", "refine"]
+    rebuild = mm_c["cvxpy rebuild"][0]  # the constant-A max_margin program, rebuilt by cvxpy
+    print("\ntargets (measured in this run; not asserted):")
+    print(f"  max_margin constant-A, layout seen: cvxpy rebuild / one-shot = "
+          f"{rebuild / mm_c['one-shot, layout seen'][0]:6.1f}x   (target >= 50x)")
+    print(f"  max_margin default (refine), layout seen: cvxpy rebuild (constant-A) / one-shot = "
+          f"{rebuild / mm_r['one-shot, layout seen'][0]:6.1f}x   (target >= 20x)")
+    print(f"  min_alpha default (refine), layout seen: one-shot / bare Clarabel conservative "
+          f"Dinkelbach = {ma_r['one-shot, layout seen'][0] / ma_c['bare Clarabel'][0]:5.2f}x"
+          f"   (target <= 2x)")
+    print(f"  max_margin constant-A, new layout: cvxpy rebuild / one-shot = "
+          f"{rebuild / mm_c['one-shot, new layout'][0]:6.1f}x   (target >= 15x; bare Clarabel "
+          f"{rebuild / mm_c['bare Clarabel'][0]:.1f}x)")
+    load = os.getloadavg()
+    print(f"load average at the end {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f}")
+
     counts = (2, 3, 4, 6, 8, 12, 16, 20) if not args.quick else (2, 4, 8, 20)
-    scaling(counts, max(5, repeats // 4))
+    print("\ntime vs number of contacts (synthetic sphere, soft Hertz contacts, linear model, "
+          "soft=refine, median CPU ms per call):")
+    print("   n   m  objective   one-shot seen  one-shot new  warm   solves")
+    for n in counts:
+        base = sphere_grasp(n, radius=0.04, mass=0.1)
+        grasps = fresh_grasps(base, max(5, repeats // 4), seed=n)
+        for objective in ("max_margin", "min_alpha"):
+            optimize_forces(base, "linear", objective)
+            opt = ForceOptimizer(base, "linear", objective)
+            opt.solve()
+            rows = measure({
+                "seen": (lambda k, o=objective, gs=grasps: optimize_forces(gs[k], "linear", o),
+                         99),
+                "new": (lambda k, o=objective, gs=grasps: optimize_forces(gs[k], "linear", o,
+                                                                          cache=False), 99),
+                "warm": (lambda k, opt=opt, gs=grasps: opt.solve(gs[k].w_ext), 99)},
+                len(grasps))
+            print(f"  {n:2d}  {base.m:2d}  {objective:10s} {rows['seen'][0]:12.3f} "
+                  f"{rows['new'][0]:13.3f} {rows['warm'][0]:6.3f}  {rows['seen'][1]:5.0f}")
     return 0
 
 

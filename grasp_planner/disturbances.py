@@ -39,11 +39,20 @@ def _radii(force_radius, torque_radius) -> np.ndarray:
     return np.array([F, F, F, T, T, T])
 
 
-def _uniform_ball(rng: np.random.Generator, n: int, radius: float) -> np.ndarray:
-    """n points uniform in the 3-ball of ``radius``: Gaussian direction, radius ∝ U^(1/3)."""
+def _uniform_ball(rng: np.random.Generator, n: int, radius: float,
+                  out: np.ndarray | None = None) -> np.ndarray:
+    """n points uniform in the 3-ball of ``radius``: Gaussian direction, radius ∝ U^(1/3).
+
+    Written into ``out`` (n, 3) if given (e.g. columns of a preallocated wrench array).
+    """
     d = rng.standard_normal((n, 3))
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    return d * (radius * np.cbrt(rng.random(n)))[:, None]
+    scale = np.cbrt(rng.random(n))
+    scale *= radius
+    scale /= np.sqrt(np.einsum("ij,ij->i", d, d))  # the row norms without a reduction pass
+    if out is None:
+        return d * scale[:, None]
+    np.multiply(d, scale[:, None], out=out)
+    return out
 
 
 def sample_wrenches(force_radius, torque_radius, n: int, seed=0) -> np.ndarray:
@@ -56,7 +65,10 @@ def sample_wrenches(force_radius, torque_radius, n: int, seed=0) -> np.ndarray:
         raise InputError(f"disturbances.samples: must be a positive integer (got {n})")
     rng = np.random.default_rng(seed)
     n = int(n)
-    return np.hstack([_uniform_ball(rng, n, D[0]), _uniform_ball(rng, n, D[3])])
+    out = np.empty((n, 6))
+    _uniform_ball(rng, n, D[0], out[:, :3])
+    _uniform_ball(rng, n, D[3], out[:, 3:])
+    return out
 
 
 #: the vertex sets of :func:`vertex_wrenches`
@@ -152,11 +164,14 @@ def disturbed_alpha(grasp, forces, S, wrenches, model: str = "linear", n_facets:
 def _alpha_rows(grasp, forces, S, wrenches, model, n_facets) -> np.ndarray:
     """(n_contacts, k): contact-major so that reductions over contacts are elementwise."""
     out = np.empty((len(grasp.contacts), len(wrenches)))
+    # δwᵀ (6, k) once: each contact's force change S_i δwᵀ (d_i, k) then has its components
+    # as contiguous rows (strided columns of a (k, d_i) block cost twice as much)
+    Wt = np.ascontiguousarray(wrenches.T)
     for i, (c, sl) in enumerate(zip(grasp.contacts, grasp.slices, strict=True)):
-        # one contact at a time keeps every array small and contiguous (k × d_i)
-        fi = wrenches @ S[sl].T
-        fi += forces[sl]
-        out[i] = slip.alpha(fi, [c.model], model, n_facets)[:, 0]
+        F = S[sl] @ Wt
+        F += forces[sl, None]
+        mn = F[3] if c.model.has_torsion else None
+        out[i] = slip.alpha_of_parts(c.model, F[0], F[1], F[2], mn, model, n_facets)
     return out
 
 

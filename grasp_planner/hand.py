@@ -19,7 +19,6 @@ built from several threads at once.
 from __future__ import annotations
 
 import functools
-import importlib.metadata
 import os
 import sys
 import tempfile
@@ -44,10 +43,15 @@ def _robot_index() -> dict[str, Path]:
     The package is the directory name without ``_description``: the two ``anymal.urdf``
     are ``anymal_b_simple`` and ``anymal_c_simple``.
     """
+    import importlib.metadata  # here: its import and the file listing only when a name is used
+
     try:
-        files = importlib.metadata.files("example-robot-data") or []
+        dist = importlib.metadata.distribution("example-robot-data")
     except importlib.metadata.PackageNotFoundError:
         return {}
+    files = dist.files or []
+    # one resolve() of the installation root, not one per file
+    root = Path(str(dist.locate_file(""))).resolve()
     urdfs = [f for f in files
              if f.suffix == ".urdf" and tuple(f.parts[:len(_ROBOTS_DIR)]) == _ROBOTS_DIR]
     stems: dict[str, int] = {}
@@ -59,7 +63,7 @@ def _robot_index() -> dict[str, Path]:
         name = f.stem if stems[f.stem] == 1 else package
         if name in index:  # still ambiguous: qualify by both
             name = f"{package}.{f.stem}"
-        index[name] = Path(str(f.locate())).resolve()
+        index[name] = root / f
     return dict(sorted(index.items()))
 
 

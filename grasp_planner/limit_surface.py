@@ -34,7 +34,6 @@ from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
-from scipy import optimize, special
 
 from .errors import InputError, UnknownNameError
 from .friction import Coulomb, FrictionLaw
@@ -171,6 +170,7 @@ def _assoc_b(t: np.ndarray) -> np.ndarray:
 
     Carlson's form has no cancellation at small t (B(0) = π/4); B(1) = 1.
     """
+    from scipy import special  # only the exact curve needs it
     p = np.maximum((1.0 - t) * (1.0 + t), 1e-300)
     return p / 3.0 * special.elliprd(0.0, 1.0, p)
 
@@ -187,6 +187,7 @@ def _exact_xy(stress: PressureProfile, d: np.ndarray) -> tuple[np.ndarray, np.nd
     so f = ∫₀¹ τ̂ ρ (...) dρ, split at ρ = d, each piece by tanh-sinh. No term is a
     difference of large numbers, so d → 0 and d → ∞ (and d = 0, ∞ exactly) are accurate.
     """
+    from scipy import special
     d = d[:, None]
     f = np.zeros(d.shape[0])
     m = np.zeros(d.shape[0])
@@ -408,6 +409,7 @@ def _point(stress: PressureProfile, d: float) -> tuple[float, float]:
 
 @lru_cache(maxsize=64)
 def _ellipse_overestimate(stress: PressureProfile) -> CurveExtremum:
+    from scipy import optimize
     tab, zeta = _curve_table(stress), _zeta(stress)
     i = int(np.argmax(tab.g))
     x, y = float(tab.x[i]), float(tab.y[i])

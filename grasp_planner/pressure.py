@@ -12,13 +12,13 @@ the normal force f_n = 2π a² p0 M_1.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Union
 
 import numpy as np
-from scipy import integrate
 
 from .errors import InputError
 
@@ -44,6 +44,24 @@ class PressureProfile:
 
 @lru_cache(maxsize=256)
 def _moment(profile: PressureProfile, k: float) -> float:
+    """M_k in closed form for the named profiles, by quadrature for any other.
+
+    Xydas–Kao, p̂ = (1 − r^n)^(1/n): with u = r^n, M_k = (1/n) B((k + 1)/n, 1 + 1/n)
+    (Hertz: n = 2); uniform (n → ∞): 1/(k + 1).
+    """
+    n = profile.exponent
+    if n is not None and profile.function in _NAMED:
+        if math.isinf(n):
+            return 1.0 / (k + 1.0)
+        a, b = (k + 1.0) / n, 1.0 + 1.0 / n
+        return math.exp(math.lgamma(a) + math.lgamma(b) - math.lgamma(a + b)) / n
+    return quadrature_moment(profile, k)
+
+
+def quadrature_moment(profile: PressureProfile, k: float) -> float:
+    """M_k = ∫₀¹ p̂(r) r^k dr by adaptive quadrature (scipy), for any profile."""
+    from scipy import integrate
+
     value, _ = integrate.quad(lambda r: float(profile(np.array(r))) * r**k, 0.0, 1.0, limit=200)
     return value
 
@@ -58,6 +76,8 @@ def _hertz(r: np.ndarray) -> np.ndarray:
 
 UNIFORM = PressureProfile("uniform", _uniform, float("inf"))
 HERTZ = PressureProfile("hertz", _hertz, 2.0)
+#: the profile functions whose exponent really is their Xydas–Kao k (closed-form moments)
+_NAMED: set[Callable] = {_uniform, _hertz}
 
 
 @lru_cache(maxsize=64)
@@ -69,7 +89,9 @@ def xydas_kao(k: float) -> PressureProfile:
     def shape(r: np.ndarray) -> np.ndarray:
         return np.clip(1.0 - r**k, 0.0, None) ** (1.0 / k)
 
-    return PressureProfile(f"xydas_kao(k={k:g})", shape, float(k))
+    profile = PressureProfile(f"xydas_kao(k={k:g})", shape, float(k))
+    _NAMED.add(shape)
+    return profile
 
 
 def as_profile(spec: PressureSpec) -> PressureProfile:

@@ -40,9 +40,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve, eigh
-from scipy.optimize import minimize, minimize_scalar
-from scipy.special import expit
 
 from . import slip
 from .disturbances import DisturbanceStats, evaluate_disturbances
@@ -119,6 +116,7 @@ class _Problem:
     def __init__(self, grasp, forces, wrenches, model, per, objective, tol, band, temperature,
                  n_facets):
         self.grasp, self.forces, self.W = grasp, forces, wrenches
+        self._Wt = np.ascontiguousarray(np.asarray(wrenches, dtype=float).T)  # (6, k)
         self.model, self.per, self.objective, self.n_facets = model, per, objective, n_facets
         self.tol, self.band = tol, band
         self.floor = 1e-3 * max(float(np.mean(np.abs(forces[grasp.normal_index]))), 1e-9)
@@ -150,6 +148,8 @@ class _Problem:
         ``dS_a``, ``dS_b`` (m × nv, 6 × nv): columns a_j = (I + S G) u_j and
         b_j = K_g⁻¹ G u_j of the rank-one ∂S/∂log s_j = −a_j b_jᵀ / K_θj (module docstring).
         """
+        from scipy.linalg import cho_factor, cho_solve
+
         key = np.asarray(x, dtype=float).tobytes()
         if key in self._cache:
             return self._cache[key]
@@ -169,6 +169,13 @@ class _Problem:
 
     def _contact_alpha(self, S, i, need_grad: bool):
         c, sl = self.grasp.contacts[i], self.grasp.slices[i]
+        if not need_grad:  # contact-major rows (d_i, k): the components are contiguous
+            F = S[sl] @ self._Wt
+            F += self.forces[sl, None]
+            fn = np.maximum(F[2], self.floor)
+            mn = F[3] if c.model.has_torsion else None
+            return slip.alpha_of_parts(c.model, F[0], F[1], fn, mn, self.model,
+                                       self.n_facets), None
         fi = self.W @ S[sl].T + self.forces[sl]
         raw_fn = fi[:, 2].copy()
         fi[:, 2] = np.maximum(raw_fn, self.floor)
@@ -192,6 +199,7 @@ class _Problem:
 
     def _weights(self, a) -> tuple[float, np.ndarray]:
         """Φ and ∂Φ/∂α_ik (same shape as a)."""
+        from scipy.special import expit
         tau = self.tau
         top = float(a.max())
         e = np.exp((a - top) / tau)
@@ -228,6 +236,7 @@ class _Problem:
             else (top, top)
 
     def _eig(self, x):
+        from scipy.linalg import eigh
         lam, V = eigh(self.state(x)["Kg"], self.Kg0)
         return lam, V
 
@@ -254,6 +263,7 @@ class _Problem:
 
 def _heuristic(prob: _Problem, worst: int, c_max: float):
     """Paper heuristic: worst finger × 1/c, the others × c; 1-D search over log c ∈ ±log c_max."""
+    from scipy.optimize import minimize_scalar
     n = len(prob.grasp.contacts)
 
     def x_of(t: float) -> np.ndarray:
@@ -296,6 +306,7 @@ def _pull_back(prob: _Problem, start, x, steps: int = 30):
 
 def _search(prob: _Problem, lo: float, hi: float, maxiter: int, starts=()):
     """Heuristic, then SLSQP from the best start; returns (x_best, x_heuristic, info)."""
+    from scipy.optimize import minimize
     x0 = np.zeros(prob.size)
     worst = int(np.argmax(prob.alpha(x0).max(axis=1)))
     x_h, c_h = _heuristic(prob, worst, min(1.0 / lo, hi))

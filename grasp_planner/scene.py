@@ -30,25 +30,11 @@ import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
-from pydantic import ValidationError
 
-from ._schema import (
-    MAX_CONTACTS,
-    ConstantSpec,
-    ContactSpec,
-    CoulombSpec,
-    DisturbanceSpec,
-    PatchSpec,
-    PoseSpec,
-    PowerSpec,
-    SceneSpec,
-    one_line,
-    schema_defaults,
-)
 from .contact import ContactModel, make_contact
 from .errors import GraspPlannerError, InputError, printable, quote, with_context
 from .files import MAX_OBJECT_FILE, read_input
@@ -56,6 +42,28 @@ from .friction import Coulomb, FrictionLaw, PowerLaw
 from .grasp import PadStiffness
 from .hand import _robot_index, resolve_robot
 from .shapes import Shape
+
+if TYPE_CHECKING:  # the pydantic models are imported when a scene is validated
+    from ._schema import (
+        ConstantSpec,
+        ContactSpec,
+        CoulombSpec,
+        DisturbanceSpec,
+        PatchSpec,
+        PoseSpec,
+        PowerSpec,
+        SceneSpec,
+        schema_defaults,
+    )
+
+
+def __getattr__(name: str):
+    if name in ("SceneSpec", "schema_defaults"):
+        from . import _schema
+
+        return getattr(_schema, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 # ---------------------------------------------------------------- the scene
 
@@ -149,6 +157,10 @@ class Scene:
         if not isinstance(data, Mapping):
             raise InputError(f"{source}: expected a mapping of fields (robot, object, "
                              f"contacts, ...) at the top level (got {quote(data)})")
+        from pydantic import ValidationError
+
+        from ._schema import MAX_CONTACTS, SceneSpec, one_line
+
         contacts = data.get("contacts")
         if isinstance(contacts, list) and len(contacts) > MAX_CONTACTS:  # before validating each
             raise InputError(f"{source}: contacts: at most {MAX_CONTACTS} contacts (got "
@@ -241,6 +253,8 @@ def _rotation(pose: PoseSpec) -> np.ndarray:
 
 
 def _friction(spec: CoulombSpec | PowerSpec | ConstantSpec) -> FrictionLaw:
+    from ._schema import ConstantSpec, PowerSpec
+
     if isinstance(spec, PowerSpec):
         return PowerLaw(spec.coefficient, spec.exponent)
     if isinstance(spec, ConstantSpec):

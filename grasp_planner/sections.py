@@ -135,7 +135,8 @@ class StiffnessSection(_Section):
 class SolverSection(_Section):
     """How the forces were found (``solver``): backend, its last status, iterations, time.
 
-    ``outer_iterations``: convex solves (Dinkelbach steps and soft-contact refinements);
+    ``cone_solves``: convex solves (Dinkelbach steps and soft-contact refinements);
+    ``outer_iterations``: the same number under its old name (kept for existing readers);
     ``soft_contacts``: how soft contacts' A(f_n) was handled.
     """
 
@@ -145,6 +146,7 @@ class SolverSection(_Section):
     solve_time_s: float
     outer_iterations: int = 0
     soft_contacts: str | None = None
+    cone_solves: int = 0
 
 
 __all__ = ["DisturbanceSection", "GraspStiffnessChange", "SolverSection", "StiffnessSection",

@@ -109,6 +109,22 @@ def alpha(forces, contacts, model: str = "linear", n_facets: int = 16) -> np.nda
     return np.stack(out, axis=-1)
 
 
+def alpha_of_parts(model: ContactModel, fl, fm, fn, mn, surface: str = "linear",
+                   n_facets: int = 16) -> np.ndarray:
+    """α of one contact from its force components, each the same shape (``mn`` None or
+    ignored for a point contact); inf where f_n ≤ 0.
+
+    The same value as :func:`alpha`, for callers that hold the components as separate
+    contiguous arrays (the Monte Carlo's contact-major rows).
+    """
+    ft_norm = np.sqrt(fl * fl + fm * fm)
+    positive = fn > 0
+    safe = np.where(positive, fn, 1.0)
+    g, _ = _numerator(model, surface_of(model, surface, n_facets), ft_norm, safe,
+                      mn if model.has_torsion else None, with_gradient=False)
+    return np.where(positive, g / model.max_shear(safe), np.inf)
+
+
 def potential(forces, contacts, model: str = "linear", n_facets: int = 16) -> np.ndarray:
     """Potential V (eq. 4) per contact [N], shape (..., n_contacts); inf where f_n ≤ 0."""
     out = []
@@ -170,5 +186,5 @@ def worst_contact(alphas) -> np.ndarray:
     return np.argmax(np.asarray(alphas, dtype=float), axis=-1)
 
 
-__all__ = ["alpha", "potential", "margin", "potential_gradient", "potential_change",
-           "worst_contact", "contact_models", "surface_of"]
+__all__ = ["alpha", "alpha_of_parts", "potential", "margin", "potential_gradient",
+           "potential_change", "worst_contact", "contact_models", "surface_of"]

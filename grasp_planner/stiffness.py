@@ -34,7 +34,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve, eigh
 
 from .errors import InputError, SingularGraspError, UnknownNameError, check_shape
 
@@ -82,6 +81,7 @@ def contact_stiffness(grasp, joint_scale=None) -> np.ndarray:
     C is symmetric positive definite (the pads alone make it so), so K comes from a
     Cholesky solve rather than a general inverse.
     """
+    from scipy.linalg import cho_factor, cho_solve
     C = pad_compliance(grasp)
     if grasp.J is None:
         if joint_scale is not None:
@@ -182,6 +182,7 @@ def check_resisted(grasp, M, what: str = "grasp stiffness", rtol: float = SINGUL
     same units; it is singular when its smallest eigenvalue is ≤ ``rtol`` × its largest.
     The message names each unresisted direction.
     """
+    from scipy.linalg import eigh
     L = grasp_length(grasp)
     D = np.array([1.0, 1.0, 1.0, 1.0 / L, 1.0 / L, 1.0 / L])
     lam, V = eigh(D[:, None] * M * D[None, :])
@@ -201,6 +202,7 @@ def force_sensitivity(grasp, K=None, rtol: float = SINGULAR_RTOL) -> np.ndarray:
     stiffness. G S = −I, i.e. the force change balances the disturbance wrench δw.
     Raises :class:`SingularGraspError` if K_g is singular (see :func:`check_resisted`).
     """
+    from scipy.linalg import cho_factor, cho_solve
     K = contact_stiffness(grasp) if K is None else np.asarray(K, dtype=float)
     check_shape("K", K, (grasp.m, grasp.m))
     GK = grasp.G @ K  # (6, m); K symmetric so (K Gᵀ)ᵀ = G K
@@ -216,6 +218,7 @@ def stiffness_change(Kg_before, Kg_after) -> tuple[float, float, float]:
     principal directions, independent of units. λ_min ≥ 1 − tol exactly when
     K_g' ⪰ (1 − tol) K_g (the grasp is nowhere softer than 1 − tol of before).
     """
+    from scipy.linalg import eigh
     lam = eigh(np.asarray(Kg_after, float), np.asarray(Kg_before, float), eigvals_only=True)
     return float(np.sum(np.log(lam))), float(lam[0]), float(lam[-1])
 

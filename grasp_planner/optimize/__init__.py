@@ -52,14 +52,23 @@ largest value A takes on the feasible set: a tighter constraint than the true on
 one convex solve (or Dinkelbach run). ``soft="refine"`` (default): sequential refinement
 from the conservative solution by majorisation–minimisation: at the anchor forces f̄ the
 torsion term is replaced by a convex upper bound that is exact, with the exact gradient,
-at the anchor (derived once, in :mod:`~grasp_planner.optimize.spec`; in cone
-form a PowerCone(3/4), four nonnegative rows and an SOC(5) per contact). The program is
-re-solved and f̄ moves to the new forces until the true objective improves by no more
-than the solvers' noise: max(1e-9, 10 tol), relative to max(1, |objective|). Why the
+at the anchor (derived once, in :mod:`~grasp_planner.optimize.spec`; in cone form two
+rotated SOC(3) (x³ t ≥ 1), four nonnegative rows and an SOC(5) per contact).
+The first anchor is not the conservative solution itself but the *predictor*: the
+program re-solved with each contact's A frozen at its own A(f_n) of the conservative
+forces (max_margin, robust: one solve), or, for min_alpha, Dinkelbach steps with A, λ
+and D updated together at each step's forces from the max-margin phase 1 until the
+step's gap −t is below 1e-5 (relative); its answers are candidates like any other. The
+majorised program is then re-solved and f̄ moves to the new forces until the true
+objective improves by no more than the solvers' noise: max(1e-9, 10 tol), relative to
+max(1, |objective|); min_alpha makes one Dinkelbach step (λ and D at the anchor) per
+majorisation and also stops when that step's −t ≤ 10 tol max(1, λ), a proof that the
+majorised program cannot gain more. Why the
 refined answer is safe: every refined solution satisfies the true criterion, because the
 bound over-estimates A(f_n)|m_n| for every force, and it is no worse than the previous
 one, because the bound is exact there — so the objective improves monotonically from the
-conservative one. It is not proven globally optimal: the limit is a stationary point of
+first anchor (and the best verified iterate, the conservative one included, is returned).
+It is not proven globally optimal: the limit is a stationary point of
 the non-convex problem. A very-soft contact or an explicit A is constant (``soft_method``
 ``constant``).
 
@@ -76,15 +85,24 @@ Backends: ``clarabel`` builds the standard form min qᵀx s.t. Ax + s = b, s ∈
 (:func:`build_force_problem`, :class:`ForceProblem`; no cvxpy import) and keeps the solver
 between solves (:class:`ForceOptimizer`): a new load rewrites the six equilibrium entries
 of b, a Dinkelbach step only the a, b entries of A and b, in place (``DefaultSolver.update``);
+a new grasp of the same contact layout only the entries of G and Jᵀ
+(:func:`optimize_forces` keeps one solver per layout, :func:`cached_optimizer`);
 ``cvxpy`` writes the same program readably
 (a cross-check), optionally with DPP parameters.
 """
 
-from .optimizer import BACKENDS, ForceOptimizer, optimize_forces, solve_force_problem
+from .optimizer import (
+    BACKENDS,
+    ForceOptimizer,
+    cached_optimizer,
+    clear_cache,
+    optimize_forces,
+    solve_force_problem,
+)
 from .problem import ForceProblem, VariableLayout, build_force_problem
 from .solution import ForceSolution
 from .spec import OBJECTIVES, SOFT_METHODS
 
 __all__ = ["BACKENDS", "OBJECTIVES", "SOFT_METHODS", "ForceOptimizer", "ForceProblem",
-           "ForceSolution", "VariableLayout", "build_force_problem", "optimize_forces",
-           "solve_force_problem"]
+           "ForceSolution", "VariableLayout", "build_force_problem", "cached_optimizer",
+           "clear_cache", "optimize_forces", "solve_force_problem"]

@@ -36,7 +36,7 @@ class Verifier:
     def __init__(self, spec: ProblemSpec):
         self.spec, g = spec, spec.grasp
         n, m = spec.n_contacts, spec.m
-        gather = np.concatenate(spec._cols)  # (4n,): f_l, f_m, f_n, m_n of every contact
+        gather = np.concatenate(spec.state_columns)  # (4n,): f_l, f_m, f_n, m_n of every contact
         T = spec.torque_rows if spec.use_torque else np.zeros((0, m))
         self._r = T.shape[0]
         self._K = np.vstack([g.G, T, np.eye(m)[gather]])
@@ -46,8 +46,15 @@ class Verifier:
         self._fmin = spec.min_normal - BOUND_TOL * max(1.0, spec.min_normal)
         self._fmax = spec.max_normal * (1.0 + BOUND_TOL) if spec.has_max_normal else None
         self._unit_gamma = bool(np.all(spec.gamma == 1.0))
-        self._variable = spec._variable if np.any(spec._variable) else None
-        self._all_points = spec._kinds == {"point"}
+        self._variable = spec.is_variable_A if np.any(spec.is_variable_A) else None
+        self._all_points = spec.kinds == {"point"}
+
+    def set_grasp(self, spec: ProblemSpec) -> None:
+        """Judge ``spec``'s grasp from now on: same layout, new G and Jᵀ rows."""
+        self.spec = spec
+        self._K[:6] = spec.grasp.G
+        if self._r:
+            self._K[6:6 + self._r] = spec.torque_rows
 
     def evaluate(self, forces, w_ext) -> Evaluation:
         """The :class:`Evaluation` of forces (m,) [N, N·m] under load w_ext (6,)."""
@@ -84,8 +91,8 @@ class Verifier:
         u = np.hypot(fl, fm)
         if self._all_points:
             return u
-        A = spec._A_unit if self._variable is None else np.where(
-            self._variable, spec._A_unit * np.cbrt(1.0 / fn), spec._A_unit)
+        A = spec.A_unit if self._variable is None else np.where(
+            self._variable, spec.A_unit * np.cbrt(1.0 / fn), spec.A_unit)
         return spec.gauge(u, A * np.abs(mn))  # v = 0 for point contacts (A_unit = 0)
 
     def _problems(self, f, w_ext, eq, tq, fn) -> tuple[str, ...]:

@@ -12,33 +12,20 @@ keeps its slot in the pattern.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import clarabel
 import numpy as np
-from scipy import sparse
 
 from ..errors import SolverError
-from .problem import ForceProblem
+from .problem import CscMatrix, ForceProblem
 from .spec import Parameters
+from .step import StepResult
 
 _SOLVED = {"Solved", "AlmostSolved"}
 _INFEASIBLE = {"PrimalInfeasible", "AlmostPrimalInfeasible"}
 _UNBOUNDED = {"DualInfeasible", "AlmostDualInfeasible"}
 #: statuses that need no second attempt
 _DEFINITE = {"Solved", "PrimalInfeasible", "DualInfeasible"}
-
-
-@dataclass
-class StepResult:
-    """One convex solve: ``status`` ``solved`` | ``infeasible`` | ``unbounded`` | ``failed``."""
-
-    status: str
-    forces: np.ndarray | None
-    tau: float
-    iterations: int
-    solve_time: float
-    solver_status: str
 
 
 def classify(solver_status: str) -> str:
@@ -83,8 +70,12 @@ def clarabel_settings(tol: float = 1e-9, max_iter: int = 200,
     return settings
 
 
+__all__ = ["ClarabelStep", "StepResult", "classify", "clarabel_cones", "clarabel_settings"]
+
+
 class ClarabelStep:
-    """Solves one :class:`ForceProblem` repeatedly, updating the data in place."""
+    """Solves one :class:`ForceProblem` repeatedly, updating the data in place (a
+    :class:`~grasp_planner.optimize.step.Step`)."""
 
     name = "clarabel"
 
@@ -93,6 +84,7 @@ class ClarabelStep:
         self.settings = clarabel_settings(tol, iterative_refinement=problem.spec.majorize)
         self._solver: clarabel.DefaultSolver | None = None
         self._load_rows = np.arange(6)
+        self.extra_iterations = 0  # iterations of the last solve's retry, if any
 
     @property
     def spec(self):
@@ -107,7 +99,7 @@ class ClarabelStep:
         if self._solver is not None:
             update = {}
             if len(pos):
-                update["A"] = (pos, self.problem.A.data[pos])
+                update["A"] = (pos, self.problem.csc.data[pos])
             if len(rows):
                 update["b"] = (rows, self.problem.b[rows])
             if update:
@@ -119,9 +111,17 @@ class ClarabelStep:
         if self._solver is not None:
             self._solver.update(b=(self._load_rows, self.problem.b[:6]))
 
+    def set_grasp(self, spec) -> None:
+        """Another grasp of the same layout: its G and Jᵀ numbers go into the solver."""
+        pos = self.problem.set_grasp(spec)
+        if self._solver is not None and len(pos):
+            self._solver.update(A=(pos, self.problem.csc.data[pos]))
+
     def _new_solver(self, settings) -> clarabel.DefaultSolver:
         p = self.problem
-        return clarabel.DefaultSolver(p.P, p.q, p.A, p.b, clarabel_cones(p.cones), settings)
+        n = p.layout.n
+        P = CscMatrix(np.zeros(0), np.zeros(0, dtype=int), np.zeros(n + 1, dtype=int), (n, n))
+        return clarabel.DefaultSolver(P, p.q, p.csc, p.b, clarabel_cones(p.cones), settings)
 
     def _scaled(self, sol):
         """Re-solve a failed program with its columns rescaled, x = D x'.
@@ -132,6 +132,8 @@ class ClarabelStep:
         c_j the largest |A_ij| of column j, leave the cones unchanged (they act on
         s = b − A x); the first that solves wins. Returns (solution, D or None).
         """
+        from scipy import sparse  # only on this rare path: the solve path stays scipy-free
+
         p = self.problem
         colmax = np.maximum(abs(p.A).max(axis=0).toarray().ravel(), 1e-300)
         for power in (0.5, 1.0):
@@ -148,19 +150,25 @@ class ClarabelStep:
     def solve(self) -> StepResult:
         p = self.problem
         start = time.perf_counter()
+        self.extra_iterations = 0
         try:
             if self._solver is None:
                 self._solver = self._new_solver(self.settings)
             sol = self._solver.solve()
+            first = int(sol.iterations)
             status = str(sol.status)
-            if status not in _DEFINITE:
-                # short of Solved (AlmostSolved, InsufficientProgress, NumericalError): again
-                # with iterative refinement and, after a stall, shorter steps; a one-off
-                # solver keeps the main one updatable
+            if status not in _DEFINITE and (classify(status) == "failed"
+                                             or not self.settings.iterative_refinement_enable):
+                # short of Solved: again with iterative refinement and, after a stall
+                # (InsufficientProgress, NumericalError, MaxIterations), shorter steps; a
+                # one-off solver keeps the main one updatable. An AlmostSolved answer of a
+                # solve that had refinement already is kept: the same settings would
+                # return the same answer
                 retry = clarabel_settings(self.settings.tol_feas, 400, iterative_refinement=True)
                 if classify(status) == "failed":
                     retry.max_step_fraction = 0.9
                 again = self._new_solver(retry).solve()
+                self.extra_iterations = int(again.iterations)
                 if str(again.status) in _DEFINITE or classify(status) == "failed":
                     sol = again
             scale = None
@@ -176,4 +184,5 @@ class ClarabelStep:
         x = np.asarray(sol.x) if scale is None else scale * np.asarray(sol.x)
         forces = p.forces_of(x) if kind == "solved" else None
         tau = p.tau_of(x) if kind == "solved" else float("nan")
-        return StepResult(kind, forces, tau, int(sol.iterations), elapsed, status)
+        # every interior-point iteration spent, the retry's too
+        return StepResult(kind, forces, tau, first + self.extra_iterations, elapsed, status)

@@ -16,8 +16,8 @@ import warnings
 import numpy as np
 
 from ..errors import SolverError
-from .clarabel_backend import StepResult
 from .spec import Parameters, ProblemSpec
+from .step import StepResult
 
 _STATUS = {"optimal": "solved", "optimal_inaccurate": "solved", "infeasible": "infeasible",
            "infeasible_inaccurate": "infeasible", "unbounded": "unbounded",
@@ -106,7 +106,10 @@ def _anchor(p: Parameters) -> tuple:
 
 
 class CvxpyStep:
-    """Solves the spec's program with cvxpy + Clarabel; same interface as ``ClarabelStep``."""
+    """Solves the spec's program with cvxpy + Clarabel.
+
+    A :class:`~grasp_planner.optimize.step.Step`, like ``ClarabelStep``.
+    """
 
     name = "cvxpy"
 

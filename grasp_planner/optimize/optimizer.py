@@ -8,22 +8,35 @@ new loads (only b changes) and new parameters (only the a, b, A entries change);
 
 from __future__ import annotations
 
+import threading
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
 
 from ..errors import check_choice, check_shape
 from . import checks
-from .clarabel_backend import ClarabelStep, StepResult
-from .problem import ForceProblem, assemble, build_force_problem
+from .clarabel_backend import ClarabelStep
+from .problem import ForceProblem, assemble
 from .solution import ForceSolution
-from .spec import SOFT_METHODS, Parameters, ProblemSpec, initial_parameters
+from .spec import (
+    SOFT_METHODS,
+    Parameters,
+    ProblemSpec,
+    initial_parameters,
+    layout_key,
+    make_spec,
+)
+from .step import Step, StepResult
 
 BACKENDS = ("clarabel", "cvxpy")
 MAX_DINKELBACH = 50
 MAX_REFINE = 30
+#: at most this many predictor solves (A frozen at the forces' own A) before refinement
+MAX_PREDICT = 10
+#: min_alpha's predictor stops when its Dinkelbach gap −t is below this (relative)
+PREDICT_TOL = 1e-5
 REFINE_TOL = 1e-9
 #: θ's lower bound relative to the capacity in the majorisation (it sets curvature only)
 THETA_MIN = 0.1
@@ -51,13 +64,18 @@ class _Failure(Exception):
 
 
 class ForceOptimizer:
-    """A reusable force optimiser for one grasp, model and objective.
+    """A reusable force optimiser for one contact layout, model and objective.
 
     ``solve(w_ext)`` re-solves for a new load [N, N·m] (6,) keeping the solver objects:
-    what a planner calls thousands of times. By default each call starts from the
-    previous solution (``warm_start``): the first Dinkelbach step uses its λ and
-    capacities, and soft-contact refinement its forces as the first anchor. Options as
-    :func:`optimize_forces`.
+    what a planner calls thousands of times. ``solve(w_ext, grasp=other)`` solves another
+    grasp: if its layout (:func:`~grasp_planner.optimize.spec.layout_key`: the contact
+    models, limits, the joint-torque rows' pattern, ...) is this one's, only its grasp
+    matrix and joint-torque numbers are written into the kept solver; otherwise everything
+    is rebuilt. By default each min_alpha call for the same grasp starts its conservative
+    Dinkelbach run from the previous solution's λ and capacities (``warm_start``); soft-contact
+    refinement always starts from this load's own conservative solution and predictor (a
+    previous load's forces made a worse anchor than the predictor); a new grasp starts
+    cold. Options as :func:`optimize_forces`.
     """
 
     def __init__(self, grasp, model: str = "linear", objective: str = "min_alpha",
@@ -67,27 +85,85 @@ class ForceOptimizer:
                  problem: ForceProblem | None = None):
         check_choice("backend", backend, BACKENDS)
         check_choice("soft-contact method", soft, SOFT_METHODS)
-        if problem is None:
-            problem = build_force_problem(grasp, model, objective, alpha_target=alpha_target,
-                                          norm=norm, disturbances=disturbances,
-                                          sensitivity=sensitivity, n_facets=n_facets)
-        self.problem, self.spec, self.grasp = problem, problem.spec, problem.spec.grasp
         self.backend, self.soft, self.tol, self.parametrize = backend, soft, tol, parametrize
         self.warm_start = warm_start
         # relative changes of an objective below this are the solver's noise (its tolerances)
         self._noise = max(REFINE_TOL, 10.0 * tol)
-        self._variable_A = self.spec.variable_A
-        self.refine = self._variable_A and soft == "refine"
-        self.verifier = checks.Verifier(self.spec)
-        # the conservative parameters (A at f_min) and the first solve's (a, b): the same for
-        # every load, so built once (and recognised by identity: no solver update needed)
-        self._base = initial_parameters(self.spec)
-        self._first = initial_parameters(self.spec, self._base.A)
-        self.step = self._make_step(self.spec, problem.params, problem.w_ext, problem)
-        self._mm_step: Any = None
-        self.last: ForceSolution | None = None
+        if problem is None:
+            spec = make_spec(grasp, model, objective, alpha_target=alpha_target, norm=norm,
+                             disturbances=disturbances, sensitivity=sensitivity,
+                             n_facets=n_facets)
+            self._setup(spec)
+        else:
+            self._setup(problem.spec, problem)
 
-    def _make_step(self, spec: ProblemSpec, params: Parameters, w_ext, problem=None):
+    def _setup(self, spec: ProblemSpec, problem: ForceProblem | None = None) -> None:
+        """Build everything for ``spec`` (a new layout)."""
+        self.spec, self.grasp = spec, spec.grasp
+        self.layout = layout_key(spec)
+        self._variable_A = spec.variable_A
+        self.refine = self._variable_A and self.soft == "refine"
+        self.verifier = checks.Verifier(spec)
+        # the conservative parameters (A at f_min) and the first solve's (a, b): the same for
+        # every load and every grasp of the layout, so built once (and recognised by
+        # identity: no solver update needed)
+        self._base = initial_parameters(spec)
+        self._first = initial_parameters(spec, self._base.A)
+        if problem is None:
+            self.step = self._make_step(spec, self._first, spec.grasp.w_ext)
+        else:
+            self.step = self._make_step(spec, problem.params, problem.w_ext, problem)
+        self.problem = getattr(self.step, "problem", problem)
+        self._mm_step: Step | None = None
+        self.last: ForceSolution | None = None
+        self.builds = 1  # solver structures built for this optimiser (new layouts)
+
+    def set_grasp(self, grasp) -> bool:
+        """Solve ``grasp`` from now on; True if its layout was this one's (numbers only).
+
+        A grasp of another layout (contact models, limits, torque-row pattern, ...) is
+        rebuilt from scratch, never written into the old structure.
+        """
+        if grasp is self.grasp:
+            return True
+        spec = self.spec.with_grasp(grasp) if self._same_contacts(grasp) else None
+        builds = self.builds
+        if spec is None or layout_key(spec) != self.layout or self.backend != "clarabel":
+            spec = make_spec(grasp, self.spec.model, self.spec.objective,
+                             alpha_target=self.spec.alpha_target, norm=self.spec.norm,
+                             disturbances=self.spec.disturbances,
+                             sensitivity=self.spec.sensitivity, n_facets=self.spec.n_facets)
+            self._setup(spec)
+            self.builds = builds + 1
+            return False
+        self._write_grasp(spec)
+        return True
+
+    def adopt(self, spec: ProblemSpec, key: tuple | None = None) -> None:
+        """Solve ``spec`` (built by the caller) from now on; its layout must be this one's.
+
+        ``key``: its :func:`~grasp_planner.optimize.spec.layout_key`, if already computed.
+        """
+        if (layout_key(spec) if key is None else key) != self.layout:
+            raise ValueError("adopt: the spec has another layout")
+        self._write_grasp(spec)
+
+    def _write_grasp(self, spec: ProblemSpec) -> None:
+        self.spec, self.grasp = spec, spec.grasp
+        self.verifier.set_grasp(spec)
+        self.step.set_grasp(spec)  # type: ignore[attr-defined]  # clarabel only
+        if self._mm_step is not None:
+            self._mm_step.set_grasp(spec.majorized_copy())  # type: ignore[attr-defined]
+        self.last = None
+
+    def _same_contacts(self, grasp) -> bool:
+        """Whether ``grasp`` has this spec's contact models in order (the blocks carry over)."""
+        blocks = self.spec.blocks
+        return len(grasp.contacts) == len(blocks) and all(
+            c.model is b.model or c.model == b.model
+            for c, b in zip(grasp.contacts, blocks, strict=True))
+
+    def _make_step(self, spec: ProblemSpec, params: Parameters, w_ext, problem=None) -> Step:
         if self.backend == "clarabel":
             return ClarabelStep(problem if problem is not None else assemble(spec, params, w_ext),
                                 self.tol)
@@ -95,10 +171,10 @@ class ForceOptimizer:
 
         return CvxpyStep(spec, params, w_ext, self.tol, self.parametrize)
 
-    def _majorized_step(self, params: Parameters, w_ext):
+    def _majorized_step(self, params: Parameters, w_ext) -> Step:
         """The solver of the majorised program (built on first use, then updated)."""
         if self._mm_step is None:
-            self._mm_step = self._make_step(replace(self.spec, majorize=True), params, w_ext)
+            self._mm_step = self._make_step(self.spec.majorized_copy(), params, w_ext)
         self._mm_step.set_load(w_ext)
         return self._mm_step
 
@@ -153,8 +229,15 @@ class ForceOptimizer:
         return lam, D
 
     # the public solve -----------------------------------------------------------------
-    def solve(self, w_ext=None, warm: ForceSolution | None = None) -> ForceSolution:
-        """Optimise the contact forces for load ``w_ext`` (6,) (default: the grasp's)."""
+    def solve(self, w_ext=None, warm: ForceSolution | None = None, *,
+              grasp=None) -> ForceSolution:
+        """Optimise the contact forces for load ``w_ext`` (6,) (default: the grasp's).
+
+        ``grasp``: solve this grasp instead (see :meth:`set_grasp`); the default load is then
+        its own.
+        """
+        if grasp is not None:
+            self.set_grasp(grasp)
         w = self.grasp.w_ext if w_ext is None else np.asarray(w_ext, dtype=float)
         check_shape("w_ext", w, (6,))
         if warm is None and self.warm_start and self.last is not None:
@@ -167,12 +250,19 @@ class ForceOptimizer:
         base = self._base  # A at f_min: conservative for soft contacts
         iterates: list[_Iterate] = []
         try:
-            if self.refine and warm_f is not None:
-                iterates += self._refine(warm_f, w, feasible_anchor=False)
+            if not iterates and self.refine and self.spec.objective == "min_alpha":
+                # the max-margin phase 1 only: the predictor takes over the Dinkelbach steps
+                f, _ = self._run(self.step, self._first)
+                iterates.append(_Iterate(f, self._first))
             if not iterates:  # conservative first (also when a warm anchor's program failed)
                 iterates.append(self._solve_fixed(self.step, base, self._start(warm_f, base)))
-                if self.refine:
-                    iterates += self._refine(iterates[0].forces, w)
+            if self.refine and self._rounds == 0:
+                anchor = iterates[0].forces
+                if self.spec.objective != "min_force":
+                    predicted = self._predict(anchor, w)
+                    iterates += predicted
+                    anchor = predicted[-1].forces if predicted else anchor
+                iterates += self._refine(anchor, w)
         except _Failure as failure:
             if not iterates:
                 return self._finish(w, None, failure.result.status, base, started)
@@ -183,26 +273,61 @@ class ForceOptimizer:
             "conservative" if self._variable_A else "constant")
         return self._finish(w, best, "solved", base, started, method)
 
-    def _refine(self, anchor, w, feasible_anchor: bool = True) -> list[_Iterate]:
+    def _predict(self, anchor, w) -> list[_Iterate]:
+        """A better first anchor: re-solve with each contact's A frozen at its own A(f_n).
+
+        The answers are candidates like any other (judged by the verifier), though not
+        guaranteed to improve; min_alpha makes one Dinkelbach step per solve.
+        """
+        spec, out = self.spec, []
+        try:
+            for _ in range(MAX_PREDICT):
+                A = spec.own_A(anchor)
+                params = replace(self._first, A=A)
+                if spec.objective == "min_alpha":
+                    lam = float(np.max(spec.model_alpha(anchor, params)))
+                    D = np.maximum(spec.capacity(anchor), 1e-12)
+                    params = params.with_ab(lam, D[None, :])
+                f, t = self._run(self.step, params)
+                out.append(_Iterate(f, params))
+                anchor = f
+                if spec.objective != "min_alpha" or -t <= PREDICT_TOL * max(1.0, lam):
+                    break
+        except _Failure:
+            pass
+        return out
+
+    def _refine(self, anchor, w) -> list[_Iterate]:
         """Majorise–minimise: re-solve with the torsion bound exact at the last forces.
 
         Each solve's answer satisfies the true criterion (the bound over-estimates
         A(f_n)|m_n|) and is no worse than the anchor (the bound and its gradient are exact
         there), so the true objective decreases monotonically; stop at the fixed point, when
         it improves by no more than the solver's noise (10 tol, at least REFINE_TOL,
-        relative). A warm anchor (forces for another
-        load, ``feasible_anchor=False``) has no objective value to improve on.
+        relative), or, for min_alpha (one Dinkelbach step per majorisation), when the step's
+        −t proves that the majorised program cannot gain more than that.
         """
         spec, out = self.spec, []
-        value = self.verifier.evaluate(anchor, w).value if feasible_anchor else np.inf
+        value = self.verifier.evaluate(anchor, w).value
         try:
             while self._rounds < MAX_REFINE:
                 base = spec.majorization(anchor, THETA_MIN)
                 step = self._majorized_step(base, w)
-                out.append(self._solve_fixed(step, base, self._start(anchor, base)))
+                proven = False
+                if spec.objective == "min_alpha" and np.isfinite(value):
+                    # one Dinkelbach step per majorisation, λ and D at the anchor: the anchor
+                    # balances this load, so t ≤ 0 and −t bounds what the majorised program
+                    # can still gain
+                    lam = float(np.max(spec.model_alpha(anchor, base)))
+                    D = np.maximum(spec.capacity(anchor), 1e-12)
+                    f, t = self._run(step, base.with_ab(lam, D[None, :]))
+                    out.append(_Iterate(f, base))
+                    proven = -t <= 10.0 * self.tol * max(1.0, lam)
+                else:
+                    out.append(self._solve_fixed(step, base, self._start(anchor, base)))
                 self._rounds += 1
                 new = out[-1].check(self.verifier, w).value
-                done = value - new <= self._noise * max(1.0, abs(new))
+                done = proven or value - new <= self._noise * max(1.0, abs(new))
                 anchor, value = out[-1].forces, min(value, new)
                 if done:
                     break
@@ -264,7 +389,7 @@ class ForceOptimizer:
             self.grasp, forces, status, reason, spec.model, spec.objective, self.backend, w,
             alpha_limit=spec.alpha_limit, n_facets=spec.n_facets, objective_value=value,
             best_max_alpha=best_alpha, solver_status=self._solver_status,
-            iterations=self._iterations, outer_iterations=self._solves,
+            iterations=self._iterations, cone_solves=self._solves,
             refine_iterations=self._rounds,
             solve_time=time.perf_counter() - started,
             soft_method=method or ("conservative" if self._variable_A else "constant"))
@@ -277,8 +402,13 @@ def optimize_forces(grasp, model: str = "linear", objective: str = "min_alpha",
                     backend: str = "clarabel", *, soft: str = "refine", alpha_target: float = 1.0,
                     norm: str = "sum", disturbances=None, sensitivity=None, n_facets: int = 16,
                     tol: float = 1e-9, warm: ForceSolution | None = None,
-                    parametrize: bool = True) -> ForceSolution:
+                    parametrize: bool = True, cache: bool = True) -> ForceSolution:
     """Contact forces for ``grasp`` that hold its load with the best slip objective.
+
+    With the Clarabel backend the program's structure is kept per contact layout
+    (:func:`cached_optimizer`): a grasp of a layout seen before only writes its numbers
+    (grasp matrix, joint-torque rows, load) into the kept solver; ``cache=False`` builds
+    everything afresh. Either way the answer is the same.
 
     Args:
         grasp: a :class:`~grasp_planner.grasp.Grasp` (G, w_ext, contacts, limits, J).
@@ -303,14 +433,56 @@ def optimize_forces(grasp, model: str = "linear", objective: str = "min_alpha",
         tol: Clarabel's tolerances (gap and feasibility).
         warm: a previous solution of the same problem to start from.
         parametrize: cvxpy backend only: DPP parameters (True) or a rebuild per solve.
+        cache: keep and reuse the solver structure per layout (Clarabel backend).
 
     Returns:
         a :class:`~grasp_planner.optimize.solution.ForceSolution`.
     """
-    opt = ForceOptimizer(grasp, model, objective, backend, soft=soft, alpha_target=alpha_target,
-                         norm=norm, disturbances=disturbances, sensitivity=sensitivity,
-                         n_facets=n_facets, tol=tol, parametrize=parametrize)
-    return opt.solve(warm=warm)
+    if backend != "clarabel" or not cache:
+        opt = ForceOptimizer(grasp, model, objective, backend, soft=soft,
+                             alpha_target=alpha_target, norm=norm, disturbances=disturbances,
+                             sensitivity=sensitivity, n_facets=n_facets, tol=tol,
+                             parametrize=parametrize)
+        return opt.solve(warm=warm)
+    spec = make_spec(grasp, model, objective, alpha_target=alpha_target, norm=norm,
+                     disturbances=disturbances, sensitivity=sensitivity, n_facets=n_facets)
+    return cached_optimizer(spec, soft, tol).solve(warm=warm, grasp=grasp)
+
+
+#: how many layouts :func:`optimize_forces` keeps a solver for, per thread
+CACHE_SIZE = 16
+_local = threading.local()
+
+
+def cached_optimizer(spec: ProblemSpec, soft: str = "refine", tol: float = 1e-9
+                     ) -> ForceOptimizer:
+    """The Clarabel optimiser kept for ``spec``'s layout (built on first use), per thread.
+
+    Keyed by :func:`~grasp_planner.optimize.spec.layout_key` with ``soft`` and ``tol``;
+    the least recently used of more than :data:`CACHE_SIZE` layouts is dropped. It does not
+    warm-start from earlier calls, so its answers are those of a fresh build.
+    """
+    cache: OrderedDict | None = getattr(_local, "optimizers", None)
+    if cache is None:
+        cache = _local.optimizers = OrderedDict()
+    layout = layout_key(spec)
+    key = (layout, soft, tol)
+    opt = cache.get(key)
+    if opt is None:
+        opt = ForceOptimizer(spec.grasp, soft=soft, tol=tol, warm_start=False,
+                             problem=assemble(spec, initial_parameters(spec), spec.grasp.w_ext))
+        cache[key] = opt
+        while len(cache) > CACHE_SIZE:
+            cache.popitem(last=False)
+    else:
+        cache.move_to_end(key)
+        opt.adopt(spec, layout)
+    return opt
+
+
+def clear_cache() -> None:
+    """Forget this thread's kept optimisers (:func:`cached_optimizer`)."""
+    _local.optimizers = OrderedDict()
 
 
 def solve_force_problem(problem: ForceProblem, backend: str = "clarabel", *,

@@ -13,8 +13,9 @@ Variables x = [f (m) | τ | per scenario j and contact i: u_ji ≥ ‖f_t‖, v_
   for 0 < γ < 1.
 
 Majorised soft contacts (``spec.majorize``, see :mod:`~grasp_planner.optimize.spec`) add
-x, e₁, e₂, q per (j, i) (and use v): the torsion term becomes v + ȳ (x − 1) + ½ θ q with
-t = (f_n + δf_n)/f̄, x ≥ t^(−1/3) as (x, t, 1) ∈ PowerCone(3/4), the nonnegative rows
+x, e₁, e₂, q, s per (j, i) (and use v): the torsion term becomes v + ȳ (x − 1) + ½ θ q with
+t = (f_n + δf_n)/f̄, x ≥ t^(−1/3) as x³ t ≥ 1: s² ≤ x t and x s ≥ 1, the rotated cones
+(x + t, x − t, 2s), (x + s, x − s, 2) ∈ SOC(3), the nonnegative rows
 e₁ ≥ x − 1, e₁ ≥ 0, e₂ ≥ (t − 1)/3, e₂ ≥ 0, and q ≥ e₁² + e₂² + z², z = Ā (m_n − m̄)/θ, as
 the SOC (q + 1, q − 1, 2e₁, 2e₂, 2z). All of them are of order 1 at the anchor.
 
@@ -29,9 +30,15 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import sparse
 
-from .spec import ContactBlock, Parameters, ProblemSpec, initial_parameters, make_spec
+from .spec import (
+    ContactBlock,
+    Parameters,
+    ProblemSpec,
+    initial_parameters,
+    make_spec,
+    torque_pattern,
+)
 
 #: parameter kinds a coefficient can hold; "Aot" = Ā/θ, "Amot" = Ā m̄/θ (the majorisation's z)
 _KINDS = {"a": 0, "b": 1, "A": 2, "theta": 3, "finv": 4, "ybar": 5, "Aot": 6, "Amot": 7}
@@ -50,6 +57,7 @@ class VariableLayout:
     e1: dict[tuple[int, int], int] = field(default_factory=dict)
     e2: dict[tuple[int, int], int] = field(default_factory=dict)
     q: dict[tuple[int, int], int] = field(default_factory=dict)
+    s: dict[tuple[int, int], int] = field(default_factory=dict)
     n: int = 0
 
     def names(self) -> list[str]:
@@ -58,7 +66,7 @@ class VariableLayout:
         if self.tau is not None:
             out[self.tau] = "tau"
         for label, table in (("u", self.u), ("v", self.v), ("w", self.w), ("x", self.x),
-                             ("e1", self.e1), ("e2", self.e2), ("q", self.q)):
+                             ("e1", self.e1), ("e2", self.e2), ("q", self.q), ("s", self.s)):
             for (j, i), k in table.items():
                 out[k] = f"{label}[j={j},i={i}]"
         return out
@@ -68,28 +76,33 @@ class _Rows:
     """Collects constraint rows s = rhs − Σ coef x_col.
 
     A coefficient is a number or a parameter (kind, j, i, coef); the rhs is a number, a
-    parameter, or a list of both (summed).
+    parameter, or a list of both (summed). :meth:`add_matrix` adds a block of rows of a
+    dense matrix at once (the grasp matrix and the joint-torque rows) and records where its
+    entries go, so that a grasp with the same layout only rewrites those numbers.
     """
 
     def __init__(self) -> None:
-        self.r: list[int] = []
-        self.c: list[int] = []
-        self.v: list[float] = []
+        self.r: list = []  # chunks: ints or arrays (concatenated at the end)
+        self.c: list = []
+        self.v: list = []
+        self.n_entries = 0
         self.param_entries: list[tuple[int, int, int, int, float]] = []  # entry, kind, j, i, coef
         self.b: list[float] = []
         self.param_rhs: list[tuple[int, int, int, int, float]] = []  # row, kind, j, i, coef
         self.cones: list[tuple] = []
+        self.matrix_entries: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # name: (entry, src)
 
     def add(self, terms, rhs=0.0) -> None:
         row = len(self.b)
         for col, coef in terms:
             if isinstance(coef, tuple):
                 kind, j, i, scale = coef
-                self.param_entries.append((len(self.v), _KINDS[kind], j, i, scale))
+                self.param_entries.append((self.n_entries, _KINDS[kind], j, i, scale))
                 coef = 0.0
             self.r.append(row)
             self.c.append(col)
             self.v.append(float(coef))
+            self.n_entries += 1
         const = 0.0
         for term in (rhs if isinstance(rhs, list) else [rhs]):
             if isinstance(term, tuple):
@@ -99,61 +112,154 @@ class _Rows:
                 const += float(term)
         self.b.append(const)
 
+    def add_matrix(self, name: str, M: np.ndarray, mask: np.ndarray, rhs) -> None:
+        """Rows s = rhs − M x over the first columns of x (M (k, c) dense, c ≤ len(x)).
+
+        Stores the entries where ``mask`` (k, c) is true, explicit zeros included, and
+        records them under ``name`` as (entry numbers, flat indices into M).
+        """
+        rows, cols = np.nonzero(mask)
+        k = len(rows)
+        entries = np.arange(self.n_entries, self.n_entries + k)
+        self.matrix_entries[name] = (entries, rows * M.shape[1] + cols)
+        self.r.append(rows + len(self.b))
+        self.c.append(cols)
+        self.v.append(M[rows, cols])
+        self.n_entries += k
+        self.b.extend(np.broadcast_to(np.asarray(rhs, dtype=float), (M.shape[0],)).tolist())
+
     def cone(self, kind: str, size: int, *extra) -> None:
         if kind == "nonneg" and self.cones and self.cones[-1][0] == "nonneg":
             self.cones[-1] = ("nonneg", self.cones[-1][1] + size)
         elif size > 0:
             self.cones.append((kind, size, *extra))
 
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(rows, columns, values) of every entry, in the order they were added."""
+        def flat(chunks, dtype):
+            return np.concatenate([np.atleast_1d(np.asarray(x, dtype=dtype)) for x in chunks]) \
+                if chunks else np.zeros(0, dtype=dtype)
+        return flat(self.r, int), flat(self.c, int), flat(self.v, float)
 
-@dataclass
+
+def _unique(a: np.ndarray) -> np.ndarray:
+    """The sorted distinct values of an int array (np.unique imports numpy.ma: 60 ms)."""
+    x = np.sort(a)
+    return x[np.concatenate([[True], x[1:] != x[:-1]])] if len(x) else x
+
+
+@dataclass(frozen=True)
+class ParameterSlots:
+    """Where the numbers that change between solves sit in a built program.
+
+    Parameter entries of A (``entry_*``: position in ``A.data``, parameter kind, scenario j,
+    contact i, coefficient: the entry is coefficient × parameter[j, i]) and parameter terms of
+    b (``term_*``: row, kind, j, i, coefficient; summed per row onto ``b_const``); the grasp's
+    own numbers: ``G`` and ``torque`` are (positions in ``A.data``, flat index into G (6, m)),
+    resp. into the signed stack [Jᵀ rows; −Jᵀ rows] (2r, m).
+    """
+
+    entry_pos: np.ndarray
+    entry_kind: np.ndarray
+    entry_j: np.ndarray
+    entry_i: np.ndarray
+    entry_coef: np.ndarray
+    term_row: np.ndarray
+    term_kind: np.ndarray
+    term_j: np.ndarray
+    term_i: np.ndarray
+    term_coef: np.ndarray
+    b_const: np.ndarray
+    G: tuple[np.ndarray, np.ndarray]
+    torque: tuple[np.ndarray, np.ndarray]
+
+    @property
+    def parameter_rows(self) -> np.ndarray:
+        """The distinct rows of b that hold a parameter term, sorted."""
+        return _unique(self.term_row)
+
+
+class CscMatrix:
+    """A compressed-sparse-column matrix as Clarabel reads it (``data``, ``indices``, ``indptr``).
+
+    Kept free of scipy so that the solve path does not import it; :meth:`to_scipy` gives a
+    ``scipy.sparse.csc_matrix`` sharing the arrays.
+    """
+
+    format = "csc"
+    has_canonical_format = True
+
+    def __init__(self, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray,
+                 shape: tuple[int, int]):
+        self.data, self.indices, self.indptr, self.shape = data, indices, indptr, shape
+
+    @property
+    def nnz(self) -> int:
+        return len(self.data)
+
+    def to_scipy(self):
+        from scipy import sparse
+
+        return sparse.csc_matrix((self.data, self.indices, self.indptr), shape=self.shape,
+                                 copy=False)
+
+
 class ForceProblem:
     """A built force program (see the module docstring); inspect it, then solve it.
 
     Attributes:
         spec: the :class:`~grasp_planner.optimize.spec.ProblemSpec` it was built from.
         params: the current :class:`~grasp_planner.optimize.spec.Parameters`.
-        P (n × n, zero), q (n,), A (rows × n, CSC), b (rows,): standard-form data.
+        P (n × n, zero), A (rows × n): ``scipy.sparse.csc_matrix`` views of the standard-form
+            matrices (``csc`` is A as Clarabel takes it, without scipy); q (n,), b (rows,).
         cones: list of ``("zero", k)``, ``("nonneg", k)``, ``("soc", k)``, ``("pow", 3, γ)``.
         layout: the :class:`VariableLayout` of x.
+        slots: the :class:`ParameterSlots` (where the changing numbers are written).
         w_ext: the load (6,) the equilibrium rows hold.
     """
 
-    spec: ProblemSpec
-    params: Parameters
-    P: sparse.csc_matrix
-    q: np.ndarray
-    A: sparse.csc_matrix
-    b: np.ndarray
-    cones: list[tuple]
-    layout: VariableLayout
-    w_ext: np.ndarray
-    _p_pos: np.ndarray
-    _p_kind: np.ndarray
-    _p_j: np.ndarray
-    _p_i: np.ndarray
-    _p_coef: np.ndarray
-    _b_row: np.ndarray
-    _b_kind: np.ndarray
-    _b_j: np.ndarray
-    _b_i: np.ndarray
-    _b_coef: np.ndarray
-    _b_const: np.ndarray  # the constant part of b (the parameter terms are added to it)
-    _b_rows: np.ndarray  # the distinct rows of b that hold parameters
-
-    def __post_init__(self) -> None:
+    def __init__(self, spec: ProblemSpec, params: Parameters, q: np.ndarray, csc: CscMatrix,
+                 cones: list[tuple], layout: VariableLayout, slots: ParameterSlots):
+        self.spec, self.params, self.q, self.csc = spec, params, q, csc
+        self.cones, self.layout, self.slots = cones, layout, slots
+        self.b = slots.b_const.copy()
+        self.w_ext = np.zeros(6)
+        s = slots
         # the entries and b rows that hold a or b only: a Dinkelbach step changes just
         # those, so it rewrites (and hands the solver) only them
-        ab = self._p_kind <= _KINDS["b"]
-        self._ab_entries = tuple(x[ab] for x in (self._p_pos, self._p_kind, self._p_j,
-                                                 self._p_i, self._p_coef))
-        rows = np.unique(self._b_row[self._b_kind <= _KINDS["b"]])
-        terms = np.isin(self._b_row, rows)
+        ab = s.entry_kind <= _KINDS["b"]
+        self._ab_entries = tuple(x[ab] for x in (s.entry_pos, s.entry_kind, s.entry_j,
+                                                 s.entry_i, s.entry_coef))
+        self._param_rows = s.parameter_rows
+        rows = _unique(s.term_row[s.term_kind <= _KINDS["b"]])
+        holds = np.zeros(len(slots.b_const) + 1, dtype=bool)
+        holds[rows] = True
+        terms = holds[s.term_row]
         self._ab_rows = rows
-        self._ab_terms = (np.searchsorted(rows, self._b_row[terms]), self._b_kind[terms],
-                          self._b_j[terms], self._b_i[terms], self._b_coef[terms])
-        self._all_terms = (np.searchsorted(self._b_rows, self._b_row), self._b_kind, self._b_j,
-                           self._b_i, self._b_coef)
+        self._ab_terms = (np.searchsorted(rows, s.term_row[terms]), s.term_kind[terms],
+                          s.term_j[terms], s.term_i[terms], s.term_coef[terms])
+        self._ab_needs_all = bool(len(self._ab_terms[1])
+                                  and self._ab_terms[1].max() > _KINDS["b"])
+        self._all_terms = (np.searchsorted(self._param_rows, s.term_row), s.term_kind,
+                           s.term_j, s.term_i, s.term_coef)
+        self._stack = np.empty((len(_KINDS),) + params.A.shape)
+        # the torque entries' sources as (index into Jᵀ rows (r, m), sign)
+        size = spec.torque_rows.size
+        self._t_src = s.torque[1] % size if size else s.torque[1]
+        self._t_sign = np.where(s.torque[1] >= size, -1.0, 1.0)
+        self._grasp_pos = np.concatenate([s.G[0], s.torque[0]])
+
+    @property
+    def A(self):
+        """A as a ``scipy.sparse.csc_matrix`` sharing this problem's arrays."""
+        return self.csc.to_scipy()
+
+    @property
+    def P(self):
+        """P (n × n): zero (every objective is linear)."""
+        from scipy import sparse
+
+        return sparse.csc_matrix((self.layout.n, self.layout.n))
 
     def set_parameters(self, params: Parameters, changed_only: bool = True
                        ) -> tuple[np.ndarray, np.ndarray]:
@@ -167,29 +273,45 @@ class ForceProblem:
             getattr(params, k) is getattr(old, k) or np.array_equal(getattr(params, k),
                                                                     getattr(old, k))
             for k in Parameters.KEYS[2:])
+        s = self.slots
         if ab_only:
             pos, kind, j, i, coef = self._ab_entries
-            rows, terms = self._ab_rows, self._ab_terms
-            needs_all = len(terms[1]) and terms[1].max() > _KINDS["b"]
+            rows, terms, needs_all = self._ab_rows, self._ab_terms, self._ab_needs_all
         else:
-            pos, kind, j, i, coef = self._p_pos, self._p_kind, self._p_j, self._p_i, self._p_coef
-            rows, terms, needs_all = self._b_rows, self._all_terms, True
+            pos, kind, j, i, coef = (s.entry_pos, s.entry_kind, s.entry_j, s.entry_i,
+                                     s.entry_coef)
+            rows, terms, needs_all = self._param_rows, self._all_terms, True
+        stack = self._stack  # preallocated: (kind, j, i)
+        stack[0], stack[1] = params.a, params.b
         if needs_all:
-            stack = np.stack([params.a, params.b, params.A, params.theta, params.finv,
-                              params.ybar, params.A / params.theta,
-                              params.A * params.mbar / params.theta])
-        else:
-            stack = np.stack([params.a, params.b])
-        self.A.data[pos] = coef * stack[kind, j, i]
+            stack[2], stack[3], stack[4], stack[5] = params.A, params.theta, params.finv, \
+                params.ybar
+            np.divide(params.A, params.theta, out=stack[6])
+            np.multiply(stack[6], params.mbar, out=stack[7])
+        self.csc.data[pos] = coef * stack[kind, j, i]
         local, bkind, bj, bi, bcoef = terms
-        self.b[rows] = self._b_const[rows] + np.bincount(
+        self.b[rows] = s.b_const[rows] + np.bincount(
             local, bcoef * stack[bkind, bj, bi], minlength=len(rows))
         return pos, rows
 
     def set_load(self, w_ext) -> None:
         """Equilibrium rows G f + s = −w_ext, s = 0."""
-        self.w_ext = np.asarray(w_ext, dtype=float).copy()
+        self.w_ext = np.array(w_ext, dtype=float)
         self.b[:6] = -self.w_ext
+
+    def set_grasp(self, spec: ProblemSpec) -> np.ndarray:
+        """Write the grasp matrix and joint-torque rows of ``spec`` (same layout) into A.
+
+        ``spec`` must have this problem's layout (:func:`layout_key`); returns the positions
+        in ``A.data`` that were written.
+        """
+        self.spec = spec
+        gpos, gsrc = self.slots.G
+        tpos = self.slots.torque[0]
+        self.csc.data[gpos] = spec.grasp.G.ravel()[gsrc]
+        if len(tpos):
+            self.csc.data[tpos] = self._t_sign * spec.torque_rows.ravel()[self._t_src]
+        return self._grasp_pos
 
     def forces_of(self, x) -> np.ndarray:
         """The stacked forces f (m,) of a solution vector x."""
@@ -214,7 +336,8 @@ def _layout(spec: ProblemSpec) -> VariableLayout:
                 lay.v[key], k = k, k + 1
             if spec.majorized(blk):
                 lay.x[key], lay.e1[key], lay.e2[key], lay.q[key] = k, k + 1, k + 2, k + 3
-                k += 4
+                lay.s[key] = k + 4
+                k += 5
             if blk.gamma < 1.0:
                 lay.w[key], k = k, k + 1
     lay.n = k
@@ -309,6 +432,19 @@ def _cone_rows(spec: ProblemSpec, lay: VariableLayout, rows: _Rows) -> None:
                 rows.add([(mn, ("Aot", j, i, -2.0))],
                          [("Aot", j, i, 2.0 * float(delta[mn])), ("Amot", j, i, -2.0)])
                 rows.cone("soc", 5)
+                # x ≥ t^(−1/3) ⟺ x³ t ≥ 1 ⟺ s² ≤ x t and x s ≥ 1 (s ≥ 0): two rotated
+                # SOC(3), (x + t, x − t, 2s) and (x + s, x − s, 2); symmetric cones, where a
+                # power cone would send Clarabel down its slower non-symmetric path
+                x, sv, fn = lay.x[j, i], lay.s[j, i], blk.fn
+                dn = float(delta[fn])
+                rows.add([(x, -1.0), (fn, ("finv", j, i, -1.0))], ("finv", j, i, dn))
+                rows.add([(x, -1.0), (fn, ("finv", j, i, 1.0))], ("finv", j, i, -dn))
+                rows.add([(sv, -2.0)])
+                rows.cone("soc", 3)
+                rows.add([(x, -1.0), (sv, -1.0)])
+                rows.add([(x, -1.0), (sv, 1.0)])
+                rows.add([], 2.0)
+                rows.cone("soc", 3)
     # w ≤ κ f_n^γ as (c₁ f_n, c₂, w) ∈ PowerCone(γ) with c₁^γ c₂^(1−γ) = κ; c₁ = κ / f₀^(1−γ),
     # c₂ = κ f₀^γ put all three entries on the scale of the capacity at f₀ (an unscaled
     # (f_n, 1, w/κ) stalls Clarabel on some grasps)
@@ -321,21 +457,14 @@ def _cone_rows(spec: ProblemSpec, lay: VariableLayout, rows: _Rows) -> None:
                 rows.add([], c2)
                 rows.add([(lay.w[j, blk.index], -1.0)])
                 rows.cone("pow", 3, blk.gamma)
-            if spec.majorized(blk):  # x ≥ t^(−1/3): (x, t, 1) ∈ PowerCone(3/4)
-                rows.add([(lay.x[j, blk.index], -1.0)])
-                rows.add([(blk.fn, ("finv", j, blk.index, -1.0))],
-                         ("finv", j, blk.index, float(delta[blk.fn])))
-                rows.add([], 1.0)
-                rows.cone("pow", 3, 0.75)
 
 
 def assemble(spec: ProblemSpec, params: Parameters, w_ext) -> ForceProblem:
     """Write ``spec`` in standard form with ``params`` and the load ``w_ext`` (6,)."""
     lay = _layout(spec)
     rows = _Rows()
-    G = spec.grasp.G
-    for r in range(6):
-        rows.add([(c, G[r, c]) for c in np.flatnonzero(G[r])], 0.0)
+    # every entry of G is stored (zeros too): its pattern is then the layout's, not the grasp's
+    rows.add_matrix("G", spec.grasp.G, np.ones((6, spec.m), dtype=bool), 0.0)
     rows.cone("zero", 6)
     for blk in spec.blocks:
         rows.add([(blk.fn, -1.0)], -spec.min_normal)
@@ -343,21 +472,20 @@ def assemble(spec: ProblemSpec, params: Parameters, w_ext) -> ForceProblem:
             rows.add([(blk.fn, 1.0)], spec.max_normal)
         if spec.norm == "max":
             rows.add([(blk.fn, 1.0), (lay.tau, -1.0)], 0.0)
-    if spec.use_torque:
-        for row, limit in zip(spec.torque_rows, spec.torque_limits, strict=True):
-            nz = np.flatnonzero(row)
-            rows.add([(c, row[c]) for c in nz], limit)
-            rows.add([(c, -row[c]) for c in nz], limit)
+    if spec.use_torque and len(spec.torque_limits):
+        T = np.vstack([spec.torque_rows, -spec.torque_rows])
+        rows.add_matrix("torque", T, torque_pattern(spec),
+                        np.concatenate([spec.torque_limits, spec.torque_limits]))
     _friction_rows(spec, lay, rows)
     _cone_rows(spec, lay, rows)
 
-    ri, ci, vals = np.array(rows.r), np.array(rows.c), np.array(rows.v)
+    ri, ci, vals = rows.arrays()
     order = np.lexsort((ri, ci))  # CSC order: by column, then row
     pos = np.empty_like(order)
     pos[order] = np.arange(len(order))
     indptr = np.concatenate([[0], np.cumsum(np.bincount(ci, minlength=lay.n))])
-    # built from (data, indices, indptr) so that explicit zeros (parameters at 0) stay stored
-    A = sparse.csc_matrix((vals[order], ri[order], indptr), shape=(len(rows.b), lay.n))
+    # (data, indices, indptr) as built: explicit zeros (parameters at 0) stay stored
+    A = CscMatrix(vals[order], ri[order], indptr, (len(rows.b), lay.n))
     pe = np.array(rows.param_entries, dtype=float).reshape(-1, 5)
     pr = np.array(rows.param_rhs, dtype=float).reshape(-1, 5)
     q = np.zeros(lay.n)
@@ -365,15 +493,15 @@ def assemble(spec: ProblemSpec, params: Parameters, w_ext) -> ForceProblem:
         q[lay.tau] = 1.0
     else:
         q[[blk.fn for blk in spec.blocks]] = 1.0
-    b = np.array(rows.b)
-    problem = ForceProblem(
-        spec=spec, params=params, P=sparse.csc_matrix((lay.n, lay.n)), q=q, A=A,
-        b=b.copy(), cones=rows.cones, layout=lay, w_ext=np.zeros(6),
-        _p_pos=pos[pe[:, 0].astype(int)], _p_kind=pe[:, 1].astype(int),
-        _p_j=pe[:, 2].astype(int), _p_i=pe[:, 3].astype(int), _p_coef=pe[:, 4],
-        _b_row=pr[:, 0].astype(int), _b_kind=pr[:, 1].astype(int), _b_j=pr[:, 2].astype(int),
-        _b_i=pr[:, 3].astype(int), _b_coef=pr[:, 4], _b_const=b,
-        _b_rows=np.unique(pr[:, 0].astype(int)))
+    empty = (np.zeros(0, dtype=int), np.zeros(0, dtype=int))
+    geometry = {name: (pos[entries], src) for name, (entries, src) in rows.matrix_entries.items()}
+    slots = ParameterSlots(
+        entry_pos=pos[pe[:, 0].astype(int)], entry_kind=pe[:, 1].astype(int),
+        entry_j=pe[:, 2].astype(int), entry_i=pe[:, 3].astype(int), entry_coef=pe[:, 4],
+        term_row=pr[:, 0].astype(int), term_kind=pr[:, 1].astype(int),
+        term_j=pr[:, 2].astype(int), term_i=pr[:, 3].astype(int), term_coef=pr[:, 4],
+        b_const=np.array(rows.b), G=geometry["G"], torque=geometry.get("torque", empty))
+    problem = ForceProblem(spec, params, q, A, rows.cones, lay, slots)
     problem.set_parameters(params, changed_only=False)
     problem.set_load(w_ext)
     return problem

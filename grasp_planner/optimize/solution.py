@@ -44,8 +44,9 @@ class ForceSolution:
         w_ext: the load (6,) [N, N·m] the forces balance (the grasp's unless given to solve).
         particular: minimum-norm solution −G⁺ w_ext (m,); internal = forces − particular ∈ null(G).
         joint_torques: Jᵀ f (nv,) [N·m] or None.
-        iterations: interior-point iterations, all solves; outer_iterations: convex solves
-            (Dinkelbach steps and soft-contact refinements); refine_iterations.
+        iterations: interior-point iterations, all solves (retries included); cone_solves:
+            convex solves (Dinkelbach steps and soft-contact refinements; ``outer_iterations``
+            is the old name); refine_iterations: soft-contact refinement rounds.
         solve_time: wall-clock time [s]; soft_method: ``constant`` | ``conservative`` |
             ``refine`` | ``refine-fallback`` (see :mod:`grasp_planner.optimize`).
     """
@@ -64,10 +65,11 @@ class ForceSolution:
     best_max_alpha: float | None = None
     solver_status: str = ""
     iterations: int = 0
-    outer_iterations: int = 0
+    cone_solves: int = 0
     refine_iterations: int = 0
     solve_time: float = 0.0
     soft_method: str = "constant"
+
     def __post_init__(self) -> None:
         self.w_ext = np.array(self.grasp.w_ext if self.w_ext is None else self.w_ext, dtype=float)
 
@@ -128,6 +130,11 @@ class ForceSolution:
             self.__dict__.pop(name, None)
 
     @property
+    def outer_iterations(self) -> int:
+        """The old name of :attr:`cone_solves` (kept for existing callers and report keys)."""
+        return self.cone_solves
+
+    @property
     def feasible(self) -> bool:
         """Whether the forces hold the object (status ``optimal``)."""
         return self.status == "optimal" and self.forces is not None
@@ -184,10 +191,11 @@ class ForceSolution:
         keys = ("status", "feasible", "reason", "model", "objective", "backend", "objective_value",
                 "max_alpha", "worst_contact", "best_max_alpha", "forces", "alpha", "margin", "A",
                 "patch_radius", "w_ext", "particular", "internal", "joint_torques", "solver_status",
-                "iterations", "outer_iterations", "refine_iterations", "solve_time", "soft_method")
+                "iterations", "cone_solves", "outer_iterations", "refine_iterations",
+                "solve_time", "soft_method")
         return {k: to_jsonable(getattr(self, k)) for k in keys}
 
     def __repr__(self) -> str:
         return (f"<ForceSolution {self.status} {self.objective}/{self.model}: max α = "
-                f"{self.max_alpha:.4g}, {self.backend}, {self.outer_iterations} solves, "
+                f"{self.max_alpha:.4g}, {self.backend}, {self.cone_solves} solves, "
                 f"{self.solve_time * 1e3:.2f} ms>")

@@ -30,7 +30,7 @@ upper bound that is exact, with the exact gradient, at the anchor (f̄, m̄) (ȳ
 
 because |x − 1| ≤ √φ(t) with φ(t) = ((t^(−1/3) − 1)₊)² + ((t − 1)₊ / 3)² (convex; the second
 term is the tangent at t = 1 of the concave 1 − t^(−1/3)), ||m| − |m̄|| ≤ |m − m̄| and
-AM–GM. In cone form: v ≥ Ā |m_n|, x ≥ t^(−1/3) ((x, t, 1) ∈ PowerCone(3/4)),
+AM–GM. In cone form: v ≥ Ā |m_n|, x ≥ t^(−1/3) (x³ t ≥ 1: two rotated SOC(3)),
 e₁ ≥ (x − 1)₊, e₂ ≥ ((t − 1)/3)₊, q ≥ e₁² + e₂² + z² (a rotated second-order cone), torsion
 term v + ȳ (x − 1) + ½ θ q. Any θ > 0 keeps the bound valid and exact at the anchor, so θ
 only sets the curvature and is kept on the scale of the capacity (θ = max(ȳ, θ_min D̄)):
@@ -41,8 +41,10 @@ Every solution of the majorised program satisfies the true criterion.
 
 from __future__ import annotations
 
+import copy
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -90,18 +92,34 @@ class ProblemSpec:
         self.normal_index = np.array([b.fn for b in self.blocks])
         self.kappa = np.array([b.kappa for b in self.blocks])
         self.gamma = np.array([b.gamma for b in self.blocks])
-        # per-contact columns and constants for the vectorised checks (checks.Verifier)
         start = np.array([b.sl.start for b in self.blocks])
-        self._point = np.array([b.kind == "point" for b in self.blocks])
-        self._ellipse = np.array([b.kind == "ellipse" for b in self.blocks])
-        self._kinds = {b.kind for b in self.blocks}
-        self._cols = (start, start + 1, start + 2, np.where(self._point, start + 2, start + 3))
-        self._variable = np.array([b.variable_A for b in self.blocks])
-        self._A_unit = np.array([b.A_unit for b in self.blocks])
+        #: per-contact boolean masks (n,): Coulomb cone, ellipse, A depends on f_n
+        self.is_point = np.array([b.kind == "point" for b in self.blocks])
+        self.is_ellipse = np.array([b.kind == "ellipse" for b in self.blocks])
+        self.is_variable_A = np.array([b.variable_A for b in self.blocks])
+        #: the set of block kinds present
+        self.kinds = frozenset(b.kind for b in self.blocks)
+        #: (f_l, f_m, f_n, m_n) column of every contact in f, each (n,) (m_n: f_n's column for
+        #: a point contact, whose A_unit is 0)
+        self.state_columns = (start, start + 1, start + 2,
+                              np.where(self.is_point, start + 2, start + 3))
+        #: A at f_n = 1 N (Hertz: A = A_unit f_n^(−1/3)) or the constant A, (n,) [1/m]
+        self.A_unit = np.array([b.A_unit for b in self.blocks])
         k = max([len(b.facets) for b in self.blocks] + [1])
         self._facets = np.zeros((self.n_contacts, k, 2))  # padded with (0, 0): u, v ≥ 0
         for b in self.blocks:
             self._facets[b.index, : len(b.facets)] = b.facets
+
+    def with_grasp(self, grasp: Grasp) -> ProblemSpec:
+        """This spec for another grasp with the same contact models (check :func:`layout_key`)."""
+        rows, lims = _torque_rows(grasp)
+        return replace(self, grasp=grasp, torque_rows=rows, torque_limits=lims)
+
+    def majorized_copy(self) -> ProblemSpec:
+        """The same spec with ``majorize`` on (its per-contact arrays shared, not rebuilt)."""
+        out = copy.copy(self)
+        out.majorize = True
+        return out
 
     @property
     def m(self) -> int:
@@ -146,16 +164,14 @@ class ProblemSpec:
         """
         f = np.asarray(anchor, dtype=float) + self.deltas
         A = self.own_A(anchor)
-        theta, finv = np.ones_like(A), np.ones_like(A)
-        ybar, mbar = np.zeros_like(A), np.zeros_like(A)
-        floor = max(self.min_normal, A_FLOOR_FORCE)
-        for b in self.blocks:
-            if b.variable_A:  # (whether or not this spec majorises: the parameters are the same)
-                i, fn = b.index, np.maximum(f[:, b.fn], floor)
-                mbar[:, i] = f[:, b.sl.start + 3]
-                ybar[:, i] = A[:, i] * np.abs(mbar[:, i])
-                theta[:, i] = np.maximum(ybar[:, i], theta_min * b.kappa * fn**b.gamma)
-                finv[:, i] = 1.0 / fn
+        var = self.is_variable_A  # (whether or not this spec majorises: the same parameters)
+        fn = np.maximum(f[:, self.normal_index], max(self.min_normal, A_FLOOR_FORCE))
+        mn = f[:, self.state_columns[3]]
+        theta = np.where(var, np.maximum(A * np.abs(mn), theta_min * self.kappa
+                                         * fn**self.gamma), 1.0)
+        finv = np.where(var, 1.0 / fn, 1.0)
+        ybar = np.where(var, A * np.abs(mn), 0.0)
+        mbar = np.where(var, mn, 0.0)
         return Parameters(np.ones_like(A), np.ones_like(A), A, theta, finv, ybar, mbar)
 
     @staticmethod
@@ -185,18 +201,18 @@ class ProblemSpec:
         majorised torsion term (:meth:`majorized_torsion`, here for all contacts at once).
         """
         f = np.asarray(forces, dtype=float)
-        il, im, i_n, imn = self._cols
+        il, im, i_n, imn = self.state_columns
         fn, mn = f[i_n], f[imn]
         u = np.hypot(f[il], f[im])
         A = params.A[0]
         v = A * np.abs(mn)
-        if self.majorize and np.any(self._variable):
+        if self.majorize and np.any(self.is_variable_A):
             t = np.maximum(fn, 1e-300) * params.finv[0]
             x = t ** (-1.0 / 3.0)
             phi = np.maximum(x - 1.0, 0.0) ** 2 + (np.maximum(t - 1.0, 0.0) / 3.0) ** 2
             theta = params.theta[0]
             z = A * (mn - params.mbar[0]) / theta
-            v = np.where(self._variable,
+            v = np.where(self.is_variable_A,
                          v + params.ybar[0] * (x - 1.0) + 0.5 * theta * (phi + z * z), v)
         return self.gauge(u, v)
 
@@ -205,18 +221,18 @@ class ProblemSpec:
 
         Point contacts u; ellipse ‖(u, v)‖; polyhedral models max_k (c_k u + d_k v).
         """
-        if self._kinds == {"point"}:
+        if self.kinds == {"point"}:
             return u
-        if self._kinds == {"ellipse"}:
+        if self.kinds == {"ellipse"}:
             return np.hypot(u, v)
         F = self._facets  # the padding (0, 0) is harmless: u, v ≥ 0
         if F.shape[1] == 1:
             poly = F[:, 0, 0] * u + F[:, 0, 1] * v
         else:
             poly = np.max(F[:, :, 0] * u[..., None] + F[:, :, 1] * v[..., None], axis=-1)
-        if self._kinds == {"polyhedral"}:
+        if self.kinds == {"polyhedral"}:
             return poly
-        return np.where(self._point, u, np.where(self._ellipse, np.hypot(u, v), poly))
+        return np.where(self.is_point, u, np.where(self.is_ellipse, np.hypot(u, v), poly))
 
     def model_alpha(self, forces, params: Parameters) -> np.ndarray:
         """α_i = N_i / D_i under ``params`` (the ratio the solver constrains), shape (n,)."""
@@ -231,8 +247,9 @@ class ProblemSpec:
         Evaluated at no less than max(f_min, A_FLOOR_FORCE) (A → ∞ as f_n → 0).
         """
         f = np.asarray(forces, dtype=float) + self.deltas
-        floor = max(self.min_normal, A_FLOOR_FORCE)
-        return np.column_stack([b.A_of(np.maximum(f[:, b.fn], floor)) for b in self.blocks])
+        fn = np.maximum(f[:, self.normal_index], max(self.min_normal, A_FLOOR_FORCE))
+        # Hertz A = A_unit f_n^(−1/3) (ContactBlock.A_of), else the constant A_unit
+        return np.where(self.is_variable_A, self.A_unit * np.cbrt(1.0 / fn), self.A_unit)
 
     def conservative_A(self) -> np.ndarray:
         """A at the smallest allowed normal force, shape (n_scenarios, n): A(f_n) only decreases."""
@@ -277,6 +294,55 @@ def _scenarios(grasp, disturbances, sensitivity) -> tuple[np.ndarray, np.ndarray
     return np.vstack([np.zeros(grasp.m), W @ S.T]), W, S
 
 
+@lru_cache(maxsize=1024)
+def _cached_block(model, surface_name: str, n_facets: int, index: int, start: int,
+                  stop: int) -> ContactBlock:
+    return contact_block(index, slice(start, stop), model, surface_name, n_facets)
+
+
+def _block(index: int, sl: slice, model, surface_name: str, n_facets: int) -> ContactBlock:
+    """:func:`contact_block`, computed once per (contact model, surface, facets, place)."""
+    try:
+        return _cached_block(model, surface_name, n_facets, index, sl.start, sl.stop)
+    except TypeError:  # an unhashable contact model: not cached
+        return contact_block(index, sl, model, surface_name, n_facets)
+
+
+def torque_pattern(spec: ProblemSpec) -> np.ndarray:
+    """Which entries of [Jᵀ rows; −Jᵀ rows] (2r, m) the program stores.
+
+    Per joint row and contact, all of the contact's components if any is nonzero: the
+    pattern of the kinematic chain (which joints move which contact), not accidental zeros
+    of one configuration.
+    """
+    T = spec.torque_rows
+    if T.shape[0] == 0:
+        return np.zeros((0, spec.m), dtype=bool)
+    starts = np.array([b.sl.start for b in spec.blocks])
+    dims = np.diff(np.append(starts, spec.m))
+    per_contact = np.logical_or.reduceat(T != 0.0, starts, axis=1)  # (r, n)
+    mask = np.repeat(per_contact, dims, axis=1)
+    return np.vstack([mask, mask])
+
+
+def layout_key(spec: ProblemSpec) -> tuple:
+    """What fixes the sparsity and the constants of a spec's program (hashable).
+
+    Two specs with equal keys give programs that differ only in the grasp matrix, the
+    joint-torque rows' values (:meth:`ForceProblem.set_grasp`), the load and the parameters.
+    The contact models (hence every block's kind, capacity law, facets and A), the objective
+    and its options, the force and torque limits, the torque rows' pattern and the
+    disturbance scenarios all enter.
+    """
+    blocks = tuple((b.model, b.kind, b.kappa, b.gamma, b.variable_A, b.A_unit,
+                    b.facets.tobytes()) for b in spec.blocks)
+    return (spec.model, spec.objective, spec.norm, spec.alpha_target, spec.n_facets,
+            spec.min_normal, spec.max_normal, spec.use_max_normal, spec.use_torque,
+            spec.majorize, blocks, spec.torque_limits.tobytes(),
+            np.packbits(torque_pattern(spec)).tobytes(), spec.torque_rows.shape,
+            spec.deltas.shape, spec.deltas.tobytes())
+
+
 def make_spec(grasp, model: str = "linear", objective: str = "min_alpha", *,
               alpha_target: float = 1.0, norm: str = "sum", disturbances=None,
               sensitivity=None, n_facets: int = 16) -> ProblemSpec:
@@ -289,7 +355,7 @@ def make_spec(grasp, model: str = "linear", objective: str = "min_alpha", *,
     if objective == "min_alpha" and not grasp.limits.min_normal > 0:
         raise InputError("objective 'min_alpha': needs limits.min_normal > 0 (a slack contact "
                          "has α = inf); use 'max_margin' or 'min_force'")
-    blocks = [contact_block(i, sl, c.model, model, n_facets)
+    blocks = [_block(i, sl, c.model, model, n_facets)
               for i, (c, sl) in enumerate(zip(grasp.contacts, grasp.slices, strict=True))]
     W = S = None
     if objective == "robust":
@@ -319,4 +385,5 @@ def initial_parameters(spec: ProblemSpec, A=None) -> Parameters:
 
 
 __all__ = ["A_FLOOR_FORCE", "NORMS", "OBJECTIVES", "SOFT_METHODS", "ContactBlock", "Parameters",
-           "ProblemSpec", "contact_block", "initial_parameters", "make_spec"]
+           "ProblemSpec", "contact_block", "initial_parameters", "layout_key", "make_spec",
+           "torque_pattern"]

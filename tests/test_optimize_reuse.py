@@ -1,0 +1,141 @@
+"""Solver reuse across grasps: a kept structure gives a fresh build's answers.
+
+The fresh build (``cache=False``) is the independent reference: it assembles the program
+and a new Clarabel solver from nothing, while the cached path only writes the new grasp's
+numbers (G, Jᵀ rows, load) into a solver built for an earlier grasp of the same layout.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from grasp_planner.contact import PointContact
+from grasp_planner.friction import Coulomb
+from grasp_planner.grasp import ForceLimits, Grasp
+from grasp_planner.kinematics import build_grasp
+from grasp_planner.optimize import ForceOptimizer, optimize_forces
+from grasp_planner.optimize import optimizer as optimizer_module
+from grasp_planner.optimize.spec import layout_key, make_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = sorted((ROOT / "robots").glob("*.yaml"))
+
+
+def example_grasp(path: Path) -> Grasp:
+    return build_grasp(None, path)
+
+
+def perturbed(grasp: Grasp, rng, scale: float = 1.0) -> Grasp:
+    """The same layout, new numbers: moved contacts, tilted normals, another load and J."""
+    normals = np.array([c.normal for c in grasp.contacts])
+    normals = normals + 0.15 * scale * rng.normal(size=normals.shape)
+    positions = np.array([c.position for c in grasp.contacts])
+    positions = positions + 0.003 * scale * rng.normal(size=positions.shape)
+    w = grasp.w_ext + scale * np.concatenate([rng.normal(scale=0.3, size=3),
+                                              rng.normal(scale=0.005, size=3)])
+    J = None if grasp.J is None else grasp.J * (1.0 + 0.1 * scale * rng.normal(size=grasp.J.shape))
+    return Grasp.from_contacts(positions, normals, grasp.models, grasp.com, w, J=J,
+                               limits=grasp.limits, frames=[c.frame for c in grasp.contacts])
+
+
+def test_examples_exist():
+    assert len(EXAMPLES) >= 4
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
+def test_reused_structure_gives_the_fresh_optimum(path):
+    """50 random grasps per shipped example: cached == fresh (1e-8), one solver build."""
+    base = example_grasp(path)
+    rng = np.random.default_rng(11)
+    optimizer_module.clear_cache()
+    grasps = [perturbed(base, rng) for _ in range(50)]
+    objectives = ["min_alpha", "max_margin"]
+    compared = 0
+    for k, g in enumerate(grasps):
+        objective = objectives[k % 2]
+        cached = optimize_forces(g, "linear", objective)
+        fresh = optimize_forces(g, "linear", objective, cache=False)
+        assert cached.status == fresh.status
+        if fresh.feasible:
+            compared += 1
+            # the optimum to 1e-8 (α is of order 1, margins of order 10 N)
+            assert cached.objective_value == pytest.approx(fresh.objective_value, rel=1e-8,
+                                                           abs=1e-8)
+            # (the forces themselves need not be unique: a min–max leaves the contacts that
+            # are not critical some freedom)
+            # and the answer is right for *this* grasp, not the one the solver was built for
+            assert np.max(np.abs(g.G @ cached.forces + g.w_ext)) < 1e-7
+    assert compared >= 40
+    kept = optimizer_module._local.optimizers
+    assert len(kept) == 2  # one structure per objective for all 50 grasps
+    assert all(opt.builds == 1 for opt in kept.values())
+
+
+def test_a_layout_change_rebuilds():
+    """Another contact type, or other torque limits, is never written into the old structure."""
+    base = example_grasp(ROOT / "robots" / "allegro_sphere.yaml")
+    rng = np.random.default_rng(3)
+    opt = ForceOptimizer(base, "linear", "max_margin")
+    first = opt.solve()
+    assert first.feasible
+    same = perturbed(base, rng, 0.3)
+    assert opt.set_grasp(same) and opt.builds == 1
+    point = list(base.models)
+    point[1] = PointContact(Coulomb(0.9))
+    changes = {
+        "contact type": Grasp.from_contacts(  # contact 1 loses its torsion row
+            [c.position for c in base.contacts], [c.normal for c in base.contacts], point,
+            base.com, base.w_ext, J=np.delete(base.J, base.slices[1].start + 3, axis=0),
+            limits=base.limits),
+        "torque limits": Grasp.from_contacts(
+            [c.position for c in base.contacts], [c.normal for c in base.contacts],
+            base.models, base.com, base.w_ext, J=base.J,
+            limits=ForceLimits(base.limits.min_normal, base.limits.max_normal, None)),
+        "torque pattern": Grasp.from_contacts(  # a joint that no longer moves contact 0
+            [c.position for c in base.contacts], [c.normal for c in base.contacts],
+            base.models, base.com, base.w_ext,
+            J=np.where(np.arange(base.J.shape[1]) == np.flatnonzero(base.J[0])[0], 0.0,
+                       base.J) if base.J is not None else None, limits=base.limits),
+    }
+    key = layout_key(opt.spec)
+    for what, grasp in changes.items():
+        spec = make_spec(grasp, "linear", "max_margin")
+        assert layout_key(spec) != key, what
+        builds = opt.builds
+        assert not opt.set_grasp(grasp), what
+        assert opt.builds == builds + 1, what
+        got = opt.solve()
+        fresh = optimize_forces(grasp, "linear", "max_margin", cache=False)
+        assert got.status == fresh.status, what
+        if fresh.feasible:
+            assert got.objective_value == pytest.approx(fresh.objective_value, rel=1e-8,
+                                                        abs=1e-8), what
+        key = layout_key(opt.spec)
+    # and the layout-keyed cache behind optimize_forces keeps them apart too
+    optimizer_module.clear_cache()
+    for grasp in (base, *changes.values(), base):
+        sol = optimize_forces(grasp, "linear", "max_margin")
+        ref = optimize_forces(grasp, "linear", "max_margin", cache=False)
+        assert sol.objective_value == pytest.approx(ref.objective_value, rel=1e-8, abs=1e-8)
+    assert len(optimizer_module._local.optimizers) == 1 + len(changes)
+
+
+@pytest.mark.parametrize("objective", ["min_alpha", "max_margin"])
+def test_refinement_result_does_not_depend_on_the_first_anchor(objective, monkeypatch):
+    """The predictor's anchor only saves solves: plain majorisation from the conservative
+    forces (no predictor) reaches the same stationary point, within the solver tolerance,
+    and it is no worse than the conservative answer."""
+    base = example_grasp(ROOT / "robots" / "allegro_sphere.yaml")
+    rng = np.random.default_rng(5)
+    grasps = [base] + [perturbed(base, rng, 0.5) for _ in range(5)]
+    fast = [optimize_forces(g, "linear", objective, cache=False) for g in grasps]
+    conservative = [optimize_forces(g, "linear", objective, soft="conservative", cache=False)
+                    for g in grasps]
+    monkeypatch.setattr(optimizer_module, "MAX_PREDICT", 0)
+    plain = [optimize_forces(g, "linear", objective, cache=False) for g in grasps]
+    for a, b, c in zip(fast, plain, conservative, strict=True):
+        assert a.feasible and b.feasible and a.soft_method.startswith("refine")
+        assert a.objective_value == pytest.approx(b.objective_value, rel=1e-7)
+        better = -1 if objective == "min_alpha" else 1
+        assert better * (a.objective_value - c.objective_value) >= -1e-8
