@@ -330,11 +330,14 @@ def layout_key(spec: ProblemSpec) -> tuple:
 
     Two specs with equal keys give programs that differ only in the grasp matrix, the
     joint-torque rows' values (:meth:`ForceProblem.set_grasp`), the load and the parameters.
-    The contact models (hence every block's kind, capacity law, facets and A), the objective
+    Every block's place, kind, capacity law, facets and A (all the program takes from the
+    contact models), the objective
     and its options, the force and torque limits, the torque rows' pattern and the
     disturbance scenarios all enter.
     """
-    blocks = tuple((b.model, b.kind, b.kappa, b.gamma, b.variable_A, b.A_unit,
+    # a block's numbers are all the program takes from its contact model (hashing the
+    # model dataclasses themselves would cost more than the rest of the key)
+    blocks = tuple((b.sl.start, b.sl.stop, b.kind, b.kappa, b.gamma, b.variable_A, b.A_unit,
                     b.facets.tobytes()) for b in spec.blocks)
     return (spec.model, spec.objective, spec.norm, spec.alpha_target, spec.n_facets,
             spec.min_normal, spec.max_normal, spec.use_max_normal, spec.use_torque,
