@@ -161,22 +161,59 @@ def run_example(name, grasp, radii, objective, n, seed, histograms):
                   + (f"\n  {'':6} note: {r.note}" if r.note else ""))
 
 
+def numpy_worst_alpha(grasp, forces, S, W, model, chunk=8192):
+    """The contact-major numpy formulation of the per-sample worst α (the baseline).
+
+    Per chunk and contact the rows F = S_i δwᵀ + f_i (d_i, k), u = √(f_l² + f_m²),
+    v = A(f_n)|m_n| and the library's gauge g(u, v) / f_max(f_n): no checks, no generality.
+    """
+    from grasp_planner.slip import surface_of
+
+    n, nc = len(W), len(grasp.contacts)
+    worst = np.empty(n)
+    surfaces = [surface_of(c.model, model) for c in grasp.contacts]
+    for start in range(0, n, chunk):
+        Wt = np.ascontiguousarray(W[start:start + chunk].T)
+        a = np.empty((nc, Wt.shape[1]))
+        for i, (c, sl) in enumerate(zip(grasp.contacts, grasp.slices, strict=True)):
+            F = S[sl] @ Wt
+            F += forces[sl, None]
+            u, fn = np.sqrt(F[0] * F[0] + F[1] * F[1]), F[2]
+            positive = fn > 0
+            safe = np.where(positive, fn, 1.0)
+            g = u if surfaces[i] is None else surfaces[i].gauge(
+                u, c.model.torsion_shear_ratio(safe) * np.abs(F[3]))
+            a[i] = np.where(positive, g / c.model.max_shear(safe), np.inf)
+        worst[start:start + a.shape[1]] = a.max(axis=0)
+    return worst
+
+
 def timing(grasp, forces, radii, n=10**6, repeats=3):
     W = sample_wrenches(*radii, n, seed=1)
     grasp = at_forces(grasp, forces)
     S = force_sensitivity(grasp)
     nc = len(grasp.contacts)
-    print(f"\n== timing: {n} disturbances × {nc} contacts ({grasp.name}), best of {repeats}")
+    print(f"\n== timing: {n} disturbances × {nc} contacts ({grasp.name}), median CPU time "
+          f"of {repeats}, library and the contact-major numpy baseline interleaved")
     for model in ORDER:
-        best = np.inf
+        lib, ref = [], []
         for _ in range(repeats):
-            t = time.perf_counter()
-            evaluate_disturbances(grasp, forces, S, W, model)
-            best = min(best, time.perf_counter() - t)
-        print(f"  {model:8} {best:6.3f} s   {best / (n * nc) * 1e9:6.1f} ns per sample·contact")
-    t = time.perf_counter()
-    sample_wrenches(*radii, n, seed=2)
-    print(f"  sampling {n} wrenches: {time.perf_counter() - t:.3f} s")
+            t = time.process_time()
+            stats = evaluate_disturbances(grasp, forces, S, W, model)
+            lib.append(time.process_time() - t)
+            t = time.process_time()
+            worst = numpy_worst_alpha(grasp, forces, S, W, model)
+            ref.append(time.process_time() - t)
+        assert np.allclose(stats.worst_alpha, worst, rtol=1e-12, atol=0.0)
+        a, b = float(np.median(lib)), float(np.median(ref))
+        print(f"  {model:8} {a:6.3f} s   {a / (n * nc) * 1e9:6.1f} ns per sample·contact; "
+              f"numpy baseline {b:6.3f} s: {a / b:4.2f}x (target <= 1.5x)")
+    times = []
+    for k in range(repeats):
+        t = time.process_time()
+        sample_wrenches(*radii, n, seed=2 + k)
+        times.append(time.process_time() - t)
+    print(f"  sampling {n} wrenches: {float(np.median(times)):.3f} s")
 
 
 def figure(histograms, path):
@@ -220,6 +257,8 @@ def main(argv=None):
                                  str(ROOT / "robots" / "allegro_box.yaml")])
     parser.add_argument("--figure", type=Path)
     parser.add_argument("--no-timing", action="store_true")
+    parser.add_argument("--timing-only", action="store_true",
+                        help="only the 10^6 x 4 timing against the numpy baseline")
     args = parser.parse_args(argv)
     assert set(ORDER) == set(MODELS)
 
@@ -227,7 +266,7 @@ def main(argv=None):
     g, radii = synthetic_grasp()
     examples.append(("synthetic", g, radii))
     histograms: dict = {}
-    for name, grasp, radii in examples:
+    for name, grasp, radii in examples if not args.timing_only else []:
         for objective in args.objective.split(","):
             run_example(name, grasp, radii, objective, args.samples, args.seed, histograms)
     if not args.no_timing:
