@@ -30,7 +30,6 @@ import numpy as np
 import pinocchio as pin
 
 from . import grasp as _grasp
-from ._schema import DEFAULT_JOINT_STIFFNESS
 from .errors import GraspPlannerError, InputError, UnknownNameError, with_context
 from .frames import skew, tangent_basis
 from .grasp import Contact, ForceLimits, Grasp
@@ -99,6 +98,8 @@ def _joint_stiffness(hand: Hand, scene: Scene) -> np.ndarray:
     spec = scene.joint_stiffness
     if not isinstance(spec, Mapping):
         return np.full(hand.nv, float(spec))
+    from ._schema import DEFAULT_JOINT_STIFFNESS  # (the schema: imported when validating)
+
     stiffness = np.full(hand.nv, DEFAULT_JOINT_STIFFNESS)
     for name, value in spec.items():
         if name not in hand.joint_names:
