@@ -9,8 +9,8 @@ tilted, its Jacobian and load perturbed — same contact layout, new G, J and w_
 each the median CPU time of one call (``time.process_time``; the machine is shared, so
 CPU time, medians, and the variants interleaved call by call):
 
-- one-shot, layout seen:  ``optimize_forces(grasp)`` (the solver kept for the layout; only
-  the new grasp's numbers are written into it);
+- one-shot, layout seen:  ``optimize_forces(grasp)`` (the program kept for the layout; only
+  the new grasp's numbers are written into it, Clarabel set up from it);
 - one-shot, new layout:   ``optimize_forces(grasp, cache=False)`` (matrices and solver
   built from nothing, as for a layout never seen);
 - warm, same grasp:       ``ForceOptimizer.solve(w_ext)`` (a new load only);

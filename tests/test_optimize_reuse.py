@@ -2,7 +2,7 @@
 
 The fresh build (``cache=False``) is the independent reference: it assembles the program
 and a new Clarabel solver from nothing, while the cached path only writes the new grasp's
-numbers (G, Jᵀ rows, load) into a solver built for an earlier grasp of the same layout.
+numbers (G, Jᵀ rows, load) into a program built for an earlier grasp of the same layout.
 """
 
 from pathlib import Path
@@ -45,7 +45,8 @@ def test_examples_exist():
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
 def test_reused_structure_gives_the_fresh_optimum(path):
-    """50 random grasps per shipped example: cached == fresh (1e-8), one solver build."""
+    """50 random grasps per shipped example: cached == fresh (1e-8; in fact bit for bit),
+    one structure built per objective."""
     base = example_grasp(path)
     rng = np.random.default_rng(11)
     optimizer_module.clear_cache()
@@ -62,8 +63,10 @@ def test_reused_structure_gives_the_fresh_optimum(path):
             # the optimum to 1e-8 (α is of order 1, margins of order 10 N)
             assert cached.objective_value == pytest.approx(fresh.objective_value, rel=1e-8,
                                                            abs=1e-8)
-            # (the forces themselves need not be unique: a min–max leaves the contacts that
-            # are not critical some freedom)
+            # the kept structure holds the very numbers a fresh build would (and the Clarabel
+            # solver is set up again from them), so even the non-unique parts of a min–max
+            # optimum come out the same
+            assert np.array_equal(cached.forces, fresh.forces)
             # and the answer is right for *this* grasp, not the one the solver was built for
             assert np.max(np.abs(g.G @ cached.forces + g.w_ext)) < 1e-7
     assert compared >= 40

@@ -85,6 +85,7 @@ class ClarabelStep:
         self._solver: clarabel.DefaultSolver | None = None
         self._load_rows = np.arange(6)
         self.extra_iterations = 0  # iterations of the last solve's retry, if any
+        self._fixed: tuple | None = None
 
     @property
     def spec(self):
@@ -112,16 +113,27 @@ class ClarabelStep:
             self._solver.update(b=(self._load_rows, self.problem.b[:6]))
 
     def set_grasp(self, spec) -> None:
-        """Another grasp of the same layout: its G and Jᵀ numbers go into the solver."""
-        pos = self.problem.set_grasp(spec)
-        if self._solver is not None and len(pos):
-            self._solver.update(A=(pos, self.problem.csc.data[pos]))
+        """Another grasp of the same layout: its G and Jᵀ numbers go into the arrays.
+
+        The Clarabel solver object is then set up again from the arrays at the next solve
+        (about 70 µs here) rather than updated: a data update of ~100 entries of A makes
+        Clarabel take other interior-point steps than a solver set up on the same data
+        (8 against 17 iterations on the tri-hand example), so answers would depend on
+        which grasp the solver was first built for. Set up afresh, the same grasp gives
+        the same bits whichever grasps came before.
+        """
+        self.problem.set_grasp(spec)
+        self._solver = None
 
     def _new_solver(self, settings) -> clarabel.DefaultSolver:
         p = self.problem
-        n = p.layout.n
-        P = CscMatrix(np.zeros(0), np.zeros(0, dtype=int), np.zeros(n + 1, dtype=int), (n, n))
-        return clarabel.DefaultSolver(P, p.q, p.csc, p.b, clarabel_cones(p.cones), settings)
+        if self._fixed is None:  # P (zero) and the cone objects: the same for every grasp
+            n = p.layout.n
+            self._fixed = (CscMatrix(np.zeros(0), np.zeros(0, dtype=int),
+                                     np.zeros(n + 1, dtype=int), (n, n)),
+                           clarabel_cones(p.cones))
+        P, cones = self._fixed
+        return clarabel.DefaultSolver(P, p.q, p.csc, p.b, cones, settings)
 
     def _scaled(self, sol):
         """Re-solve a failed program with its columns rescaled, x = D x'.

@@ -70,8 +70,9 @@ class ForceOptimizer:
     what a planner calls thousands of times. ``solve(w_ext, grasp=other)`` solves another
     grasp: if its layout (:func:`~grasp_planner.optimize.spec.layout_key`: the contact
     models, limits, the joint-torque rows' pattern, ...) is this one's, only its grasp
-    matrix and joint-torque numbers are written into the kept solver; otherwise everything
-    is rebuilt. By default each min_alpha call for the same grasp starts its conservative
+    matrix and joint-torque numbers are written into the kept program (the Clarabel solver
+    object is set up again from it, ~70 µs, so the answer is bit for bit a fresh build's);
+    otherwise everything is rebuilt. By default each min_alpha call for the same grasp starts its conservative
     Dinkelbach run from the previous solution's λ and capacities (``warm_start``); soft-contact
     refinement always starts from this load's own conservative solution and predictor (a
     previous load's forces made a worse anchor than the predictor); a new grasp starts
@@ -407,7 +408,7 @@ def optimize_forces(grasp, model: str = "linear", objective: str = "min_alpha",
 
     With the Clarabel backend the program's structure is kept per contact layout
     (:func:`cached_optimizer`): a grasp of a layout seen before only writes its numbers
-    (grasp matrix, joint-torque rows, load) into the kept solver; ``cache=False`` builds
+    (grasp matrix, joint-torque rows, load) into the kept program; ``cache=False`` builds
     everything afresh. Either way the answer is the same.
 
     Args:
