@@ -72,11 +72,11 @@ class ForceOptimizer:
     models, limits, the joint-torque rows' pattern, ...) is this one's, only its grasp
     matrix and joint-torque numbers are written into the kept program (the Clarabel solver
     object is set up again from it, ~70 µs, so the answer is bit for bit a fresh build's);
-    otherwise everything is rebuilt. By default each min_alpha call for the same grasp starts its conservative
-    Dinkelbach run from the previous solution's λ and capacities (``warm_start``); soft-contact
-    refinement always starts from this load's own conservative solution and predictor (a
-    previous load's forces made a worse anchor than the predictor); a new grasp starts
-    cold. Options as :func:`optimize_forces`.
+    otherwise everything is rebuilt. By default each min_alpha call for the same grasp
+    starts its conservative Dinkelbach run from the previous solution's λ and capacities
+    (``warm_start``); soft-contact refinement always starts from this load's own
+    conservative solution and predictor (a previous load's forces made a worse anchor than
+    the predictor); a new grasp starts cold. Options as :func:`optimize_forces`.
     """
 
     def __init__(self, grasp, model: str = "linear", objective: str = "min_alpha",
