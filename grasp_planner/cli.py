@@ -137,6 +137,11 @@ def _main(argv: Sequence[str] | None) -> int:
     # every answer is verified independently of the arithmetic that warned
     warnings.simplefilter("ignore", RuntimeWarning)
 
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["batch"]:  # ``plan-grasp batch MANIFEST ...``: its own parser and module
+        from .batch.cli import main as batch_main
+
+        return batch_main(argv[1:])
     try:
         args = build_parser().parse_args(argv)
     except _UsageError as exc:

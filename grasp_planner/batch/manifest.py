@@ -1,0 +1,257 @@
+"""Batch manifests: the YAML list of jobs of ``plan-grasp batch``, validated by pydantic.
+
+A manifest is a mapping with ``jobs`` (required) and ``defaults`` (optional)::
+
+    defaults:                 # apply to every job unless the job says otherwise
+      samples: 500            # disturbance samples per grasp (the object file's otherwise)
+    jobs:
+      - object: robots/allegro_sphere.yaml     # one object file ...
+        model: ellipse
+      - id: boxes
+        object: grasps/box_*.yaml              # ... or a glob pattern: one grasp per file
+        objective: max_margin
+      - hand: allegro_right_hand               # a synthesis job: search N candidates
+        object: objects/mug.yaml
+        search: 50
+        seed: 3
+
+Job fields: ``id`` (default ``job<i>``, i the job's index; ids are unique), ``object``
+(required: an object file or glob pattern, relative to the manifest's folder), ``hand``
+(URDF path or robot name; overrides the object file's ``robot``), ``model``,
+``objective``, ``samples`` (disturbance samples; 0 skips the disturbances), ``seed``
+(disturbance seed of an object job, search seed of a synthesis job) and ``search`` (the
+number of candidates, which makes the job a synthesis job). ``defaults`` takes the same
+fields but ``id``, ``object`` and ``search``.
+
+Unknown keys and bad values are errors of the whole manifest, one line naming the file
+and the field (``batch.yaml: jobs[3].model: unknown model 'elipse'; did you mean
+'ellipse'?``), found before anything runs. Problems inside the files a job names (a
+missing or invalid object file, an unknown robot) are found by the workers and become
+failed rows, so one bad job does not stop the batch.
+
+:func:`expand` turns the jobs into *units*, the pieces of work a result row comes from:
+one :class:`GraspUnit` per object file (a glob expands here, in sorted order) and one
+:class:`SearchUnit` per synthesis job (its rows are the ranked candidates).
+"""
+
+from __future__ import annotations
+
+import glob
+import hashlib
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Annotated, Any
+
+import yaml
+from pydantic import BeforeValidator, Field, ValidationError, model_validator
+
+from .._schema import _FieldError, _Strict, one_line
+from ..errors import InputError, UnknownNameError
+
+
+def _choice(kind: str, options_of: str):
+    def check(value: Any) -> Any:
+        from ..limit_surface import MODELS
+        from ..optimize import OBJECTIVES
+
+        options = {"MODELS": MODELS, "OBJECTIVES": OBJECTIVES}[options_of]
+        if not isinstance(value, str):
+            raise ValueError(f"must be one of {', '.join(options)} (got {value!r})")
+        if value not in options:
+            raise ValueError(str(UnknownNameError(kind, value, options)))
+        return value
+    return BeforeValidator(check)
+
+
+Model = Annotated[str, _choice("model", "MODELS")]
+Objective = Annotated[str, _choice("objective", "OBJECTIVES")]
+
+
+class _Options(_Strict):
+    hand: str | None = Field(None, description="URDF path or robot name (overrides the file's)")
+    model: Model | None = Field(None, description="limit-surface model (default linear)")
+    objective: Objective | None = Field(None, description="objective (default min_alpha)")
+    samples: int | None = Field(None, ge=0, description="disturbance samples (0: none)")
+    seed: int | None = Field(None, ge=0, description="disturbance seed, or search seed")
+
+
+class JobSpec(_Options):
+    id: str | None = Field(None, min_length=1, description="job id (default job<i>)")
+    object: str = Field(min_length=1, description="object file or glob pattern (required)")
+    search: int | None = Field(None, ge=1, description="synthesis: number of candidates")
+
+    @model_validator(mode="after")
+    def _id_chars(self) -> JobSpec:
+        if self.id is not None and any(c in self.id for c in "/\n\r\t"):
+            raise _FieldError("id", f"must not contain '/' or control characters "
+                                    f"(got {self.id!r})")
+        return self
+
+
+def _some_jobs(value: Any) -> Any:
+    if isinstance(value, list) and not value:
+        raise ValueError("must list at least one job")
+    if not isinstance(value, list):
+        raise ValueError(f"must be a list of jobs (got {type(value).__name__})")
+    return value
+
+
+class ManifestSpec(_Strict):
+    defaults: _Options = Field(default_factory=lambda: _Options.model_validate({}),
+                               description="options of every job")
+    jobs: Annotated[list[JobSpec], BeforeValidator(_some_jobs)] = Field(
+        description="at least one (required)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _jobs_are_mappings(cls, data: Any) -> Any:
+        if isinstance(data, Mapping) and "defaults" in data \
+                and not isinstance(data["defaults"], Mapping):
+            raise _FieldError("defaults", "must be a mapping of job options, e.g. "
+                                          f"{{samples: 500}} (got {data['defaults']!r:.60})")
+        jobs = data.get("jobs") if isinstance(data, Mapping) else None
+        for i, job in enumerate(jobs if isinstance(jobs, list) else []):
+            if not isinstance(job, Mapping):
+                raise _FieldError(f"jobs[{i}]", f"must be a mapping of job fields, e.g. "
+                                                f"{{object: file.yaml}} (got {job!r:.60})")
+        return data
+
+
+@dataclass(frozen=True)
+class Job:
+    """One job with its defaults applied; ``digest`` fingerprints the settings for resuming."""
+
+    id: str
+    kind: str  # "object" or "synthesis"
+    object: str  # as written in the manifest
+    hand: str | None
+    model: str
+    objective: str
+    samples: int | None
+    seed: int | None
+    search: int | None
+    base_dir: str  # the manifest's folder: relative paths start here
+    where: str  # "manifest.yaml: jobs[i]", for error messages
+
+    @property
+    def digest(self) -> str:
+        """16 hex digits of SHA-256 over the job's settings (not its id, folder or place)."""
+        settings = {k: v for k, v in asdict(self).items()
+                    if k not in ("id", "base_dir", "where")}
+        text = json.dumps(settings, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class Manifest:
+    """A validated manifest: its source path and its jobs, in order."""
+
+    source: str
+    jobs: tuple[Job, ...]
+
+
+@dataclass(frozen=True)
+class GraspUnit:
+    """One object file to plan: a row ``grasp_id`` = ``job_id:path`` (path as listed)."""
+
+    job: Job
+    path: str  # relative to job.base_dir, or absolute; the file may not exist
+
+    @property
+    def grasp_id(self) -> str:
+        return f"{self.job.id}:{self.path}"
+
+
+@dataclass(frozen=True)
+class SearchUnit:
+    """A synthesis job: its rows are ``job_id#rank`` for the ranked candidates."""
+
+    job: Job
+
+    @property
+    def grasp_id(self) -> str:
+        return f"{self.job.id}#"
+
+
+Unit = GraspUnit | SearchUnit
+
+
+def load_manifest(path: str | os.PathLike) -> Manifest:
+    """Read and validate a manifest; :class:`InputError` (one line, file and field) if bad."""
+    name = os.fspath(path)
+    p = Path(name).expanduser()
+    if p.is_dir():
+        raise InputError(f"{name}: is a folder, not a manifest file")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{name}: manifest not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{name}: cannot read ({exc})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise InputError(f"{name}: invalid YAML{at}: {problem}") from None
+    if data is None:
+        raise InputError(f"{name}: empty manifest; it needs a list of jobs")
+    if not isinstance(data, Mapping):
+        raise InputError(f"{name}: expected a mapping with 'jobs' at the top level "
+                         f"(got {type(data).__name__})")
+    try:
+        spec = ManifestSpec.model_validate(data)
+    except ValidationError as exc:
+        raise one_line(name, exc) from None
+    return _build(spec, name, str(p.resolve().parent))
+
+
+def _build(spec: ManifestSpec, source: str, base_dir: str) -> Manifest:
+    d = spec.defaults
+    jobs: list[Job] = []
+    seen: dict[str, int] = {}
+    for i, j in enumerate(spec.jobs):
+        job_id = j.id if j.id is not None else f"job{i}"
+        if job_id in seen:
+            raise InputError(f"{source}: jobs[{i}].id: {job_id!r} is also the id of "
+                             f"jobs[{seen[job_id]}]; ids must be unique")
+        seen[job_id] = i
+        jobs.append(Job(
+            id=job_id, kind="synthesis" if j.search is not None else "object",
+            object=j.object, hand=_pick(j.hand, d.hand), model=_pick(j.model, d.model, "linear"),
+            objective=_pick(j.objective, d.objective, "min_alpha"),
+            samples=_pick(j.samples, d.samples), seed=_pick(j.seed, d.seed), search=j.search,
+            base_dir=base_dir, where=f"{source}: jobs[{i}]",
+        ))
+    return Manifest(source, tuple(jobs))
+
+
+def _pick(*values):
+    return next((v for v in values if v is not None), None)
+
+
+def expand(manifest: Manifest) -> list[Unit]:
+    """The units of every job, in manifest order; a glob lists its files in sorted order.
+
+    A pattern that matches no file stays one unit (its path the pattern), so the worker
+    reports it as a failed row instead of the job vanishing from the results.
+    """
+    units: list[Unit] = []
+    for job in manifest.jobs:
+        if job.kind == "synthesis":
+            units.append(SearchUnit(job))
+            continue
+        if glob.has_magic(job.object):
+            pattern = os.path.expanduser(job.object)
+            matches = sorted(glob.glob(pattern, root_dir=job.base_dir, recursive=True))
+            units.extend(GraspUnit(job, m) for m in matches or [job.object])
+        else:
+            units.append(GraspUnit(job, job.object))
+    return units
+
+
+__all__ = ["GraspUnit", "Job", "Manifest", "SearchUnit", "Unit", "expand", "load_manifest"]

@@ -1,0 +1,231 @@
+"""What a Dask worker runs: plan a chunk of units, one result row (a dict) per grasp.
+
+A worker process keeps every hand it loads (:data:`_HANDS`, keyed by URDF path or robot
+name), so each hand is parsed once per worker however many tasks use it;
+:data:`HAND_LOADS` counts the parses. Every failure of one grasp (a missing or invalid
+object file, an unknown robot, a solver error, a bug) becomes that grasp's row with
+``status = "error"`` and a one-line ``error``; the other grasps of the task go on.
+
+A row's ``object_file`` is the YAML of the grasp as planned: the object file with the
+robot made absolute (or the job's ``hand``) and the job's ``samples``/``seed`` written
+into ``disturbances``, so :func:`replan_row` re-plans any row alone, without the
+manifest or the folder it was run from.
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+import socket
+import threading
+import time
+from collections import Counter
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ..errors import GraspPlannerError, InputError
+from .manifest import GraspUnit, Job, SearchUnit, Unit
+
+_HANDS: dict[str, Any] = {}
+_HANDS_LOCK = threading.Lock()
+#: How many times this process parsed each hand (1 each, however many tasks).
+HAND_LOADS: Counter[str] = Counter()
+
+
+def run_task(units: list[Unit]) -> list[dict[str, Any]]:
+    """The rows of a chunk of units, in order (a search unit gives one row per candidate)."""
+    rows: list[dict[str, Any]] = []
+    for unit in units:
+        if isinstance(unit, SearchUnit):
+            rows.extend(_search_rows(unit))
+        else:
+            rows.append(plan_unit(unit))
+    return rows
+
+
+def plan_unit(unit: GraspUnit) -> dict[str, Any]:
+    """Plan one object file as its job says; the row, with status ``error`` on failure."""
+    from ..planner import plan
+    from ..scene import load_scene
+
+    job = unit.job
+    start = time.perf_counter()
+    path = Path(job.base_dir, os.path.expanduser(unit.path))
+    row = base_row(job, unit.grasp_id, source=unit.path)
+    try:
+        if glob.has_magic(unit.path) and not path.exists():
+            raise InputError(f"{unit.path}: no file matches this pattern")
+        scene = load_scene(path)
+        robot = (_robot_ref(job) if job.hand is not None else scene.robot)
+        if robot is None:
+            raise InputError(f"{unit.path}: robot: not given in the object file "
+                             "nor by the job's hand")
+        hand = hand_for(robot)
+        samples = job.samples if job.samples is not None else int(scene.disturbances.samples)
+        report = plan(hand, scene, model=job.model, objective=job.objective,
+                      disturbances=samples > 0, redistribute=False, samples=samples,
+                      seed=job.seed)
+        row.update(report_fields(report.to_dict()))
+        row["samples"] = samples
+        row["object_file"] = _planned_yaml(path, robot, job)
+    except Exception as exc:  # noqa: BLE001 (one bad grasp must not stop the batch)
+        row.update(status="error", error=one_line_error(exc))
+        row["object_file"] = _text_or_none(path)
+    row["plan_time_s"] = time.perf_counter() - start
+    return row
+
+
+def _search_rows(unit: SearchUnit) -> list[dict[str, Any]]:
+    """The ranked candidates of a synthesis job, or one error row."""
+    job = unit.job
+    start = time.perf_counter()
+    try:
+        try:
+            from ..synthesis import search_grasps  # type: ignore[import-not-found]
+        except ImportError as exc:
+            raise GraspPlannerError(
+                f"synthesis not available: this grasp_planner cannot search for grasps ({exc})"
+            ) from None
+        from ..scene import load_scene
+
+        scene = load_scene(Path(job.base_dir, os.path.expanduser(job.object)))
+        robot = _robot_ref(job) if job.hand is not None else scene.robot
+        if robot is None:
+            raise InputError(f"{job.object}: robot: not given by the job's hand "
+                             "nor in the object file")
+        candidates = search_grasps(hand_for(robot), scene, job.search, seed=job.seed or 0)
+    except Exception as exc:  # noqa: BLE001
+        row = base_row(job, f"{job.id}#0", source=job.object)
+        row.update(status="error", error=one_line_error(exc),
+                   plan_time_s=time.perf_counter() - start)
+        return [row]
+    rows = []
+    for rank, cand in enumerate(candidates):
+        row = base_row(job, f"{job.id}#{rank}", source=job.object)
+        row.update(report_fields(cand.report.to_dict()))
+        row["object_file"] = _candidate_yaml(cand)
+        row["plan_time_s"] = (time.perf_counter() - start) / max(len(candidates), 1)
+        rows.append(row)
+    return rows
+
+
+def base_row(job: Job, grasp_id: str, *, source: str) -> dict[str, Any]:
+    """The fields of a row known before planning (the result fields are None)."""
+    return {
+        "job_id": job.id, "grasp_id": grasp_id, "kind": job.kind, "job_digest": job.digest,
+        "source": source, "hand": job.hand, "object": None, "model": job.model,
+        "objective": job.objective, "samples": job.samples, "seed": job.seed,
+        "status": None, "max_alpha": None, "worst_contact": None, "min_margin": None,
+        "slip_fraction": None, "solve_time_s": None, "plan_time_s": None,
+        "object_file": None, "error": None, "worker": f"{socket.gethostname()}:{os.getpid()}",
+    }
+
+
+def report_fields(report: Mapping[str, Any]) -> dict[str, Any]:
+    """The row fields of a report's JSON (non-finite numbers are already None)."""
+    disturbances = report.get("disturbances") or {}
+    solver = report.get("solver") or {}
+    return {
+        "hand": report.get("robot"), "object": report.get("object"),
+        "status": report.get("status"), "max_alpha": report.get("max_alpha"),
+        "worst_contact": report.get("worst_contact"), "min_margin": report.get("min_margin"),
+        "slip_fraction": disturbances.get("slip_fraction"),
+        "solve_time_s": solver.get("solve_time_s"),
+    }
+
+
+def one_line_error(exc: BaseException) -> str:
+    """The error as one line; our own errors as they are, others with their type."""
+    text = str(exc) if isinstance(exc, GraspPlannerError) else f"{type(exc).__name__}: {exc}"
+    line = " ".join(text.split())
+    return line if len(line) <= 500 else line[:497] + "..."
+
+
+def hand_for(robot: str | Path):
+    """This process's :class:`~grasp_planner.hand.Hand` for a robot name or URDF path."""
+    from ..hand import load_hand
+
+    key = os.fspath(robot)
+    with _HANDS_LOCK:
+        hand = _HANDS.get(key)
+        if hand is None:
+            hand = _HANDS[key] = load_hand(robot, cache=False)
+            HAND_LOADS[key] += 1
+    return hand
+
+
+def hand_loads() -> dict[str, int]:
+    """:data:`HAND_LOADS` as a plain dict (for ``client.run``)."""
+    return dict(HAND_LOADS)
+
+
+def _robot_ref(job: Job) -> str | Path:
+    """The job's hand: a known robot name as it is, anything else an absolute URDF path."""
+    from ..hand import _robot_index, resolve_robot
+
+    assert job.hand is not None
+    try:
+        name, path = resolve_robot(job.hand, job.base_dir)
+    except GraspPlannerError as exc:
+        raise InputError(f"{job.where}.hand: {exc}") from None
+    if _robot_index().get(job.hand) == path:
+        return job.hand
+    if not path.is_file():
+        raise InputError(f"{job.where}.hand: URDF file not found: {path}")
+    return path
+
+
+def _planned_yaml(path: Path, robot: str | Path, job: Job) -> str:
+    data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    data["robot"] = os.fspath(robot)
+    shape = (data.get("object") or {}).get("shape")
+    if isinstance(shape, dict) and isinstance(shape.get("mesh"), dict) \
+            and "path" in shape["mesh"]:
+        shape["mesh"]["path"] = str((path.resolve().parent / shape["mesh"]["path"]).resolve())
+    overrides = {"samples": job.samples, "seed": job.seed}
+    for key, value in overrides.items():
+        if value is not None and not (key == "samples" and value == 0):
+            data.setdefault("disturbances", {})[key] = value
+    return yaml.safe_dump(data, sort_keys=False)
+
+
+def _candidate_yaml(cand) -> str | None:
+    """The object file of a synthesis candidate, from whichever writer it offers."""
+    for name in ("object_file", "to_object_file", "to_yaml"):
+        writer = getattr(cand, name, None)
+        if callable(writer):
+            text = writer()
+            return text if isinstance(text, str) else yaml.safe_dump(text, sort_keys=False)
+    return None
+
+
+def _text_or_none(path: Path) -> str | None:
+    try:
+        if path.is_file() and path.stat().st_size <= 1 << 20:
+            return path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        pass
+    return None
+
+
+def replan_row(row: Mapping[str, Any]):
+    """Plan a result row's ``object_file`` again, alone, with the row's model and objective.
+
+    Returns the :class:`~grasp_planner.report.Report`; its status, max α, worst contact,
+    min margin and slip fraction equal the row's.
+    """
+    from ..planner import plan
+    from ..scene import Scene
+
+    if not row.get("object_file"):
+        raise InputError(f"{row.get('grasp_id')}: the row has no object file to re-plan")
+    scene = Scene.from_dict(yaml.safe_load(row["object_file"]), source=str(row["grasp_id"]))
+    samples = row.get("samples")
+    return plan(None, scene, model=row["model"], objective=row["objective"],
+                disturbances=samples != 0, redistribute=False)
+
+
+__all__ = ["HAND_LOADS", "hand_for", "plan_unit", "replan_row", "run_task"]
