@@ -149,7 +149,7 @@ def _client(client, scheduler, workers):
     n = workers if workers is not None else (os.cpu_count() or 1)
     try:
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None,
+                               host="127.0.0.1", dashboard_address=":0",
                                silence_logs=logging.ERROR)
     except Exception as exc:  # noqa: BLE001 (Dask raises RuntimeError, OSError, ...)
         raise GraspPlannerError(f"cannot start a local Dask cluster of {n} workers "

@@ -1,0 +1,309 @@
+"""Batch planning on Dask (``plan-grasp batch``): rows equal plain plans, nothing lost.
+
+One LocalCluster of 2 worker processes serves the in-process runs; the driver-kill test
+runs the CLI in subprocesses (each with its own cluster) and SIGKILLs the first one.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+distributed = pytest.importorskip("dask.distributed")
+pq = pytest.importorskip("pyarrow.parquet")
+
+from grasp_planner import plan  # noqa: E402
+from grasp_planner.batch import load_manifest, replan_row, run_batch  # noqa: E402
+from grasp_planner.batch.runner import chunks, default_chunk, pending_units  # noqa: E402
+from grasp_planner.batch.store import ResultStore  # noqa: E402
+from grasp_planner.batch.summary import summarize  # noqa: E402
+from grasp_planner.batch.worker import hand_loads  # noqa: E402
+from grasp_planner.errors import InputError  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+ROBOTS = ROOT / "robots"
+FIGURES = ("status", "max_alpha", "worst_contact", "min_margin", "slip_fraction", "hand",
+           "object", "samples", "object_file", "error")
+N_TRI, N_BOX = 40, 20
+
+
+def perturbed_files(folder: Path, n_tri: int, n_box: int, seed: int = 0) -> None:
+    """Object files from the bundled examples with random mass and external force.
+
+    The force is about 12 times the nominal weight in a random direction, so some grasps
+    cannot balance the load within the force limits.
+    """
+    rng = np.random.default_rng(seed)
+    folder.mkdir(parents=True, exist_ok=True)
+    for base, n, prefix in ((ROBOTS / "tri_hand_sphere.yaml", n_tri, "tri"),
+                            (ROBOTS / "allegro_box.yaml", n_box, "box")):
+        data = yaml.safe_load(base.read_text())
+        if data["robot"].endswith(".urdf"):
+            data["robot"] = str(ROBOTS / data["robot"])
+        weight = data["object"]["mass"] * 9.81
+        for k in range(n):
+            d = yaml.safe_load(yaml.safe_dump(data))
+            d["object"]["mass"] = float(data["object"]["mass"] * rng.uniform(0.5, 2.0))
+            force = rng.normal(size=3) * 12 * weight / np.sqrt(3)
+            d["external_wrench"] = [*map(float, force), 0.0, 0.0, 0.0]
+            (folder / f"{prefix}_{k:03d}.yaml").write_text(yaml.safe_dump(d, sort_keys=False))
+
+
+@pytest.fixture(scope="module")
+def work(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("batch")
+    perturbed_files(folder / "grasps", N_TRI, N_BOX)
+    manifest = folder / "batch.yaml"
+    manifest.write_text(yaml.safe_dump({
+        "defaults": {"samples": 300},
+        "jobs": [
+            {"id": "tri", "object": "grasps/tri_*.yaml"},
+            {"id": "box", "object": "grasps/box_*.yaml", "model": "ellipse", "samples": 200,
+             "seed": 7},
+        ],
+    }))
+    return folder, manifest
+
+
+@pytest.fixture(scope="module")
+def client():
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=":0") as cluster, \
+            distributed.Client(cluster) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def reference(work, client):
+    """An uninterrupted run of the manifest: its rows by grasp id, and its stats."""
+    folder, manifest = work
+    out = folder / "reference.parquet"
+    stats = run_batch(load_manifest(manifest), out, client=client, chunk=3)
+    return rows_by_id(out), stats
+
+
+def rows_by_id(out: Path) -> dict[str, dict]:
+    with ResultStore(out) as store:
+        rows = store.read().to_pylist()
+    ids = [r["grasp_id"] for r in rows]
+    assert len(ids) == len(set(ids)), "a grasp was written twice"
+    return {r["grasp_id"]: r for r in rows}
+
+
+def same(a, b) -> bool:
+    """Equal, or both floats equal to 1e-9 (the solver is deterministic; BLAS may not be)."""
+    if isinstance(a, float) and isinstance(b, float):
+        return a == pytest.approx(b, rel=1e-9, abs=1e-12)
+    return a == b
+
+
+def assert_same_figures(rows: dict[str, dict], ref: dict[str, dict]) -> None:
+    assert rows.keys() == ref.keys()
+    for gid, row in rows.items():
+        for key in FIGURES:
+            assert same(row[key], ref[gid][key]), (gid, key, row[key], ref[gid][key])
+
+
+def test_rows_equal_plain_plans_in_this_process(work, reference, client):
+    """Each row equals plan() of its file here; each worker parsed each hand once."""
+    folder, _ = work
+    rows, stats = reference
+    assert stats.units == len(rows) == N_TRI + N_BOX and stats.rows_written == len(rows)
+    assert stats.tasks_done == -(-(N_TRI + N_BOX) // 3)
+    for gid, row in rows.items():
+        job, path = gid.split(":", 1)
+        model, samples, seed = ("ellipse", 200, 7) if job == "box" else ("linear", 300, None)
+        report = plan(None, folder / path, model=model, samples=samples, seed=seed,
+                      redistribute=False).to_dict()
+        assert row["status"] == report["status"]
+        assert same(row["max_alpha"], report["max_alpha"])
+        assert same(row["min_margin"], report["min_margin"])
+        assert row["worst_contact"] == report["worst_contact"]
+        assert row["slip_fraction"] == (report["disturbances"] or {}).get("slip_fraction")
+        assert row["solve_time_s"] > 0 and row["error"] is None
+    statuses = {r["status"] for r in rows.values()}
+    assert "holds" in statuses and len(statuses) > 1, statuses  # the data set is not trivial
+    loads = client.run(hand_loads)
+    assert loads and all(max(v.values()) == 1 for v in loads.values() if v), loads
+
+
+def test_a_row_replans_alone(reference, tmp_path, monkeypatch):
+    """The object_file column, planned in another folder, gives the row's figures."""
+    rows, _ = reference
+    monkeypatch.chdir(tmp_path)
+    for gid in ("tri:grasps/tri_005.yaml", "box:grasps/box_003.yaml"):
+        report = replan_row(rows[gid]).to_dict()
+        assert report["max_alpha"] == pytest.approx(rows[gid]["max_alpha"], rel=1e-9)
+        assert report["disturbances"]["slip_fraction"] == rows[gid]["slip_fraction"]
+
+
+def test_summary_counts_and_percentiles(work, reference):
+    folder, _ = work
+    rows, stats = reference
+    with ResultStore(folder / "reference.parquet") as store:
+        summary = summarize(store.read(), stats, "x")
+    statuses = [r["status"] for r in rows.values()]
+    assert summary["holds"] == statuses.count("holds")
+    assert sum(summary["statuses"].values()) == len(rows) == summary["grasps"]
+    alphas = sorted(r["max_alpha"] for r in rows.values() if r["max_alpha"] is not None)
+    mid = (len(alphas) - 1) / 2  # the median by hand, not by numpy
+    median = (alphas[int(np.floor(mid))] + alphas[int(np.ceil(mid))]) / 2
+    assert summary["max_alpha"]["p50"] == pytest.approx(median)
+    assert summary["max_alpha"]["max"] == alphas[-1]
+
+
+def test_resume_skips_what_is_written(work, reference, client):
+    """A second run over a complete folder plans nothing and adds no part."""
+    folder, manifest = work
+    out = folder / "reference.parquet"
+    before = sorted(out.iterdir())
+    stats = run_batch(load_manifest(manifest), out, client=client)
+    assert stats.skipped == N_TRI + N_BOX and stats.rows_written == 0
+    assert sorted(out.iterdir()) == before
+
+
+def test_driver_killed_then_resumed(work, reference, client, tmp_path):
+    """kill -9 of the driver mid-run, then the same command: the rows of an uninterrupted run.
+
+    The killed run is ``plan-grasp batch --workers 2`` (its own LocalCluster) in a
+    subprocess; the resumed one is ``main()`` here on the shared cluster (``--scheduler``).
+    """
+    from grasp_planner.cli import main
+
+    folder, manifest = work
+    out = folder / "killed.parquet"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "grasp_planner.cli", "batch", str(manifest), "--out", str(out),
+         "--workers", "2", "--chunk", "1"], cwd=folder, stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if out.is_dir() and len(list(out.glob("part-*.parquet"))) >= 3:
+            break
+        time.sleep(0.005)
+    proc.send_signal(signal.SIGKILL)
+    proc.communicate(timeout=60)
+    assert proc.returncode == -signal.SIGKILL, "the run ended before it could be killed"
+    written = len(rows_by_id(out))
+    assert 3 <= written < N_TRI + N_BOX
+
+    summary_path = tmp_path / "summary.json"
+    assert main(["batch", str(manifest), "--out", str(out), "--scheduler",
+                 client.scheduler.address, "--json", str(summary_path)]) == 0
+    summary = json.loads(summary_path.read_text())
+    assert summary["run"]["already_done"] == written
+    assert summary["run"]["rows_written"] == N_TRI + N_BOX - written
+    assert summary["grasps"] == N_TRI + N_BOX
+    assert_same_figures(rows_by_id(out), reference[0])
+    assert not list(out.glob(".part-*")), "a temporary part was left"
+
+
+def test_broken_entries_become_error_rows(work, client, tmp_path):
+    folder, _ = work
+    bad = tmp_path / "bad_field.yaml"
+    data = yaml.safe_load((folder / "grasps" / "tri_000.yaml").read_text())
+    data["contacts"][1]["friction"]["mu"] = -0.3
+    bad.write_text(yaml.safe_dump(data))
+    manifest = tmp_path / "broken.yaml"
+    manifest.write_text(yaml.safe_dump({"jobs": [
+        {"id": "missing", "object": "nothere.yaml"},
+        {"id": "field", "object": str(bad), "samples": 0},
+        {"id": "robot", "object": str(folder / "grasps" / "box_000.yaml"),
+         "hand": "allegro_lefty_hand"},
+        {"id": "empty", "object": "none_*.yaml"},
+        {"id": "good", "object": str(folder / "grasps" / "tri_001.yaml"), "samples": 0},
+        {"id": "search", "object": str(folder / "grasps" / "box_001.yaml"), "search": 3,
+         "hand": "allegro_right_hand"},
+    ]}))
+    out = tmp_path / "broken.parquet"
+    run_batch(load_manifest(manifest), out, client=client)
+    rows = {r["job_id"]: r for r in rows_by_id(out).values()}
+    expected = {
+        "missing": "nothere.yaml: object file not found",
+        "field": "contacts[1].friction.mu: must be > 0 (got -0.3)",
+        "robot": "jobs[2].hand: unknown robot 'allegro_lefty_hand'",
+        "empty": "none_*.yaml: no file matches this pattern",
+    }
+    for job, text in expected.items():
+        assert rows[job]["status"] == "error" and text in rows[job]["error"], rows[job]
+        assert "\n" not in rows[job]["error"]
+    assert rows["good"]["status"] == "holds" and rows["good"]["slip_fraction"] is None
+    try:
+        import grasp_planner.synthesis  # noqa: F401
+    except ImportError:
+        assert rows["search"]["status"] == "error"
+        assert rows["search"]["error"].startswith("synthesis not available")
+
+
+def test_manifest_errors_are_one_line(tmp_path):
+    cases = {
+        "jobs: []": "bad.yaml: jobs: must list at least one job",
+        "jobs: [{object: a.yaml, modle: linear}]": "jobs[0].modle: unknown key; did you mean",
+        "jobs: [{object: a.yaml, model: elipse}]": "jobs[0].model: unknown model 'elipse'",
+        "defaults: {samples: -1}\njobs: [{object: a}]": "defaults.samples: must be >= 0",
+        "jobs: [{id: a, object: x}, {id: a, object: y}]": "jobs[1].id: 'a' is also the id",
+        "jobs: [{search: 3}]": "jobs[0].object: missing (required)",
+        "jobs: [3]": "jobs[0]: must be a mapping of job fields",
+    }
+    for text, message in cases.items():
+        path = tmp_path / "bad.yaml"
+        path.write_text(text)
+        with pytest.raises(InputError) as info:
+            load_manifest(path)
+        assert message in str(info.value) and "\n" not in str(info.value), str(info.value)
+
+
+def test_a_folder_of_other_settings_is_refused(work, tmp_path):
+    folder, manifest = work
+    data = yaml.safe_load(manifest.read_text())
+    data["jobs"][1]["model"] = "linear"
+    other = folder / "other.yaml"
+    other.write_text(yaml.safe_dump(data))
+    with ResultStore(folder / "reference.parquet") as store, \
+            pytest.raises(InputError, match="job 'box' planned with other settings"):
+        pending_units(load_manifest(other), store)
+    (tmp_path / "notes.txt").write_text("mine")
+    with pytest.raises(InputError, match="other files than Parquet parts"):
+        ResultStore(tmp_path)
+
+
+def test_chunks():
+    assert default_chunk(10, 2) == 1 and default_chunk(160, 2) == 10  # 8 tasks per thread
+    assert default_chunk(800, 2) == 32  # 50 capped
+    units = list(range(7))
+    assert [len(c) for c in chunks(units, 3)] == [3, 3, 1]  # type: ignore[arg-type]
+
+
+def test_missing_extra_says_how_to_install(monkeypatch, capsys):
+    from grasp_planner.cli import main
+
+    monkeypatch.setitem(sys.modules, "pyarrow", None)
+    assert main(["batch", "m.yaml", "--out", "r.parquet"]) == 2
+    err = capsys.readouterr().err
+    assert "pip install 'grasp-planner[batch]'" in err and len(err.strip().splitlines()) == 1
+
+
+def test_worker_killed_mid_run(work, reference, client, tmp_path):
+    """SIGKILL one worker process after the first part: Dask reruns its tasks elsewhere."""
+    _, manifest = work
+    killed: list[int] = []
+
+    def kill_one(stats) -> None:
+        if not killed:
+            pids = client.run(os.getpid)
+            killed.append(next(iter(pids.values())))
+            os.kill(killed[0], signal.SIGKILL)
+
+    out = tmp_path / "worker_killed.parquet"
+    stats = run_batch(load_manifest(manifest), out, client=client, chunk=1, progress=kill_one)
+    assert killed and stats.workers_lost == 1 and stats.tasks_rescheduled >= 1
+    assert_same_figures(rows_by_id(out), reference[0])
