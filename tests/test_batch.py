@@ -292,6 +292,17 @@ def test_missing_extra_says_how_to_install(monkeypatch, capsys):
     assert "pip install 'grasp-planner[batch]'" in err and len(err.strip().splitlines()) == 1
 
 
+def test_readme_example_manifest(client, tmp_path):
+    """examples/batch.yaml (the README's command): every bundled file, plus one override."""
+    manifest = load_manifest(ROOT / "examples" / "batch.yaml")
+    bundled = sorted(ROBOTS.glob("*.yaml"))
+    stats = run_batch(manifest, tmp_path / "results.parquet", client=client)
+    rows = rows_by_id(tmp_path / "results.parquet")
+    assert stats.rows_written == len(rows) == len(bundled) + 1
+    assert {r["status"] for r in rows.values()} == {"holds"}
+    assert rows["sphere-ellipse:../robots/allegro_sphere.yaml"]["model"] == "ellipse"
+
+
 def test_worker_killed_mid_run(work, reference, client, tmp_path):
     """SIGKILL one worker process after the first part: Dask reruns its tasks elsewhere."""
     _, manifest = work
@@ -307,3 +318,4 @@ def test_worker_killed_mid_run(work, reference, client, tmp_path):
     stats = run_batch(load_manifest(manifest), out, client=client, chunk=1, progress=kill_one)
     assert killed and stats.workers_lost == 1 and stats.tasks_rescheduled >= 1
     assert_same_figures(rows_by_id(out), reference[0])
+

@@ -32,6 +32,7 @@ from typing import Any
 from ..errors import GraspPlannerError, InputError
 from .manifest import GraspUnit, Manifest, SearchUnit, Unit, expand
 from .store import ResultStore
+from .worker import __name__ as worker_module
 from .worker import base_row, one_line_error, run_task
 
 
@@ -148,9 +149,10 @@ def _client(client, scheduler, workers):
                              f"({one_line_error(exc)})") from None
     n = workers if workers is not None else (os.cpu_count() or 1)
     try:
+        # A random dashboard port: several clusters on one machine do not clash.
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address=":0",
-                               silence_logs=logging.ERROR)
+                               silence_logs=logging.ERROR, preload=[worker_module])
     except Exception as exc:  # noqa: BLE001 (Dask raises RuntimeError, OSError, ...)
         raise GraspPlannerError(f"cannot start a local Dask cluster of {n} workers "
                                 f"({one_line_error(exc)})") from None

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import glob
 import os
+import signal
 import socket
 import threading
 import time
@@ -33,6 +34,16 @@ _HANDS: dict[str, Any] = {}
 _HANDS_LOCK = threading.Lock()
 #: How many times this process parsed each hand (1 each, however many tasks).
 HAND_LOADS: Counter[str] = Counter()
+
+
+def dask_setup(worker=None) -> None:
+    """Worker preload (``LocalCluster(preload=[__name__])``): ignore SIGINT.
+
+    Ctrl-C in a terminal reaches the whole process group; the driver stops the cluster
+    itself, so the workers need not print a traceback each.
+    """
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def run_task(units: list[Unit]) -> list[dict[str, Any]]:
