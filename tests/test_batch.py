@@ -303,13 +303,38 @@ def test_readme_example_manifest(client, tmp_path):
     assert rows["sphere-ellipse:../robots/allegro_sphere.yaml"]["model"] == "ellipse"
 
 
+def _dies_everywhere():
+    from types import SimpleNamespace
+
+    from dask.distributed import KilledWorker
+
+    raise KilledWorker(task="t", last_worker=SimpleNamespace(address="tcp://gone:1"),
+                       allowed_failures=3)
+
+
+def test_a_task_given_up_becomes_error_rows(work, client):
+    """What Dask reports after a task's workers died too often: one error row per grasp."""
+    from grasp_planner.batch.manifest import expand
+    from grasp_planner.batch.runner import RunStats, _rows
+
+    _, manifest = work
+    units = expand(load_manifest(manifest))[:3]
+    future = client.submit(_dies_everywhere, pure=False)
+    distributed.wait(future)
+    stats = RunStats()
+    rows = _rows(future, units, stats)
+    assert [r["grasp_id"] for r in rows] == [u.grasp_id for u in units]
+    assert all(r["status"] == "error" and r["error"].startswith("task given up") for r in rows)
+    assert stats.tasks_given_up == 1
+
+
 def test_worker_killed_mid_run(work, reference, client, tmp_path):
     """SIGKILL one worker process after the first part: Dask reruns its tasks elsewhere."""
     _, manifest = work
     killed: list[int] = []
 
     def kill_one(stats) -> None:
-        if not killed:
+        if not killed and stats.tasks_done >= 1:
             pids = client.run(os.getpid)
             killed.append(next(iter(pids.values())))
             os.kill(killed[0], signal.SIGKILL)

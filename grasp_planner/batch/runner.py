@@ -206,6 +206,8 @@ def _drive(client, todo, chunk, store, stats: RunStats, progress) -> None:
 
     try:
         submit(2 * threads + 1)
+        if progress is not None:
+            progress(stats)  # the bar shows from the start, not from the first result
         for future in pending:
             units = ours.pop(future.key)
             rows = _rows(future, units, stats)

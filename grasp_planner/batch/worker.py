@@ -150,7 +150,11 @@ def report_fields(report: Mapping[str, Any]) -> dict[str, Any]:
 
 def one_line_error(exc: BaseException) -> str:
     """The error as one line; our own errors as they are, others with their type."""
-    text = str(exc) if isinstance(exc, GraspPlannerError) else f"{type(exc).__name__}: {exc}"
+    try:
+        message = str(exc)
+    except Exception:  # noqa: BLE001 (an exception whose __str__ fails still gets a line)
+        message = "(no message)"
+    text = message if isinstance(exc, GraspPlannerError) else f"{type(exc).__name__}: {message}"
     line = " ".join(text.split())
     return line if len(line) <= 500 else line[:497] + "..."
 
