@@ -1,8 +1,8 @@
 """``plan-grasp batch MANIFEST --out RESULTS.parquet``: plan many grasps on Dask.
 
 Exit codes: 0 every grasp of the manifest has its row in the results (failed grasps
-included: they are rows with status ``error``), 1 the batch could not run (the local
-cluster did not start), 2 bad input (one line on standard error; nothing planned),
+included: they are rows with status ``error``), 2 bad input (one line on standard
+error; nothing planned), 3 the batch could not run (the local cluster did not start),
 130 interrupted (Ctrl-C or SIGTERM; what was written stays,
 and the same command resumes).
 """
@@ -11,12 +11,11 @@ from __future__ import annotations
 
 import argparse
 import signal
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
-EXIT_DONE, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_DONE, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED = 0, 2, 3, 130
 PROG = "plan-grasp batch"
 INSTALL_HINT = "pip install 'grasp-planner[batch]'"
 
@@ -72,18 +71,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.json:
         import json
 
-        text = json.dumps(summary, indent=2, allow_nan=False)
-        if to_stdout:
-            sys.stdout.write(text + "\n")
-        else:
-            from ..report import write_atomic
+        from ..files import write_output
 
-            try:
-                write_atomic(Path(args.json), text + "\n")
-            except OSError as exc:
-                err.print(f"{PROG}: error: --json: cannot write {args.json}: {exc.strerror}",
-                          markup=False)
-                return EXIT_BAD_INPUT
+        try:
+            write_output(args.json, json.dumps(summary, indent=2, allow_nan=False) + "\n",
+                         "--json")
+        except InputError as exc:
+            err.print(f"{PROG}: error: {exc}", markup=False, soft_wrap=True)
+            return EXIT_BAD_INPUT
     return EXIT_INTERRUPTED if summary["run"]["interrupted"] else EXIT_DONE
 
 
@@ -93,10 +88,11 @@ def _run(args, err) -> dict:
     for flag, value in (("--workers", args.workers), ("--chunk", args.chunk)):
         if value is not None and value < 1:
             raise InputError(f"{flag}: must be >= 1 (got {value})")
-    if args.json and args.json != "-":
-        path = Path(args.json)
-        if path.is_dir() or not path.resolve().parent.is_dir():
-            raise InputError(f"--json: {path} is a folder or its folder does not exist")
+    from ..files import check_outputs
+
+    check_outputs([("--json", args.json)], inputs=[args.manifest])
+    if Path(args.out).resolve() == Path(args.manifest).resolve():
+        raise InputError(f"--out: {args.out} is the manifest; give a new folder name")
     try:
         import dask.distributed  # noqa: F401
         import pyarrow  # noqa: F401

@@ -49,7 +49,10 @@ import yaml
 from pydantic import BeforeValidator, Field, ValidationError, model_validator
 
 from .._schema import _FieldError, _Strict, one_line
-from ..errors import InputError, UnknownNameError
+from ..errors import InputError, UnknownNameError, printable, quote
+
+#: The largest manifest read [bytes] (globs keep real ones small: a job per line or two).
+MAX_MANIFEST = 64 * 2**20
 
 
 def _choice(kind: str, options_of: str):
@@ -85,9 +88,11 @@ class JobSpec(_Options):
 
     @model_validator(mode="after")
     def _id_chars(self) -> JobSpec:
-        if self.id is not None and any(c in self.id for c in "/\n\r\t"):
-            raise _FieldError("id", f"must not contain '/' or control characters "
-                                    f"(got {self.id!r})")
+        # ':' and '#' separate the job id from the grasp in grasp ids: they stay unique.
+        if self.id is not None and (any(c in self.id for c in "/:#")
+                                    or not self.id.isprintable()):
+            raise _FieldError("id", "must not contain '/', ':', '#' or control characters "
+                                    f"(got {quote(self.id)})")
         return self
 
 
@@ -111,12 +116,12 @@ class ManifestSpec(_Strict):
         if isinstance(data, Mapping) and "defaults" in data \
                 and not isinstance(data["defaults"], Mapping):
             raise _FieldError("defaults", "must be a mapping of job options, e.g. "
-                                          f"{{samples: 500}} (got {data['defaults']!r:.60})")
+                                          f"{{samples: 500}} (got {quote(data['defaults'])})")
         jobs = data.get("jobs") if isinstance(data, Mapping) else None
         for i, job in enumerate(jobs if isinstance(jobs, list) else []):
             if not isinstance(job, Mapping):
                 raise _FieldError(f"jobs[{i}]", f"must be a mapping of job fields, e.g. "
-                                                f"{{object: file.yaml}} (got {job!r:.60})")
+                                                f"{{object: file.yaml}} (got {quote(job)})")
         return data
 
 
@@ -181,23 +186,12 @@ Unit = GraspUnit | SearchUnit
 
 def load_manifest(path: str | os.PathLike) -> Manifest:
     """Read and validate a manifest; :class:`InputError` (one line, file and field) if bad."""
-    name = os.fspath(path)
-    p = Path(name).expanduser()
-    if p.is_dir():
-        raise InputError(f"{name}: is a folder, not a manifest file")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{name}: manifest not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{name}: cannot read ({exc})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise InputError(f"{name}: invalid YAML{at}: {problem}") from None
+    from ..files import read_input
+
+    name = printable(os.fspath(path))
+    p = Path(os.fspath(path)).expanduser()
+    text = read_input(p, "manifest", MAX_MANIFEST)
+    data = _parse(text, name)
     if data is None:
         raise InputError(f"{name}: empty manifest; it needs a list of jobs")
     if not isinstance(data, Mapping):
@@ -208,6 +202,40 @@ def load_manifest(path: str | os.PathLike) -> Manifest:
     except ValidationError as exc:
         raise one_line(name, exc) from None
     return _build(spec, name, str(p.resolve().parent))
+
+
+def _parse(text: str, name: str) -> Any:
+    """The YAML of a manifest: safe, duplicate keys refused, aliases bounded.
+
+    Without aliases a document has fewer nodes than its text has characters; more than
+    that (plus a margin) means aliases expanding it, as in a "billion laughs" file.
+    """
+    from ..scene import _UniqueKeyLoader
+
+    loader = _UniqueKeyLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        bound, count, stack = len(text) + 1000, 0, [node]
+        while stack:
+            current = stack.pop()
+            count += 1
+            if count > bound:
+                raise InputError(f"{name}: YAML aliases expand the manifest beyond "
+                                 f"{bound} nodes; write the jobs out or use defaults")
+            if isinstance(current, yaml.SequenceNode):
+                stack.extend(current.value)
+            elif isinstance(current, yaml.MappingNode):
+                stack.extend(n for pair in current.value for n in pair)
+        return loader.construct_document(node)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise InputError(f"{name}: invalid YAML{at}: {printable(str(problem))[:200]}") from None
+    finally:
+        loader.dispose()
 
 
 def _build(spec: ManifestSpec, source: str, base_dir: str) -> Manifest:

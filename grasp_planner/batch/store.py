@@ -28,7 +28,8 @@ from ..errors import InputError
 _STRING_COLUMNS = ("job_id", "grasp_id", "kind", "job_digest", "source", "hand", "object",
                    "model", "objective")
 _RESULT_STRINGS = ("status", "worst_contact")
-_FLOAT_COLUMNS = ("max_alpha", "min_margin", "slip_fraction", "solve_time_s", "plan_time_s")
+_FLOAT_COLUMNS = ("max_alpha", "best_max_alpha", "min_margin", "slip_fraction", "solve_time_s",
+                  "plan_time_s")
 _TEXT_COLUMNS = ("object_file", "error", "worker")
 
 

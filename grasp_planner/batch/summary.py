@@ -15,7 +15,7 @@ import numpy as np
 from .runner import RunStats
 
 #: The statuses counted on the summary's first line, in order; others follow them.
-MAIN_STATUSES = ("holds", "slips", "infeasible", "error")
+MAIN_STATUSES = ("holds", "slips", "infeasible", "failed", "error")
 PERCENTILES = (5, 50, 95)
 
 
@@ -43,7 +43,8 @@ def summarize(table, stats: RunStats, out: str, *, max_errors: int = 5) -> dict[
         "grasps": table.num_rows,
         "statuses": counts,
         "holds": counts["holds"], "slips": counts["slips"],
-        "infeasible": counts["infeasible"], "errors": counts["error"],
+        "infeasible": counts["infeasible"], "failed": counts["failed"],
+        "errors": counts["error"],
         "max_alpha": alpha,
         "first_errors": errors,
         "run": {

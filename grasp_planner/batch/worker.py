@@ -27,7 +27,7 @@ from typing import Any
 
 import yaml
 
-from ..errors import GraspPlannerError, InputError
+from ..errors import GraspPlannerError, InputError, printable
 from .manifest import GraspUnit, Job, SearchUnit, Unit
 
 _HANDS: dict[str, Any] = {}
@@ -129,7 +129,8 @@ def base_row(job: Job, grasp_id: str, *, source: str) -> dict[str, Any]:
         "job_id": job.id, "grasp_id": grasp_id, "kind": job.kind, "job_digest": job.digest,
         "source": source, "hand": job.hand, "object": None, "model": job.model,
         "objective": job.objective, "samples": job.samples, "seed": job.seed,
-        "status": None, "max_alpha": None, "worst_contact": None, "min_margin": None,
+        "status": None, "max_alpha": None, "best_max_alpha": None, "worst_contact": None,
+        "min_margin": None,
         "slip_fraction": None, "solve_time_s": None, "plan_time_s": None,
         "object_file": None, "error": None, "worker": f"{socket.gethostname()}:{os.getpid()}",
     }
@@ -145,6 +146,7 @@ def report_fields(report: Mapping[str, Any]) -> dict[str, Any]:
         "worst_contact": report.get("worst_contact"), "min_margin": report.get("min_margin"),
         "slip_fraction": disturbances.get("slip_fraction"),
         "solve_time_s": solver.get("solve_time_s"),
+        "best_max_alpha": report.get("best_max_alpha"),
     }
 
 
@@ -155,7 +157,7 @@ def one_line_error(exc: BaseException) -> str:
     except Exception:  # noqa: BLE001 (an exception whose __str__ fails still gets a line)
         message = "(no message)"
     text = message if isinstance(exc, GraspPlannerError) else f"{type(exc).__name__}: {message}"
-    line = " ".join(text.split())
+    line = printable(" ".join(text.split()))
     return line if len(line) <= 500 else line[:497] + "..."
 
 
@@ -194,7 +196,10 @@ def _robot_ref(job: Job) -> str | Path:
 
 
 def _planned_yaml(path: Path, robot: str | Path, job: Job) -> str:
-    data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    from ..files import MAX_OBJECT_FILE, read_input
+    from ..scene import parse_yaml
+
+    data = parse_yaml(read_input(path, "object file", MAX_OBJECT_FILE), str(path))
     data["robot"] = os.fspath(robot)
     shape = (data.get("object") or {}).get("shape")
     if isinstance(shape, dict) and isinstance(shape.get("mesh"), dict) \
@@ -218,12 +223,13 @@ def _candidate_yaml(cand) -> str | None:
 
 
 def _text_or_none(path: Path) -> str | None:
+    """The file's text, kept in an error row to show what failed; None if unreadable."""
+    from ..files import MAX_OBJECT_FILE, read_input
+
     try:
-        if path.is_file() and path.stat().st_size <= 1 << 20:
-            return path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError):
-        pass
-    return None
+        return read_input(path, "object file", MAX_OBJECT_FILE)
+    except GraspPlannerError:
+        return None
 
 
 def replan_row(row: Mapping[str, Any]):
@@ -237,7 +243,10 @@ def replan_row(row: Mapping[str, Any]):
 
     if not row.get("object_file"):
         raise InputError(f"{row.get('grasp_id')}: the row has no object file to re-plan")
-    scene = Scene.from_dict(yaml.safe_load(row["object_file"]), source=str(row["grasp_id"]))
+    from ..scene import parse_yaml
+
+    name = str(row["grasp_id"])
+    scene = Scene.from_dict(parse_yaml(row["object_file"], name), source=name)
     samples = row.get("samples")
     return plan(None, scene, model=row["model"], objective=row["objective"],
                 disturbances=samples != 0, redistribute=False)
