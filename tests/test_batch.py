@@ -293,14 +293,15 @@ def test_missing_extra_says_how_to_install(monkeypatch, capsys):
 
 
 def test_readme_example_manifest(client, tmp_path):
-    """examples/batch.yaml (the README's command): every bundled file, plus one override."""
+    """examples/batch.yaml (the README's command): the bundled grasps all hold."""
     manifest = load_manifest(ROOT / "examples" / "batch.yaml")
-    bundled = sorted(ROBOTS.glob("*.yaml"))
     stats = run_batch(manifest, tmp_path / "results.parquet", client=client)
-    rows = rows_by_id(tmp_path / "results.parquet")
-    assert stats.rows_written == len(rows) == len(bundled) + 1
+    rows = {r["job_id"]: r for r in rows_by_id(tmp_path / "results.parquet").values()}
+    assert stats.rows_written == len(rows) == len(manifest.jobs) == 5
     assert {r["status"] for r in rows.values()} == {"holds"}
-    assert rows["sphere-ellipse:../robots/allegro_sphere.yaml"]["model"] == "ellipse"
+    assert rows["sphere-ellipse"]["model"] == "ellipse"
+    # Ellipse g ≤ linear g at any forces, and max_margin maximises the smallest margin:
+    assert rows["sphere-ellipse"]["min_margin"] > rows["sphere"]["min_margin"]
 
 
 def _dies_everywhere():
