@@ -79,20 +79,21 @@ def load() -> str:
     return "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
-def plain_loop(paths: list[Path], samples: int) -> tuple[float, dict[str, float | None]]:
-    """(grasps per second, max α by file name) of plan() in this process."""
+def plain_loop(paths: list[Path], samples: int) -> tuple[float, float, dict[str, float | None]]:
+    """(grasps per second, CPU ms per grasp, max α by file name) of plan() in this process."""
     from grasp_planner import load_hand, load_scene, plan
 
     hands: dict[str, object] = {}
     alphas = {}
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for path in paths:
         scene = load_scene(path)
         key = str(scene.robot)
         hand = hands.get(key) or hands.setdefault(key, load_hand(scene.robot))
         report = plan(hand, scene, samples=samples, redistribute=False)
         alphas[path.name] = report.to_dict()["max_alpha"]
-    return len(paths) / (time.perf_counter() - start), alphas
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    return len(paths) / wall, 1e3 * cpu / len(paths), alphas
 
 
 def _warm_worker(robots: list[str]) -> None:
@@ -102,9 +103,18 @@ def _warm_worker(robots: list[str]) -> None:
         hand_for(robot)
 
 
+def _cpu_seconds() -> float:
+    import resource
+
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
 def dask_rate(manifest: Path, robots: list[str], out: Path,
-              workers: int) -> tuple[float, float]:
-    """(steady grasps/s, end-to-end grasps/s incl. cluster start) on a fresh LocalCluster."""
+              workers: int) -> tuple[float, float, float, float]:
+    """(steady grasps/s, end-to-end grasps/s incl. cluster start, worker CPU ms per grasp,
+    driver CPU ms per grasp) on a fresh LocalCluster; the driver process also runs the
+    scheduler and the nannies."""
     import logging
 
     from dask.distributed import Client, LocalCluster
@@ -116,9 +126,14 @@ def dask_rate(manifest: Path, robots: list[str], out: Path,
                       host="127.0.0.1", dashboard_address=":0",
                       silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         client.run(_warm_worker, robots)  # imports done and hands loaded on every worker
+        before, driver = client.run(_cpu_seconds), time.process_time()
         stats = run_batch(load_manifest(manifest), out, client=client)
+        driver = time.process_time() - driver
+        after = client.run(_cpu_seconds)
     end_to_end = stats.rows_written / (time.perf_counter() - start)
-    return stats.rate, end_to_end
+    worker = sum(after[w] - before[w] for w in after if w in before)
+    n = stats.rows_written
+    return stats.rate, end_to_end, 1e3 * worker / n, 1e3 * driver / n
 
 
 def interrupted_and_resumed(manifest: Path, out: Path, n: int) -> dict:
@@ -167,15 +182,17 @@ def main() -> None:
         small = write_manifest(tmp / "rate.yaml", "rate/*.yaml", args.samples)
         robots = sorted({str(yaml.safe_load(p.read_text())["robot"]) for p in rate_paths})
 
-        loop_rate, loop_alphas = plain_loop(rate_paths, args.samples)
-        print(f"plain loop, 1 process:      {loop_rate:7.1f} grasps/s ({args.grasps} grasps, "
-              f"{args.samples} samples each)")
+        loop_rate, loop_cpu, loop_alphas = plain_loop(rate_paths, args.samples)
+        print(f"plain loop, 1 process: {loop_rate:7.1f} grasps/s; CPU {loop_cpu:.1f} ms/grasp "
+              f"({args.grasps} grasps, {args.samples} samples each)")
         rates = {}
         for workers in (1, 2):
-            steady, e2e = dask_rate(small, robots, tmp / f"rate{workers}.parquet", workers)
+            steady, e2e, wcpu, dcpu = dask_rate(small, robots, tmp / f"rate{workers}.parquet",
+                                                workers)
             rates[workers] = steady
-            print(f"dask, {workers} worker{'s' if workers > 1 else ' '}:            "
-                  f"{steady:7.1f} grasps/s steady, {e2e:6.1f} end to end incl. cluster start")
+            print(f"dask, {workers} worker{'s' if workers > 1 else ' '}:       {steady:7.1f} "
+                  f"grasps/s steady, {e2e:6.1f} end to end incl. cluster start; CPU "
+                  f"{wcpu:.1f} ms/grasp in workers, {dcpu:.1f} in the driver")
         print(f"2 workers / 1 worker: {rates[2] / rates[1]:.2f}; 1 worker / plain loop: "
               f"{rates[1] / loop_rate:.2f}; 2 workers / plain loop: {rates[2] / loop_rate:.2f}"
               f"  ({load()})")

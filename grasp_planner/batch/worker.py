@@ -60,7 +60,7 @@ def run_task(units: list[Unit]) -> list[dict[str, Any]]:
 def plan_unit(unit: GraspUnit) -> dict[str, Any]:
     """Plan one object file as its job says; the row, with status ``error`` on failure."""
     from ..planner import plan
-    from ..scene import load_scene
+    from ..scene import Scene
 
     job = unit.job
     start = time.perf_counter()
@@ -69,7 +69,9 @@ def plan_unit(unit: GraspUnit) -> dict[str, Any]:
     try:
         if glob.has_magic(unit.path) and not path.exists():
             raise InputError(f"{unit.path}: no file matches this pattern")
-        scene = load_scene(path)
+        data = _read_yaml(path)
+        scene = Scene.from_dict(data, source=printable(str(path)), base_dir=path.resolve().parent,
+                                path=path.resolve())
         robot = (_robot_ref(job) if job.hand is not None else scene.robot)
         if robot is None:
             raise InputError(f"{unit.path}: robot: not given in the object file "
@@ -81,7 +83,7 @@ def plan_unit(unit: GraspUnit) -> dict[str, Any]:
                       seed=job.seed)
         row.update(report_fields(report.to_dict()))
         row["samples"] = samples
-        row["object_file"] = _planned_yaml(path, robot, job)
+        row["object_file"] = _planned_yaml(data, path, robot, job)
     except Exception as exc:  # noqa: BLE001 (one bad grasp must not stop the batch)
         row.update(status="error", error=one_line_error(exc))
         row["object_file"] = _text_or_none(path)
@@ -195,21 +197,39 @@ def _robot_ref(job: Job) -> str | Path:
     return path
 
 
-def _planned_yaml(path: Path, robot: str | Path, job: Job) -> str:
+def _read_yaml(path: Path) -> Any:
+    """An object file's YAML, read and parsed once (as :func:`~grasp_planner.load_scene`)."""
     from ..files import MAX_OBJECT_FILE, read_input
     from ..scene import parse_yaml
 
-    data = parse_yaml(read_input(path, "object file", MAX_OBJECT_FILE), str(path))
+    name = printable(str(path))
+    data = parse_yaml(read_input(path, "object file", MAX_OBJECT_FILE), name)
+    if data is None:
+        raise InputError(f"{name}: the object file is empty")
+    return data
+
+
+def _planned_yaml(data: Any, path: Path, robot: str | Path, job: Job) -> str:
+    """The object file as planned: robot (and a mesh path) absolute, overrides written in."""
+    data = dict(data)  # the top level is replaced below, the rest copied where edited
     data["robot"] = os.fspath(robot)
     shape = (data.get("object") or {}).get("shape")
     if isinstance(shape, dict) and isinstance(shape.get("mesh"), dict) \
             and "path" in shape["mesh"]:
-        shape["mesh"]["path"] = str((path.resolve().parent / shape["mesh"]["path"]).resolve())
-    overrides = {"samples": job.samples, "seed": job.seed}
-    for key, value in overrides.items():
-        if value is not None and not (key == "samples" and value == 0):
-            data.setdefault("disturbances", {})[key] = value
-    return yaml.safe_dump(data, sort_keys=False)
+        mesh = dict(shape["mesh"], path=str((path.resolve().parent
+                                             / shape["mesh"]["path"]).resolve()))
+        data["object"] = dict(data["object"], shape=dict(shape, mesh=mesh))
+    overrides = {k: v for k, v in (("samples", job.samples), ("seed", job.seed))
+                 if v is not None and not (k == "samples" and v == 0)}
+    if overrides:
+        data["disturbances"] = {**(data.get("disturbances") or {}), **overrides}
+    return _dump(data)
+
+
+def _dump(data: Any) -> str:
+    # libyaml's emitter when there is one: the pure-Python one costs a quarter of a plan.
+    dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+    return yaml.dump(data, Dumper=dumper, sort_keys=False, allow_unicode=True)
 
 
 def _candidate_yaml(cand) -> str | None:
@@ -218,7 +238,7 @@ def _candidate_yaml(cand) -> str | None:
         writer = getattr(cand, name, None)
         if callable(writer):
             text = writer()
-            return text if isinstance(text, str) else yaml.safe_dump(text, sort_keys=False)
+            return text if isinstance(text, str) else _dump(text)
     return None
 
 
