@@ -51,7 +51,9 @@ def run_task(units: list[Unit]) -> list[dict[str, Any]]:
     rows: list[dict[str, Any]] = []
     for unit in units:
         if isinstance(unit, SearchUnit):
-            rows.extend(_search_rows(unit))
+            from .search import search_rows
+
+            rows.extend(search_rows(unit))
         else:
             rows.append(plan_unit(unit))
     return rows
@@ -72,7 +74,7 @@ def plan_unit(unit: GraspUnit) -> dict[str, Any]:
         data = _read_yaml(path)
         scene = Scene.from_dict(data, source=printable(str(path)), base_dir=path.resolve().parent,
                                 path=path.resolve())
-        robot = (_robot_ref(job) if job.hand is not None else scene.robot)
+        robot = (robot_ref(job) if job.hand is not None else scene.robot)
         if robot is None:
             raise InputError(f"{unit.path}: robot: not given in the object file "
                              "nor by the job's hand")
@@ -89,40 +91,6 @@ def plan_unit(unit: GraspUnit) -> dict[str, Any]:
         row["object_file"] = _text_or_none(path)
     row["plan_time_s"] = time.perf_counter() - start
     return row
-
-
-def _search_rows(unit: SearchUnit) -> list[dict[str, Any]]:
-    """The ranked candidates of a synthesis job, or one error row."""
-    job = unit.job
-    start = time.perf_counter()
-    try:
-        try:
-            from ..synthesis import search_grasps  # type: ignore[import-not-found]
-        except ImportError as exc:
-            raise GraspPlannerError(
-                f"synthesis not available: this grasp_planner cannot search for grasps ({exc})"
-            ) from None
-        from ..scene import load_scene
-
-        scene = load_scene(Path(job.base_dir, os.path.expanduser(job.object)))
-        robot = _robot_ref(job) if job.hand is not None else scene.robot
-        if robot is None:
-            raise InputError(f"{job.object}: robot: not given by the job's hand "
-                             "nor in the object file")
-        candidates = search_grasps(hand_for(robot), scene, job.search, seed=job.seed or 0)
-    except Exception as exc:  # noqa: BLE001
-        row = base_row(job, f"{job.id}#0", source=job.object)
-        row.update(status="error", error=one_line_error(exc),
-                   plan_time_s=time.perf_counter() - start)
-        return [row]
-    rows = []
-    for rank, cand in enumerate(candidates):
-        row = base_row(job, f"{job.id}#{rank}", source=job.object)
-        row.update(report_fields(cand.report.to_dict()))
-        row["object_file"] = _candidate_yaml(cand)
-        row["plan_time_s"] = (time.perf_counter() - start) / max(len(candidates), 1)
-        rows.append(row)
-    return rows
 
 
 def base_row(job: Job, grasp_id: str, *, source: str) -> dict[str, Any]:
@@ -181,7 +149,7 @@ def hand_loads() -> dict[str, int]:
     return dict(HAND_LOADS)
 
 
-def _robot_ref(job: Job) -> str | Path:
+def robot_ref(job: Job) -> str | Path:
     """The job's hand: a known robot name as it is, anything else an absolute URDF path."""
     from ..hand import _robot_index, resolve_robot
 
@@ -223,23 +191,13 @@ def _planned_yaml(data: Any, path: Path, robot: str | Path, job: Job) -> str:
                  if v is not None and not (k == "samples" and v == 0)}
     if overrides:
         data["disturbances"] = {**(data.get("disturbances") or {}), **overrides}
-    return _dump(data)
+    return dump_yaml(data)
 
 
-def _dump(data: Any) -> str:
+def dump_yaml(data: Any) -> str:
     # libyaml's emitter when there is one: the pure-Python one costs a quarter of a plan.
     dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
     return yaml.dump(data, Dumper=dumper, sort_keys=False, allow_unicode=True)
-
-
-def _candidate_yaml(cand) -> str | None:
-    """The object file of a synthesis candidate, from whichever writer it offers."""
-    for name in ("object_file", "to_object_file", "to_yaml"):
-        writer = getattr(cand, name, None)
-        if callable(writer):
-            text = writer()
-            return text if isinstance(text, str) else _dump(text)
-    return None
 
 
 def _text_or_none(path: Path) -> str | None:
