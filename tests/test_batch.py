@@ -29,6 +29,12 @@ from grasp_planner.batch.summary import summarize  # noqa: E402
 from grasp_planner.batch.worker import hand_loads  # noqa: E402
 from grasp_planner.errors import InputError  # noqa: E402
 
+try:
+    from grasp_planner import synthesis
+    HAVE_SYNTHESIS = True
+except ImportError:
+    HAVE_SYNTHESIS = False
+
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = ROOT / "robots"
 FIGURES = ("status", "max_alpha", "worst_contact", "min_margin", "slip_fraction", "hand",
@@ -221,8 +227,8 @@ def test_broken_entries_become_error_rows(work, client, tmp_path):
          "hand": "allegro_lefty_hand"},
         {"id": "empty", "object": "none_*.yaml"},
         {"id": "good", "object": str(folder / "grasps" / "tri_001.yaml"), "samples": 0},
-        {"id": "search", "object": str(folder / "grasps" / "box_001.yaml"), "search": 3,
-         "hand": "allegro_right_hand"},
+        {"id": "search", "object": str(folder / "grasps" / "box_001.yaml"), "search": 1,
+         "hand": "allegro_right_hand", "samples": 50},
     ]}))
     out = tmp_path / "broken.parquet"
     run_batch(load_manifest(manifest), out, client=client)
@@ -237,11 +243,26 @@ def test_broken_entries_become_error_rows(work, client, tmp_path):
         assert rows[job]["status"] == "error" and text in rows[job]["error"], rows[job]
         assert "\n" not in rows[job]["error"]
     assert rows["good"]["status"] == "holds" and rows["good"]["slip_fraction"] is None
-    try:
-        import grasp_planner.synthesis  # noqa: F401
-    except ImportError:
-        assert rows["search"]["status"] == "error"
+    if not HAVE_SYNTHESIS:
+        assert rows["search"]["grasp_id"] == "search#0" and rows["search"]["status"] == "error"
         assert rows["search"]["error"].startswith("synthesis not available")
+
+
+@pytest.mark.skipif(not HAVE_SYNTHESIS, reason="grasp_planner.synthesis is not there yet")
+def test_synthesis_job_rows(client, tmp_path):
+    """A search job: one row per candidate, ids by index; placed ones re-plan alone."""
+    target = next(iter(sorted((ROBOTS / "search").glob("*.yaml"))))
+    manifest = tmp_path / "search.yaml"
+    manifest.write_text(yaml.safe_dump({"jobs": [
+        {"id": "s", "object": str(target), "search": 3, "seed": 1, "samples": 50}]}))
+    stats = run_batch(load_manifest(manifest), tmp_path / "s.parquet", client=client)
+    rows = rows_by_id(tmp_path / "s.parquet")
+    assert sorted(rows) == ["s#0", "s#1", "s#2"] and stats.rows_written == 3
+    for row in rows.values():
+        assert row["status"] in synthesis.FATES and row["kind"] == "synthesis"
+        if row["max_alpha"] is not None and row["object_file"]:
+            report = replan_row(row).to_dict()
+            assert same(report["max_alpha"], row["max_alpha"])
 
 
 def test_manifest_errors_are_one_line(tmp_path):
