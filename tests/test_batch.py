@@ -27,7 +27,7 @@ from grasp_planner.batch.runner import chunks, default_chunk, pending_units  # n
 from grasp_planner.batch.store import ResultStore  # noqa: E402
 from grasp_planner.batch.summary import summarize  # noqa: E402
 from grasp_planner.batch.worker import hand_loads  # noqa: E402
-from grasp_planner.errors import InputError  # noqa: E402
+from grasp_planner.errors import GraspPlannerError, InputError  # noqa: E402
 
 try:
     from grasp_planner import synthesis
@@ -335,7 +335,7 @@ def _dies_everywhere():
 
 
 def test_a_task_given_up_becomes_error_rows(work, client):
-    """What Dask reports after a task's workers died too often: one error row per grasp."""
+    """A task whose workers died too often: one error row per grasp; a task that raised: stop."""
     from grasp_planner.batch.manifest import expand
     from grasp_planner.batch.runner import RunStats, _rows
 
@@ -348,6 +348,14 @@ def test_a_task_given_up_becomes_error_rows(work, client):
     assert [r["grasp_id"] for r in rows] == [u.grasp_id for u in units]
     assert all(r["status"] == "error" and r["error"].startswith("task given up") for r in rows)
     assert stats.tasks_given_up == 1
+    broken = client.submit(_cannot_run, pure=False)
+    distributed.wait(broken)
+    with pytest.raises(GraspPlannerError, match="the workers cannot run the tasks"):
+        _rows(broken, units, stats)
+
+
+def _cannot_run():
+    raise ModuleNotFoundError("No module named 'grasp_planner'")
 
 
 def test_worker_killed_mid_run(work, reference, client, tmp_path):

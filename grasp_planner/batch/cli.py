@@ -2,8 +2,8 @@
 
 Exit codes: 0 every grasp of the manifest has its row in the results (failed grasps
 included: they are rows with status ``error``), 2 bad input (one line on standard
-error; nothing planned), 3 the batch could not run (the local cluster did not start),
-130 interrupted (Ctrl-C or SIGTERM; what was written stays,
+error; nothing planned), 3 the batch could not run (the local cluster did not start,
+or the workers cannot run its tasks), 130 interrupted (Ctrl-C or SIGTERM; what was written stays,
 and the same command resumes).
 """
 

@@ -160,7 +160,7 @@ class Manifest:
 
 @dataclass(frozen=True)
 class GraspUnit:
-    """One object file to plan: a row ``grasp_id`` = ``job_id:path`` (path as listed)."""
+    """One object file to plan: its row's ``grasp_id`` is ``job_id:path`` (path as listed)."""
 
     job: Job
     path: str  # relative to job.base_dir, or absolute; the file may not exist
@@ -172,13 +172,17 @@ class GraspUnit:
 
 @dataclass(frozen=True)
 class SearchUnit:
-    """A synthesis job: its rows are ``job_id#rank`` for the ranked candidates."""
+    """A synthesis job: its rows are ``job_id#i`` for its candidates i = 0, 1, ...
+
+    ``grasp_id`` is that of candidate 0, which is also the id of the job's one row when
+    the search itself fails.
+    """
 
     job: Job
 
     @property
     def grasp_id(self) -> str:
-        return f"{self.job.id}#"
+        return f"{self.job.id}#0"
 
 
 Unit = GraspUnit | SearchUnit

@@ -15,7 +15,9 @@ CPU-bound Python and Pinocchio/Clarabel code, and processes sidestep the GIL.
 Dying workers: Dask moves the tasks of a worker that dies to the others (a task whose
 workers die more than ``distributed.scheduler.allowed-failures`` times, 3 by default,
 is given up and its grasps get error rows). The scheduler's ``remove-worker`` events
-count the workers lost and the tasks they were running.
+count the workers lost and the tasks they were running. A task that raises (which
+:func:`~grasp_planner.batch.worker.run_task` never does for a bad grasp) stops the run
+with :class:`~grasp_planner.errors.GraspPlannerError`: the workers are unusable.
 """
 
 from __future__ import annotations
@@ -175,9 +177,9 @@ def _drive(client, todo, chunk, store, stats: RunStats, progress) -> None:
     stats.workers = len(client.nthreads())
     threads = max(sum(client.nthreads().values()), 1)
     size = chunk or default_chunk(len(todo), threads)
-    tasks = iter(list(chunks(todo, size)))
-    stats.tasks = -(-sum(isinstance(u, GraspUnit) for u in todo) // size) + sum(
-        isinstance(u, SearchUnit) for u in todo)
+    all_tasks = list(chunks(todo, size))
+    stats.tasks = len(all_tasks)
+    tasks = iter(all_tasks)
     run = secrets.token_hex(4)
     ours: dict[str, list[Unit]] = {}
     events: list[dict[str, Any]] = []
@@ -242,13 +244,17 @@ def _rows(future, units: list[Unit], stats: RunStats) -> list[dict[str, Any]]:
         stats.tasks_given_up += 1
         error = (f"task given up: the workers running it died ({one_line_error(exc)}); "
                  "re-run to retry these grasps in a new results folder")
-    except Exception as exc:  # noqa: BLE001 (a task that failed as a whole)
-        error = f"task failed: {one_line_error(exc)}"
+    except Exception as exc:
+        # run_task turns every grasp's failure into its row, so a task failing as a whole
+        # means the workers cannot run it (e.g. grasp_planner not importable there): stop,
+        # rather than fill the results with rows that a re-run would then skip.
+        raise GraspPlannerError(f"the workers cannot run the tasks ({one_line_error(exc)}); "
+                                "what was written is kept, fix the workers and run again"
+                                ) from None
     rows = []
     for unit in units:
-        gid = unit.grasp_id + ("0" if isinstance(unit, SearchUnit) else "")
         source = unit.path if isinstance(unit, GraspUnit) else unit.job.object
-        row = base_row(unit.job, gid, source=source)
+        row = base_row(unit.job, unit.grasp_id, source=source)
         row.update(status="error", error=error, worker=None)
         rows.append(row)
     return rows

@@ -50,7 +50,7 @@ def search_rows(unit: SearchUnit) -> list[dict[str, Any]]:
         result = search_grasps(hand_for(robot), scene, job.search, seed=job.seed or 0,
                                **options)
     except Exception as exc:  # noqa: BLE001 (one bad job must not stop the batch)
-        row = base_row(job, f"{job.id}#0", source=job.object)
+        row = base_row(job, unit.grasp_id, source=job.object)
         row.update(status="error", error=one_line_error(exc),
                    plan_time_s=time.perf_counter() - start)
         return [row]
