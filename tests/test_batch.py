@@ -23,10 +23,10 @@ pq = pytest.importorskip("pyarrow.parquet")
 
 from grasp_planner import plan  # noqa: E402
 from grasp_planner.batch import load_manifest, replan_row, run_batch  # noqa: E402
+from grasp_planner.batch.hands import hand_loads  # noqa: E402
 from grasp_planner.batch.runner import chunks, default_chunk, pending_units  # noqa: E402
 from grasp_planner.batch.store import ResultStore  # noqa: E402
 from grasp_planner.batch.summary import summarize  # noqa: E402
-from grasp_planner.batch.worker import hand_loads  # noqa: E402
 from grasp_planner.errors import GraspPlannerError, InputError  # noqa: E402
 
 try:

@@ -33,7 +33,7 @@ LAYERS = [
     ["optimize"],  # the subpackage: optimize and optimize.*
     ["planner", "report", "result", "report_schema"],
     ["tables", "plotting", "geometry3d", "html_view", "browser", "sim",
-     "mujoco"],  # sim: the subpackage, sim and sim.*
+     "mujoco", "batch"],  # sim, batch: the subpackages and their modules
     ["cli"],
     ["__init__"],
 ]

@@ -33,9 +33,10 @@ from typing import Any
 
 from ..errors import GraspPlannerError, InputError
 from .manifest import GraspUnit, Manifest, SearchUnit, Unit, expand
+from .rows import base_row, one_line_error
 from .store import ResultStore
 from .worker import __name__ as worker_module
-from .worker import base_row, one_line_error, run_task
+from .worker import run_task
 
 
 @dataclass

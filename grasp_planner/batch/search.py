@@ -22,8 +22,9 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import GraspPlannerError, InputError
+from .hands import hand_for, robot_ref
 from .manifest import SearchUnit
-from .worker import base_row, dump_yaml, hand_for, one_line_error, report_fields, robot_ref
+from .rows import base_row, dump_yaml, one_line_error, report_fields
 
 
 def search_rows(unit: SearchUnit) -> list[dict[str, Any]]:

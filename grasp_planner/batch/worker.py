@@ -1,10 +1,9 @@
 """What a Dask worker runs: plan a chunk of units, one result row (a dict) per grasp.
 
-A worker process keeps every hand it loads (:data:`_HANDS`, keyed by URDF path or robot
-name), so each hand is parsed once per worker however many tasks use it;
-:data:`HAND_LOADS` counts the parses. Every failure of one grasp (a missing or invalid
-object file, an unknown robot, a solver error, a bug) becomes that grasp's row with
-``status = "error"`` and a one-line ``error``; the other grasps of the task go on.
+Each worker process parses each hand once (:mod:`.hands`). Every failure of one grasp
+(a missing or invalid object file, an unknown robot, a solver error, a bug) becomes that
+grasp's row with ``status = "error"`` and a one-line ``error``; the other grasps of the
+task go on.
 
 A row's ``object_file`` is the YAML of the grasp as planned: the object file with the
 robot made absolute (or the job's ``hand``) and the job's ``samples``/``seed`` written
@@ -17,23 +16,16 @@ from __future__ import annotations
 import glob
 import os
 import signal
-import socket
 import threading
 import time
-from collections import Counter
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from ..errors import GraspPlannerError, InputError, printable
+from .hands import hand_for, robot_ref
 from .manifest import GraspUnit, Job, SearchUnit, Unit
-
-_HANDS: dict[str, Any] = {}
-_HANDS_LOCK = threading.Lock()
-#: How many times this process parsed each hand (1 each, however many tasks).
-HAND_LOADS: Counter[str] = Counter()
+from .rows import base_row, dump_yaml, one_line_error, report_fields
 
 
 def dask_setup(worker=None) -> None:
@@ -93,78 +85,6 @@ def plan_unit(unit: GraspUnit) -> dict[str, Any]:
     return row
 
 
-def base_row(job: Job, grasp_id: str, *, source: str) -> dict[str, Any]:
-    """The fields of a row known before planning (the result fields are None)."""
-    return {
-        "job_id": job.id, "grasp_id": grasp_id, "kind": job.kind, "job_digest": job.digest,
-        "source": source, "hand": job.hand, "object": None, "model": job.model,
-        "objective": job.objective, "samples": job.samples, "seed": job.seed,
-        "status": None, "max_alpha": None, "best_max_alpha": None, "worst_contact": None,
-        "min_margin": None,
-        "slip_fraction": None, "solve_time_s": None, "plan_time_s": None,
-        "object_file": None, "error": None, "worker": f"{socket.gethostname()}:{os.getpid()}",
-    }
-
-
-def report_fields(report: Mapping[str, Any]) -> dict[str, Any]:
-    """The row fields of a report's JSON (non-finite numbers are already None)."""
-    disturbances = report.get("disturbances") or {}
-    solver = report.get("solver") or {}
-    return {
-        "hand": report.get("robot"), "object": report.get("object"),
-        "status": report.get("status"), "max_alpha": report.get("max_alpha"),
-        "worst_contact": report.get("worst_contact"), "min_margin": report.get("min_margin"),
-        "slip_fraction": disturbances.get("slip_fraction"),
-        "solve_time_s": solver.get("solve_time_s"),
-        "best_max_alpha": report.get("best_max_alpha"),
-    }
-
-
-def one_line_error(exc: BaseException) -> str:
-    """The error as one line; our own errors as they are, others with their type."""
-    try:
-        message = str(exc)
-    except Exception:  # noqa: BLE001 (an exception whose __str__ fails still gets a line)
-        message = "(no message)"
-    text = message if isinstance(exc, GraspPlannerError) else f"{type(exc).__name__}: {message}"
-    line = printable(" ".join(text.split()))
-    return line if len(line) <= 500 else line[:497] + "..."
-
-
-def hand_for(robot: str | Path):
-    """This process's :class:`~grasp_planner.hand.Hand` for a robot name or URDF path."""
-    from ..hand import load_hand
-
-    key = os.fspath(robot)
-    with _HANDS_LOCK:
-        hand = _HANDS.get(key)
-        if hand is None:
-            hand = _HANDS[key] = load_hand(robot, cache=False)
-            HAND_LOADS[key] += 1
-    return hand
-
-
-def hand_loads() -> dict[str, int]:
-    """:data:`HAND_LOADS` as a plain dict (for ``client.run``)."""
-    return dict(HAND_LOADS)
-
-
-def robot_ref(job: Job) -> str | Path:
-    """The job's hand: a known robot name as it is, anything else an absolute URDF path."""
-    from ..hand import _robot_index, resolve_robot
-
-    assert job.hand is not None
-    try:
-        name, path = resolve_robot(job.hand, job.base_dir)
-    except GraspPlannerError as exc:
-        raise InputError(f"{job.where}.hand: {exc}") from None
-    if _robot_index().get(job.hand) == path:
-        return job.hand
-    if not path.is_file():
-        raise InputError(f"{job.where}.hand: URDF file not found: {path}")
-    return path
-
-
 def _read_yaml(path: Path) -> Any:
     """An object file's YAML, read and parsed once (as :func:`~grasp_planner.load_scene`)."""
     from ..files import MAX_OBJECT_FILE, read_input
@@ -192,12 +112,6 @@ def _planned_yaml(data: Any, path: Path, robot: str | Path, job: Job) -> str:
     if overrides:
         data["disturbances"] = {**(data.get("disturbances") or {}), **overrides}
     return dump_yaml(data)
-
-
-def dump_yaml(data: Any) -> str:
-    # libyaml's emitter when there is one: the pure-Python one costs a quarter of a plan.
-    dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
-    return yaml.dump(data, Dumper=dumper, sort_keys=False, allow_unicode=True)
 
 
 def _text_or_none(path: Path) -> str | None:
@@ -230,4 +144,4 @@ def replan_row(row: Mapping[str, Any]):
                 disturbances=samples != 0, redistribute=False)
 
 
-__all__ = ["HAND_LOADS", "hand_for", "plan_unit", "replan_row", "run_task"]
+__all__ = ["dask_setup", "plan_unit", "replan_row", "run_task"]

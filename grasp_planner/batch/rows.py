@@ -1,0 +1,65 @@
+"""Result rows: the fields of one grasp's row, from what is known before and after planning.
+
+A row is a plain dict with the columns of :data:`~grasp_planner.batch.store.COLUMNS`
+(missing keys are null); the figures come from the report's JSON (``to_dict()``), where
+non-finite numbers are already None.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+from collections.abc import Mapping
+from typing import Any
+
+import yaml
+
+from ..errors import GraspPlannerError, printable
+from .manifest import Job
+
+
+def base_row(job: Job, grasp_id: str, *, source: str) -> dict[str, Any]:
+    """The fields of a row known before planning (the result fields are None)."""
+    return {
+        "job_id": job.id, "grasp_id": grasp_id, "kind": job.kind, "job_digest": job.digest,
+        "source": source, "hand": job.hand, "object": None, "model": job.model,
+        "objective": job.objective, "samples": job.samples, "seed": job.seed,
+        "status": None, "max_alpha": None, "best_max_alpha": None, "worst_contact": None,
+        "min_margin": None,
+        "slip_fraction": None, "solve_time_s": None, "plan_time_s": None,
+        "object_file": None, "error": None, "worker": f"{socket.gethostname()}:{os.getpid()}",
+    }
+
+
+def report_fields(report: Mapping[str, Any]) -> dict[str, Any]:
+    """The row fields of a report's JSON (non-finite numbers are already None)."""
+    disturbances = report.get("disturbances") or {}
+    solver = report.get("solver") or {}
+    return {
+        "hand": report.get("robot"), "object": report.get("object"),
+        "status": report.get("status"), "max_alpha": report.get("max_alpha"),
+        "worst_contact": report.get("worst_contact"), "min_margin": report.get("min_margin"),
+        "slip_fraction": disturbances.get("slip_fraction"),
+        "solve_time_s": solver.get("solve_time_s"),
+        "best_max_alpha": report.get("best_max_alpha"),
+    }
+
+
+def one_line_error(exc: BaseException) -> str:
+    """The error as one line; our own errors as they are, others with their type."""
+    try:
+        message = str(exc)
+    except Exception:  # noqa: BLE001 (an exception whose __str__ fails still gets a line)
+        message = "(no message)"
+    text = message if isinstance(exc, GraspPlannerError) else f"{type(exc).__name__}: {message}"
+    line = printable(" ".join(text.split()))
+    return line if len(line) <= 500 else line[:497] + "..."
+
+
+def dump_yaml(data: Any) -> str:
+    # libyaml's emitter when there is one: the pure-Python one costs a quarter of a plan.
+    dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+    return yaml.dump(data, Dumper=dumper, sort_keys=False, allow_unicode=True)
+
+
+__all__ = ["base_row", "dump_yaml", "one_line_error", "report_fields"]
