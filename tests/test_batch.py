@@ -363,14 +363,22 @@ def test_worker_killed_mid_run(work, reference, client, tmp_path):
     _, manifest = work
     killed: list[int] = []
 
+    pids = client.run(os.getpid)
+
     def kill_one(stats) -> None:
         if not killed and stats.tasks_done >= 1:
-            pids = client.run(os.getpid)
-            killed.append(next(iter(pids.values())))
-            os.kill(killed[0], signal.SIGKILL)
+            # A worker that is running (or holds) one of our tasks right now: work to lose.
+            deadline = time.monotonic() + 30
+            while time.monotonic() < deadline:
+                busy = [w for w, keys in client.processing().items() if keys and w in pids]
+                if busy:
+                    killed.append(pids[busy[0]])
+                    os.kill(killed[0], signal.SIGKILL)
+                    return
+                time.sleep(0.005)
 
     out = tmp_path / "worker_killed.parquet"
-    stats = run_batch(load_manifest(manifest), out, client=client, chunk=1, progress=kill_one)
+    stats = run_batch(load_manifest(manifest), out, client=client, chunk=2, progress=kill_one)
     assert killed and stats.workers_lost == 1 and stats.tasks_rescheduled >= 1
     assert_same_figures(rows_by_id(out), reference[0])
 
