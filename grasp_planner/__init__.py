@@ -24,13 +24,16 @@ from .grasp import Contact, ForceLimits, Grasp, PadStiffness
 from .hand import Hand, known_robots, load_hand
 from .kinematics import build_grasp
 from .optimize import ForceOptimizer, ForceSolution, build_force_problem, optimize_forces
+from .placement import Placement, UnreachableError, place_fingertips
 from .planner import analyse, plan
 from .report import ContactReport, Report
 from .result import PlanResult
 from .scene import Scene, load_scene
+from .synthesis import Candidate, SearchResult, search_grasps
 from .version import __version__ as __version__
 
 __all__ = [
+    "Candidate",
     "Contact",
     "ContactModel",
     "ContactReport",
@@ -43,15 +46,18 @@ __all__ = [
     "Hand",
     "InputError",
     "PadStiffness",
+    "Placement",
     "PlanResult",
     "PointContact",
     "PowerLaw",
     "Report",
     "Scene",
+    "SearchResult",
     "SingularGraspError",
     "SoftContact",
     "SolverError",
     "UnknownNameError",
+    "UnreachableError",
     "VerySoftContact",
     "analyse",
     "build_force_problem",
@@ -64,9 +70,11 @@ __all__ = [
     "make_contact",
     "optimize_forces",
     "pad",
+    "place_fingertips",
     "plan",
     "problems",
     "redistribute",
+    "search_grasps",
     "slip",
     "stiffness",
 ]

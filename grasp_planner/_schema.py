@@ -15,6 +15,7 @@ import math
 import re
 import typing
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -27,6 +28,7 @@ from pydantic import (
     StrictBool,
     Tag,
     ValidationError,
+    ValidationInfo,
     model_validator,
 )
 
@@ -102,14 +104,45 @@ class PoseSpec(_Strict):
         return self
 
 
-def _shape(value: Any) -> Shape | None:
+def _mesh(params: Any, info: ValidationInfo) -> Shape:
+    """``{path: file, scale: s}``: a relative path is taken from the object file's folder."""
+    from .mesh import Mesh
+
+    if not isinstance(params, Mapping):
+        raise _FieldError("mesh", f"expected a mapping of path, scale (got {params!r})")
+    for key in params:
+        if key not in ("path", "scale"):
+            raise _FieldError(f"mesh.{key}", "unknown key; known keys: path, scale")
+    path = params.get("path")
+    if not isinstance(path, str) or not path:
+        raise _FieldError("mesh.path", f"must be a file name (got {path!r})")
+    scale = params.get("scale", 1.0)
+    numbers = scale if isinstance(scale, list) else [scale]
+    if not all(_is_number(x) for x in numbers) or len(numbers) not in (1, 3):
+        raise _FieldError("mesh.scale", f"must be a number or 3 numbers (got {scale!r})")
+    base = (info.context or {}).get("base_dir")
+    full = Path(path).expanduser()
+    if not full.is_absolute() and base is not None:
+        full = Path(base) / full
+    try:
+        size = (tuple(float(x) for x in scale) if isinstance(scale, list)
+                else float(scale))
+        return Mesh(str(full), size)  # type: ignore[arg-type]
+    except InputError as exc:
+        field_name, _, message = str(exc).partition(": ")
+        raise _FieldError(f"mesh.{field_name}", message) from None
+
+
+def _shape(value: Any, info: ValidationInfo) -> Shape | None:
     """Build a :class:`Shape` from ``{kind: {param: value}}`` via the :data:`SHAPES` registry."""
     if value is None or isinstance(value, Shape):
         return value
-    kinds = ", ".join(SHAPES)
+    kinds = ", ".join([*SHAPES, "mesh"])
     if not isinstance(value, Mapping) or len(value) != 1:
         raise ValueError(f"must be one of {{{kinds}}} with its parameters (got {quote(value)})")
     (kind, params), = value.items()
+    if kind == "mesh":
+        return _mesh(params, info)
     if kind not in SHAPES:
         raise _FieldError(str(kind), f"unknown shape; known: {kinds}")
     cls = SHAPES[kind]
@@ -137,9 +170,11 @@ class ObjectSpec(_Strict):
     name: str = Field("object", description="object name used in reports")
     mass: Positive = Field(description="mass [kg] (required)")
     com: Vec3 = Field([0.0, 0.0, 0.0], description="centre of mass in the object frame [m]")
-    pose: PoseSpec = Field(description="object frame in the hand frame (required)")
+    pose: PoseSpec | None = Field(
+        description="object frame in the hand frame (required unless configuration: auto)")
     shape: Annotated[Shape | None, BeforeValidator(_shape)] = Field(
-        None, description="sphere{radius} | box{size} | cylinder{radius, length}; none")
+        None, description="sphere{radius} | box{size} | cylinder{radius, length} | "
+                         "mesh{path, scale}; none")
 
     model_config = ConfigDict(arbitrary_types_allowed=True)
 
@@ -239,6 +274,11 @@ class ContactSpec(_Strict):
                            "patches of one fingertip, sharing its max_normal_force")
     pad_stiffness: PadSpec | None = Field(
         None, description="this contact's pad stiffness, over stiffness.pad (same keys)")
+    target: Vec3 | None = Field(
+        None, description="configuration auto: wanted contact point, object frame [m]")
+    pad_normal: Vec3 | None = Field(
+        None, description="configuration auto: pad's outward normal in the frame "
+                          "(default: along offset)")
 
     @model_validator(mode="after")
     def _patch_matches_model(self) -> ContactSpec:
@@ -319,9 +359,9 @@ class DisturbanceSpec(_Strict):
     seed: int = Field(0, ge=0, description="random seed")
 
 
-def _configuration(value: Any) -> dict[str, float]:
+def _configuration(value: Any) -> dict[str, float] | str:
     if value == "auto":
-        raise ValueError("auto is not supported yet; give the joint angles [rad]")
+        return "auto"
     if value is None:
         return {}
     if not isinstance(value, Mapping):
@@ -330,6 +370,43 @@ def _configuration(value: Any) -> dict[str, float]:
         if not _is_number(x):
             raise _FieldError(str(key), f"must be a number [rad] (got {quote(x)})")
     return {str(k): float(x) for k, x in value.items()}
+
+
+class RangeSpec(_Strict):
+    min: Vec3 = Field(description="lower corner, hand frame [m] (required)")
+    max: Vec3 = Field(description="upper corner, hand frame [m] (required)")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> RangeSpec:
+        if not all(lo <= hi for lo, hi in zip(self.min, self.max, strict=True)):
+            raise _FieldError("max", f"must be >= min per axis (got {self.min}, {self.max})")
+        return self
+
+
+class WorkspaceSpec(_Strict):
+    position: RangeSpec | None = Field(None, description="box of object positions; none")
+    max_angle: Annotated[Number, Field(ge=0, le=math.pi)] = Field(
+        math.pi, description="largest rotation from the pose guess's orientation [rad]")
+
+
+class SearchSpec(_Strict):
+    pose_guess: PoseSpec | None = Field(None, description="object pose to start from; none")
+    workspace: WorkspaceSpec = Field(default_factory=_defaults(WorkspaceSpec))
+
+
+def _auto_when_unplaced(data: Any) -> Any:
+    """No configuration and no object pose: the grasp is to be found (configuration auto);
+    with configuration auto, the object pose may be left out."""
+    if not isinstance(data, Mapping):
+        return data
+    obj = data.get("object")
+    if not isinstance(obj, Mapping) or "pose" in obj:
+        return data
+    if "configuration" not in data:
+        data = {**data, "configuration": "auto"}
+    if data["configuration"] == "auto":
+        data = {**data, "object": {**obj, "pose": None}}
+    return data
 
 
 class SceneSpec(_Strict):
@@ -344,6 +421,7 @@ class SceneSpec(_Strict):
     limits: LimitsSpec = Field(default_factory=_defaults(LimitsSpec))
     stiffness: StiffnessSpec = Field(default_factory=_defaults(StiffnessSpec))
     disturbances: DisturbanceSpec = Field(default_factory=_defaults(DisturbanceSpec))
+    search: SearchSpec | None = Field(None, description="configuration auto: where to search")
 
     @model_validator(mode="after")
     def _one_contact_per_frame(self) -> SceneSpec:
@@ -362,6 +440,16 @@ class SceneSpec(_Strict):
                                   f"on {quote(c.frame)}; distinct patches need distinct offsets")
         return self
 
+    @model_validator(mode="before")
+    @classmethod
+    def _auto(cls, data: Any) -> Any:
+        return _auto_when_unplaced(data)
+
+    @model_validator(mode="after")
+    def _placed(self) -> SceneSpec:
+        if self.configuration != "auto" and self.object.pose is None:
+            raise _FieldError("object.pose", "must be a pose unless configuration: auto")
+        return self
 
 
 def schema_defaults() -> dict[str, Any]:

@@ -14,6 +14,9 @@ Exit codes:
 
 Whatever goes wrong, standard error gets one line and no traceback (set
 ``GRASP_PLANNER_DEBUG=1`` to see the traceback of an internal error).
+
+With ``--search N`` (:mod:`grasp_planner.search_cli`): 0 some candidate holds, 1 none
+holds, 2 bad input.
 """
 
 from __future__ import annotations
@@ -98,7 +101,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="list the bundled example object files")
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     parser.add_argument("--samples", type=int, help="override the number of disturbance samples")
-    parser.add_argument("--seed", type=int, help="override the disturbance seed")
+    parser.add_argument("--seed", type=int, help="override the disturbance seed (with --search: "
+                        "the seed of the candidates)")
+    from .search_cli import add_arguments
+
+    add_arguments(parser)
     return parser
 
 
@@ -166,6 +173,10 @@ def _main(argv: Sequence[str] | None) -> int:
         out = Console(stderr=to_stdout, highlight=False, width=120)
     err = Console(stderr=True, highlight=False, width=None if out.is_terminal else 200)
     try:
+        if args.search is not None:
+            from .search_cli import run
+
+            return run(args, out, err)
         report = _run(args, err)
     except InputError as exc:
         _say(f"plan-grasp: error: {exc}")

@@ -12,9 +12,13 @@ reads ‖f_t‖ + A |m_n| ≤ f_max (= μ f_n for Coulomb friction).
 
 - :class:`PointContact`: no patch, Coulomb only, no torsion;
 - :class:`SoftContact`: an elastic spherical pad of radius R on a rigid object;
-  Hertz gives a = (3 f_n R / (4 E*))^(1/3), E* = E / (1 − ν²), so A ∝ f_n^(−1/3)
-  (R is the effective radius: the object's own curvature, 1/R_eff = 1/R + 1/R_obj,
-  is neglected, which slightly overestimates the patch on small convex objects);
+  Hertz gives a = (3 f_n R* / (4 E*))^(1/3), E* = E / (1 − ν²), so A ∝ f_n^(−1/3),
+  with R* the effective radius of the pad against the object's surface. With the
+  object's principal curvatures κ₁, κ₂ at the contact (``object_curvatures``; a
+  grasp built on a shape sets them), the relative curvatures are 1/R + κ₁ and 1/R + κ₂
+  and R* = ((1/R + κ₁)(1/R + κ₂))^(−1/2) (Johnson, *Contact Mechanics*, §4.2, the
+  equivalent radius of the elliptical contact): 1/R* = 1/R + 1/R_obj on a sphere, R on a
+  flat face (κ = 0);
 - :class:`VerySoftContact`: a flat pad with constant patch radius a, so A is constant
   (its modulus, Poisson ratio and optional thickness only set the pad stiffness,
   :mod:`grasp_planner.pad`).
@@ -27,7 +31,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -125,6 +129,7 @@ class SoftContact(_PatchContact):
     poisson: float = 0.5
     pressure: PressureProfile = field(default_factory=lambda: as_profile("hertz"))
     A: float | None = None
+    object_curvatures: tuple[float, float] = (0.0, 0.0)  # [1/m] κ₁, κ₂ at the contact
     name: str = field(default="soft", init=False)
     dim: int = field(default=4, init=False)
 
@@ -136,7 +141,18 @@ class SoftContact(_PatchContact):
         if not 0.0 <= self.poisson <= 0.5:
             raise InputError(f"patch.poisson: must be in [0, 0.5] (got {self.poisson})")
         object.__setattr__(self, "pressure", as_profile(self.pressure))
+        k1, k2 = (float(k) for k in self.object_curvatures)
+        if not (k1 >= 0.0 and k2 >= 0.0 and math.isfinite(k1 + k2)):
+            raise InputError(f"object curvatures must be >= 0 (convex) (got {k1}, {k2})")
+        object.__setattr__(self, "object_curvatures", (k1, k2))
         self._check_A()
+
+    @property
+    def effective_radius(self) -> float:
+        """R* = ((1/R + κ₁)(1/R + κ₂))^(−1/2) [m]: the pad against the object's curvature."""
+        k1, k2 = self.object_curvatures
+        inv = 1.0 / self.fingertip_radius
+        return 1.0 / math.sqrt((inv + k1) * (inv + k2))
 
     @property
     def effective_modulus(self) -> float:
@@ -145,7 +161,7 @@ class SoftContact(_PatchContact):
 
     def patch_radius(self, f_n) -> np.ndarray:
         f_n = np.clip(np.asarray(f_n, dtype=float), 0.0, None)
-        return np.cbrt(3.0 * f_n * self.fingertip_radius / (4.0 * self.effective_modulus))
+        return np.cbrt(3.0 * f_n * self.effective_radius / (4.0 * self.effective_modulus))
 
     def capacity_law(self) -> tuple[float, float]:
         if isinstance(self.friction, Coulomb):
@@ -166,6 +182,18 @@ class SoftContact(_PatchContact):
         if self.A is not None:
             return np.zeros_like(f_n)
         return -self.torsion_shear_ratio(f_n) / (3.0 * f_n)
+
+
+def on_surface(model: ContactModel, curvatures) -> ContactModel:
+    """``model`` touching a surface of principal curvatures (κ₁, κ₂) [1/m] (soft contacts only).
+
+    Concave curvatures (< 0) are clipped to 0: the Hertz formula needs the pad to be
+    more curved than the hollow, which a fingertip in a mesh's concave corner may not be.
+    """
+    if not isinstance(model, SoftContact):
+        return model
+    k1, k2 = (max(0.0, float(k)) for k in curvatures)
+    return replace(model, object_curvatures=(k1, k2))
 
 
 @dataclass(frozen=True)
@@ -233,4 +261,5 @@ def make_contact(kind: str, **params) -> ContactModel:
 
 
 __all__ = ["ContactModel", "PointContact", "SoftContact", "VerySoftContact", "make_contact",
+           "on_surface",
            "PressureSpec"]

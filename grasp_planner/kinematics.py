@@ -30,6 +30,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import grasp as _grasp
+from .contact import on_surface
 from .errors import GraspPlannerError, InputError, UnknownNameError, with_context
 from .frames import skew, tangent_basis
 from .grasp import Contact, ForceLimits, Grasp
@@ -185,10 +186,14 @@ def build_grasp(hand, scene, q=None, *,
     normals = _normals(scene, positions, surface_tolerance)
 
     contacts, rows = [], []
+    shape = scene.object.shape
+    # the Hertz patch of a soft pad depends on the object's curvature at the contact
+    curvatures = (shape.curvatures(scene.object.pose.transform_hand_to_object(positions))
+                  if shape is not None else np.zeros((len(positions), 2)))
     for i, c in enumerate(scene.contacts):
         rotation = tangent_basis(normals[i])
         contacts.append(Contact(frame=c.frame, position=positions[i], rotation=rotation,
-                                model=c.model, pad=c.pad))
+                                model=on_surface(c.model, curvatures[i]), pad=c.pad))
         rows.append(rotation.T @ linear[i])
         if c.model.dim == 4:
             rows.append((rotation[:, 2] @ angular[i])[None, :])

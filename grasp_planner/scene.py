@@ -10,7 +10,14 @@ Every field, with its unit, frame and default, is in docs/object-file.md (checke
 against the schema by the tests). The defaults live in one place, the
 ``Field(default, description=...)`` of the schema classes in
 :mod:`grasp_planner._schema`; :func:`schema_defaults` lists them by dotted path.
-``object.mass``, ``object.pose`` and ``contacts`` are required.
+``object.mass``, ``object.pose`` (unless ``configuration: auto``, or neither
+``configuration`` nor ``object.pose`` is given: a grasp to be found) and ``contacts`` are
+required. For a search (:mod:`grasp_planner.synthesis`), ``contacts[].offset`` is the
+pad (from the fingertip sphere's centre, the frame, to the pad's centre), or with
+``contacts[].pad_normal`` a flat pad's point and outward normal; ``contacts[].target`` an
+optional wanted contact point (object frame); ``search`` an optional ``pose_guess`` and
+``workspace`` (box of object positions ``position: {min, max}``, hand frame;
+``max_angle`` from the guess's orientation).
 
 Pad stiffness, per component: ``contacts[i].pad_stiffness`` (default none; the same keys
 as ``stiffness.pad``) over ``stiffness.pad`` over the contact model at the planned normal
@@ -149,6 +156,9 @@ class Scene:
     joint_stiffness: float | Mapping[str, float]
     pad: PadStiffness | None
     disturbances: DisturbanceSpec
+    #: the validated file; a grasp search reads its ``search`` and pad fields and writes
+    #: the grasps it finds from it
+    spec: SceneSpec | None = None
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "<dict>",
@@ -166,7 +176,7 @@ class Scene:
             raise InputError(f"{source}: contacts: at most {MAX_CONTACTS} contacts (got "
                              f"{len(contacts)}); a hand has a handful")
         try:
-            spec = SceneSpec.model_validate(data)
+            spec = SceneSpec.model_validate(data, context={"base_dir": base_dir})
         except ValidationError as exc:
             raise one_line(source, exc) from None
         return cls._build(spec, source, Path(base_dir) if base_dir else None, path)
@@ -175,7 +185,10 @@ class Scene:
     def _build(cls, spec: SceneSpec, source: str, base_dir: Path | None,
                path: Path | None) -> Scene:
         obj = spec.object
-        pose = Pose(np.array(obj.pose.position, dtype=float), _rotation(obj.pose))
+        # configuration auto: the pose guess (or the hand frame) until a search places it
+        given = obj.pose or (spec.search.pose_guess if spec.search else None)
+        pose = (Pose(np.array(given.position, dtype=float), _rotation(given)) if given
+                else Pose(np.zeros(3), np.eye(3)))
         contacts = []
         for i, c in enumerate(spec.contacts):
             where = f"contacts[{i}]"
@@ -193,7 +206,8 @@ class Scene:
                                          model, where, _pad(spec, c)))
         return cls(
             source=source, path=path, robot=_robot(spec.robot, base_dir, source),
-            configuration=dict(spec.configuration),  # type: ignore[arg-type]
+            configuration=({} if spec.configuration == "auto"
+                           else dict(spec.configuration)),  # type: ignore[arg-type]
             object=SceneObject(obj.name, obj.mass, np.array(obj.com, dtype=float), pose,
                                obj.shape),
             gravity=np.array(spec.gravity, dtype=float),
@@ -204,7 +218,7 @@ class Scene:
             joint_torque=spec.limits.joint_torque,
             joint_stiffness=spec.stiffness.joint,
             pad=spec.stiffness.pad.stiffness() if spec.stiffness.pad is not None else None,
-            disturbances=spec.disturbances,
+            disturbances=spec.disturbances, spec=spec,
         )
 
     @property
@@ -218,8 +232,17 @@ class Scene:
         """An InputError ``source: field: message`` about this file."""
         return InputError(f"{self.source}: {field}: {message}")
 
+    @property
+    def auto(self) -> bool:
+        """``configuration: auto``: the grasp (q and object pose) is to be searched for."""
+        return self.spec is not None and self.spec.configuration == "auto"
+
     def configuration_for(self, hand) -> np.ndarray:
         """q (nq,) of ``hand``: neutral with the file's named joints set."""
+        if self.auto:
+            raise InputError(f"{self.source}: configuration: auto: there is no grasp to "
+                             "analyse yet; search for one (plan-grasp --search N, or "
+                             "grasp_planner.search_grasps)")
         try:
             return hand.configuration(self.configuration)
         except GraspPlannerError as exc:

@@ -52,6 +52,31 @@ class Shape(ABC):
     def params(self) -> dict[str, object]:
         """The parameters as they appear in an object file."""
 
+    def gradient(self, points) -> np.ndarray:
+        """∇φ (..., 3) at points (..., 3), also off the surface: the unit direction from the
+        nearest surface point outside (rounded about edges), the outward normal inside."""
+        return self.outward_normal(points)
+
+    def principal_axes(self) -> np.ndarray:
+        """Unit axes (3, 3) (columns) a grasp may squeeze along: the axes of inertia."""
+        return np.eye(3)
+
+    def edge_violation(self, points, margin: float) -> np.ndarray:
+        """How far (...,) [m] surface points (..., 3) are closer than ``margin`` to an edge
+        of their face (0 on a smooth surface, or ``margin`` inside a face)."""
+        return np.zeros(np.shape(points)[:-1])
+
+    def curvatures(self, points) -> np.ndarray:
+        """Principal curvatures (..., 2) [1/m] of the surface at points (..., 3); 0 = flat.
+
+        Positive for a convex surface. The default is flat (faces of a box or a mesh).
+        """
+        return np.zeros(np.shape(points)[:-1] + (2,))
+
+    def coal_geometry(self):
+        """(coal collision geometry centred like this shape, whether it is a convex solid)."""
+        raise NotImplementedError(f"{self.kind}: no collision geometry")
+
 
 @dataclass(frozen=True)
 class Sphere(Shape):
@@ -72,6 +97,14 @@ class Sphere(Shape):
 
     def params(self) -> dict[str, object]:
         return {"radius": self.radius}
+
+    def curvatures(self, points) -> np.ndarray:
+        return np.full(np.shape(points)[:-1] + (2,), 1.0 / self.radius)
+
+    def coal_geometry(self):
+        import coal
+
+        return coal.Sphere(self.radius), True
 
 
 @dataclass(frozen=True)
@@ -109,6 +142,25 @@ class Box(Shape):
 
     def params(self) -> dict[str, object]:
         return {"size": list(self.size)}
+
+    def edge_violation(self, points, margin: float) -> np.ndarray:
+        p = np.asarray(points, dtype=float)
+        q = self._excess(p)
+        face = np.argmax(q, axis=-1)[..., None] == np.arange(3)
+        over = np.clip(np.abs(p) - (self.half - margin), 0.0, None)
+        return np.linalg.norm(np.where(face, 0.0, over), axis=-1)
+
+    def gradient(self, points) -> np.ndarray:
+        p = np.asarray(points, dtype=float)
+        out = np.clip(self._excess(p), 0.0, None) * np.where(p < 0.0, -1.0, 1.0)
+        norm = np.linalg.norm(out, axis=-1, keepdims=True)
+        return np.where(norm > 0.0, out / np.where(norm > 0.0, norm, 1.0),
+                        self.outward_normal(p))
+
+    def coal_geometry(self):
+        import coal
+
+        return coal.Box(*self.size), True
 
 
 @dataclass(frozen=True)
@@ -148,6 +200,38 @@ class Cylinder(Shape):
 
     def params(self) -> dict[str, object]:
         return {"radius": self.radius, "length": self.length}
+
+    def gradient(self, points) -> np.ndarray:
+        p = np.asarray(points, dtype=float)
+        radial, axial = self._excess(p)
+        rho = np.linalg.norm(p[..., :2], axis=-1, keepdims=True)
+        out = np.concatenate([np.clip(radial, 0.0, None)[..., None] * p[..., :2]
+                              / np.where(rho > 0.0, rho, 1.0),
+                              (np.clip(axial, 0.0, None) * np.where(p[..., 2] < 0.0, -1.0,
+                                                                    1.0))[..., None]], axis=-1)
+        norm = np.linalg.norm(out, axis=-1, keepdims=True)
+        return np.where(norm > 0.0, out / np.where(norm > 0.0, norm, 1.0),
+                        self.outward_normal(p))
+
+    def edge_violation(self, points, margin: float) -> np.ndarray:
+        p = np.asarray(points, dtype=float)
+        radial, axial = self._excess(p)
+        rho = np.linalg.norm(p[..., :2], axis=-1)
+        side = np.clip(np.abs(p[..., 2]) - (self.length / 2.0 - margin), 0.0, None)
+        cap = np.clip(rho - (self.radius - margin), 0.0, None)
+        return np.where(radial >= axial, side, cap)
+
+    def curvatures(self, points) -> np.ndarray:
+        """Side: (1/r, 0) (round across the axis, straight along it); caps: flat."""
+        radial, axial = self._excess(points)
+        out = np.zeros(np.shape(points)[:-1] + (2,))
+        out[..., 0] = np.where(radial >= axial, 1.0 / self.radius, 0.0)
+        return out
+
+    def coal_geometry(self):
+        import coal
+
+        return coal.Cylinder(self.radius, self.length), True
 
 
 SHAPES: dict[str, type[Shape]] = {cls.kind: cls for cls in (Sphere, Box, Cylinder)}

@@ -39,12 +39,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import yaml
-from scipy.optimize import least_squares, linprog
+from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
+from grasp_planner import closure  # noqa: E402
 from grasp_planner.grasp import Grasp  # noqa: E402
 from grasp_planner.hand import Hand, load_hand  # noqa: E402
 from grasp_planner.kinematics import build_grasp  # noqa: E402
@@ -361,22 +362,9 @@ _Dumper.add_representer(list, lambda d, v: d.represent_sequence(
 
 def holdable(grasp: Grasp, wrench=None, mu: float = 0.5, f_min: float = 1.0,
              f_max: float | None = 20.0) -> bool:
-    """Whether some f with G f + w = 0 has f_min ≤ f_n ≤ f_max, |f_t| ≤ μ f_n, no torsion.
-
-    The cone is inscribed by an octagon: cos θ_k f_l + sin θ_k f_m ≤ μ cos(π/8) f_n.
-    """
-    w = grasp.w_ext if wrench is None else np.asarray(wrench)
-    theta = np.arange(8) * np.pi / 4
-    rows, bounds = [], []
-    for c, s in zip(grasp.contacts, grasp.slices, strict=True):
-        for th in theta:
-            row = np.zeros(grasp.m)
-            row[s.start:s.start + 3] = [math.cos(th), math.sin(th), -mu * math.cos(np.pi / 8)]
-            rows.append(row)
-        bounds += [(None, None), (None, None), (f_min, f_max)] + [(0.0, 0.0)] * (c.dim - 3)
-    res = linprog(np.zeros(grasp.m), A_ub=np.array(rows), b_ub=np.zeros(len(rows)),
-                  A_eq=grasp.G, b_eq=-w, bounds=bounds, method="highs")
-    return res.status == 0
+    """Whether some f with G f + w = 0 has f_min ≤ f_n ≤ f_max, |f_t| ≤ μ f_n, no torsion
+    (the package's linear program, :func:`grasp_planner.closure.holdable`)."""
+    return closure.holdable(grasp, wrench=wrench, mu=mu, f_min=f_min, f_max=f_max)
 
 
 def smallest_max_force(grasp: Grasp, mu: float = 0.5, f_min: float = 1.0) -> float:
@@ -392,8 +380,7 @@ def smallest_max_force(grasp: Grasp, mu: float = 0.5, f_min: float = 1.0) -> flo
 
 def force_closure(grasp: Grasp, mu: float = 0.5) -> bool:
     """Whether the (octagonal, torsion-free) friction cones reach ±e_k for every wrench axis."""
-    return all(holdable(grasp, wrench=-sign * np.eye(6)[k], mu=mu, f_min=0.0, f_max=None)
-               for k in range(6) for sign in (1.0, -1.0))
+    return closure.force_closure(grasp, mu=mu)
 
 
 def check(path: Path) -> None:

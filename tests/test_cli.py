@@ -191,9 +191,12 @@ def test_no_balance_within_the_limits_is_infeasible(tmp_path):
 
 
 def test_robust_objective_cross_vertices_hold():
-    """Robust forces over the 12 cross-polytope vertices; the note says which set was used."""
-    proc = run(SPHERE, "--objective", "robust", "--robust-set", "cross", "--json", "-",
-               "--no-redistribute", "--samples", "500")
+    """Robust forces over the 12 cross-polytope vertices; the note says which set was used.
+
+    (On the ball the Hertz patch against the object's own curvature is too small for the
+    twists of the cross; the 25 mm cylinder holds.)"""
+    proc = run(ROOT / "robots" / "allegro_cylinder.yaml", "--objective", "robust",
+               "--robust-set", "cross", "--json", "-", "--no-redistribute", "--samples", "500")
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout)
     assert report["objective"] == "robust" and report["status"] == "holds"

@@ -24,17 +24,18 @@ LAYERS = [
     ["limit_surface"],
     ["contact"],
     ["grasp"],
-    ["problems", "hand", "_schema", "scene"],
-    ["kinematics", "catalog"],
+    ["problems", "hand", "_schema", "scene", "mesh"],  # mesh: trimesh objects for _schema
+    ["kinematics", "catalog", "placement", "collision", "sampling", "closure"],  # + search
     ["slip"],
     ["stiffness", "pad"],  # pad: the pads' stiffness at the planned forces
     ["disturbances"],
     ["redistribute"],
     ["optimize"],  # the subpackage: optimize and optimize.*
     ["planner", "report", "result", "report_schema"],
+    ["candidates", "grasp_file", "synthesis"],  # the grasp search, over the planner
     ["tables", "plotting", "geometry3d", "html_view", "browser", "sim",
      "mujoco", "batch"],  # sim, batch: the subpackages and their modules
-    ["cli"],
+    ["cli", "search_cli"],
     ["__init__"],
 ]
 RANK = {name: i for i, layer in enumerate(LAYERS) for name in layer}

@@ -24,7 +24,9 @@ def _hertz_spin(grasp, forces):
     for c, sl in zip(grasp.contacts, grasp.slices, strict=True):
         m = c.model
         e_star = m.modulus / (1 - m.poisson**2)
-        a = (3 * forces[sl][2] * m.fingertip_radius / (4 * e_star)) ** (1 / 3)
+        k1, k2 = m.object_curvatures  # the ball's curvature at the contact (Hertz R*)
+        r_star = 1 / math.sqrt((1 / m.fingertip_radius + k1) * (1 / m.fingertip_radius + k2))
+        a = (3 * forces[sl][2] * r_star / (4 * e_star)) ** (1 / 3)
         out.append(3 * math.pi / 16 * m.friction.coefficient * a)
     return np.array(out)
 

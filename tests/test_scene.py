@@ -141,7 +141,7 @@ def test_contact_models_and_friction_laws_are_built():
     (["object", "shape"], {"sphere": {"radius": 1}, "box": {"size": [1, 1, 1]}},
      "object.shape", "must be one of"),
     (["gravity"], [0, 0, "down"], "gravity[2]", "must be a valid number"),
-    (["configuration"], "auto", "configuration", "not supported yet"),
+    (["configuration"], "sometimes", "configuration", "must be a mapping joint: angle"),
     (["limits"], {"min_normal_force": 30.0}, "limits.min_normal_force",
      "must be < max_normal_force"),
     (["limits"], {"joint_torque": "lots"}, "limits.joint_torque", "urdf, a number > 0"),
@@ -161,10 +161,16 @@ def test_validation_errors_are_one_line_with_file_and_field(tmp_path, path, valu
     assert problem in message
 
 
-def test_object_pose_missing_is_an_error():
+def test_object_pose_missing_is_an_error_unless_the_grasp_is_to_be_found():
     data = mutate(["object", "pose"], None, delete=True)
+    data["configuration"] = {"joint_1.0": 0.3}
     with pytest.raises(InputError, match=r"^<dict>: object\.pose: missing \(required\)$"):
         Scene.from_dict(data)
+    del data["configuration"]  # no configuration and no pose: configuration auto
+    scene = Scene.from_dict(data)
+    assert scene.auto and scene.configuration == {}
+    with pytest.raises(InputError, match=r"^<dict>: configuration: auto: .*--search"):
+        build_grasp(None, scene)
 
 
 def test_bad_yaml_missing_file_duplicate_keys(tmp_path):

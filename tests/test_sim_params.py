@@ -31,7 +31,9 @@ def _hertz_spin(grasp, forces):
     for c, sl in zip(grasp.contacts, grasp.slices, strict=True):
         m = c.model
         e_star = m.modulus / (1 - m.poisson**2)
-        a = (3 * forces[sl][2] * m.fingertip_radius / (4 * e_star)) ** (1 / 3)
+        k1, k2 = m.object_curvatures  # the ball's curvature at the contact (Hertz R*)
+        r_star = 1 / math.sqrt((1 / m.fingertip_radius + k1) * (1 / m.fingertip_radius + k2))
+        a = (3 * forces[sl][2] * r_star / (4 * e_star)) ** (1 / 3)
         out.append(3 * math.pi / 16 * m.friction.coefficient * a)
     return np.array(out)
 
@@ -48,7 +50,7 @@ def test_contact_params_match_the_patch_formula(planned):
                                                                          strict=True)],
                                rtol=1e-9)
     assert all(p.condim == 4 and p.friction[:2] == pytest.approx([0.8, 0.8]) for p in params)
-    assert 1e-3 < min(expected) and max(expected) < 2e-3  # ≈ 0.002 m, not DexGraspBench's 0.02
+    assert 5e-4 < min(expected) and max(expected) < 2e-3  # ≈ 0.001 m, not DexGraspBench's 0.02
     fixed = contact_params(grasp, forces, spin=DEXGRASPBENCH_SPIN)
     assert all(p.friction[2] == 0.02 for p in fixed)
 

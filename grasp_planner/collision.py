@@ -1,0 +1,215 @@
+"""Collision checks of a grasp with coal, on the URDF's collision geometry.
+
+The hand's collision geometry comes from ``pinocchio.buildGeomFromUrdf`` (one
+``GeometryObject`` per URDF ``<collision>``); the object is one more geometry, a coal
+shape (``coal.Sphere``, ``coal.Box``, ``coal.Cylinder``, or the mesh's ``coal.Convex``
+/ ``coal.BVHModelOBBRSS``, see :meth:`grasp_planner.shapes.Shape.coal_geometry`), on
+the universe joint at the object pose. coal gives the signed distance of each pair
+(negative: penetration depth, by GJK/EPA); nothing here computes a distance itself.
+
+Pairs checked, at a configuration q and an object pose:
+
+- every hand geometry against the object: penetration at most ``tolerance``. The
+  contact fingertips touch the object at distance 0 by construction, so they pass and
+  are still checked (a fingertip pressed into the object fails);
+- geometries of two different fingers (a finger is the subtree below a joint whose
+  parent is the hand's root body), and the palm (the root body) against finger
+  links not attached to it directly: penetration at most ``tolerance``. Links of one
+  finger and a finger's first link against the palm touch at their joints in the URDF
+  and are not checked, nor are pairs that already overlap at the hand's neutral
+  configuration (coarse boxes where a finger is mounted: the Allegro thumb's second
+  link and the palm box overlap by 7 mm at rest).
+
+For a non-convex mesh the object is a surface (BVH): coal reports the depth of each
+triangle pair, which underestimates how deep a link is inside; such a mesh counts a
+pair as colliding when any triangle pair penetrates more than ``tolerance``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .frames import skew
+
+#: Largest penetration accepted between hand links and the object or between fingers [m].
+COLLISION_TOLERANCE = 1e-3
+
+
+@dataclass(frozen=True)
+class Collisions:
+    """Signed distances of a grasp: the smallest per kind [m] and the worst pair's names."""
+
+    object_distance: float  # smallest hand–object signed distance (< 0: penetration)
+    object_pair: str
+    hand_distance: float  # smallest finger–finger / palm–finger signed distance
+    hand_pair: str
+
+    @property
+    def penetration(self) -> float:
+        """The deepest penetration of any checked pair [m] (0 if none)."""
+        return max(0.0, -self.object_distance, -self.hand_distance)
+
+    def describe(self) -> str:
+        if self.object_distance <= self.hand_distance:
+            return f"{self.object_pair} penetrates {-self.object_distance * 1e3:.3g} mm"
+        return f"{self.hand_pair} penetrate {-self.hand_distance * 1e3:.3g} mm"
+
+
+class CollisionChecker:
+    """coal distances between a hand's collision geometry and an object shape."""
+
+    def __init__(self, hand, shape, tolerance: float = COLLISION_TOLERANCE):
+        import coal  # noqa: F401  (coal's types must be registered before building)
+
+        self.hand, self.tolerance = hand, float(tolerance)
+        dirs = [str(p) for p in list(hand.urdf_path.parents)[:4]]
+        self.geom_model = pin.buildGeomFromUrdf(hand.model, str(hand.urdf_path),
+                                                pin.GeometryType.COLLISION, package_dirs=dirs)
+        self.n_hand = len(self.geom_model.geometryObjects)
+        geometry, self._convex = shape.coal_geometry()
+        self.object_id = self.geom_model.addGeometryObject(
+            pin.GeometryObject("object", 0, 0, pin.SE3.Identity(), geometry))
+        finger = self._fingers(hand.model)
+        self._object_pairs, self._hand_pairs = [], []
+        for a in range(self.n_hand):
+            self._object_pairs.append(self._add(a, self.object_id))
+        for a in range(self.n_hand):
+            for b in range(a + 1, self.n_hand):
+                ja = self.geom_model.geometryObjects[a].parentJoint
+                jb = self.geom_model.geometryObjects[b].parentJoint
+                if self._checked(hand.model, finger, ja, jb):
+                    self._hand_pairs.append(self._add(a, b))
+        self.reset()
+        self._hand_pairs = self._separate_at_neutral(self._hand_pairs)
+
+    def reset(self) -> None:
+        """Fresh coal results: GJK starts from guesses cached by earlier queries, so a new
+        ``GeometryData`` makes the answers independent of what was computed before."""
+        self.geom_data = self.geom_model.createData()
+        for k in range(len(self.geom_model.collisionPairs)):
+            self.geom_data.collisionRequests[k].enable_contact = True
+            self.geom_data.collisionRequests[k].num_max_contacts = 64
+
+    def _separate_at_neutral(self, pairs: list[int]) -> list[int]:
+        """The pairs apart at the neutral configuration (the others are the URDF's coarse
+        boxes overlapping where a finger is mounted, e.g. the Allegro thumb on the palm)."""
+        pin.updateGeometryPlacements(self.hand.model, self.hand.data, self.geom_model,
+                                     self.geom_data, self.hand.neutral())
+        keep = []
+        for k in pairs:
+            pin.computeDistance(self.geom_model, self.geom_data, k)
+            if self.geom_data.distanceResults[k].min_distance > 0.0:
+                keep.append(k)
+        return keep
+
+    def _add(self, a: int, b: int) -> int:
+        self.geom_model.addCollisionPair(pin.CollisionPair(a, b))
+        return len(self.geom_model.collisionPairs) - 1
+
+    @staticmethod
+    def _fingers(model) -> dict[int, int]:
+        """Joint id → the id of its finger's first joint (0 for the root body)."""
+        finger = {0: 0}
+        for j in range(1, model.njoints):
+            parent = model.parents[j]
+            finger[j] = j if parent == 0 else finger[parent]
+        return finger
+
+    @staticmethod
+    def _checked(model, finger, ja: int, jb: int) -> bool:
+        if ja == jb:
+            return False
+        if ja == 0 or jb == 0:  # the palm: only links not attached to it directly
+            other = jb if ja == 0 else ja
+            return model.parents[other] != 0
+        return finger[ja] != finger[jb]
+
+    def check(self, q, position, rotation) -> Collisions:
+        """The smallest signed distances at q (nq,) and the object pose (position, rotation)."""
+        model, data = self.hand.model, self.hand.data
+        self.geom_model.geometryObjects[self.object_id].placement = pin.SE3(
+            np.asarray(rotation, float), np.asarray(position, float))
+        pin.updateGeometryPlacements(model, data, self.geom_model, self.geom_data,
+                                     np.asarray(q, float))
+        names = [g.name for g in self.geom_model.geometryObjects]
+
+        pin.computeDistances(self.geom_model, self.geom_data)
+        distances = [float(r.min_distance) for r in self.geom_data.distanceResults]
+
+        def smallest(pairs: list[int]) -> tuple[float, str]:
+            best, label = np.inf, ""
+            for k in pairs:
+                d = self._signed_distance(k, distances[k])
+                if d < best:
+                    pair = self.geom_model.collisionPairs[k]
+                    best, label = d, f"{names[pair.first]} / {names[pair.second]}"
+            return float(best), label
+
+        d_obj, obj_pair = smallest(self._object_pairs)
+        d_hand, hand_pair = smallest(self._hand_pairs)
+        return Collisions(d_obj, obj_pair, d_hand, hand_pair)
+
+    def _signed_distance(self, k: int, distance: float) -> float:
+        pair = self.geom_model.collisionPairs[k]
+        if self.object_id in (pair.first, pair.second) and not self._convex and distance <= 0:
+            # a surface mesh: the depth of the deepest triangle contact
+            pin.computeCollision(self.geom_model, self.geom_data, k)
+            contacts = self.geom_data.collisionResults[k].getContacts()
+            depths = [c.penetration_depth for c in contacts]
+            distance = min([distance, *depths]) if depths else distance
+        return distance
+
+    def avoidance(self, t, R, clearance: float, skip_frames: frozenset[int] = frozenset()):
+        """Penalty rows of the placement: (clearance − d)₊ per checked pair, and their Jacobian.
+
+        The object is at (t, R). Uses the hand's current kinematics
+        (``computeJointJacobians`` at q already run).
+        With witness points x₁, x₂ and the unit normal ν from geometry 1 to 2,
+        dd = νᵀ(ẋ₂ − ẋ₁); a point x on joint j moves as ẋ = (J_v,j − [x − o_j]^ J_ω,j) q̇,
+        and a point of the object as ẋ = ṫ + ω × (x − t). Hand–object pairs of the
+        geometries on ``skip_frames`` (the contact fingertips, which touch by design) are
+        left out. Returns rows (p,) and the Jacobian (p, nv + 6) over [q, t, ω].
+        """
+        model, data = self.hand.model, self.hand.data
+        self.geom_model.geometryObjects[self.object_id].placement = pin.SE3(R, t)
+        pin.updateGeometryPlacements(model, data, self.geom_model, self.geom_data)
+        objects = self.geom_model.geometryObjects
+        pairs = ([k for k in self._object_pairs
+                  if objects[self.geom_model.collisionPairs[k].first].parentFrame
+                  not in skip_frames] + self._hand_pairs)
+        rows = np.zeros(len(pairs))
+        jac = np.zeros((len(pairs), self.hand.nv + 6))
+        pin.computeDistances(self.geom_model, self.geom_data)  # every pair, in one call
+        results = self.geom_data.distanceResults
+        for r, k in enumerate(pairs):
+            result = results[k]
+            d = float(result.min_distance)
+            if d >= clearance:
+                continue
+            pair = self.geom_model.collisionPairs[k]
+            normal = np.asarray(result.normal, float)
+            rows[r] = clearance - d
+            for sign, gid, x in ((-1.0, pair.first, result.getNearestPoint1()),
+                                 (1.0, pair.second, result.getNearestPoint2())):
+                x = np.asarray(x, float)
+                if gid == self.object_id:
+                    jac[r, self.hand.nv:self.hand.nv + 3] -= sign * normal
+                    jac[r, self.hand.nv + 3:] -= sign * np.cross(x - t, normal)
+                    continue
+                joint = objects[gid].parentJoint
+                if joint == 0:
+                    continue
+                J = pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+                lin = J[:3] - skew(x - data.oMi[joint].translation) @ J[3:]
+                jac[r, :self.hand.nv] -= sign * normal @ lin
+        return rows, jac
+
+    def collides(self, collisions: Collisions) -> bool:
+        """Whether any checked pair penetrates more than the tolerance."""
+        return collisions.penetration > self.tolerance
+
+
+__all__ = ["COLLISION_TOLERANCE", "CollisionChecker", "Collisions"]

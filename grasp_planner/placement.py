@@ -1,0 +1,390 @@
+"""Fingertip placement: joint angles and object pose that put every pad on the surface.
+
+Unknowns x = [q (nq), t (3), δ (3)]: the joint angles and the object pose
+p_hand = R p_obj + t with R = exp(δ) R_s (R_s the starting orientation). A pad is, in
+the frame of its finger link (``contacts[i]`` of the object file):
+
+- *spherical* (``offset`` only): a fingertip sphere centred on the frame's origin, of
+  radius r = ‖offset‖, whose pad faces u_a = offset / r. It touches the object where the
+  sphere is tangent to it: with c the sphere centre in the hand frame, φ(c) = r, and the
+  contact point is c − r ν(c) (ν the outward normal), where the sphere's normal is the
+  surface's by construction. The contact must be on the pad: the angle between −ν(c)
+  and the pad axis a = R_f u_a at most ``PAD_CONE``;
+- *flat* (``offset`` and ``pad_normal``): the pad point o (r = 0) must lie on the
+  surface, φ(c) = 0, with the pad's outward normal a = R_f pad_normal against the
+  surface's, a + ν = 0.
+
+All fingertips at once, the residuals are φ(Rᵀ(c_i − t)) − r_i, w_n (a_i + ν_i) (flat),
+w_n (cos PAD_CONE + ν_i·a_i)₊ (spherical) and c_i − r_i ν_i − (R g_i + t) for a target
+contact point g_i, solved by ``scipy.optimize.least_squares`` (trust-region
+reflective) with q inside the joint limits as hard bounds (and t inside the workspace
+box, if any). The Jacobian is analytic: Pinocchio's frame Jacobians J_f = [J_v; J_ω]
+(LOCAL_WORLD_ALIGNED) give dc/dq = J_v − [c − o_f]^ J_ω and da/dq = −[a]^ J_ω; for the
+object, dφ/dt = −νᵀ, dφ/dω = (ν × (c − t))ᵀ, dν/dt = −H, dν/dω = −[ν]^ + H [c − t]^ for
+a rotation ω of the object about t (H = R (∂ν/∂p_obj) Rᵀ, the shape's normal
+derivative, by central differences of the shape's own normal), and dω = J_l(δ) dδ
+(the left Jacobian of SO(3)).
+
+Why scipy rather than ``pin-pink``: pink solves differential IK for frame *tasks* with
+targets fixed in advance, but here the targets (the surface point under each pad and
+its normal) move with q and with the object pose, which are unknowns too; a bounded
+nonlinear least-squares over (q, pose) states that directly and converges
+quadratically near a solution. It is also already a dependency.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import GraspPlannerError, InputError
+from .frames import skew
+
+#: Placement tolerances: pad to surface [m], pad normal to surface normal [deg].
+DISTANCE_TOLERANCE = 1e-4
+ANGLE_TOLERANCE = 1.0
+#: Largest angle between a spherical pad's axis and the direction of its contact [rad].
+PAD_CONE = np.radians(50.0)
+CONE_SLACK = np.radians(1.0)  # the solver aims this far inside the cone
+#: Contacts stay this far inside a face of a box or cylinder (a normal is defined there) [m].
+FACE_MARGIN = 0.005
+EDGE_WEIGHT = 1.0
+TARGET_TOLERANCE = 1e-3  # [m] pad point to its target contact point
+NORMAL_WEIGHT = 0.01  # [m] per unit of normal residual: 1° weighs like 0.17 mm
+LIMIT_MARGIN = 1e-9  # [rad] least_squares needs a start strictly inside the bounds
+
+
+class UnreachableError(GraspPlannerError):
+    """The fingertips cannot be placed on the object (residuals above the tolerances)."""
+
+
+@dataclass(frozen=True)
+class Fingertip:
+    """A pad on frame ``frame``: centre (3,) [m], radius [m] (0: flat) and unit axis (3,).
+
+    Spherical: the sphere of ``radius`` about ``centre``, its pad facing ``axis``. Flat:
+    the pad point ``centre`` with outward normal ``axis``.
+    """
+
+    frame: str
+    frame_id: int
+    centre: np.ndarray
+    radius: float
+    axis: np.ndarray
+
+    @property
+    def flat(self) -> bool:
+        return self.radius == 0.0
+
+
+def fingertips(hand, scene) -> list[Fingertip]:
+    """The pads of a scene's contacts on ``hand`` (spherical unless ``pad_normal`` is given)."""
+    tips = []
+    for c, spec in zip(scene.contacts, scene.spec.contacts, strict=True):
+        try:
+            fid = hand.frame_id(c.frame)
+        except GraspPlannerError as exc:
+            raise InputError(f"{scene.source}: {c.field}.frame: {exc.args[0]}") from None
+        offset = np.asarray(c.offset, float)
+        if spec.pad_normal is not None:
+            axis = np.asarray(spec.pad_normal, float)
+            if not np.linalg.norm(axis) > 1e-9:
+                raise scene.error(f"{c.field}.pad_normal", "must be a non-zero vector")
+            tips.append(Fingertip(c.frame, fid, offset, 0.0, axis / np.linalg.norm(axis)))
+            continue
+        radius = float(np.linalg.norm(offset))
+        if not radius > 1e-6:
+            raise scene.error(f"{c.field}.offset", "a grasp search needs the pad: the offset "
+                              "from the fingertip sphere's centre (the frame) to the pad's "
+                              "centre, or pad_normal for a flat pad")
+        tips.append(Fingertip(c.frame, fid, np.zeros(3), radius, offset / radius))
+    return tips
+
+
+@dataclass
+class Placement:
+    """A placement: q (nq,), object pose (position (3,), rotation (3, 3)) and its residuals.
+
+    ``distance`` (k,) [m]: |φ| of each pad point; ``angle`` (k,) [deg] between each pad
+    normal and the surface's inward normal; ``target_error`` (k,) [m] or None.
+    """
+
+    q: np.ndarray
+    position: np.ndarray
+    rotation: np.ndarray
+    contacts: np.ndarray  # (k, 3) contact points, hand frame [m]
+    offsets: np.ndarray  # (k, 3) the contact points in their finger frames [m]
+    pad_angle: np.ndarray  # (k,) [deg] contact direction to pad axis (0 for flat pads)
+    distance: np.ndarray
+    angle: np.ndarray
+    target_error: np.ndarray | None
+    evaluations: int
+
+    @property
+    def ok(self) -> bool:
+        """All residuals within :data:`DISTANCE_TOLERANCE`, :data:`ANGLE_TOLERANCE` (targets)."""
+        good = (float(np.max(self.distance)) <= DISTANCE_TOLERANCE
+                and float(np.max(self.angle)) <= ANGLE_TOLERANCE
+                and float(np.max(self.pad_angle)) <= np.degrees(PAD_CONE) + 1e-6)
+        if self.target_error is not None:
+            good = good and float(np.max(self.target_error)) <= TARGET_TOLERANCE
+        return good
+
+    def describe(self) -> str:
+        text = (f"pad distance {np.max(self.distance) * 1e3:.3g} mm, normal misalignment "
+                f"{np.max(self.angle):.3g} deg, contact {np.max(self.pad_angle):.3g} deg "
+                "off the pad axis")
+        if self.target_error is not None:
+            text += f", target error {np.max(self.target_error) * 1e3:.3g} mm"
+        return text
+
+
+class Placer:
+    """The placement problem of one hand, shape and set of pads, solved from many starts."""
+
+    def __init__(self, hand, shape, tips: list[Fingertip]):
+        if hand.nq != hand.nv:
+            raise InputError(f"{hand.name}: placement needs nq == nv (no continuous joints)")
+        if shape is None:
+            raise InputError("placement needs object.shape")
+        self.hand, self.shape, self.tips = hand, shape, tips
+        self.lower = hand.lower + LIMIT_MARGIN
+        self.upper = hand.upper - LIMIT_MARGIN
+        self.radii = np.array([tip.radius for tip in tips])
+        # shapes with edges get the face-margin rows (a sphere has none)
+        from .shapes import Sphere
+
+        self.edges = not isinstance(shape, Sphere)
+        self.flat = np.array([tip.flat for tip in tips])
+        self._key: bytes | None = None
+        self.avoid = None  # a CollisionChecker while collisions are being pushed apart
+        self.clearance = 0.0
+        self.regularize = 0.0  # weight [m/rad] of a pull of q towards the start posture
+        self._q_ref = np.zeros(hand.nq)
+        self.skip_frames = frozenset(hand.model.frames[t.frame_id].parentFrame for t in tips) \
+            | frozenset(t.frame_id for t in tips)
+
+    # ------------------------------------------------------------ kinematics
+    def _pads(self, q):
+        """Pad centres c (k, 3), axes a (k, 3), dc/dq (k, 3, nv), da/dq (k, 3, nv), hand frame."""
+        model, data = self.hand.model, self.hand.data
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        k, nv = len(self.tips), self.hand.nv
+        p, n = np.empty((k, 3)), np.empty((k, 3))
+        dp, dn = np.empty((k, 3, nv)), np.empty((k, 3, nv))
+        for i, tip in enumerate(self.tips):
+            placement = data.oMf[tip.frame_id]
+            rot, origin = placement.rotation, placement.translation
+            p[i] = origin + rot @ tip.centre
+            n[i] = rot @ tip.axis
+            jac = pin.getFrameJacobian(model, data, tip.frame_id,
+                                       pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            dp[i] = jac[:3] - skew(p[i] - origin) @ jac[3:]
+            dn[i] = -skew(n[i]) @ jac[3:]
+        return p, n, dp, dn
+
+    def _surface(self, local):
+        """φ (k,), ν (k, 3) and ∂ν/∂p (k, 3, 3) at object-frame points (k, 3)."""
+        h = getattr(self.shape, "step", 1e-6)
+        k = len(local)
+        shifted = local[:, None, None, :] + h * np.array([1.0, -1.0])[None, :, None, None] \
+            * np.eye(3)[None, None]
+        normals = self.shape.gradient(np.concatenate([local[:, None], shifted.reshape(
+            k, 6, 3)], axis=1))
+        nu = normals[:, 0]
+        plus, minus = normals[:, 1:4], normals[:, 4:7]
+        dnu = np.transpose((plus - minus) / (2.0 * h), (0, 2, 1))  # [i, row, column]
+        return self.shape.signed_distance(local), nu, dnu
+
+    def _edge_rows(self, local):
+        """Edge violation (k,) of each pad's contact and its gradient (k, 3) over ℓ."""
+        h = getattr(self.shape, "step", 1e-7)
+        radius = self.radii[:, None, None]
+        pts = local[:, None, :] + h * np.concatenate([np.zeros((1, 3)), np.eye(3), -np.eye(3)])
+        grad = self.shape.gradient(pts)
+        contact = pts - radius * grad
+        # a contact at an edge (any shape, meshes included): the sphere's normal there is
+        # not its face's; ‖∇φ(c) − ν(contact)‖ grows smoothly as c rounds the edge
+        misaligned = np.linalg.norm(grad - self.shape.outward_normal(contact), axis=-1)
+        v = self.shape.edge_violation(contact, FACE_MARGIN) + FACE_MARGIN * misaligned
+        return v[:, 0], (v[:, 1:4] - v[:, 4:7]) / (2.0 * h)
+
+    # ------------------------------------------------------------ residuals
+    def _evaluate(self, x, rotation0, targets):
+        key = x.tobytes()
+        if key == self._key:
+            return self._cache
+        nq = self.hand.nq
+        q, t, delta = x[:nq], x[nq:nq + 3], x[nq + 3:]
+        R = pin.exp3(delta) @ rotation0
+        p, n, dp, dn = self._pads(q)
+        local = (p - t) @ R
+        phi, nu_l, dnu_l = self._surface(local)
+        nu = nu_l @ R.T
+        H = R @ dnu_l @ R.T
+        Jl = pin.Jexp3(delta).T  # left Jacobian: dω = J_l(δ) dδ
+        k = len(self.tips)
+        radius = self.radii
+        flat = self.flat
+        r = p - t
+        nu_skew = np.array([skew(v) for v in nu])
+        # derivatives of ν (k, 3, ·) over q, t, ω
+        dnu_q, dnu_t = H @ dp, -H
+        dnu_w = -nu_skew + H @ np.array([skew(v) for v in r])
+        rows = [phi - radius]
+        jac_q = [np.einsum("ij,ijk->ik", nu, dp)]
+        jac_t = [-nu]
+        jac_w = [np.cross(nu, r)]
+        if flat.any():
+            w = NORMAL_WEIGHT
+            rows.append((w * (n + nu))[flat].ravel())
+            jac_q.append((w * (dn + dnu_q))[flat].reshape(-1, nq))
+            jac_t.append((w * dnu_t)[flat].reshape(-1, 3))
+            jac_w.append((w * dnu_w)[flat].reshape(-1, 3))
+        if (~flat).any():
+            w = NORMAL_WEIGHT
+            gap = np.cos(PAD_CONE - CONE_SLACK) + np.einsum("ij,ij->i", nu, n)
+            on = (gap > 0.0)[:, None]
+            rows.append(w * np.clip(gap, 0.0, None)[~flat])
+            jac_q.append((w * on * (np.einsum("ij,ijk->ik", n, dnu_q)
+                                    + np.einsum("ij,ijk->ik", nu, dn)))[~flat])
+            jac_t.append((w * on * np.einsum("ij,ijk->ik", n, dnu_t))[~flat])
+            jac_w.append((w * on * np.einsum("ij,ijk->ik", n, dnu_w))[~flat])
+        if self.edges:
+            # (distance of the contact c − r ∇φ(c) to its face's edges − margin)₊, over the
+            # centre's object coordinates ℓ by central differences; dℓ = Rᵀ(dc − dt + [c − t]^ ω)
+            v, dv = self._edge_rows(local)
+            Rt = R.T
+            rows.append(EDGE_WEIGHT * v)
+            jac_q.append(EDGE_WEIGHT * np.einsum("ij,jk,ikl->il", dv, Rt, dp))
+            jac_t.append(EDGE_WEIGHT * -(dv @ Rt))
+            jac_w.append(EDGE_WEIGHT * np.einsum("ij,jk,ikl->il", dv, Rt,
+                                                 np.array([skew(v) for v in r])))
+        if targets is not None:
+            # contact point g = c − r ν; its derivatives include −r dν
+            g = targets @ R.T
+            rad = radius[:, None, None]
+            rows.append((p - radius[:, None] * nu - g - t).ravel())
+            jac_q.append((dp - rad * dnu_q).reshape(3 * k, -1))
+            jac_t.append((-np.eye(3)[None] - rad * dnu_t).reshape(3 * k, 3))
+            jac_w.append((np.array([skew(v) for v in g]) - rad * dnu_w).reshape(3 * k, 3))
+        res = np.concatenate(rows)
+        jac = np.hstack([np.vstack(jac_q), np.vstack(jac_t), np.vstack(jac_w) @ Jl])
+        if self.regularize > 0.0:
+            res = np.concatenate([res, self.regularize * (q - self._q_ref)])
+            jac = np.vstack([jac, np.hstack([self.regularize * np.eye(nq),
+                                             np.zeros((nq, 6))])])
+        if self.avoid is not None:
+            rows_c, jac_c = self.avoid.avoidance(t, R, self.clearance, self.skip_frames)
+            jac_c[:, nq + 3:] = jac_c[:, nq + 3:] @ Jl
+            res, jac = np.concatenate([res, rows_c]), np.vstack([jac, jac_c])
+        self._key, self._cache = key, (res, jac, q, t, R, phi, nu, n, p)
+        return self._cache
+
+    def solve(self, q0, position0, rotation0, targets=None, position_bounds=None,
+              max_rotation: float = np.pi, max_nfev: int = 60) -> Placement:
+        """Place every pad from the start (q0, position0, rotation0); never raises.
+
+        ``targets`` (k, 3) object-frame contact points or None; ``position_bounds`` a pair
+        (lower (3,), upper (3,)) for t; ``max_rotation`` [rad] bounds each δ component.
+        """
+        nq = self.hand.nq
+        rotation0 = np.asarray(rotation0, float)
+        if targets is not None:
+            targets = np.asarray(targets, float)
+        t_lo, t_hi = ((np.full(3, -np.inf), np.full(3, np.inf)) if position_bounds is None
+                      else (np.asarray(position_bounds[0], float),
+                            np.asarray(position_bounds[1], float)))
+        b = min(float(max_rotation), np.pi)
+        lo = np.concatenate([self.lower, t_lo, np.full(3, -b)])
+        hi = np.concatenate([self.upper, t_hi, np.full(3, b)])
+        x0 = np.concatenate([np.asarray(q0, float), np.asarray(position0, float), np.zeros(3)])
+        x0 = np.clip(x0, lo + 1e-12 * (hi > lo), hi - 1e-12 * (hi > lo))
+        self._q_ref = x0[:nq].copy()
+        self._key = None
+        from scipy.optimize import least_squares  # (scipy: imported when placing)
+
+        try:
+            sol = least_squares(lambda x: self._evaluate(x, rotation0, targets)[0], x0,
+                                jac=lambda x: self._evaluate(x, rotation0, targets)[1],
+                                bounds=(lo, hi), method="trf", x_scale="jac", ftol=1e-12,
+                                xtol=1e-12, gtol=1e-12, max_nfev=max_nfev)
+            x, nfev = sol.x, int(sol.nfev)
+        except (ValueError, np.linalg.LinAlgError):
+            x, nfev = x0, 0
+        return self.measure(x, rotation0, targets, nfev)
+
+    def measure(self, x, rotation0, targets=None, evaluations: int = 0) -> Placement:
+        """The placement at x = [q, t, δ] with its residuals."""
+        _res, _jac, q, t, R, phi, nu, n, p = self._evaluate(np.asarray(x, float), rotation0,
+                                                             targets)
+        radius = self.radii[:, None]
+        contacts = p - radius * nu
+        inward = -self.shape.outward_normal((contacts - t) @ R) @ R.T
+        pad_normal = np.where(self.flat[:, None], n, -nu)  # a sphere's normal at its contact
+        cosine = np.clip(np.einsum("ij,ij->i", pad_normal, inward), -1.0, 1.0)
+        cone = np.clip(np.einsum("ij,ij->i", n, -nu), -1.0, 1.0)
+        error = None
+        if targets is not None:
+            error = np.linalg.norm(contacts - (targets @ R.T + t), axis=1)
+        data = self.hand.data
+        pin.framesForwardKinematics(self.hand.model, data, q)  # the cache may be older
+        offsets = np.array([data.oMf[tip.frame_id].actInv(contacts[i])
+                            for i, tip in enumerate(self.tips)])
+        return Placement(q=q.copy(), position=t.copy(), rotation=R.copy(), contacts=contacts,
+                         offsets=offsets,
+                         pad_angle=np.where(self.flat, 0.0, np.degrees(np.arccos(cone))),
+                         distance=np.abs(phi - self.radii) + np.abs(
+                             self.shape.signed_distance((contacts - t) @ R)) * ~self.flat,
+                         angle=np.degrees(np.arccos(cosine)),
+                         target_error=error, evaluations=evaluations)
+
+
+def place_fingertips(hand, scene, targets=None, q0=None, pose0=None) -> Placement:
+    """Place every fingertip of ``scene`` on its object at once, for one grasp.
+
+    Args:
+        hand: a :class:`~grasp_planner.hand.Hand`.
+        scene: a :class:`~grasp_planner.scene.Scene` with ``object.shape``.
+        targets: wanted contact points (k, 3) in the object frame, or None (the file's
+            ``contacts[].target`` if every contact gives one).
+        q0: start configuration (nq,); default the middle of the joint limits.
+        pose0: start object pose as (position (3,), rotation (3, 3)); default the file's
+            ``search.pose_guess`` or ``object.pose``.
+
+    Returns:
+        the :class:`Placement` (residuals within the tolerances).
+
+    Raises:
+        UnreachableError: no placement within the tolerances (the message gives the
+            residuals and the contacts that miss).
+    """
+    tips = fingertips(hand, scene)
+    placer = Placer(hand, scene.object.shape, tips)
+    if targets is None:
+        given = [c.target for c in scene.spec.contacts]
+        if all(t is not None for t in given):
+            targets = np.array(given, dtype=float)
+    if targets is not None:
+        targets = np.asarray(targets, dtype=float)
+        if targets.shape != (len(tips), 3):
+            raise InputError(f"targets: expected shape ({len(tips)}, 3), got {targets.shape}")
+    q0 = 0.5 * (hand.lower + hand.upper) if q0 is None else hand.check_configuration(q0)
+    if pose0 is None:
+        pose = scene.object.pose
+        pose0 = (pose.position, pose.rotation)
+    result = placer.solve(q0, pose0[0], pose0[1], targets, max_nfev=200)
+    if not result.ok:
+        worst = int(np.argmax(result.distance / DISTANCE_TOLERANCE
+                              + result.angle / ANGLE_TOLERANCE))
+        raise UnreachableError(f"{scene.source}: cannot place the fingertips on "
+                               f"{scene.object.name}: {result.describe()} (worst: "
+                               f"{tips[worst].frame}); try other targets or a pose guess")
+    return result
+
+
+__all__ = ["Fingertip", "Placement", "Placer", "UnreachableError", "fingertips",
+           "place_fingertips"]

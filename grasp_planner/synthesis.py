@@ -1,0 +1,251 @@
+"""Grasp synthesis: from a hand and an object to ranked, collision-free grasps that hold.
+
+``search_grasps(hand, scene, n, seed=...)`` tries n candidates. Candidate i, with its own
+random generator ``SeedSequence([seed, i])`` (so the result does not depend on the
+number of workers, nor on n), is:
+
+1. **a start**: joint angles q_s uniform in the middle 60 % of every joint's range, and
+   an object pose whose centre is the *opposition centre* of the pads at q_s — the point
+   c minimising Σ_i ‖(I − n_i n_iᵀ)(c − p_i)‖², closest to every pad's normal line (p_i,
+   n_i the pad points and normals), where the pads' pushes meet — plus 5 mm of noise,
+   clipped into the workspace box; the orientation is uniform within ``max_angle`` of the
+   pose guess's. With ``search.pose_guess`` the centre is the guess plus 1 cm of noise.
+   This puts the object where the fingers, as posed, would squeeze it from all sides,
+   which is far more often reachable and in opposition than a blind random pose;
+2. **placement** (:mod:`grasp_planner.placement`): q and the pose move together until
+   every pad touches the surface with its normal against the surface's — or the
+   candidate is *unreachable*;
+3. **collisions** (:mod:`grasp_planner.collision`, coal): a hand link in the object or
+   two fingers in each other beyond 1 mm — *collision*;
+4. **force closure** (:mod:`grasp_planner.closure`) — else *no_force_closure*;
+5. **forces**: the planner's ``min_alpha`` analysis of the grasp written as an object
+   file (:func:`grasp_planner.plan`, with the file's random disturbances): *infeasible*
+   forces, the object *slips* (max α > 1), or it *holds*;
+6. **ranking** of the holding grasps by one of two criteria (``rank=``):
+
+   - ``margin`` (default): the largest worst-case slip margin min_i (f_max,i − g_i) [N]
+     the forces can reach within the hand's force and torque limits (the ``max_margin``
+     objective). It is the force-space analogue of the Ferrari–Canny quality (the
+     largest disturbance the grasp resists using all of the hand's strength), it is
+     comparable across grasps because every grasp gets the same limits, and a grasp
+     with a large margin also tolerates an overestimated μ: so it is the default for
+     "which grasp is safest";
+   - ``squeeze``: the least total squeeze Σ f_n [N] that holds with a safety factor s on
+     friction (the ``min_force`` objective with α_i ≤ 1/s), for fragile objects or weak
+     hands; grasps that cannot keep the safety factor rank after those that can.
+
+Every candidate keeps its fate; nothing is dropped. Candidates are independent, so
+``workers > 1`` spreads them over a process pool; each worker loads the hand once.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import Any
+
+import numpy as np
+
+from .candidates import FATES, RANKS, Candidate, SearchResult
+from .errors import GraspPlannerError, InputError, check_choice
+from .grasp_file import document, placed_document, robot_field, write_document
+
+DEFAULT_SAFETY = 2.0
+#: Disturbance samples per candidate in a search (the file's number is used by plain plans).
+SEARCH_SAMPLES = 1000
+#: Separation the collision-avoiding placement aims for [m] (the check allows −1 mm).
+AVOID_CLEARANCE = 0.002
+#: Weight of the pull of q towards the sampled posture in the first solve [m/rad].
+POSTURE_PULL = 0.002
+
+
+def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "margin",
+                  safety: float = DEFAULT_SAFETY, workers: int = 1,
+                  samples: int | None = SEARCH_SAMPLES, model: str = "linear",
+                  progress: Callable[[int, int], None] | None = None) -> SearchResult:
+    """Search ``n`` candidate grasps of ``scene``'s object by ``hand``; ranked, all kept.
+
+    Args:
+        hand: a :class:`~grasp_planner.hand.Hand`, URDF path or robot name (None:
+            ``scene.robot``).
+        scene: a :class:`~grasp_planner.scene.Scene` or object-file path, with
+            ``object.shape`` and the fingertips as ``contacts`` (pad point ``offset``).
+        n: number of candidates (≥ 1).
+        seed: candidate i uses ``numpy.random.SeedSequence([seed, i])``.
+        rank: ``margin`` (default) or ``squeeze`` (see the module docstring).
+        safety: s of ``squeeze``: forces keep α_i ≤ 1/s.
+        workers: processes (1: in this process).
+        samples: disturbance samples per candidate (None: the file's).
+        model: limit-surface model of the force analysis.
+        progress: called as ``progress(done, n)``.
+
+    Returns:
+        a :class:`SearchResult`; iterate it for the holding candidates, best first.
+    """
+    import time
+
+    from .kinematics import resolve
+
+    check_choice("ranking", rank, RANKS)
+    if not isinstance(n, int | np.integer) or n < 1:
+        raise InputError(f"--search: the number of candidates must be >= 1 (got {n})")
+    if not safety >= 1.0:
+        raise InputError(f"--safety: must be >= 1 (got {safety})")
+    hand, scene = resolve(hand, scene)
+    options = {"rank": rank, "safety": float(safety), "samples": samples, "model": model,
+               "seed": int(seed)}
+    start = time.perf_counter()
+    searcher = _Searcher(hand, scene, options)  # validates the scene before any worker starts
+    workers = max(1, int(workers))
+    results: list[Candidate] = []
+    if workers == 1 or n == 1:
+        for i in range(n):
+            results.append(searcher.evaluate(i))
+            if progress:
+                progress(i + 1, n)
+    else:
+        chunk = max(1, min(16, n // (4 * workers)))
+        with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker,
+                                 initargs=(robot_field(hand), scene, options)) as pool:
+            futures = [pool.submit(_evaluate_chunk, list(range(i, min(n, i + chunk))))
+                       for i in range(0, n, chunk)]
+            for future in as_completed(futures):
+                results.extend(future.result())
+                if progress:
+                    progress(len(results), n)
+    results.sort(key=lambda c: c.index)
+    return SearchResult(results, rank, float(safety), int(seed),
+                        elapsed=time.perf_counter() - start)
+
+
+_worker: Any = None
+
+
+def _init_worker(robot: str, scene, options: dict) -> None:
+    from .kinematics import resolve
+
+    global _worker
+    _worker = _Searcher(resolve(robot, scene)[0], scene, options)
+
+
+def _evaluate_chunk(indices: list[int]) -> list[Candidate]:
+    return [_worker.evaluate(i) for i in indices]
+
+
+class _Searcher:
+    """The per-process state of a search: the hand, the placement and the collision models."""
+
+    def __init__(self, hand, scene, options: dict):
+        from .collision import CollisionChecker
+        from .placement import Placer, fingertips
+        from .sampling import StartSampler
+
+        if scene.object.shape is None:
+            raise scene.error("object.shape", "a grasp search needs the object's shape")
+        self.hand, self.scene, self.options = hand, scene, options
+        self.tips = fingertips(hand, scene)
+        self.placer = Placer(hand, scene.object.shape, self.tips)
+        self.collisions = CollisionChecker(hand, scene.object.shape)
+        self.sampler = StartSampler(hand, scene, self.placer)
+        self.base = document(hand, scene)
+        targets = [c.target for c in scene.spec.contacts]
+        self.targets = (np.array(targets, dtype=float)
+                        if all(t is not None for t in targets) else None)
+
+    def evaluate(self, index: int) -> Candidate:
+        """Candidate ``index``: sample, place, check, analyse (never raises on a bad grasp)."""
+        rng = np.random.default_rng(np.random.SeedSequence([self.options["seed"], index]))
+        self.collisions.reset()  # so that candidate i does not depend on the ones before
+        q0, t0, R0 = self.sampler.sample(rng)
+        place = self._place(q0, t0, R0)
+        cand = Candidate(index=index, fate="unreachable", robot=self._robot(),
+                         ik_distance=float(np.max(place.distance)),
+                         ik_angle=float(np.max(place.angle)))
+        if not place.ok:
+            cand.detail = place.describe()
+            return cand
+        if not self.sampler.within(place.rotation):
+            cand.detail = "orientation outside the workspace's max_angle"
+            return cand
+        hit = self.collisions.check(place.q, place.position, place.rotation)
+        cand.q, cand.position, cand.rotation = place.q, place.position, place.rotation
+        cand.offsets = place.offsets
+        cand.ik_distance = float(np.max(place.distance))
+        cand.ik_angle = float(np.max(place.angle))
+        cand.penetration = hit.penetration
+        if self.collisions.collides(hit):
+            cand.fate, cand.detail = "collision", hit.describe()
+            return cand
+        return self._analyse(cand)
+
+    def _place(self, q0, t0, R0):
+        """Placement: first with a pull towards the start posture and the collision penalty
+        (coal distances as penalty rows, so fingers do not pass through each other on the
+        way), then from there with neither (exact pads, small motion); if that collides,
+        once more with the penalty alone."""
+        placer = self.placer
+        bounds = {"position_bounds": self.sampler.position_bounds,
+                  "max_rotation": self.sampler.max_angle}
+        try:
+            placer.avoid, placer.regularize = self.collisions, POSTURE_PULL
+            placer.clearance = AVOID_CLEARANCE
+            first = placer.solve(q0, t0, R0, self.targets, **bounds)
+            placer.avoid, placer.regularize = None, 0.0
+            place = placer.solve(first.q, first.position, first.rotation, self.targets,
+                                 max_nfev=100, **bounds)
+            if not place.ok or not self.collisions.collides(
+                    self.collisions.check(place.q, place.position, place.rotation)):
+                return place
+            placer.avoid, placer.clearance = self.collisions, 0.0
+            retry = placer.solve(place.q, place.position, place.rotation, self.targets,
+                                 **bounds)
+            return retry if retry.ok else place
+        finally:
+            placer.regularize, placer.avoid = 0.0, None
+
+    def _robot(self) -> str:
+        return robot_field(self.hand)
+
+    def _analyse(self, cand: Candidate) -> Candidate:
+        from .closure import force_closure
+        from .kinematics import build_grasp
+        from .planner import plan
+        from .scene import Scene
+
+        doc = placed_document(self.base, self.hand, cand.q, cand.position, cand.rotation,
+                              cand.offsets)
+        cand.document = doc
+        try:
+            scene = Scene.from_dict(doc, source=f"candidate {cand.index}")
+            grasp = build_grasp(self.hand, scene)
+        except GraspPlannerError as exc:
+            cand.detail = str(exc)
+            return cand
+        cand._grasp = grasp
+        if not force_closure(grasp):
+            cand.fate, cand.detail = "no_force_closure", "friction cones do not span all wrenches"
+            return cand
+        opts = self.options
+        report = plan(self.hand, scene, model=opts["model"], redistribute=False,
+                      samples=opts["samples"])
+        cand.report = report
+        if report.status != "holds":
+            cand.fate = "slips" if report.status == "slips" else "infeasible"
+            cand.detail = report.reason or f"max alpha {report.max_alpha:.3g}"
+            return cand
+        cand.fate = "holds"
+        if opts["rank"] == "margin":
+            ranked = plan(self.hand, scene, model=opts["model"], objective="max_margin",
+                          disturbances=False)
+            cand.score = float(ranked.min_margin) if ranked.status != "infeasible" else None
+        else:
+            ranked = plan(self.hand, scene, model=opts["model"], objective="min_force",
+                          disturbances=False, alpha_target=1.0 / opts["safety"])
+            cand.score = (float(sum(c.force[2] for c in ranked.contacts))
+                          if ranked.status == "holds" else None)
+        return cand
+
+
+
+__all__ = ["FATES", "RANKS", "Candidate", "SearchResult", "document", "placed_document",
+           "search_grasps", "write_document"]

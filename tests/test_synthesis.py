@@ -1,0 +1,131 @@
+"""Grasp search: fates, ranking, determinism, the process pool, plan-grasp --search."""
+
+from __future__ import annotations
+
+import json
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from grasp_planner import Grasp, load_hand, load_scene, plan, search_grasps
+from grasp_planner.errors import InputError
+from grasp_planner.scene import Scene
+from grasp_planner.synthesis import FATES
+
+ROOT = Path(__file__).resolve().parent.parent
+SPHERE = ROOT / "robots" / "allegro_sphere.yaml"
+N = 4
+
+
+@pytest.fixture(scope="module")
+def hand():
+    return load_hand("allegro_right_hand")
+
+
+@pytest.fixture(scope="module")
+def result(hand):
+    return search_grasps(hand, SPHERE, N, seed=7, samples=200)
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "grasp_planner.cli", *map(str, args)],
+                          capture_output=True, text=True, cwd=ROOT, timeout=600)
+
+
+def test_every_candidate_has_a_fate_and_holding_ones_are_checked(hand, result):
+    assert [c.index for c in result.candidates] == list(range(N))
+    assert sum(result.counts().values()) == N and set(result.counts()) == set(FATES)
+    assert result.ranked, "no candidate held the ball"
+    for c in result.candidates:
+        assert c.fate in FATES and (c.fate == "holds" or c.detail)
+    for c in result.ranked:
+        # the candidate's own object file, re-analysed here, holds with the same alpha
+        report = plan(hand, Scene.from_dict(c.document), disturbances=False)
+        assert report.status == "holds" and report.max_alpha == pytest.approx(c.max_alpha,
+                                                                               abs=1e-9)
+        assert c.penetration <= 1e-3 and c.ik_distance <= 1e-4 and c.ik_angle <= 1.0
+        assert np.all(c.q >= hand.lower) and np.all(c.q <= hand.upper)
+        assert isinstance(c.grasp, Grasp) and c.grasp.scene.object.shape is not None
+    margins = [c.score for c in result.ranked]
+    assert margins == sorted(margins, reverse=True)  # rank margin: the largest first
+
+
+def test_search_is_deterministic_and_independent_of_the_workers(hand, result):
+    again = search_grasps(hand, SPHERE, N, seed=7, samples=200, workers=2)
+    for a, b in zip(result.candidates, again.candidates, strict=True):
+        assert a.fate == b.fate and a.detail == b.detail
+        if a.q is not None:
+            np.testing.assert_array_equal(a.q, b.q)
+            np.testing.assert_array_equal(a.position, b.position)
+            assert a.max_alpha == b.max_alpha
+    # candidate i does not depend on n either, and another seed gives other starts
+    first = search_grasps(hand, SPHERE, 1, seed=7, samples=200).candidates[0]
+    assert first.fate == result.candidates[0].fate
+    if first.q is not None:
+        np.testing.assert_array_equal(first.q, result.candidates[0].q)
+    other = search_grasps(hand, SPHERE, 1, seed=8, samples=200).candidates[0]
+    assert other.q is None or not np.array_equal(other.q, result.candidates[0].q)
+
+
+def test_candidates_pickle_without_their_grasp(result):
+    best = result.best
+    _ = best.grasp
+    copy = pickle.loads(pickle.dumps(best))
+    assert copy._grasp is None and copy.grasp.m == best.grasp.m
+    json.dumps(result.to_dict(), allow_nan=False)  # JSON-ready, no NaN
+
+
+def test_squeeze_ranking_orders_by_the_total_normal_force(hand):
+    result = search_grasps(hand, SPHERE, 2, seed=7, samples=200, rank="squeeze", safety=2.0)
+    for c in result.ranked:
+        if c.score is None:
+            continue
+        report = plan(hand, Scene.from_dict(c.document), objective="min_force",
+                      alpha_target=0.5, disturbances=False)
+        assert report.status == "holds"
+        assert c.score == pytest.approx(sum(k.force[2] for k in report.contacts), rel=1e-9)
+        assert max(k.alpha for k in report.contacts) <= 0.5 + 1e-6
+
+
+def test_write_best_round_trip(tmp_path):
+    best, found = tmp_path / "best.yaml", tmp_path / "search.json"
+    proc = run(SPHERE, "--search", 3, "--seed", 7, "--workers", 1, "--samples", 100,
+               "--write-best", best, "--json", found)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(found.read_text())
+    assert summary["n"] == 3 and len(summary["candidates"]) == 3
+    assert sum(summary["counts"].values()) == 3
+    winner = next(c for c in summary["candidates"] if c["index"] == summary["best"])
+    assert winner["rank"] == 0 and winner["fate"] == "holds"
+    replan = run(best, "--no-disturbances", "--json", "-")
+    assert replan.returncode == 0, replan.stderr
+    assert json.loads(replan.stdout)["max_alpha"] == pytest.approx(winner["max_alpha"],
+                                                                    abs=1e-6)
+    doc = yaml.safe_load(best.read_text())
+    assert set(doc["configuration"]) == set(load_hand("allegro_right_hand").joint_names)
+
+
+def test_auto_file_needs_a_search_and_search_options_are_checked(tmp_path):
+    data = yaml.safe_load(SPHERE.read_text())
+    data["configuration"] = "auto"
+    del data["object"]["pose"]
+    data["search"] = {"workspace": {"position": {"min": [0, 0, 0], "max": [0.1, -0.1, 0.1]}}}
+    path = tmp_path / "auto.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(InputError, match=r"search\.workspace\.position\.max: must be >= min"):
+        load_scene(path)
+    data["search"] = {"pose_guess": {"position": [0.1, 0.0, 0.02]},
+                      "workspace": {"max_angle": 0.5}}
+    path.write_text(yaml.safe_dump(data))
+    scene = load_scene(path)
+    assert scene.auto and scene.spec.search.workspace.max_angle == 0.5
+    proc = run(path, "--no-disturbances")
+    assert proc.returncode == 2 and "configuration: auto" in proc.stderr
+    assert "--search" in proc.stderr and "Traceback" not in proc.stderr
+    proc = run(path, "--search", 0)
+    assert proc.returncode == 2 and "must be >= 1" in proc.stderr
