@@ -48,7 +48,7 @@ def search_rows(unit: SearchUnit) -> list[dict[str, Any]]:
         options: dict[str, Any] = {"workers": 1, "model": job.model}
         if job.samples is not None:
             options["samples"] = job.samples
-        result = search_grasps(hand_for(robot), scene, job.search, seed=job.seed or 0,
+        result = search_grasps(hand_for(robot), scene, int(job.search or 0), seed=job.seed or 0,
                                **options)
     except Exception as exc:  # noqa: BLE001 (one bad job must not stop the batch)
         row = base_row(job, unit.grasp_id, source=job.object)
