@@ -117,14 +117,18 @@ def dask_rate(manifest: Path, robots: list[str], out: Path,
     scheduler and the nannies."""
     import logging
 
+    import dask
     from dask.distributed import Client, LocalCluster
 
     from grasp_planner.batch import load_manifest, run_batch
 
     start = time.perf_counter()
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                      host="127.0.0.1", dashboard_address=":0",
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+    # The cluster run_batch would make (grasp_planner.batch.runner._client), kept open here
+    # to warm it up and read its CPU times.
+    with dask.config.set({"distributed.worker.profile.enabled": False}), \
+            LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                         host="127.0.0.1", dashboard_address=":0",
+                         silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         client.run(_warm_worker, robots)  # imports done and hands loaded on every worker
         before, driver = client.run(_cpu_seconds), time.process_time()
         stats = run_batch(load_manifest(manifest), out, client=client)

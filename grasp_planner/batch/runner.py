@@ -151,11 +151,16 @@ def _client(client, scheduler, workers):
             raise InputError(f"--scheduler: cannot connect to {scheduler} "
                              f"({one_line_error(exc)})") from None
     n = workers if workers is not None else (os.cpu_count() or 1)
+    import dask
+
     try:
-        # A random dashboard port: several clusters on one machine do not clash.
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=":0",
-                               silence_logs=logging.ERROR, preload=[worker_module])
+        # A random dashboard port: several clusters on one machine do not clash. No
+        # statistical profiler in the workers: sampling the stack every 10 ms cost about
+        # 2-4 ms of CPU per grasp (benchmarks/batch.py, 20 % of a plan).
+        with dask.config.set({"distributed.worker.profile.enabled": False}):
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   host="127.0.0.1", dashboard_address=":0",
+                                   silence_logs=logging.ERROR, preload=[worker_module])
     except Exception as exc:  # noqa: BLE001 (Dask raises RuntimeError, OSError, ...)
         raise GraspPlannerError(f"cannot start a local Dask cluster of {n} workers "
                                 f"({one_line_error(exc)})") from None
