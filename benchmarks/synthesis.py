@@ -8,9 +8,10 @@ robots/search/). For each object file it runs one search of n candidates and pri
   on the surface, collision-free by coal, in force closure, forces optimised and
   checked, disturbances evaluated), and the count per fate;
 - best α vs N: candidate i does not depend on n, so the first N candidates are a
-  search of N; the n candidates are cut into n // N disjoint blocks of N and the best
-  (smallest) max α of the holding grasps of each block is summarised (median, min, max
-  over the blocks), and likewise the best margin (the default ranking).
+  search of N; the n candidates are cut into n // N disjoint blocks of N: the share of
+  blocks that found a holding grasp, and the best (smallest) max α of the holding
+  grasps of each such block (median, min, max over the blocks), and likewise the best
+  margin (the default ranking).
 
 Anchor: BODex (Chen et al., ICRA 2025) reports about 49 synthesised grasps per second on
 an RTX 3090 GPU; the figures here are for this machine's CPU cores, with every grasp
@@ -39,8 +40,10 @@ DEFAULT_FILES = [ROOT / "robots" / "allegro_sphere.yaml", ROOT / "robots" / "all
 BODEX_GRASPS_PER_S = 49.0
 
 
-def _blocks(values: list[float | None], size: int, best) -> tuple[float, float, float] | None:
-    """(median, min, max) over disjoint blocks of ``size`` of the best value per block."""
+def _blocks(values: list[float | None], size: int,
+            best) -> tuple[float, float, float, float] | None:
+    """(median, min, max) over disjoint blocks of ``size`` of the best value per block (blocks
+    with a holding grasp), and the share of blocks that have one."""
     out = []
     for start in range(0, len(values) - size + 1, size):
         block = [v for v in values[start:start + size] if v is not None]
@@ -48,7 +51,10 @@ def _blocks(values: list[float | None], size: int, best) -> tuple[float, float, 
     if not out:
         return None
     arr = np.array(out)
-    return float(np.nanmedian(arr)), float(np.nanmin(arr)), float(np.nanmax(arr))
+    found = float(np.mean(np.isfinite(arr)))
+    if found == 0.0:
+        return math.nan, math.nan, math.nan, 0.0
+    return float(np.nanmedian(arr)), float(np.nanmin(arr)), float(np.nanmax(arr)), found
 
 
 def main(argv=None) -> int:
@@ -73,14 +79,14 @@ def main(argv=None) -> int:
         print("  fates: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
         alphas = [c.max_alpha if c.holds else None for c in result.candidates]
         margins = [c.score if c.holds else None for c in result.candidates]
-        print("   N   blocks   best max α (median [min, max])"
+        print("   N   blocks  found   best max α (median [min, max])"
               "   best margin [N] (median [min, max])")
         for size in (s for s in (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000) if s <= args.n):
             a = _blocks(alphas, size, min)
             m = _blocks(margins, size, max)
             if a is not None and m is not None:
-                print(f"  {size:4d} {args.n // size:6d}   {a[0]:.4f} [{a[1]:.4f}, {a[2]:.4f}]"
-                      f"              {m[0]:.3f} [{m[1]:.3f}, {m[2]:.3f}]")
+                print(f"  {size:4d} {args.n // size:6d}  {a[3]:5.0%}   {a[0]:.4f} [{a[1]:.4f}, "
+                      f"{a[2]:.4f}]              {m[0]:.3f} [{m[1]:.3f}, {m[2]:.3f}]")
     return 0
 
 
