@@ -27,6 +27,8 @@ pair as colliding when any triangle pair penetrates more than ``tolerance``.
 
 from __future__ import annotations
 
+import threading
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,6 +38,25 @@ from .frames import skew
 
 #: Largest penetration accepted between hand links and the object or between fingers [m].
 COLLISION_TOLERANCE = 1e-3
+
+
+_geometry_lock = threading.Lock()
+_geometry: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def hand_geometry(hand) -> pin.GeometryModel:
+    """The hand's URDF collision geometry (one ``GeometryObject`` per ``<collision>``),
+    read once per hand and cached; callers that add objects work on a copy."""
+    import coal  # noqa: F401  (coal's types must be registered before building)
+
+    with _geometry_lock:
+        model = _geometry.get(hand)
+        if model is None:
+            dirs = [str(p) for p in list(hand.urdf_path.parents)[:4]]
+            model = pin.buildGeomFromUrdf(hand.model, str(hand.urdf_path),
+                                          pin.GeometryType.COLLISION, package_dirs=dirs)
+            _geometry[hand] = model
+    return model
 
 
 @dataclass(frozen=True)
@@ -65,9 +86,7 @@ class CollisionChecker:
         import coal  # noqa: F401  (coal's types must be registered before building)
 
         self.hand, self.tolerance = hand, float(tolerance)
-        dirs = [str(p) for p in list(hand.urdf_path.parents)[:4]]
-        self.geom_model = pin.buildGeomFromUrdf(hand.model, str(hand.urdf_path),
-                                                pin.GeometryType.COLLISION, package_dirs=dirs)
+        self.geom_model = pin.GeometryModel(hand_geometry(hand))  # a copy: objects are added
         self.n_hand = len(self.geom_model.geometryObjects)
         geometry, self._convex = shape.coal_geometry()
         self.object_id = self.geom_model.addGeometryObject(
@@ -212,4 +231,4 @@ class CollisionChecker:
         return collisions.penetration > self.tolerance
 
 
-__all__ = ["COLLISION_TOLERANCE", "CollisionChecker", "Collisions"]
+__all__ = ["COLLISION_TOLERANCE", "CollisionChecker", "Collisions", "hand_geometry"]

@@ -13,6 +13,9 @@ For contact i on finger frame f with placement (R_f, o) in the hand frame at q:
   ``surface_tolerance`` of the surface whenever the object has a shape. An explicit
   normal is not required to match the shape's (it may model an edge), but it must
   point into the object, n · (−ν) > 0, which catches a flipped sign;
+- p must also lie within the same tolerance of the finger's own surface (its URDF
+  collision geometry), with the pad facing the object there (:mod:`grasp_planner.fingertip`),
+  whenever that link has collision geometry;
 - contact frame R = tangent_basis(n) (columns t1, t2, n);
 - Jacobian rows: with J_f = [J_v; J_ω] (6 × nv) the frame Jacobian in
   LOCAL_WORLD_ALIGNED (velocity of o and angular velocity, hand axes), the point
@@ -156,6 +159,18 @@ def _normals(scene: Scene, positions: np.ndarray, tolerance: float) -> np.ndarra
     return normals
 
 
+def _check_pads(hand: Hand, scene: Scene, q, positions, normals, tolerance: float) -> None:
+    """InputError naming ``contacts[i].offset`` when a contact point is not on its pad."""
+    from .fingertip import check_pads, pad_problem
+
+    checks = check_pads(hand, q, [c.frame for c in scene.contacts], positions, normals)
+    for c, check in zip(scene.contacts, checks, strict=True):
+        problem = pad_problem(check, tolerance)
+        if problem:
+            raise scene.error(f"{c.field}.offset", f"{problem}; check the offset and the "
+                              "configuration")
+
+
 def build_grasp(hand, scene, q=None, *,
                 surface_tolerance: float = SURFACE_TOLERANCE) -> Grasp:
     """The :class:`~grasp_planner.grasp.Grasp` of a hand holding the object of a file at q.
@@ -167,7 +182,8 @@ def build_grasp(hand, scene, q=None, *,
         surface_tolerance: largest distance [m] of a contact point from the object surface.
 
     Raises:
-        InputError: unknown frame (UnknownNameError), contact point off the surface,
+        InputError: unknown frame (UnknownNameError), contact point off the object's or
+            the fingertip's surface,
             ``normal: auto`` without a shape, bad q, no robot.
     """
     hand, scene = resolve(hand, scene)
@@ -184,6 +200,7 @@ def build_grasp(hand, scene, q=None, *,
     positions, linear, angular = contact_kinematics(
         hand, q, frames, [c.offset for c in scene.contacts])
     normals = _normals(scene, positions, surface_tolerance)
+    _check_pads(hand, scene, q, positions, normals, surface_tolerance)
 
     contacts, rows = [], []
     shape = scene.object.shape

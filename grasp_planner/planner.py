@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from .errors import GraspPlannerError, InputError, check_choice, quote
+from .fingertip import contact_check
 from .grasp import Grasp
 from .kinematics import build_grasp, resolve
 from .limit_surface import MODELS
@@ -129,7 +130,9 @@ def analyse(robot=None, scene=None, *, model: str = "linear", objective: str = "
     if objective == "min_alpha" and solution.forces is not None:
         best_alpha = solution.max_alpha
     report.best_max_alpha = best_alpha
-    report.contact_check = "surface" if scene.object.shape is not None else "unchecked"
+    report.contact_check, check_note = contact_check(hand, scene)
+    if check_note:
+        notes.append(check_note)
     report.notes.extend(notes)
     result = PlanResult(report, grasp, forces=solution.forces, sensitivity=sensitivity)
     if report.status == "holds" and disturbances and sensitivity is not None and n_samples > 0:
