@@ -99,3 +99,25 @@ def test_distance_against_a_closed_form():
     data["object"]["shape"] = None  # explicit normal: only the fingertip check applies
     with pytest.raises(InputError, match=r"contacts\[0\]\.offset.*faces 3[45].\d° away"):
         build_grasp(None, data)
+
+
+def test_mujoco_export_refuses_a_floating_pad(tmp_path):
+    """A grasp built with a loose tolerance (the API allows it) still may not be exported
+    with a pad away from its link; the bundled grasp exports."""
+    pytest.importorskip("mujoco")
+    import grasp_planner as gp
+    from grasp_planner.mujoco import export_mjcf
+
+    path, reach = farfinger(tmp_path)
+    grasp = gp.build_grasp("allegro_right_hand", path, surface_tolerance=0.2)
+    forces = gp.optimize_forces(grasp, model="linear", objective="min_alpha").forces
+    out = tmp_path / "far.xml"
+    with pytest.raises(InputError, match=r"contacts\[0\]\.offset: the contact point of "
+                       r"link_3\.0_tip is [\d.]+ mm outside the fingertip's surface.*"
+                       r"would not be on its link"):
+        export_mjcf(grasp, forces, out)
+    assert not out.exists()
+    good = gp.build_grasp("allegro_right_hand", SPHERE)
+    export_mjcf(good, gp.optimize_forces(good, model="linear", objective="min_alpha").forces,
+                tmp_path / "good.xml")
+    assert (tmp_path / "good.xml").stat().st_size > 0

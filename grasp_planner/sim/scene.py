@@ -8,7 +8,9 @@
 - The URDF's joint damping (3–10 N·m·s/rad) and friction loss (5–12 N·m) are far larger
   than the torques of a grasp (≈ 0.1 N·m) and would hold the fingers by themselves;
   they are replaced by a small damping (``joint_damping``) and no friction loss.
-- Each contact's fingertip becomes a sphere of the object file's fingertip radius R on
+- Each contact point must lie on its link's collision surface (within 1 mm, facing n:
+  :mod:`grasp_planner.fingertip`), else the export is refused: a pad off its link
+  would float in the air. Each contact's fingertip becomes a sphere of the object file's fingertip radius R on
   the finger's body, centred at p − R n (p the planned contact point, n the inward
   normal), so it touches the object at p. An explicit ``<pair>`` per contact carries
   the contact parameters of :mod:`grasp_planner.sim.params` (condim 4, friction
@@ -210,6 +212,7 @@ def build_scene(grasp, forces, options: SimOptions | None = None) -> SimScene:
     data0.qpos[hand_qpos] = [q[hand.model.joints[hand.model.getJointId(n)].idx_q]
                              for n in names]
     mujoco.mj_kinematics(model0, data0)
+    _refuse_floating_pads(grasp)
     pads = []
     for c, p in zip(grasp.contacts, params, strict=True):
         fid = hand.frame_id(c.frame)
@@ -248,6 +251,22 @@ def build_scene(grasp, forces, options: SimOptions | None = None) -> SimScene:
     spec.add_numeric(name="external_wrench",
                      data=np.asarray(scene.external_wrench, dtype=float).tolist())
     return SimScene(spec, params, names, pads, torques, qpos, opts)
+
+
+def _refuse_floating_pads(grasp) -> None:
+    """InputError when a contact point is not on its link's collision surface: its pad
+    sphere would float in the air (links without collision geometry cannot be checked)."""
+    from ..fingertip import FINGERTIP_TOLERANCE, check_pads, pad_problem
+
+    checks = check_pads(grasp.hand, grasp.q, [c.frame for c in grasp.contacts],
+                        [c.position for c in grasp.contacts],
+                        [c.normal for c in grasp.contacts])
+    for i, check in enumerate(checks):
+        problem = pad_problem(check, FINGERTIP_TOLERANCE)
+        if problem:
+            source = grasp.scene.source if grasp.scene is not None else "simulation"
+            raise InputError(f"{source}: contacts[{i}].offset: {problem}; the pad of the "
+                             "MuJoCo scene would not be on its link")
 
 
 def _hand_qpos(model, hand, names: list[str], q) -> np.ndarray:
