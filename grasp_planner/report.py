@@ -58,8 +58,9 @@ class Report:
     [N, N·m]: the load about it (gravity plus the external wrench), so that G and the
     equilibrium G f + w_ext = 0 can be rebuilt from the report alone. ``best_max_alpha``:
     the smallest max α the limits allow (set when that is known: min_alpha, or slips).
-    ``contact_check``: how the contact points were checked against the object
-    (``surface`` within a tolerance, or ``unchecked`` without an object shape).
+    ``contact_check``: how the contact points were checked: ``surface`` (on the object's
+    shape and on every fingertip's collision geometry), ``object_only``, ``fingertip_only``
+    or ``unchecked`` (see :func:`grasp_planner.fingertip.contact_check`).
     """
 
     robot: str

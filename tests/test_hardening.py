@@ -101,18 +101,34 @@ def test_distinct_patches_in_the_file_share_the_limit(tmp_path):
 
 
 def test_without_a_shape_the_report_says_contacts_were_not_checked(tmp_path):
-    """An object 1 m from every fingertip: nothing can check contact; the report says so."""
+    """An object 1 m from every fingertip: nothing can check the object; the report says
+    so. The points are still checked on the fingertips (10 mm tip spheres): at the tip
+    centres (offset 0) the file is refused, on the spheres facing n it is planned."""
+    import pinocchio as pin
+
+    normals = {1: [0, 1, 0.3], 2: [-0.8, -0.5, 0.3], 3: [0.8, -0.5, 0.3]}
+    data = {"robot": str(ROOT / "robots" / "tri_hand.urdf"),
+            "object": {"name": "far", "mass": 0.05, "pose": {"position": [1.0, 1.0, 1.0]}},
+            "contacts": [{"frame": f"f{i}_tip", "model": "point", "normal": n}
+                         for i, n in normals.items()]}
     path = tmp_path / "far.yaml"
-    path.write_text(yaml.safe_dump({
-        "robot": str(ROOT / "robots" / "tri_hand.urdf"),
-        "object": {"name": "far", "mass": 0.05, "pose": {"position": [1.0, 1.0, 1.0]}},
-        "contacts": [{"frame": f"f{i}_tip", "model": "point", "normal": n}
-                     for i, n in ((1, [0, 1, 0.3]), (2, [-0.8, -0.5, 0.3]),
-                                  (3, [0.8, -0.5, 0.3]))]}))
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(InputError, match=r"contacts\[0\]\.offset: the contact point of "
+                       r"f1_tip is 10 mm inside the fingertip's surface"):
+        gp.plan(None, path, disturbances=False)
+    hand = gp.load_hand(data["robot"])
+    q = gp.load_scene(path).configuration_for(hand)
+    mdata = pin.Data(hand.model)
+    pin.framesForwardKinematics(hand.model, mdata, q)
+    for spec in data["contacts"]:
+        n = np.asarray(spec["normal"], float)
+        R = mdata.oMf[hand.frame_id(spec["frame"])].rotation
+        spec["offset"] = (R.T @ (0.01 * n / np.linalg.norm(n))).tolist()
+    path.write_text(yaml.safe_dump(data))
     report = gp.plan(None, path, disturbances=False)
-    assert report.contact_check == "unchecked"
-    assert any("not checked" in note for note in report.notes)
-    assert report.to_dict()["contact_check"] == "unchecked"
+    assert report.contact_check == "fingertip_only"
+    assert any("not checked against the object" in note for note in report.notes)
+    assert report.to_dict()["contact_check"] == "fingertip_only"
     assert gp.plan(None, TRI, disturbances=False).contact_check == "surface"
 
 
