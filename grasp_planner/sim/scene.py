@@ -10,11 +10,12 @@
   they are replaced by a small damping (``joint_damping``) and no friction loss.
 - Each contact point must lie on its link's collision surface (within 1 mm, facing n:
   :mod:`grasp_planner.fingertip`), else the export is refused: a pad off its link
-  would float in the air. Each contact's fingertip becomes a sphere of the object file's fingertip radius R on
-  the finger's body, centred at p − R n (p the planned contact point, n the inward
-  normal), so it touches the object at p. An explicit ``<pair>`` per contact carries
-  the contact parameters of :mod:`grasp_planner.sim.params` (condim 4, friction
-  μ μ μ_spin 0 0, ``solref``/``solimp``); nothing else collides.
+  would float in the air. Each contact's fingertip becomes a sphere of the object
+  file's fingertip radius R on the finger's body, centred at p − R n (p the planned
+  contact point, n the inward normal), so it touches the object at p. An explicit
+  ``<pair>`` per contact carries the contact parameters of
+  :mod:`grasp_planner.sim.params` (condim 4, friction μ μ μ_spin 0 0,
+  ``solref``/``solimp``); nothing else collides.
 - The object is a free body with the file's mass and COM (inertia of the uniform solid
   of its shape about the COM) at the planned pose.
 - Actuation: a position actuator per joint with kp = the object file's joint stiffness
