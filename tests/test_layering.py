@@ -25,7 +25,8 @@ LAYERS = [
     ["contact"],
     ["grasp"],
     ["problems", "hand", "_schema", "scene", "mesh"],  # mesh: trimesh objects for _schema
-    ["kinematics", "catalog", "placement", "collision", "sampling", "closure"],  # + search
+    ["kinematics", "catalog", "placement", "collision", "sampling", "closure",
+     "fingertip"],  # + search; fingertip: contact points on the collision geometry
     ["slip"],
     ["stiffness", "pad"],  # pad: the pads' stiffness at the planned forces
     ["disturbances"],
