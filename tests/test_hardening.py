@@ -7,6 +7,7 @@ the few that need a real standard output or file descriptor run it in a subproce
 
 from __future__ import annotations
 
+import json
 import os
 import stat
 import subprocess
@@ -132,18 +133,54 @@ def test_without_a_shape_the_report_says_contacts_were_not_checked(tmp_path):
     assert gp.plan(None, TRI, disturbances=False).contact_check == "surface"
 
 
-@pytest.mark.parametrize("mu", ["1e12", "1e15"])
-def test_a_solver_failure_is_failed_exit_3_never_infeasible(capsys, tmp_path, mu):
-    """μ = 1e12 made Clarabel declare the bounded program unbounded: reported infeasible."""
+@pytest.mark.parametrize("mu", ["1e9", "1e12"])
+def test_a_huge_friction_coefficient_holds(capsys, tmp_path, mu):
+    """μ = 1e12 made Clarabel declare the bounded program unbounded, μ = 1e9 stall.
+
+    The program clamps κ at KAPPA_PROGRAM_MAX; the verifier judges with the true μ, so the
+    reported α is the true one: tiny, and its margin is about μ times the normal force.
+    """
     path = tmp_path / "mu.yaml"
     path.write_text(SPHERE.read_text().replace("mu: 0.8", f"mu: {mu}"))
-    code, out, _ = plan_grasp(capsys, path, "--no-disturbances")
-    assert "status: infeasible" not in out
-    if code == 3:
-        assert "status: failed" in out
-    else:  # the rescaled retry solved it: the verdict is then checked independently
-        assert code == 0 and "status: holds" in out
-    assert gp.report.EXIT_CODES["failed"] == 3
+    code, out, _ = plan_grasp(capsys, path, "--no-disturbances", "--json", "-")
+    data = json.loads(out)
+    assert code == 0 and data["status"] == "holds"
+    # the linear model's α = (‖f_t‖ + A |m_n|) / (μ f_n), recomputed with the file's μ
+    for c in data["contacts"]:
+        f = c["force"]
+        assert c["mu"] == pytest.approx(float(mu), rel=1e-12)
+        expected = (np.hypot(f[0], f[1]) + c["A"] * abs(f[3])) / (float(mu) * f[2])
+        assert c["alpha"] == pytest.approx(expected, rel=1e-9)
+        assert c["alpha"] < 1e-6
+
+
+def _failing_solve(self):
+    from grasp_planner.optimize.step import StepResult
+    return StepResult("failed", None, float("nan"), 7, 0.0, "NumericalError")
+
+
+def _unbounded_solve(self):
+    from grasp_planner.optimize.step import StepResult
+    return StepResult("unbounded", None, float("nan"), 7, 0.0, "DualInfeasible")
+
+
+def test_a_solver_failure_is_failed_exit_3_never_infeasible(capsys, monkeypatch):
+    """A numerical failure of the backend is no verdict on the grasp: failed, exit 3."""
+    from grasp_planner.optimize import clarabel_backend
+    monkeypatch.setattr(clarabel_backend.ClarabelStep, "solve", _failing_solve)
+    code, out, _ = plan_grasp(capsys, SPHERE, "--no-disturbances")
+    assert code == 3 == gp.report.EXIT_CODES["failed"]
+    assert "status: failed" in out and "infeasible" not in out
+    assert "NumericalError" in out
+
+
+def test_unbounded_with_a_finite_force_limit_is_not_blamed_on_it(capsys, monkeypatch):
+    """max_normal_force: 15 bounds every force: "unbounded" is then a numerical failure."""
+    from grasp_planner.optimize import clarabel_backend
+    monkeypatch.setattr(clarabel_backend.ClarabelStep, "solve", _unbounded_solve)
+    code, out, _ = plan_grasp(capsys, SPHERE, "--no-disturbances")
+    assert code == 3 and "status: failed" in out
+    assert "infinite?" not in out and "max_normal_force = 15 N" in out
 
 
 def test_slips_reports_the_best_achievable_alpha(tmp_path):

@@ -18,15 +18,23 @@ from ..errors import InputError
 from ..limit_surface import EllipseSurface
 from ..slip import surface_of
 
+#: the largest capacity coefficient κ [N^(1−γ)] the program uses (μ for Coulomb friction).
+#: Beyond it friction is "infinite" for any grasp force: with μ = 1e12 the friction rows'
+#: coefficients were 12 orders of magnitude above the others and Clarabel declared the
+#: bounded program unbounded. The program then uses this κ; the verifier judges the forces
+#: with the true κ (their α is only smaller), so a verdict never rests on the clamp.
+KAPPA_PROGRAM_MAX = 1e3
+
 
 @dataclass(frozen=True)
 class ContactBlock:
     """One contact as the optimiser sees it.
 
     ``kind``: ``point`` (Coulomb cone), ``polyhedral`` (``facets`` (K, 2) rows (c, d)) or
-    ``ellipse``; ``kappa``, ``gamma``: capacity D = κ f_n^γ [N]; ``variable_A``: A
-    depends on f_n (a Hertz :class:`~grasp_planner.contact.SoftContact` without an
-    explicit A).
+    ``ellipse``; ``kappa``, ``gamma``: capacity D = κ f_n^γ [N] as the program uses it (κ
+    at most :data:`KAPPA_PROGRAM_MAX`); ``true_kappa``: the model's own κ (what the
+    verifier judges with); ``variable_A``: A depends on f_n (a Hertz
+    :class:`~grasp_planner.contact.SoftContact` without an explicit A).
     """
 
     index: int
@@ -38,6 +46,11 @@ class ContactBlock:
     facets: np.ndarray  # (K, 2); empty for point contacts and the ellipse
     variable_A: bool
     A_unit: float = 0.0  # A at f_n = 1 N (Hertz: A = A_unit f_n^(−1/3)), or the constant A
+    true_kappa: float = 0.0  # 0: the same as kappa (not clamped)
+
+    def __post_init__(self) -> None:
+        if self.true_kappa == 0.0:
+            object.__setattr__(self, "true_kappa", self.kappa)
 
     def A_of(self, fn) -> np.ndarray:
         """This contact's own A(f_n) [1/m] (0 for a point contact), any shape."""
@@ -81,8 +94,8 @@ def contact_block(index: int, sl: slice, model: ContactModel, surface_name: str,
         if abs(ratio - 2.0 ** (-1.0 / 3.0)) > 1e-9:  # the majorisation assumes Hertz scaling
             raise InputError(f"contacts[{index}]: A(f_n) must scale as f_n^(-1/3) (Hertz)")
     A_unit = float(model.torsion_shear_ratio(1.0)) if model.has_torsion else 0.0
-    return ContactBlock(index, sl, model, kind, float(kappa), float(gamma), facets, variable,
-                        A_unit)
+    return ContactBlock(index, sl, model, kind, min(float(kappa), KAPPA_PROGRAM_MAX),
+                        float(gamma), facets, variable, A_unit, true_kappa=float(kappa))
 
 
 @dataclass

@@ -68,7 +68,7 @@ class Verifier:
         fl, fm, fn, mn = s[:, 0], s[:, 1], s[:, 2], s[:, 3]  # each (n_scenarios, n)
         positive = fn > 0
         safe = np.where(positive, fn, 1.0)
-        D = spec.kappa * (safe if self._unit_gamma else safe**spec.gamma)
+        D = spec.true_kappa * (safe if self._unit_gamma else safe**spec.gamma)
         if spec.model == "exact":
             states = f + spec.deltas
             alpha = slip.alpha(states, spec.grasp.contacts, spec.model, spec.n_facets)

@@ -378,8 +378,14 @@ class ForceOptimizer:
         elif kind == "infeasible":
             status, reason = "infeasible", checks.diagnose(spec, base.A, w, self._make_step)
         elif kind == "unbounded":
-            status, reason = "failed", ("unbounded: the objective improves without limit "
-                                        "(is max_normal_force infinite?)")
+            if spec.has_max_normal:  # every force is bounded: a numerical failure
+                reason = (f"the solver declared the program unbounded although "
+                          f"max_normal_force = {spec.max_normal:g} N bounds every force "
+                          f"(a numerical failure, {self._solver_status})")
+            else:
+                reason = ("unbounded: the objective improves without limit "
+                          "(is max_normal_force infinite?)")
+            status = "failed"
         elif kind != "solved":
             status, reason = "failed", f"solver failure ({self._solver_status})"
         forces = best.forces if (status in ("optimal", "slips") and best is not None) else None

@@ -90,7 +90,9 @@ class ProblemSpec:
 
     def __post_init__(self) -> None:
         self.normal_index = np.array([b.fn for b in self.blocks])
-        self.kappa = np.array([b.kappa for b in self.blocks])
+        self.kappa = np.array([b.kappa for b in self.blocks])  # the program's (clamped)
+        #: each model's own κ (n,), what the verifier judges forces with
+        self.true_kappa = np.array([b.true_kappa for b in self.blocks])
         self.gamma = np.array([b.gamma for b in self.blocks])
         start = np.array([b.sl.start for b in self.blocks])
         #: per-contact boolean masks (n,): Coulomb cone, ellipse, A depends on f_n
@@ -337,8 +339,8 @@ def layout_key(spec: ProblemSpec) -> tuple:
     """
     # a block's numbers are all the program takes from its contact model (hashing the
     # model dataclasses themselves would cost more than the rest of the key)
-    blocks = tuple((b.sl.start, b.sl.stop, b.kind, b.kappa, b.gamma, b.variable_A, b.A_unit,
-                    b.facets.tobytes()) for b in spec.blocks)
+    blocks = tuple((b.sl.start, b.sl.stop, b.kind, b.kappa, b.true_kappa, b.gamma,
+                    b.variable_A, b.A_unit, b.facets.tobytes()) for b in spec.blocks)
     return (spec.model, spec.objective, spec.norm, spec.alpha_target, spec.n_facets,
             spec.min_normal, spec.max_normal, spec.use_max_normal, spec.use_torque,
             spec.majorize, blocks, spec.torque_limits.tobytes(),
