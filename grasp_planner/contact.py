@@ -119,6 +119,14 @@ class _PatchContact(ContactModel):
             raise InputError(f"A: must be > 0 (got {self.A})")
 
 
+def _check_elastic(modulus: float, poisson: float) -> None:
+    """A pad's modulus E > 0 [Pa] and Poisson ratio ν ∈ [0, 0.5] (else InputError)."""
+    if not modulus > 0:
+        raise InputError(f"patch.modulus: must be > 0 (got {modulus})")
+    if not 0.0 <= poisson <= 0.5:
+        raise InputError(f"patch.poisson: must be in [0, 0.5] (got {poisson})")
+
+
 @dataclass(frozen=True)
 class SoftContact(_PatchContact):
     """Spherical elastic fingertip of radius R [m], modulus E [Pa], Poisson ratio ν."""
@@ -136,10 +144,7 @@ class SoftContact(_PatchContact):
     def __post_init__(self) -> None:
         if not self.fingertip_radius > 0:
             raise InputError(f"patch.fingertip_radius: must be > 0 (got {self.fingertip_radius})")
-        if not self.modulus > 0:
-            raise InputError(f"patch.modulus: must be > 0 (got {self.modulus})")
-        if not 0.0 <= self.poisson <= 0.5:
-            raise InputError(f"patch.poisson: must be in [0, 0.5] (got {self.poisson})")
+        _check_elastic(self.modulus, self.poisson)
         object.__setattr__(self, "pressure", as_profile(self.pressure))
         k1, k2 = (float(k) for k in self.object_curvatures)
         if not (k1 >= 0.0 and k2 >= 0.0 and math.isfinite(k1 + k2)):
@@ -217,10 +222,7 @@ class VerySoftContact(_PatchContact):
     def __post_init__(self) -> None:
         if not self.radius > 0:
             raise InputError(f"patch.radius: must be > 0 (got {self.radius})")
-        if not self.modulus > 0:
-            raise InputError(f"patch.modulus: must be > 0 (got {self.modulus})")
-        if not 0.0 <= self.poisson <= 0.5:
-            raise InputError(f"patch.poisson: must be in [0, 0.5] (got {self.poisson})")
+        _check_elastic(self.modulus, self.poisson)
         if self.thickness is not None and not self.thickness > 0:
             raise InputError(f"patch.thickness: must be > 0 (got {self.thickness})")
         object.__setattr__(self, "pressure", as_profile(self.pressure))

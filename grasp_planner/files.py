@@ -153,14 +153,28 @@ def write_output(path: str | os.PathLike, data: bytes | str, flag: str = "output
                          f"{exc.strerror or exc}") from None
 
 
+def _umask() -> int:
+    """The process umask, read without changing it where Linux shows it (/proc)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    # no /proc (or no Umask: line, kernels < 4.7): POSIX reads the umask only by setting
+    # it, so another thread creating a file in this instant would get mode 0o666
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask
+
+
 def _replace(target: Path, raw: bytes, info: os.stat_result | None) -> None:
     """Atomic write of a regular file; permissions from the file replaced, else the umask."""
     if info is not None:
         mode = stat.S_IMODE(info.st_mode)
     else:
-        umask = os.umask(0)
-        os.umask(umask)
-        mode = 0o666 & ~umask
+        mode = 0o666 & ~_umask()
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     try:
         with os.fdopen(fd, "wb") as handle:

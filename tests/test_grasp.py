@@ -78,7 +78,11 @@ def test_bad_shapes_are_input_errors():
 
 
 def test_deprecated_hand_scene_constructor_is_build_grasp():
-    """The shim ``Grasp(hand, scene, q)`` warns and gives what build_grasp gives."""
+    """The shim ``Grasp(hand, scene, q)`` warns and gives what build_grasp gives.
+
+    It works only once ``grasp_planner.kinematics`` is imported (that module installs the
+    builder into ``grasp`` at import time); the package ``__init__`` always imports it.
+    """
     scene = load_scene(ROBOTS / "tri_hand_sphere.yaml")
     reference = build_grasp(None, scene)
     with pytest.warns(DeprecationWarning, match=r"kinematics\.build_grasp"):

@@ -141,9 +141,10 @@ class ClarabelStep:
         Clarabel equilibrates rows and columns itself, but a program with coefficients
         many orders of magnitude apart can still stall or be declared unbounded with every
         variable bounded (a huge μ no longer reaches the program: its κ is clamped, see
-        :data:`~grasp_planner.optimize.blocks.KAPPA_PROGRAM_MAX`). Column scalings D = diag(1/√c_j) and diag(1/c_j),
-        c_j the largest |A_ij| of column j, leave the cones unchanged (they act on
-        s = b − A x); the first that solves wins. Returns (solution, D or None).
+        :data:`~grasp_planner.optimize.blocks.KAPPA_PROGRAM_MAX`). Column scalings
+        D = diag(1/√c_j) and diag(1/c_j), c_j the largest |A_ij| of column j, leave the
+        cones unchanged (they act on s = b − A x); the first that solves wins. Returns
+        (solution, D or None).
         """
         from scipy import sparse  # only on this rare path: the solve path stays scipy-free
 
