@@ -308,8 +308,8 @@ def test_parameters_update_in_place():
     problem = build_force_problem(grasp, "linear", "min_alpha")
     pattern = (problem.A.indices.copy(), problem.A.indptr.copy())
     params = problem.params.copy()
-    params.a[:] = 0.0
-    params.b[:] = 2.0
+    params.capacity_scale[:] = 0.0
+    params.tau_coef[:] = 2.0
     problem.set_parameters(params)
     assert np.array_equal(problem.A.indices, pattern[0])
     assert np.array_equal(problem.A.indptr, pattern[1])

@@ -2,8 +2,8 @@
 
 A :class:`ContactBlock` holds a contact's kind (Coulomb cone, polyhedral limit surface,
 ellipse), its capacity law D = κ f_n^γ and its torsion–shear ratio A(f_n); the
-:class:`Parameters` (a, b, A, θ, f̄) are what a :class:`~grasp_planner.optimize.spec.ProblemSpec`
-leaves free, rewritten in place between solves.
+:class:`Parameters` (capacity_scale, tau_coef, A, θ, f̄) are what a
+:class:`~grasp_planner.optimize.spec.ProblemSpec` leaves free, rewritten in place between solves.
 """
 
 from __future__ import annotations
@@ -102,15 +102,17 @@ def contact_block(index: int, sl: slice, model: ContactModel, surface_name: str,
 class Parameters:
     """The numbers of a spec that change between solves, each shape (n_scenarios, n_contacts).
 
-    ``a``: capacity multiplier; ``b``: coefficient of τ; ``A``: torsion–shear ratio
-    [1/m] (ignored for point contacts; Ā = A(f̄_n) at the anchor when majorising). The
+    ``capacity_scale`` a: multiplier of the capacity D (the λ of a Dinkelbach step);
+    ``tau_coef`` b: coefficient of τ in the friction rows (N ≤ a D + b τ); ``A``:
+    torsion–shear ratio [1/m] (ignored for point contacts; Ā = A(f̄_n) at the anchor
+    when majorising). The
     majorisation's anchor (majorised blocks only, see :mod:`~grasp_planner.optimize.spec`):
     ``theta`` θ [N] (its curvature balance), ``finv`` = 1 / f̄_n [1/N], ``ybar`` =
     Ā |m̄_n| [N] and ``mbar`` = m̄_n [N·m], the anchor's torsion term and moment.
     """
 
-    a: np.ndarray
-    b: np.ndarray
+    capacity_scale: np.ndarray
+    tau_coef: np.ndarray
     A: np.ndarray
     theta: np.ndarray = field(default_factory=lambda: np.empty(0))  # empty: all ones
     finv: np.ndarray = field(default_factory=lambda: np.empty(0))  # empty: all ones
@@ -127,15 +129,16 @@ class Parameters:
         if self.mbar.size == 0:
             self.mbar = np.zeros_like(self.A)
 
-    KEYS = ("a", "b", "A", "theta", "finv", "ybar", "mbar")
+    KEYS = ("capacity_scale", "tau_coef", "A", "theta", "finv", "ybar", "mbar")
 
     def copy(self) -> Parameters:
         return Parameters(*(getattr(self, k).copy() for k in self.KEYS))
 
-    def with_ab(self, a, b) -> Parameters:
-        """The same A and anchor with new (a, b) (broadcast to the parameter shape)."""
+    def with_scales(self, capacity_scale, tau_coef) -> Parameters:
+        """The same A and anchor with a new capacity_scale and tau_coef (broadcast to the
+        parameter shape)."""
         new_a, new_b = np.empty(self.A.shape), np.empty(self.A.shape)
-        new_a[...], new_b[...] = a, b
+        new_a[...], new_b[...] = capacity_scale, tau_coef
         return Parameters(new_a, new_b, self.A, self.theta, self.finv, self.ybar, self.mbar)
 
     def same_as(self, other: Parameters) -> bool:

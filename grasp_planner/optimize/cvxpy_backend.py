@@ -150,13 +150,14 @@ class CvxpyStep:
         if self.parametrize:
             if self._built is None:
                 self._build_parametrized()
-            values = {"a": p.a, "b": p.b, "A": p.A, "w": self.w_ext}
+            values = {"a": p.capacity_scale, "b": p.tau_coef, "A": p.A, "w": self.w_ext}
             values.update(zip(ANCHOR_KEYS, _anchor(p), strict=True))
             for key, value in values.items():
                 self._par[key].value = value
             problem, f, tau = self._built  # type: ignore[misc]  # built just above
         else:
-            problem, f, tau = formulate(self.spec, p.a, p.b, p.A, self.w_ext, _anchor(p))
+            problem, f, tau = formulate(self.spec, p.capacity_scale, p.tau_coef, p.A,
+                                        self.w_ext, _anchor(p))
         try:
             with warnings.catch_warnings():
                 # "solution may be inaccurate": the status says so, and every answer is

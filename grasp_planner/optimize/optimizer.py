@@ -197,21 +197,21 @@ class ForceOptimizer:
         if spec.objective == "min_alpha":
             return self._dinkelbach(step, base, start)
         first = self._first
-        forces, _ = self._run(step, first if base is self._base else base.with_ab(first.a,
-                                                                                  first.b))
+        forces, _ = self._run(step, first if base is self._base else base.with_scales(
+            first.capacity_scale, first.tau_coef))
         return _Iterate(forces, base)
 
     def _dinkelbach(self, step, base: Parameters, start) -> _Iterate:
         """min_f max_i N_i/D_i for fixed ``base``; see the package docstring."""
         spec, n = self.spec, self.spec.n_contacts
         lam, F = (1.0, np.ones(n)) if start is None else start
-        f, _ = self._run(step, base.with_ab(lam, F[None, :]))
+        f, _ = self._run(step, base.with_scales(lam, F[None, :]))
         lam = float(np.max(spec.model_alpha(f, base)))
         eps = 10.0 * self.tol
         for _ in range(MAX_DINKELBACH):
             # F(λ) = min_f max_i (N_i(f) − λ D_i(f)) / D_i(f_k) ≤ 0, = 0 only at the optimum
             D = np.maximum(spec.capacity(f), 1e-12)
-            f_new, t = self._run(step, base.with_ab(lam, D[None, :]))
+            f_new, t = self._run(step, base.with_scales(lam, D[None, :]))
             lam_new = float(np.max(spec.model_alpha(f_new, base)))
             progress = lam - lam_new
             if lam_new < lam:
@@ -288,7 +288,7 @@ class ForceOptimizer:
                 if spec.objective == "min_alpha":
                     lam = float(np.max(spec.model_alpha(anchor, params)))
                     D = np.maximum(spec.capacity(anchor), 1e-12)
-                    params = params.with_ab(lam, D[None, :])
+                    params = params.with_scales(lam, D[None, :])
                 f, t = self._run(self.step, params)
                 out.append(_Iterate(f, params))
                 anchor = f
@@ -321,7 +321,7 @@ class ForceOptimizer:
                     # can still gain
                     lam = float(np.max(spec.model_alpha(anchor, base)))
                     D = np.maximum(spec.capacity(anchor), 1e-12)
-                    f, t = self._run(step, base.with_ab(lam, D[None, :]))
+                    f, t = self._run(step, base.with_scales(lam, D[None, :]))
                     out.append(_Iterate(f, base))
                     proven = -t <= 10.0 * self.tol * max(1.0, lam)
                 else:

@@ -282,7 +282,7 @@ class ForceProblem:
                                      s.entry_coef)
             rows, terms, needs_all = self._param_rows, self._all_terms, True
         stack = self._stack  # preallocated: (kind, j, i)
-        stack[0], stack[1] = params.a, params.b
+        stack[0], stack[1] = params.capacity_scale, params.tau_coef
         if needs_all:
             stack[2], stack[3], stack[4], stack[5] = params.A, params.theta, params.finv, \
                 params.ybar

@@ -3,9 +3,9 @@
 A :class:`ProblemSpec` fixes the structure of one convex program (the contacts, the
 limit-surface model, the objective, the disturbance scenarios and which bounds are
 active); its numbers that change between solves are the :class:`Parameters`
-(a, b, A) and the load w_ext. Both backends build their program from a spec, so
-the same spec solved by Clarabel directly and by cvxpy is a cross-check of the
-matrix assembly.
+(capacity_scale a, tau_coef b, A) and the load w_ext. Both backends build their
+program from a spec, so the same spec solved by Clarabel directly and by cvxpy is a
+cross-check of the matrix assembly.
 
 Per scenario j (j = 0 nominal, j ≥ 1 disturbed: f_j = f + δf_j, δf_j = S δw_j) and
 contact i, with u = ‖f_t‖, v = |m_n| and capacity D_i(f) = κ_i f_n^γ_i, the
@@ -377,7 +377,7 @@ def make_spec(grasp, model: str = "linear", objective: str = "min_alpha", *,
 
 
 def initial_parameters(spec: ProblemSpec, A=None) -> Parameters:
-    """(a, b) of the objective's first solve, A conservative unless given.
+    """(capacity_scale, tau_coef) of the objective's first solve, A conservative unless given.
 
     min_alpha starts with the max-margin step (a = 1, b = 1: N ≤ D + τ); max_margin
     and robust are that step; min_force is N ≤ α_target D (b = 0).

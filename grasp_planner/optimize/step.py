@@ -2,9 +2,10 @@
 
 A backend step holds one convex program of a :class:`~grasp_planner.optimize.spec.ProblemSpec`
 and re-solves it after new numbers are written into it: new
-:class:`~grasp_planner.optimize.spec.Parameters` (a, b, A and the majorisation's anchor)
-or a new load w_ext (6,) [N, N·m]. :class:`~grasp_planner.optimize.clarabel_backend.ClarabelStep`
-and :class:`~grasp_planner.optimize.cvxpy_backend.CvxpyStep` implement it; the solve
+:class:`~grasp_planner.optimize.spec.Parameters` (capacity_scale, tau_coef, A and the
+majorisation's anchor) or a new load w_ext (6,) [N, N·m].
+:class:`~grasp_planner.optimize.clarabel_backend.ClarabelStep` and
+:class:`~grasp_planner.optimize.cvxpy_backend.CvxpyStep` implement it; the solve
 loop (:mod:`~grasp_planner.optimize.optimizer`) and the infeasibility diagnosis
 (:func:`~grasp_planner.optimize.checks.diagnose`) use nothing else.
 """
