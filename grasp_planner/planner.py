@@ -27,7 +27,7 @@ from .limit_surface import MODELS
 from .optimize import BACKENDS, OBJECTIVES
 from .report import ContactReport, Report
 from .result import PlanResult
-from .sections import SolverSection
+from .sections import PadSection, SolverSection
 
 #: A grasp holds when max α ≤ 1 within the solver's tolerance (min_force with
 #: alpha_target = 1 puts the worst contact exactly at the onset of slip). The disturbance
@@ -300,7 +300,7 @@ def _report(grasp: Grasp, solution, model: str, objective: str, threshold: float
             A=float(solution.A[i]) if c.model.has_torsion else None,
             patch_radius=float(solution.patch_radius[i]),
             alpha=float(solution.alpha[i]), margin=float(solution.margin[i]),
-            pad_stiffness=c.pad.to_dict() if c.pad.is_complete else None,
+            pad_stiffness=PadSection(**c.pad.to_dict()) if c.pad.is_complete else None,
         ))
     torques = {}
     if solution.joint_torques is not None and grasp.joint_names is not None:

@@ -17,7 +17,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Any
 
-from .sections import DisturbanceSection, SolverSection, StiffnessSection, to_jsonable
+from .sections import DisturbanceSection, PadSection, SolverSection, StiffnessSection, to_jsonable
 
 #: The CLI's exit codes, by status (2 is bad input).
 EXIT_CODES = {"holds": 0, "slips": 1, "infeasible": 1, "failed": 3}
@@ -47,7 +47,7 @@ class ContactReport:
     patch_radius: float
     alpha: float
     margin: float
-    pad_stiffness: dict[str, Any] | None = None
+    pad_stiffness: PadSection | None = None
 
 
 @dataclass

@@ -58,6 +58,18 @@ class _Section:
 
 
 @dataclass
+class PadSection(_Section):
+    """A contact's pad stiffness the compliance model used, at the planned forces
+    (``contacts[i].pad_stiffness``): ``normal``, ``tangential`` [N/m], ``torsional``
+    [N·m/rad] and ``source`` (:mod:`grasp_planner.pad`)."""
+
+    normal: float
+    tangential: float
+    torsional: float
+    source: str
+
+
+@dataclass
 class WorstSample(_Section):
     """The sampled disturbance with the largest α: its index, wrench (6,) and worst contact."""
 
@@ -149,5 +161,5 @@ class SolverSection(_Section):
     cone_solves: int = 0
 
 
-__all__ = ["DisturbanceSection", "GraspStiffnessChange", "SolverSection", "StiffnessSection",
-           "StiffnessSide", "WorstPush", "WorstSample", "to_jsonable"]
+__all__ = ["DisturbanceSection", "GraspStiffnessChange", "PadSection", "SolverSection",
+           "StiffnessSection", "StiffnessSide", "WorstPush", "WorstSample", "to_jsonable"]

@@ -52,9 +52,9 @@ def pad_table(report: Report) -> Table | None:
     for c in report.contacts:
         k = c.pad_stiffness
         if k:
-            table.add_row(printable(c.frame), k["source"], _num(k["normal"] / 1e3),
-                          _num(k["tangential"] / 1e3),
-                          _num(k["torsional"]) if c.model != "point" else "—")
+            table.add_row(printable(c.frame), k.source, _num(k.normal / 1e3),
+                          _num(k.tangential / 1e3),
+                          _num(k.torsional) if c.model != "point" else "—")
     return table
 
 

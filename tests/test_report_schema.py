@@ -77,7 +77,8 @@ def _nodes(s: dict) -> dict:
             sections.WorstSample: dist["properties"]["worst_sample"],
             sections.WorstPush: dist["properties"]["worst_directions"]["additionalProperties"],
             sections.StiffnessSection: stiff, sections.StiffnessSide: s["$defs"]["side"],
-            sections.GraspStiffnessChange: stiff["properties"]["grasp_stiffness"]}
+            sections.GraspStiffnessChange: stiff["properties"]["grasp_stiffness"],
+            sections.PadSection: s["$defs"]["contact"]["properties"]["pad_stiffness"]}
 
 
 def test_the_schema_has_exactly_the_fields_of_the_report_types():
@@ -101,3 +102,17 @@ def test_the_report_page_documents_exactly_the_schema_keys():
     first_column = {k for line in re.findall(r"^\| ([^|]*) \|", text, re.M)
                     for k in re.findall(r"`([A-Za-z_0-9]+)`", line)}
     assert first_column - schema_keys() == set(), "docs/report.md lists keys the schema lacks"
+
+
+def test_pad_stiffness_is_a_typed_section_with_the_documented_keys():
+    """contacts[i].pad_stiffness is a PadSection (read by attribute); JSON keys unchanged."""
+    import grasp_planner as gp
+    from grasp_planner import sections, tables
+
+    report = gp.plan(None, ROOT / "robots" / "tri_hand_sphere.yaml", disturbances=False)
+    pads = [c.pad_stiffness for c in report.contacts]
+    assert pads and all(isinstance(p, sections.PadSection) for p in pads)
+    data = report.to_dict()["contacts"][0]["pad_stiffness"]
+    assert list(data) == ["normal", "tangential", "torsional", "source"]
+    assert data["normal"] == pads[0].normal > 0
+    assert tables.pad_table(report) is not None
