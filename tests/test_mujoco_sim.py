@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -18,35 +17,13 @@ mujoco = pytest.importorskip("mujoco")
 from grasp_planner.mujoco import SimOptions, export_mjcf, simulate  # noqa: E402
 
 
-def _hertz_spin(grasp, forces):
-    """μ_spin = ζ μ a from the closed forms: Hertz a, ζ = 3π/16, Coulomb μ."""
-    out = []
-    for c, sl in zip(grasp.contacts, grasp.slices, strict=True):
-        m = c.model
-        e_star = m.modulus / (1 - m.poisson**2)
-        k1, k2 = m.object_curvatures  # the ball's curvature at the contact (Hertz R*)
-        r_star = 1 / math.sqrt((1 / m.fingertip_radius + k1) * (1 / m.fingertip_radius + k2))
-        a = (3 * forces[sl][2] * r_star / (4 * e_star)) ** (1 / 3)
-        out.append(3 * math.pi / 16 * m.friction.coefficient * a)
-    return np.array(out)
-
-
-@pytest.fixture(scope="module")
-def planned():
-    scene = gp.load_scene(SPHERE)
-    grasp = gp.build_grasp("allegro_right_hand", scene)
-    sol = gp.optimize_forces(grasp, model="linear", objective="min_alpha")
-    return grasp, sol.forces
-
-
-
-def test_exported_mjcf_loads_with_the_formulas(planned, tmp_path):
+def test_exported_mjcf_loads_with_the_formulas(planned, hertz_spin, tmp_path):
     grasp, forces = planned
     path = tmp_path / "grasp.xml"
     export_mjcf(grasp, forces, path)
     model = mujoco.MjModel.from_xml_path(str(path))
     assert model.npair == 4 and list(model.pair_dim) == [4] * 4
-    np.testing.assert_allclose(model.pair_friction[:, 2], _hertz_spin(grasp, forces), rtol=1e-5)
+    np.testing.assert_allclose(model.pair_friction[:, 2], hertz_spin(grasp, forces), rtol=1e-5)
     np.testing.assert_allclose(model.pair_friction[:, :2], 0.8)
     assert model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and model.opt.impratio == 100
     np.testing.assert_allclose(model.opt.gravity, grasp.scene.gravity)
