@@ -67,16 +67,25 @@ def test_planned_grasp_holds_with_the_planned_forces(planned):
     assert np.max(result.force_error()) < 0.10
     fn_sim, fn_plan = result.hold.force[:, 2], forces[grasp.normal_index]
     np.testing.assert_allclose(fn_sim, fn_plan, rtol=0.03)
+    # m_n: MuJoCo's soft torsion carries less than planned (README), within the tolerance
+    from grasp_planner.sim.verify import MOMENT_TOL
+
+    assert np.all(result.moment_error() <= MOMENT_TOL)
+    assert np.all(np.sign(result.hold.force[:, 3]) == np.sign(result.planned[:, 3]))
     residual = grasp.equilibrium_residual(result.hold.force.reshape(-1))
     assert np.linalg.norm(residual[:3]) < 0.05 and np.linalg.norm(residual[3:]) < 5e-3
 
 
 def test_fingers_pushing_too_little_drop_the_object(planned):
     grasp, forces = planned
-    result = simulate(grasp, forces, wrenches=[], hold=1.0,
-                      options=SimOptions(force_scale=0.1))
+    result = simulate(grasp, forces, wrenches=[[1.0, 0, 0, 0, 0, 0]], labels=["+Fx"],
+                      hold=1.0, options=SimOptions(force_scale=0.1))
     assert not result.holds
     assert result.hold.drift > 0.01 or not result.hold.in_contact.all()
+    # a dropped object is not disturbed: no agreement is claimed
+    assert result.disturbances == [] and not result.disturbed
+    assert result.to_dict()["agreement"] is None
+    assert "agreement not applicable" in result.summary()
 
 
 def test_cli_simulate_reports_and_prints_the_comparison(tmp_path, capsys, monkeypatch):
@@ -115,6 +124,31 @@ def test_predicted_torsional_slip_shows_in_mujoco(planned):
     assert np.max(twist.result.spin) > 10 * np.max(push.result.spin)
     assert not push.predicted_slip("linear") and not push.result.onset().any()
     assert push.result.drift < 2e-3
+
+
+def test_per_model_predictions_and_the_sign_of_the_torsional_moment(planned):
+    """Twists about z just past the linear criterion but inside the ellipse (α 1.06 / 0.77
+    and 1.01 / 0.86 by S δw): each model's α is its own, so the models' agreement tables
+    differ; and MuJoCo's m_n in the planned frame has the predicted sign under ±Tz."""
+    from grasp_planner import slip
+
+    grasp, forces = planned
+    wrenches = [[0, 0, 0, 0, 0, 0.065], [0, 0, 0, 0, 0, -0.075]]
+    result = simulate(grasp, forces, wrenches=wrenches, labels=["+Tz", "-Tz"], hold=0.1)
+    for d in result.disturbances:
+        assert d.predicted_slip("linear") and not d.predicted_slip("ellipse")
+        f = np.concatenate([d.predicted_force[i, :len(forces[sl])]
+                            for i, sl in enumerate(grasp.slices)])
+        for m in ("linear", "ellipse", "exact", "box"):
+            np.testing.assert_allclose(d.alpha[m], slip.alpha(f[None], grasp.contacts,
+                                                              model=m)[0], rtol=1e-9)
+        # the contacts that carry most of the twist: observed m_n has the predicted sign
+        pred, obs = d.predicted_force[:, 3], d.result.force[:, 3]
+        big = np.abs(pred) > 0.5 * np.max(np.abs(pred))
+        assert np.all(np.sign(obs[big]) == np.sign(pred[big])), (d.label, pred, obs)
+    onset = result.agreement("onset")
+    predicted = {m: onset[m]["both"] + onset[m]["predicted_only"] for m in onset}
+    assert predicted["linear"] == 2 and predicted["ellipse"] == 0
 
 
 def test_point_contacts_simulate_and_report():

@@ -32,6 +32,11 @@ from .scene import SimOptions
 
 DRIFT_TOL = 0.01  # [m] object translation that counts as lost
 ROTATION_TOL = 0.26  # [rad] (15°) object rotation that counts as lost
+#: DexGraspBench's six force directions: the protocol's success rate is over exactly these
+SIX_DIRECTIONS = ("+Fx", "+Fy", "+Fz", "-Fx", "-Fy", "-Fz")
+#: [N·m] tolerance on the hold's torsional moment m_n: MuJoCo's torsion is a soft
+#: constraint that settles with a fraction of the planned m_n (module docstring)
+MOMENT_TOL = 5e-3
 AXES = ("+Fx", "+Fy", "+Fz", "+Tx", "+Ty", "+Tz", "-Fx", "-Fy", "-Fz", "-Tx", "-Ty", "-Tz")
 
 
@@ -77,6 +82,8 @@ class SimulationResult:
     hold: PhaseResult
     disturbances: list[Disturbance] = field(default_factory=list)
     reference: PhaseResult | None = None  # the disturbance protocol with δw = 0
+    #: False when the hold failed: disturbances were not run, agreement does not apply
+    disturbed: bool = True
 
     def on_cone(self) -> list[str]:
         """Contacts on MuJoCo's friction cone (sliding) without any disturbance."""
@@ -120,6 +127,10 @@ class SimulationResult:
         err = np.linalg.norm(self.hold.force[:, :3] - self.planned[:, :3], axis=1)
         return err / self.planned[:, 2] if relative else err
 
+    def moment_error(self) -> np.ndarray:
+        """(n,) |m_n,sim − m_n,plan| [N·m] in the hold phase (0 for point contacts)."""
+        return np.abs(self.hold.force[:, 3] - self.planned[:, 3])
+
     def agreement(self, observed: str = "onset") -> dict[str, dict[str, int]]:
         """Per model the 2 × 2 counts of predicted vs observed slip over the disturbances.
 
@@ -141,8 +152,9 @@ class SimulationResult:
         return out
 
     def six_direction_success(self) -> float:
-        """Fraction of DexGraspBench's six force directions under which the object is held."""
-        six = [d for d in self.disturbances if d.label[1:] in ("Fx", "Fy", "Fz")]
+        """Fraction of DexGraspBench's six force directions (:data:`SIX_DIRECTIONS`, no
+        torques) under which the object is held; NaN when they were not simulated."""
+        six = [d for d in self.disturbances if d.label in SIX_DIRECTIONS]
         return float(np.mean([held(d.result) for d in six])) if six else float("nan")
 
     def to_dict(self) -> dict[str, Any]:
@@ -160,11 +172,14 @@ class SimulationResult:
             "hold": {"time": self.hold_time, "holds": self.holds,
                      "force_error": self.force_error().tolist(),
                      "force_error_N": self.force_error(False).tolist(),
+                     "moment_error_Nm": self.moment_error().tolist(),
+                     "moment_tolerance_Nm": MOMENT_TOL,
                      "on_cone": self.on_cone(),
                      **self.hold.to_dict(self.frames)},
             "six_direction_success": self.six_direction_success(),
             "force_change_error": self.force_change_error(),
-            "agreement": {"onset": self.agreement("onset"), "slip": self.agreement("slip")},
+            "agreement": ({"onset": self.agreement("onset"), "slip": self.agreement("slip")}
+                          if self.disturbed else None),
             "disturbances": [d.to_dict(self.frames) for d in self.disturbances],
         }
 
@@ -176,19 +191,23 @@ class SimulationResult:
 
         def score(model):
             a, b = onset[model], gross[model]
-            return f"{model} {a['both'] + a['neither']}|{b['both'] + b['neither']}"
+            return (f"{model} {a['both'] + a['neither']}/{n} (onset), "
+                    f"{b['both'] + b['neither']}/{n} (gross)")
 
         line = (f"simulation (MuJoCo, {self.options.cone} cone): "
                 f"{'holds' if self.holds else 'DROPS'} for {self.hold_time:g} s, "
-                f"contact forces within {err_n:.2g} N ({100 * err:.1f} % of f_n) of planned, drift "
+                f"contact forces within {err_n:.2g} N ({100 * err:.1f} % of f_n) of planned, m_n "
+                f"within {1e3 * float(np.max(self.moment_error())):.2g} mN·m, drift "
                 f"{self.hold.drift * 1e3:.2f} mm")
         if self.on_cone():
             line += f", on MuJoCo's cone undisturbed: {', '.join(self.on_cone())}"
-        if n:
+        if not self.disturbed:
+            line += "; disturbances not run (the hold failed): agreement not applicable"
+        elif n:
             line += (f"; {n} disturbances: held {sum(held(d.result) for d in self.disturbances)}"
                      f"/{n}, six-direction success {self.six_direction_success():.2f}; "
-                     f"predicted = observed slip (onset|gross) of {n}: "
-                     + ", ".join(score(m) for m in ("linear", "ellipse", "exact", "box")))
+                     "prediction and MuJoCo agree on "
+                     + "; ".join(score(m) for m in ("linear", "ellipse", "exact", "box")))
         return line
 
 
@@ -233,6 +252,10 @@ def simulate(grasp, forces, *, options: SimOptions | None = None, samples: int =
     wrenches = np.asarray(wrenches, dtype=float).reshape(-1, 6)
     if len(wrenches) == 0:
         return result
+    if not result.holds:
+        # the object is already lost: a disturbance would be judged on a dropped object
+        result.disturbed = False
+        return result
     labels = list(labels) if labels is not None else [f"w{k}" for k in range(len(wrenches))]
     sim.restore(state)
     result.reference = sim.run(duration, None, ramp=ramp)
@@ -250,5 +273,5 @@ def simulate(grasp, forces, *, options: SimOptions | None = None, samples: int =
     return result
 
 
-__all__ = ["AXES", "DRIFT_TOL", "ROTATION_TOL", "Disturbance", "SimulationResult", "held",
-           "disturbance_set", "simulate"]
+__all__ = ["AXES", "DRIFT_TOL", "MOMENT_TOL", "ROTATION_TOL", "SIX_DIRECTIONS", "Disturbance",
+           "SimulationResult", "held", "disturbance_set", "simulate"]
