@@ -17,7 +17,14 @@ import os
 from dataclasses import dataclass, field
 from typing import Any
 
-from .sections import DisturbanceSection, PadSection, SolverSection, StiffnessSection, to_jsonable
+from .sections import (
+    DisturbanceSection,
+    PadSection,
+    SimulationSection,
+    SolverSection,
+    StiffnessSection,
+    to_jsonable,
+)
 
 #: The CLI's exit codes, by status (2 is bad input).
 EXIT_CODES = {"holds": 0, "slips": 1, "infeasible": 1, "failed": 3}
@@ -81,7 +88,7 @@ class Report:
     contact_check: str = "surface"
     disturbances: DisturbanceSection | None = None
     stiffness: StiffnessSection | None = None
-    simulation: dict[str, Any] | None = None  # MuJoCo verification (grasp_planner.sim)
+    simulation: SimulationSection | None = None  # MuJoCo verification (grasp_planner.sim)
     reason: str | None = None
     notes: list[str] = field(default_factory=list)
 

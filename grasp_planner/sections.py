@@ -161,5 +161,48 @@ class SolverSection(_Section):
     cone_solves: int = 0
 
 
-__all__ = ["DisturbanceSection", "GraspStiffnessChange", "PadSection", "SolverSection",
-           "StiffnessSection", "StiffnessSide", "WorstPush", "WorstSample", "to_jsonable"]
+@dataclass
+class SimulationHold(_Section):
+    """The MuJoCo hold phase: ``force_error`` (n,) ‖f_sim − f_plan‖ over [f_l, f_m, f_n]
+    relative to f_n, ``force_error_N`` the same [N], ``moment_error_Nm`` (n,) |Δm_n| [N·m]
+    against ``moment_tolerance_Nm``; ``contacts``: frame → measurements; drift [m],
+    rotation [rad]."""
+
+    time: float
+    holds: bool
+    force_error: list[float]
+    force_error_N: list[float]
+    moment_error_Nm: list[float]
+    moment_tolerance_Nm: float
+    on_cone: list[str]
+    contacts: dict[str, dict[str, Any]]
+    drift: float
+    rotation: float
+
+
+@dataclass
+class SimulationSection(_Section):
+    """The MuJoCo verification (``simulation``, ``--simulate``): settings, the hold, and the
+    disturbances against the planner's predictions (:mod:`grasp_planner.sim.verify`).
+    ``agreement`` is None and ``disturbed`` False when the hold failed (not disturbed)."""
+
+    summary: str
+    engine: str
+    cone: str
+    impratio: float
+    timestep: float
+    solref: list[float]
+    solimp: list[float]
+    joint_damping: float
+    contacts: dict[str, dict[str, Any]]
+    hold: SimulationHold
+    six_direction_success: float
+    force_change_error: dict[str, float]
+    agreement: dict[str, dict[str, dict[str, int]]] | None
+    disturbances: list[dict[str, Any]]
+    disturbed: bool = True
+
+
+__all__ = ["DisturbanceSection", "GraspStiffnessChange", "PadSection", "SimulationHold",
+           "SimulationSection", "SolverSection", "StiffnessSection", "StiffnessSide", "WorstPush",
+           "WorstSample", "to_jsonable"]

@@ -118,6 +118,6 @@ def print_report(report: Report, console: Console) -> None:
     if table is not None:
         console.print(table)
     if report.simulation:
-        console.print(report.simulation["summary"], markup=False)
+        console.print(report.simulation.summary, markup=False)
     for note in report.notes:
         console.print(f"note: {printable(note)}", markup=False)

@@ -97,7 +97,12 @@ def test_cli_simulate_reports_and_prints_the_comparison(tmp_path, capsys, monkey
                      "--json", str(out), "--export-mujoco", str(scene)])
     assert code == 0
     assert "simulation (MuJoCo, elliptic cone): holds for 2 s" in capsys.readouterr().out
-    sim = json.loads(out.read_text())["simulation"]
+    data = json.loads(out.read_text())
+    pytest.importorskip("jsonschema")
+    from grasp_planner.report_schema import validate
+
+    validate(data)  # the typed simulation section
+    sim = data["simulation"]
     assert sim["hold"]["holds"] and len(sim["disturbances"]) == 12 + 2
     assert [d["label"] for d in sim["disturbances"][:3]] == ["+Fx", "+Fy", "+Fz"]
     for table in sim["agreement"].values():

@@ -78,7 +78,9 @@ def _nodes(s: dict) -> dict:
             sections.WorstPush: dist["properties"]["worst_directions"]["additionalProperties"],
             sections.StiffnessSection: stiff, sections.StiffnessSide: s["$defs"]["side"],
             sections.GraspStiffnessChange: stiff["properties"]["grasp_stiffness"],
-            sections.PadSection: s["$defs"]["contact"]["properties"]["pad_stiffness"]}
+            sections.PadSection: s["$defs"]["contact"]["properties"]["pad_stiffness"],
+            sections.SimulationSection: props["simulation"],
+            sections.SimulationHold: props["simulation"]["properties"]["hold"]}
 
 
 def test_the_schema_has_exactly_the_fields_of_the_report_types():

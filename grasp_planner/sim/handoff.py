@@ -37,4 +37,4 @@ def hand_off(report, robot, scene, *, simulate: bool = True, export=None,
     if simulate:
         result = run_simulation(grasp, forces, options=options, seed=seed,
                                 samples=CLI_SAMPLES if samples is None else samples)
-        report.simulation = {"summary": result.summary(), **result.to_dict()}
+        report.simulation = result.section()

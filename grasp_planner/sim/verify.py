@@ -157,31 +157,35 @@ class SimulationResult:
         six = [d for d in self.disturbances if d.label in SIX_DIRECTIONS]
         return float(np.mean([held(d.result) for d in six])) if six else float("nan")
 
-    def to_dict(self) -> dict[str, Any]:
-        """The report's ``simulation`` section."""
+    def section(self):
+        """The report's typed ``simulation`` section (a ``SimulationSection``)."""
+        from ..sections import SimulationHold, SimulationSection
+
         o = self.options
-        return {
-            "engine": "mujoco",
-            "cone": o.cone, "impratio": o.impratio, "timestep": o.timestep,
-            "solref": list(o.solref), "solimp": list(o.solimp),
-            "joint_damping": o.joint_damping,
-            "contacts": {p.frame: {"condim": p.condim, "friction": p.friction,
-                                   "mu_spin": p.mu_spin, "max_torsion": p.max_torsion,
-                                   "planned_force": self.planned[i].tolist()}
-                         for i, p in enumerate(self.params)},
-            "hold": {"time": self.hold_time, "holds": self.holds,
-                     "force_error": self.force_error().tolist(),
-                     "force_error_N": self.force_error(False).tolist(),
-                     "moment_error_Nm": self.moment_error().tolist(),
-                     "moment_tolerance_Nm": MOMENT_TOL,
-                     "on_cone": self.on_cone(),
-                     **self.hold.to_dict(self.frames)},
-            "six_direction_success": self.six_direction_success(),
-            "force_change_error": self.force_change_error(),
-            "agreement": ({"onset": self.agreement("onset"), "slip": self.agreement("slip")}
-                          if self.disturbed else None),
-            "disturbances": [d.to_dict(self.frames) for d in self.disturbances],
-        }
+        return SimulationSection(
+            summary=self.summary(), engine="mujoco", cone=o.cone, impratio=o.impratio,
+            timestep=o.timestep, solref=list(o.solref), solimp=list(o.solimp),
+            joint_damping=o.joint_damping,
+            contacts={p.frame: {"condim": p.condim, "friction": p.friction,
+                                "mu_spin": p.mu_spin, "max_torsion": p.max_torsion,
+                                "planned_force": self.planned[i].tolist()}
+                      for i, p in enumerate(self.params)},
+            hold=SimulationHold(time=self.hold_time, holds=self.holds,
+                                force_error=self.force_error().tolist(),
+                                force_error_N=self.force_error(False).tolist(),
+                                moment_error_Nm=self.moment_error().tolist(),
+                                moment_tolerance_Nm=MOMENT_TOL, on_cone=self.on_cone(),
+                                **self.hold.to_dict(self.frames)),
+            six_direction_success=self.six_direction_success(),
+            force_change_error=self.force_change_error(),
+            agreement=({"onset": self.agreement("onset"), "slip": self.agreement("slip")}
+                       if self.disturbed else None),
+            disturbances=[d.to_dict(self.frames) for d in self.disturbances],
+            disturbed=self.disturbed)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The report's ``simulation`` section as JSON data."""
+        return self.section().to_dict()
 
     def summary(self) -> str:
         """One line for the report table."""
