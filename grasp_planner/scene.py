@@ -343,16 +343,16 @@ MAX_YAML_NODES = 100_000
 MAX_YAML_DEPTH = 32
 
 
-def _check_expansion(node: yaml.Node, name: str) -> None:
+def _check_expansion(node: yaml.Node, name: str, max_nodes: int, hint: str) -> None:
     """InputError if the node tree, aliases expanded, exceeds the size or depth bounds."""
     stack = [(node, 1)]
     count = 0
     while stack:
         current, depth = stack.pop()
         count += 1
-        if count > MAX_YAML_NODES:
-            raise InputError(f"{name}: too many YAML nodes (more than {MAX_YAML_NODES} with "
-                             "aliases expanded); an object file needs a few hundred")
+        if count > max_nodes:
+            raise InputError(f"{name}: too many YAML nodes (more than {max_nodes} with "
+                             f"aliases expanded); {hint}")
         if depth > MAX_YAML_DEPTH:
             raise InputError(f"{name}: YAML nested too deeply (more than {MAX_YAML_DEPTH} "
                              "levels)")
@@ -364,14 +364,22 @@ def _check_expansion(node: yaml.Node, name: str) -> None:
                 stack.append((value, depth + 1))
 
 
-def parse_yaml(text: str, name: str) -> Any:
-    """The YAML document ``text`` (safe loader, duplicate keys refused, bounded expansion)."""
+def parse_yaml(text: str, name: str, *, max_nodes: int = MAX_YAML_NODES,
+               hint: str = "an object file needs a few hundred") -> Any:
+    """The YAML document ``text`` (safe loader, duplicate keys refused, bounded expansion).
+
+    The one YAML reader of the package (object files, batch manifests): every problem —
+    bad syntax, a duplicate key, more than ``max_nodes`` nodes with aliases expanded,
+    nesting beyond :data:`MAX_YAML_DEPTH`, a value Python cannot hold (an integer of more
+    than 4300 digits) — is one :class:`InputError` line starting with ``name``; ``hint``
+    ends the too-many-nodes message.
+    """
     loader = _UniqueKeyLoader(text)
     try:
         node = loader.get_single_node()
         if node is None:
             return None
-        _check_expansion(node, name)
+        _check_expansion(node, name, max_nodes, hint)
         return loader.construct_document(node)
     except InputError:
         raise

@@ -283,6 +283,26 @@ def test_manifest_errors_are_one_line(tmp_path):
         assert message in str(info.value) and "\n" not in str(info.value), str(info.value)
 
 
+def test_unreadable_yaml_values_in_a_manifest_exit_2_in_one_line(tmp_path, capsys):
+    """A 5000-digit integer (beyond Python's 4300-digit limit) or an alias bomb: exit 2."""
+    from grasp_planner.cli import main
+
+    bomb = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{c}: &{c} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]\n"
+        for p, c in zip("abcde", "bcdef")) + "jobs: [{object: x.yaml}]\n"
+    cases = {"defaults: {samples: " + "9" * 5000 + "}\njobs: [{object: a.yaml}]\n":
+             "huge.yaml: a value cannot be read",
+             bomb: "huge.yaml: too many YAML nodes"}
+    for text, message in cases.items():
+        path = tmp_path / "huge.yaml"
+        path.write_text(text)
+        code = main(["batch", str(path), "--out", str(tmp_path / "out.parquet")])
+        captured = capsys.readouterr()
+        err = captured.err.strip()
+        assert code == 2 and message in err and "\n" not in err, (code, captured)
+        assert "internal error" not in err and not (tmp_path / "out.parquet").exists()
+
+
 def test_a_folder_of_other_settings_is_refused(work, tmp_path):
     folder, manifest = work
     data = yaml.safe_load(manifest.read_text())

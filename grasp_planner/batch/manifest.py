@@ -45,7 +45,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
-import yaml
 from pydantic import BeforeValidator, Field, ValidationError, model_validator
 
 from .._schema import _FieldError, _Strict, one_line
@@ -209,37 +208,15 @@ def load_manifest(path: str | os.PathLike) -> Manifest:
 
 
 def _parse(text: str, name: str) -> Any:
-    """The YAML of a manifest: safe, duplicate keys refused, aliases bounded.
+    """The YAML of a manifest: :func:`~grasp_planner.scene.parse_yaml`, aliases bounded.
 
     Without aliases a document has fewer nodes than its text has characters; more than
     that (plus a margin) means aliases expanding it, as in a "billion laughs" file.
     """
-    from ..scene import _UniqueKeyLoader
+    from ..scene import parse_yaml
 
-    loader = _UniqueKeyLoader(text)
-    try:
-        node = loader.get_single_node()
-        if node is None:
-            return None
-        bound, count, stack = len(text) + 1000, 0, [node]
-        while stack:
-            current = stack.pop()
-            count += 1
-            if count > bound:
-                raise InputError(f"{name}: YAML aliases expand the manifest beyond "
-                                 f"{bound} nodes; write the jobs out or use defaults")
-            if isinstance(current, yaml.SequenceNode):
-                stack.extend(current.value)
-            elif isinstance(current, yaml.MappingNode):
-                stack.extend(n for pair in current.value for n in pair)
-        return loader.construct_document(node)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise InputError(f"{name}: invalid YAML{at}: {printable(str(problem))[:200]}") from None
-    finally:
-        loader.dispose()
+    return parse_yaml(text, name, max_nodes=len(text) + 1000,
+                      hint="write the jobs out or use defaults")
 
 
 def _build(spec: ManifestSpec, source: str, base_dir: str) -> Manifest:
