@@ -5,13 +5,14 @@ and a new Clarabel solver from nothing, while the cached path only writes the ne
 numbers (G, Jᵀ rows, load) into a program built for an earlier grasp of the same layout.
 """
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from grasp_planner.contact import PointContact
-from grasp_planner.friction import Coulomb
+from grasp_planner.friction import Coulomb, PowerLaw
 from grasp_planner.grasp import ForceLimits, Grasp
 from grasp_planner.kinematics import build_grasp
 from grasp_planner.optimize import ForceOptimizer, optimize_forces
@@ -142,3 +143,91 @@ def test_refinement_result_does_not_depend_on_the_first_anchor(objective, monkey
         assert a.objective_value == pytest.approx(b.objective_value, rel=1e-7)
         better = -1 if objective == "min_alpha" else 1
         assert better * (a.objective_value - c.objective_value) >= -1e-8
+
+
+def _same_contacts(grasp: Grasp, models=None, limits: ForceLimits | None = None) -> Grasp:
+    """``grasp`` with the same contact places and J, other contact models or limits."""
+    return Grasp.from_contacts(
+        [c.position for c in grasp.contacts], [c.normal for c in grasp.contacts],
+        grasp.models if models is None else models, grasp.com, grasp.w_ext, J=grasp.J,
+        limits=grasp.limits if limits is None else limits,
+        frames=[c.frame for c in grasp.contacts])
+
+
+def _block_numbers(grasp: Grasp) -> list[dict]:
+    """What the program takes from each contact model (the spec's blocks)."""
+    return [dict(kind=b.kind, kappa=b.kappa, gamma=b.gamma, A=b.A_unit,
+                 variable_A=b.variable_A, facets=b.facets.tobytes())
+            for b in make_spec(grasp, "linear", "max_margin").blocks]
+
+
+def _key_pairs() -> dict:
+    """Per layout-key component that is baked into the built program (not written on reuse):
+    (objective, soft, first grasp, second grasp, block numbers that differ), the two grasps
+    differing only in that component."""
+    base = example_grasp(ROOT / "robots" / "allegro_sphere.yaml")
+    L = base.limits
+    # the joint torques at the unlimited optimum: half of the largest is a binding limit
+    free = optimize_forces(_same_contacts(base, limits=ForceLimits(L.min_normal, L.max_normal)),
+                           "linear", "min_alpha", cache=False)
+    tau = 0.5 * np.abs(base.J.T @ free.forces).max()
+
+    def models(**change):
+        return [dataclasses.replace(m, **change) for m in base.models]
+
+    # γ alone: another power-law exponent with the coefficient scaled to keep κ (κ is
+    # proportional to the coefficient), and a constant A, which the exponent would move
+    slow = _same_contacts(base, models(A=30.0, friction=PowerLaw(0.8, 0.7)))
+    scale = _block_numbers(slow)[0]["kappa"] / _block_numbers(_same_contacts(
+        base, models(A=30.0, friction=PowerLaw(1.0, 0.9))))[0]["kappa"]
+    return {
+        "torque limits": ("min_alpha", "refine", base, _same_contacts(
+            base, limits=ForceLimits(L.min_normal, L.max_normal, np.full(base.J.shape[1], tau))),
+            set()),
+        "kappa (mu)": ("min_alpha", "refine", base, _same_contacts(
+            base, models(friction=Coulomb(0.4))), {"kappa"}),
+        "gamma (friction law)": ("min_alpha", "refine", slow, _same_contacts(
+            base, models(A=30.0, friction=PowerLaw(scale, 0.9))), {"gamma"}),
+        "A (constant)": ("min_alpha", "refine", _same_contacts(base, models(A=30.0)),
+                         _same_contacts(base, models(A=60.0)), {"A"}),
+        "A (Hertz modulus)": ("min_alpha", "conservative", base, _same_contacts(
+            base, models(modulus=2.0e7)), {"A"}),
+        "max normal": ("max_margin", "refine", base, _same_contacts(
+            base, limits=ForceLimits(L.min_normal, 4.0, L.joint_torque)), set()),
+        "min normal": ("min_force", "refine", base, _same_contacts(
+            base, limits=ForceLimits(3.0, L.max_normal, L.joint_torque)), set()),
+    }
+
+
+KEY_PAIRS = _key_pairs()
+
+
+@pytest.mark.parametrize("what", list(KEY_PAIRS))
+def test_each_baked_in_layout_component_rebuilds(what):
+    """Two grasps with the same contacts differing only in κ, γ, A, the torque limits or
+    the normal-force bounds: the second is never solved in the first's structure — through
+    the cache behind optimize_forces or ForceOptimizer.set_grasp — and gets the fresh
+    build's optimum, which differs from the first grasp's (so a reuse would be seen)."""
+    objective, soft, first, second, differ = KEY_PAIRS[what]
+    for a, b in zip(_block_numbers(first), _block_numbers(second), strict=True):
+        assert {k for k in a if a[k] != b[k]} == differ, what  # only the named component
+    ref_first = optimize_forces(first, "linear", objective, soft=soft, cache=False)
+    ref = optimize_forces(second, "linear", objective, soft=soft, cache=False)
+    # (the power law's optimum slips, α > 1: still an optimum the reuse must reproduce)
+    assert np.isfinite([ref_first.objective_value, ref.objective_value]).all()
+    assert abs(ref.objective_value - ref_first.objective_value) > 1e-4, what
+
+    optimizer_module.clear_cache()
+    optimize_forces(first, "linear", objective, soft=soft)
+    got = optimize_forces(second, "linear", objective, soft=soft)
+    assert got.status == ref.status
+    assert got.objective_value == pytest.approx(ref.objective_value, rel=1e-8, abs=1e-8)
+    assert len(optimizer_module._local.optimizers) == 2, what  # a second structure built
+
+    opt = ForceOptimizer(first, "linear", objective, soft=soft)
+    opt.solve()
+    assert not opt.set_grasp(second) and opt.builds == 2, what
+    assert opt.solve().objective_value == pytest.approx(ref.objective_value, rel=1e-8,
+                                                        abs=1e-8)
+    assert layout_key(make_spec(first, "linear", objective)) != layout_key(
+        make_spec(second, "linear", objective))

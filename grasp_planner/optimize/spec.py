@@ -113,9 +113,15 @@ class ProblemSpec:
             self._facets[b.index, : len(b.facets)] = b.facets
 
     def with_grasp(self, grasp: Grasp) -> ProblemSpec:
-        """This spec for another grasp with the same contact models (check :func:`layout_key`)."""
+        """This spec for another grasp with the same contact models (check :func:`layout_key`).
+
+        Everything the grasp gives is taken from it — G, the torque rows and limits, the
+        normal-force bounds — so that :func:`layout_key` sees a change of limits.
+        """
         rows, lims = _torque_rows(grasp)
-        return replace(self, grasp=grasp, torque_rows=rows, torque_limits=lims)
+        return replace(self, grasp=grasp, torque_rows=rows, torque_limits=lims,
+                       min_normal=float(grasp.limits.min_normal),
+                       max_normal=float(grasp.limits.max_normal))
 
     def majorized_copy(self) -> ProblemSpec:
         """The same spec with ``majorize`` on (its per-contact arrays shared, not rebuilt)."""
