@@ -289,7 +289,7 @@ def test_unreadable_yaml_values_in_a_manifest_exit_2_in_one_line(tmp_path, capsy
 
     bomb = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
         f"{c}: &{c} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]\n"
-        for p, c in zip("abcde", "bcdef")) + "jobs: [{object: x.yaml}]\n"
+        for p, c in zip("abcde", "bcdef", strict=True)) + "jobs: [{object: x.yaml}]\n"
     cases = {"defaults: {samples: " + "9" * 5000 + "}\njobs: [{object: a.yaml}]\n":
              "huge.yaml: a value cannot be read",
              bomb: "huge.yaml: too many YAML nodes"}
