@@ -193,3 +193,86 @@ def test_mesh_box_matches_the_primitive(tmp_path):
         Scene.from_dict({"configuration": "auto",
                          "object": {"mass": 0.1, "shape": {"mesh": {"path": "none.stl"}}},
                          "contacts": [{"frame": "link_3.0_tip"}]}, base_dir=tmp_path)
+
+
+def _urdf_palm_box(hand):
+    """The palm's collision box (centre (3,), size (3,)) read from the URDF's XML, not
+    through Pinocchio's geometry model."""
+    import xml.etree.ElementTree as ET
+
+    link = next(lk for lk in ET.parse(hand.urdf_path).getroot().iter("link")
+                if lk.get("name") == "palm_link")
+    collision = link.find("collision")
+    centre = [float(v) for v in collision.find("origin").get("xyz").split()]
+    size = [float(v) for v in collision.find("geometry/box").get("size").split()]
+    return np.array(centre), np.array(size)
+
+
+def test_collision_tolerance_is_one_millimetre(hand):
+    """A ball 1.5 mm into the palm box (closed form: the ball's centre faces the box's +x
+    face, so the depth is r − (x_c − face)) collides at the default 1 mm tolerance — the
+    one the grasp search uses — and not at 2 mm; 0.5 mm deep passes at 1 mm."""
+    centre, size = _urdf_palm_box(hand)
+    face, radius = centre[0] + size[0] / 2, 0.02
+    q = hand.neutral()
+    checker = CollisionChecker(hand, Sphere(radius))
+    for depth, collides in ((0.0015, True), (0.0005, False)):
+        ball = np.array([face + radius - depth, centre[1], -0.06])
+        assert abs(ball[2] - centre[2]) < size[2] / 2  # in front of the face
+        hit = checker.check(q, ball, np.eye(3))
+        assert hit.penetration == pytest.approx(depth, abs=1e-6)
+        assert bool(checker.collides(hit)) is collides, depth
+    loose = CollisionChecker(hand, Sphere(radius), tolerance=0.002)
+    assert not loose.collides(loose.check(q, np.array([face + radius - 0.0015, centre[1],
+                                                          -0.06]), np.eye(3)))
+
+
+def test_placement_tolerances_are_a_tenth_of_a_millimetre_and_one_degree(hand):
+    """One flat pad placed on a box, then the object moved 0.2 mm off the pad, or turned
+    2° about a line through the pad point in the face (the pad stays on the face): the
+    residuals, measured here in closed form (box face, pad normal R_f x̂), are 0.2 mm and
+    2°, and each placement is refused; half of each is accepted."""
+    from grasp_planner.placement import Placer, fingertips
+
+    half = np.array([0.025, 0.04, 0.025])
+    scene = Scene.from_dict({
+        "robot": "allegro_right_hand", "configuration": "auto",
+        "object": {"mass": 0.08, "pose": {"position": [0.0933, 0.02, 0.0178]},
+                   "shape": {"box": {"size": (2 * half).tolist()}}},
+        "contacts": [{"frame": "link_3.0_tip", "offset": [0.012, 0, 0],
+                      "pad_normal": [1, 0, 0]}],
+    }, source="flat.yaml")
+    q0 = build_grasp(hand, ROBOTS / "allegro_box.yaml").q
+    placed = place_fingertips(hand, scene, q0=q0)
+    assert placed.ok
+    data = hand.model.createData()
+    pin.framesForwardKinematics(hand.model, data, placed.q)
+    tip = data.oMf[hand.frame_id("link_3.0_tip")]
+    pad, pad_normal = tip.act(np.array([0.012, 0.0, 0.0])), tip.rotation[:, 0]
+
+    def closed_form(t, R):
+        local = R.T @ (pad - t)
+        gap = np.abs(local) - half
+        i = int(np.argmax(gap))
+        outward = R @ (np.sign(local[i]) * np.eye(3)[i])
+        return abs(gap[i]), math.degrees(math.acos(min(1.0, -float(pad_normal @ outward)))), \
+            outward, np.eye(3)[(i + 1) % 3]
+
+    t, R = placed.position, placed.rotation
+    distance, angle, outward, in_face = closed_form(t, R)
+    assert distance <= 1e-9 and angle <= 0.01
+    placer = Placer(hand, scene.object.shape, fingertips(hand, scene))
+    for d_off, d_ok in ((2e-4, False), (5e-5, True)):
+        t1 = t - d_off * outward
+        moved = placer.measure(np.concatenate([placed.q, t1, np.zeros(3)]), R)
+        assert closed_form(t1, R)[0] == pytest.approx(d_off, abs=1e-9)
+        assert float(moved.distance[0]) == pytest.approx(d_off, abs=1e-9)
+        assert bool(moved.ok) is d_ok, d_off
+    for degrees, a_ok in ((2.0, False), (0.5, True)):
+        turn = pin.exp3(R @ in_face * math.radians(degrees))
+        t2, R2 = pad + turn @ (t - pad), turn @ R
+        turned = placer.measure(np.concatenate([placed.q, t2, np.zeros(3)]), R2)
+        residual = closed_form(t2, R2)
+        assert residual[0] <= 1e-9 and residual[1] == pytest.approx(degrees, abs=0.01)
+        assert float(turned.angle[0]) == pytest.approx(degrees, abs=0.01)
+        assert bool(turned.ok) is a_ok, degrees

@@ -129,3 +129,21 @@ def test_auto_file_needs_a_search_and_search_options_are_checked(tmp_path):
     assert "--search" in proc.stderr and "Traceback" not in proc.stderr
     proc = run(path, "--search", 0)
     assert proc.returncode == 2 and "must be >= 1" in proc.stderr
+
+
+def test_readme_find_a_grasp_example_runs():
+    """The README's "Find a grasp" snippet runs as written (with 2 candidates, not 50)."""
+    import ast
+    import re
+
+    block = re.search(r"### Find a grasp\n.*?```python\n(.*?)```",
+                      (ROOT / "README.md").read_text(), re.S)
+    assert block is not None
+    code = block.group(1)
+    assert code.count(", 50, seed=0)") == 1
+    code = code.replace(", 50, seed=0)", ", 2, seed=0)")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                         text=True, timeout=300, check=True)
+    counts, placed = out.stdout.strip().splitlines()[-2:]
+    assert sum(ast.literal_eval(counts).values()) == 2  # the fates of the 2 candidates
+    assert placed.startswith("True pad distance ")
