@@ -148,6 +148,46 @@ def test_majorised_torsion_bounds_the_true_term_and_touches_at_the_anchor():
                 assert got == pytest.approx(num, rel=1e-5)
 
 
+def test_first_order_model_matches_the_true_term_to_first_order():
+    """The refinement's model step: value and directional derivatives of the torsion term
+    equal A(f_n)|m_n|'s at the anchor (central differences of the Hertz formula written
+    here; at m̄_n = 0 the one-sided derivatives in ±m_n, the |m_n| kink), in every scenario
+    of the program it is solved in."""
+    soft = SoftContact(Coulomb(MU), fingertip_radius=0.012, modulus=2e6, poisson=0.5)
+    spec = build_force_problem(pinch([soft, soft], RADIUS, MASS, 0.004), "linear",
+                               "max_margin").spec.linearized_copy()
+    rng = np.random.default_rng(4)
+
+    def true(fn, mn):
+        return hertz_A(fn) * abs(mn)
+
+    for _ in range(20):
+        fbar, mbar = rng.uniform(0.3, 9.0), rng.choice([0.0, rng.normal(scale=0.003)])
+        anchor = np.zeros(spec.m)
+        anchor[2], anchor[3] = fbar, mbar
+        params = spec.majorization(anchor)
+
+        def model(fn, mn, params=params):
+            f = np.zeros(spec.m)
+            f[2], f[3] = fn, mn  # f_t = 0: the linear gauge is then the torsion term alone
+            return spec.numerator(f, params)[0]
+
+        assert model(fbar, mbar) == pytest.approx(true(fbar, mbar), rel=1e-12, abs=1e-15)
+        h = 1e-6
+        for d in (np.array([h * fbar, 0.0]), np.array([0.0, h * max(abs(mbar), 1e-3)]),
+                  np.array([0.0, -h * max(abs(mbar), 1e-3)]), np.array([h, h * 1e-3])):
+            step = (fbar + d[0], mbar + d[1])
+            expected = true(*step) - true(fbar, mbar)
+            if mbar != 0.0:  # smooth: central differences
+                expected = (true(*step) - true(fbar - d[0], mbar - d[1])) / 2
+                got = (model(*step) - model(fbar - d[0], mbar - d[1])) / 2
+            else:  # the kink: one-sided, both exact to first order
+                got = model(*step) - model(fbar, mbar)
+            assert got == pytest.approx(expected, rel=1e-4, abs=1e-14)
+        # and it is a model, not a bound: far from the anchor it can fall below the term
+        assert model(4 * fbar, mbar) <= true(4 * fbar, mbar) + 1e-15
+
+
 @pytest.mark.parametrize("backend", ["clarabel", "cvxpy"])
 def test_pinch_power_law(backend):
     """f_max = κ f_n^γ (γ = 2/3, a power cone): α = (m g/2 + A T/2) / (κ f_max^γ)."""

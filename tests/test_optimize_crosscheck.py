@@ -190,6 +190,51 @@ def test_soft_refinement_is_verified_and_not_worse(seed):
                 assert cons.objective_value >= ref.objective_value - slack
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_first_order_model_program_backends_agree(seed):
+    """The refinement's model program at an anchor (here the conservative answer): the
+    Clarabel standard form and the cvxpy formulation give the same optimum."""
+    from grasp_planner.optimize.clarabel_backend import ClarabelStep
+    from grasp_planner.optimize.cvxpy_backend import CvxpyStep
+    from grasp_planner.optimize.problem import assemble
+    from grasp_planner.optimize.spec import make_spec
+
+    rng = np.random.default_rng(700 + seed)
+    grasp = random_grasp(rng, kinds=["soft", "soft", "soft", "point"][: 3 + seed % 2])
+    for model in ("linear", "ellipse", "box"):
+        cons = optimize_forces(grasp, model, "max_margin", soft="conservative")
+        if not cons.feasible:
+            continue
+        spec = make_spec(grasp, model, "max_margin").linearized_copy()
+        params = spec.majorization(cons.forces)
+        a = ClarabelStep(assemble(spec, params, grasp.w_ext)).solve()
+        b = CvxpyStep(spec, params, grasp.w_ext, parametrize=seed % 2 == 0).solve()
+        assert a.status == b.status == "solved", (seed, model)
+        assert a.tau == pytest.approx(b.tau, rel=1e-6, abs=1e-7), (seed, model)
+        # the anchor is feasible for the model, and exact there
+        assert a.tau <= spec.model_tau(cons.forces, params) + 1e-7
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_model_steps_reach_the_majorisation_fixed_point(seed, monkeypatch):
+    """Refinement with first-order model steps ends where plain majorisation from the
+    conservative answer ends (the same stationary point, within the solver tolerance)."""
+    from grasp_planner.optimize import optimizer
+
+    rng = np.random.default_rng(800 + seed)
+    grasp = random_grasp(rng, kinds=["soft", "soft", "soft", "point"][: 3 + seed % 2],
+                         power_law=seed == 4)
+    cases = [(m, o) for m in ("linear", "ellipse", "box") for o in ("min_alpha", "max_margin")]
+    fast = {c: optimize_forces(grasp, *c, cache=False) for c in cases}
+    monkeypatch.setattr(optimizer, "MODEL_STEPS", False)
+    for c in cases:
+        plain = optimize_forces(grasp, *c, cache=False)
+        assert fast[c].status == plain.status, (seed, c)
+        if plain.status == "optimal":
+            assert fast[c].objective_value == pytest.approx(plain.objective_value, rel=1e-6,
+                                                            abs=1e-8), (seed, c)
+
+
 def cross_polytope(force=0.3, torque=0.01):
     """The 12 vertices ±force e_k, ±torque e_k of a disturbance cross-polytope (12, 6)."""
     radii = np.array([force] * 3 + [torque] * 3)

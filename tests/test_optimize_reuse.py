@@ -127,16 +127,16 @@ def test_a_layout_change_rebuilds():
 
 @pytest.mark.parametrize("objective", ["min_alpha", "max_margin"])
 def test_refinement_result_does_not_depend_on_the_first_anchor(objective, monkeypatch):
-    """The predictor's anchor only saves solves: plain majorisation from the conservative
-    forces (no predictor) reaches the same stationary point, within the solver tolerance,
-    and it is no worse than the conservative answer."""
+    """The first-order model steps only save solves: plain majorisation from the
+    conservative forces (no model steps) reaches the same stationary point, within the
+    solver tolerance, and it is no worse than the conservative answer."""
     base = example_grasp(ROOT / "robots" / "allegro_sphere.yaml")
     rng = np.random.default_rng(5)
     grasps = [base] + [perturbed(base, rng, 0.5) for _ in range(5)]
     fast = [optimize_forces(g, "linear", objective, cache=False) for g in grasps]
     conservative = [optimize_forces(g, "linear", objective, soft="conservative", cache=False)
                     for g in grasps]
-    monkeypatch.setattr(optimizer_module, "MAX_PREDICT", 0)
+    monkeypatch.setattr(optimizer_module, "MODEL_STEPS", False)
     plain = [optimize_forces(g, "linear", objective, cache=False) for g in grasps]
     for a, b, c in zip(fast, plain, conservative, strict=True):
         assert a.feasible and b.feasible and a.soft_method.startswith("refine")

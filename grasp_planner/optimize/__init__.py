@@ -50,25 +50,25 @@ Soft contacts (Hertz, A(f_n) = Ā (f_n/f̄)^(−1/3)) make the torsion term A(f_
 so the criterion — non-convex in f. ``soft="conservative"``: A frozen at f_min, the
 largest value A takes on the feasible set: a tighter constraint than the true one — safe,
 one convex solve (or Dinkelbach run). ``soft="refine"`` (default): sequential refinement
-from the conservative solution by majorisation–minimisation: at the anchor forces f̄ the
-torsion term is replaced by a convex upper bound that is exact, with the exact gradient,
-at the anchor (derived once, in :mod:`~grasp_planner.optimize.spec`; in cone form two
-rotated SOC(3) (x³ t ≥ 1), four nonnegative rows and an SOC(5) per contact).
-The first anchor is not the conservative solution itself but the *predictor*: the
-program re-solved with each contact's A frozen at its own A(f_n) of the conservative
-forces (max_margin, robust: one solve), or, for min_alpha, Dinkelbach steps with A, λ
-and D updated together at each step's forces from the max-margin phase 1 until the
-step's gap −t is below 1e-5 (relative); its answers are candidates like any other. The
-majorised program is then re-solved and f̄ moves to the new forces until the true
-objective improves by no more than the solvers' noise: max(1e-9, 10 tol), relative to
-max(1, |objective|); min_alpha makes one Dinkelbach step (λ and D at the anchor) per
-majorisation and also stops when that step's −t ≤ 10 tol max(1, λ), a proof that the
-majorised program cannot gain more. Why the
-refined answer is safe: every refined solution satisfies the true criterion, because the
-bound over-estimates A(f_n)|m_n| for every force, and it is no worse than the previous
-one, because the bound is exact there — so the objective improves monotonically from the
-first anchor (and the best verified iterate, the conservative one included, is returned).
-It is not proven globally optimal: the limit is a stationary point of
+from the conservative solution (for min_alpha its max-margin phase 1). Each round solves
+the *first-order model* at the anchor forces f̄: the torsion term replaced by
+Ā|m_n| − ȳ (f_n/f̄ − 1)/3, whose value and directional derivatives equal A(f_n)|m_n|'s at
+f̄ (the |m_n| kink included; derived in :mod:`~grasp_planner.optimize.spec`; the cones
+are a fixed-A program's, plus two linear rows per contact); min_alpha makes one
+Dinkelbach step on it (λ and D at the anchor). If the model cannot improve on the anchor
+by more than the solvers' noise, max(1e-9, 10 tol) relative to max(1, |objective|), the
+anchor is proven stationary and the loop stops. If it can, and its answer is better by
+the true criterion, that answer is the next anchor. If the model's promise does not hold
+up (it is not a bound), a *majorisation* round follows: the torsion term replaced by a
+convex upper bound that is exact, with the exact gradient, at the anchor (two rotated
+SOC(3) (x³ t ≥ 1), four nonnegative rows and an SOC(5) per contact), whose answer
+satisfies the true criterion and is no worse than the anchor; the loop ends when such a
+round gains no more than the noise. min_force, whose answers must keep α ≤ α_target,
+uses majorisation rounds only. The refined answer is safe because every candidate is
+judged by the verifier below with each contact's own A(f_n), and an anchor is replaced
+only by a verified better one, so the objective improves monotonically from the
+conservative answer (the best verified iterate, the conservative one included, is
+returned). It is not proven globally optimal: the limit is a stationary point of
 the non-convex problem. A very-soft contact or an explicit A is constant (``soft_method``
 ``constant``).
 

@@ -50,8 +50,8 @@ def formulate(spec: ProblemSpec, a, b, A, w_ext, anchor=None):
     """(problem, f, τ) of the spec.
 
     a, b, A (n_scenarios, n) and w_ext (6,): numbers, or ``cp.Parameter`` for DPP;
-    ``anchor``: the majorisation's numbers (see :func:`_anchor`), each (n_scenarios, n),
-    numbers or parameters (only majorised soft contacts use them).
+    ``anchor``: the anchor's numbers (see :func:`_anchor`), each (n_scenarios, n),
+    numbers or parameters (only majorised or linearised soft contacts use them).
     """
     import cvxpy as cp
 
@@ -76,16 +76,20 @@ def formulate(spec: ProblemSpec, a, b, A, w_ext, anchor=None):
             if blk.kind == "point":
                 cons.append(shear <= rhs)
                 continue
+            bounded = spec.majorized(blk) or spec.linearized(blk)
             if spec.majorized(blk):
-                ybar, finv, sq, sqf, sqa, sqam = (z[j, i] for z in anchor)
+                ybar, finv, sq, sqf, sqa, sqam, _ = (z[j, i] for z in anchor)
                 torsion = _majorized_torsion(cp, fi, A[j, i], ybar, finv, sq, sqf, sqa, sqam,
                                              cons)
+            elif spec.linearized(blk):  # Ā|m_n| − ȳ (t − 1)/3, t = f_n / f̄ (see spec)
+                ybar, ylin = anchor[0][j, i], anchor[6][j, i]
+                torsion = cp.abs(A[j, i] * fi[3]) - ylin * fi[2] + ybar / 3.0
             else:
                 torsion = cp.abs(A[j, i] * fi[3])  # in newtons: better scaled than A·|m_n|
             if blk.kind == "ellipse":
                 # the norm is not monotone in a convex argument: bound the torsion by a variable
-                bound = A[j, i] * fi[3] if not spec.majorized(blk) else cp.Variable()
-                if spec.majorized(blk):
+                bound = cp.Variable() if bounded else A[j, i] * fi[3]
+                if bounded:
                     cons.append(bound >= torsion)
                 cons.append(cp.norm(cp.hstack([fi[0], fi[1], bound])) <= rhs)
             else:
@@ -96,13 +100,15 @@ def formulate(spec: ProblemSpec, a, b, A, w_ext, anchor=None):
     return cp.Problem(cp.Minimize(objective), cons), f, tau
 
 
-ANCHOR_KEYS = ("ybar", "finv", "sq", "sqf", "sqa", "sqam")
+ANCHOR_KEYS = ("ybar", "finv", "sq", "sqf", "sqa", "sqam", "ylin")
 
 
 def _anchor(p: Parameters) -> tuple:
-    """The majorisation's numbers as :func:`formulate` takes them (see ANCHOR_KEYS)."""
+    """The anchor's numbers as :func:`formulate` takes them (see ANCHOR_KEYS); ylin = ȳ finv / 3
+    is the first-order model's coefficient of f_n."""
     sq = np.sqrt(0.5 * p.theta)
-    return p.ybar, p.finv, sq, sq * p.finv, sq * p.A / p.theta, sq * p.A * p.mbar / p.theta
+    return (p.ybar, p.finv, sq, sq * p.finv, sq * p.A / p.theta, sq * p.A * p.mbar / p.theta,
+            p.ybar * p.finv / 3.0)
 
 
 class CvxpyStep:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import threading
 import time
 from collections import OrderedDict
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -33,11 +33,10 @@ from .step import Step, StepResult
 BACKENDS = ("clarabel", "cvxpy")
 MAX_DINKELBACH = 50
 MAX_REFINE = 30
-#: at most this many predictor solves (A frozen at the forces' own A) before refinement
-MAX_PREDICT = 10
-#: min_alpha's predictor stops when its Dinkelbach gap −t is below this (relative)
-PREDICT_TOL = 1e-5
 REFINE_TOL = 1e-9
+#: refinement tries first-order model steps before majorisation rounds (False: majorisation
+#: rounds only, the slower method the tests check the model steps against)
+MODEL_STEPS = True
 #: θ's lower bound relative to the capacity in the majorisation (it sets curvature only)
 THETA_MIN = 0.1
 
@@ -75,8 +74,7 @@ class ForceOptimizer:
     otherwise everything is rebuilt. By default each min_alpha call for the same grasp
     starts its conservative Dinkelbach run from the previous solution's λ and capacities
     (``warm_start``); soft-contact refinement always starts from this load's own
-    conservative solution and predictor (a previous load's forces made a worse anchor than
-    the predictor); a new grasp starts cold. Options as :func:`optimize_forces`.
+    conservative solution; a new grasp starts cold. Options as :func:`optimize_forces`.
     """
 
     def __init__(self, grasp, model: str = "linear", objective: str = "min_alpha",
@@ -116,6 +114,7 @@ class ForceOptimizer:
             self.step = self._make_step(spec, problem.params, problem.w_ext, problem)
         self.problem = getattr(self.step, "problem", problem)
         self._mm_step: Step | None = None
+        self._lin_step: Step | None = None
         self.last: ForceSolution | None = None
         self.builds = 1  # solver structures built for this optimiser (new layouts)
 
@@ -155,6 +154,8 @@ class ForceOptimizer:
         self.step.set_grasp(spec)  # type: ignore[attr-defined]  # clarabel only
         if self._mm_step is not None:
             self._mm_step.set_grasp(spec.majorized_copy())  # type: ignore[attr-defined]
+        if self._lin_step is not None:
+            self._lin_step.set_grasp(spec.linearized_copy())  # type: ignore[attr-defined]
         self.last = None
 
     def _same_contacts(self, grasp) -> bool:
@@ -252,18 +253,13 @@ class ForceOptimizer:
         iterates: list[_Iterate] = []
         try:
             if not iterates and self.refine and self.spec.objective == "min_alpha":
-                # the max-margin phase 1 only: the predictor takes over the Dinkelbach steps
+                # the max-margin phase 1 only: the model steps take over the Dinkelbach steps
                 f, _ = self._run(self.step, self._first)
                 iterates.append(_Iterate(f, self._first))
             if not iterates:  # conservative first (also when a warm anchor's program failed)
                 iterates.append(self._solve_fixed(self.step, base, self._start(warm_f, base)))
-            if self.refine and self._rounds == 0:
-                anchor = iterates[0].forces
-                if self.spec.objective != "min_force":
-                    predicted = self._predict(anchor, w)
-                    iterates += predicted
-                    anchor = predicted[-1].forces if predicted else anchor
-                iterates += self._refine(anchor, w)
+            if self.refine:
+                iterates += self._refine(iterates[0].forces, w)
         except _Failure as failure:
             if not iterates:
                 return self._finish(w, None, failure.result.status, base, started)
@@ -274,67 +270,83 @@ class ForceOptimizer:
             "conservative" if self._variable_A else "constant")
         return self._finish(w, best, "solved", base, started, method)
 
-    def _predict(self, anchor, w) -> list[_Iterate]:
-        """A better first anchor: re-solve with each contact's A frozen at its own A(f_n).
-
-        The answers are candidates like any other (judged by the verifier), though not
-        guaranteed to improve; min_alpha makes one Dinkelbach step per solve.
-        """
-        spec, out = self.spec, []
-        try:
-            for _ in range(MAX_PREDICT):
-                A = spec.own_A(anchor)
-                params = replace(self._first, A=A)
-                if spec.objective == "min_alpha":
-                    lam = float(np.max(spec.model_alpha(anchor, params)))
-                    D = np.maximum(spec.capacity(anchor), 1e-12)
-                    params = params.with_scales(lam, D[None, :])
-                f, t = self._run(self.step, params)
-                out.append(_Iterate(f, params))
-                anchor = f
-                if spec.objective != "min_alpha" or -t <= PREDICT_TOL * max(1.0, lam):
-                    break
-        except _Failure:
-            pass
-        return out
+    def _linear_step(self, params: Parameters, w_ext) -> Step:
+        """The solver of the first-order model program (built on first use, then updated)."""
+        if self._lin_step is None:
+            self._lin_step = self._make_step(self.spec.linearized_copy(), params, w_ext)
+        self._lin_step.set_load(w_ext)
+        return self._lin_step
 
     def _refine(self, anchor, w) -> list[_Iterate]:
-        """Majorise–minimise: re-solve with the torsion bound exact at the last forces.
+        """Soft-contact refinement from the conservative forces ``anchor``; the candidates.
 
-        Each solve's answer satisfies the true criterion (the bound over-estimates
-        A(f_n)|m_n|) and is no worse than the anchor (the bound and its gradient are exact
-        there), so the true objective decreases monotonically; stop at the fixed point, when
-        it improves by no more than the solver's noise (10 tol, at least REFINE_TOL,
-        relative), or, for min_alpha (one Dinkelbach step per majorisation), when the step's
-        −t proves that the majorised program cannot gain more than that.
+        Each round solves the first-order model at the anchor (A(f_n)|m_n| replaced by its
+        tangent model, see :mod:`~grasp_planner.optimize.spec`; for min_alpha one Dinkelbach
+        step with λ and D at the anchor). If the model cannot improve on the anchor by more
+        than the solver's noise (10 tol, at least REFINE_TOL, relative), the anchor is
+        stationary: stop, proven. If it can and its answer is better by the true criterion,
+        that answer is the next anchor. If the model's promise does not hold up (the tangent
+        model is not a bound), a majorisation round follows (:meth:`_majorized_round`), whose
+        answer is never worse than the anchor; the loop ends when that round gains no more
+        than the noise. min_force (whose answers must satisfy α ≤ target, which a model
+        step need not) uses majorisation rounds only.
         """
         spec, out = self.spec, []
         value = self.verifier.evaluate(anchor, w).value
         try:
             while self._rounds < MAX_REFINE:
-                base = spec.majorization(anchor, THETA_MIN)
-                step = self._majorized_step(base, w)
-                proven = False
-                if spec.objective == "min_alpha" and np.isfinite(value):
-                    # one Dinkelbach step per majorisation, λ and D at the anchor: the anchor
-                    # balances this load, so t ≤ 0 and −t bounds what the majorised program
-                    # can still gain
-                    lam = float(np.max(spec.model_alpha(anchor, base)))
-                    D = np.maximum(spec.capacity(anchor), 1e-12)
-                    f, t = self._run(step, base.with_scales(lam, D[None, :]))
-                    out.append(_Iterate(f, base))
-                    proven = -t <= 10.0 * self.tol * max(1.0, lam)
-                else:
-                    out.append(self._solve_fixed(step, base, self._start(anchor, base)))
                 self._rounds += 1
+                base = spec.majorization(anchor, THETA_MIN)
+                if MODEL_STEPS and spec.objective != "min_force" and np.isfinite(value):
+                    gain, it = self._model_step(base, anchor, w)
+                    out.append(it)
+                    new = it.check(self.verifier, w).value
+                    scale = self._noise * max(1.0, abs(value))
+                    if gain <= scale:
+                        break  # proven: the anchor is stationary
+                    if new < value - scale:
+                        anchor, value = it.forces, new
+                        continue
+                out.append(self._majorized_round(base, anchor, w))
                 new = out[-1].check(self.verifier, w).value
-                done = proven or value - new <= self._noise * max(1.0, abs(new))
+                done = value - new <= self._noise * max(1.0, abs(new))
                 anchor, value = out[-1].forces, min(value, new)
                 if done:
                     break
         except _Failure:
             pass  # keep the iterates so far: each is a verified, feasible answer
         return out
+
+    def _model_step(self, base: Parameters, anchor, w) -> tuple[float, _Iterate]:
+        """Solve the first-order model at ``anchor``; (what it gains on the anchor, answer).
+
+        max_margin/robust: the anchor's τ under the model minus the model's optimum τ [N];
+        min_alpha: −t of the Dinkelbach step (λ = the anchor's max α, D = its capacities),
+        which is 0 at the anchor.
+        """
+        spec = self.spec
+        if spec.objective == "min_alpha":
+            lam = float(np.max(spec.model_alpha(anchor, base)))
+            D = np.maximum(spec.capacity(anchor), 1e-12)
+            params = base.with_scales(lam, D[None, :])
+            f, t = self._run(self._linear_step(params, w), params)
+            return -t, _Iterate(f, params)
+        params = base.with_scales(self._first.capacity_scale, self._first.tau_coef)
+        f, t = self._run(self._linear_step(params, w), params)
+        return spec.model_tau(anchor, params) - t, _Iterate(f, params)
+
+    def _majorized_round(self, base: Parameters, anchor, w) -> _Iterate:
+        """One majorisation–minimisation round at ``anchor`` (its answer satisfies the true
+        criterion and is no worse than the anchor: the bound and its gradient are exact
+        there); min_alpha makes one Dinkelbach step (λ and D at the anchor)."""
+        spec = self.spec
+        step = self._majorized_step(base, w)
+        if spec.objective == "min_alpha":
+            lam = float(np.max(spec.model_alpha(anchor, base)))
+            D = np.maximum(spec.capacity(anchor), 1e-12)
+            f, _ = self._run(step, base.with_scales(lam, D[None, :]))
+            return _Iterate(f, base)
+        return self._solve_fixed(step, base, self._start(anchor, base))
 
     def _select(self, iterates: list[_Iterate], w) -> tuple[_Iterate | None, bool]:
         """The valid iterate with the best objective judged by slip (own A).

@@ -19,6 +19,10 @@ t = (f_n + δf_n)/f̄, x ≥ t^(−1/3) as x³ t ≥ 1: s² ≤ x t and x s ≥ 
 e₁ ≥ x − 1, e₁ ≥ 0, e₂ ≥ (t − 1)/3, e₂ ≥ 0, and q ≥ e₁² + e₂² + z², z = Ā (m_n − m̄)/θ, as
 the SOC (q + 1, q − 1, 2e₁, 2e₂, 2z). All of them are of order 1 at the anchor.
 
+Linearised soft contacts (``spec.linearize``) add ℓ per (j, i) (and use v): the torsion
+term becomes v − ȳ ℓ, with ℓ = (t − 1)/3 as the two nonnegative rows ℓ ≤ (t − 1)/3 and
+ℓ ≥ (t − 1)/3.
+
 D = κ f_n (γ = 1) or w (γ < 1). The entries that hold a parameter are recorded so
 that a new set of :class:`~grasp_planner.optimize.spec.Parameters` rewrites only
 those entries of A's nonzeros and b (the sparsity pattern never changes, which
@@ -58,6 +62,7 @@ class VariableLayout:
     e2: dict[tuple[int, int], int] = field(default_factory=dict)
     q: dict[tuple[int, int], int] = field(default_factory=dict)
     s: dict[tuple[int, int], int] = field(default_factory=dict)
+    ell: dict[tuple[int, int], int] = field(default_factory=dict)
     n: int = 0
 
     def names(self) -> list[str]:
@@ -66,7 +71,8 @@ class VariableLayout:
         if self.tau is not None:
             out[self.tau] = "tau"
         for label, table in (("u", self.u), ("v", self.v), ("w", self.w), ("x", self.x),
-                             ("e1", self.e1), ("e2", self.e2), ("q", self.q), ("s", self.s)):
+                             ("e1", self.e1), ("e2", self.e2), ("q", self.q), ("s", self.s),
+                             ("ell", self.ell)):
             for (j, i), k in table.items():
                 out[k] = f"{label}[j={j},i={i}]"
         return out
@@ -332,8 +338,10 @@ def _layout(spec: ProblemSpec) -> VariableLayout:
             key = (j, blk.index)
             if blk.kind == "polyhedral":
                 lay.u[key], k = k, k + 1
-            if blk.kind == "polyhedral" or spec.majorized(blk):
+            if blk.kind == "polyhedral" or spec.majorized(blk) or spec.linearized(blk):
                 lay.v[key], k = k, k + 1
+            if spec.linearized(blk):
+                lay.ell[key], k = k, k + 1
             if spec.majorized(blk):
                 lay.x[key], lay.e1[key], lay.e2[key], lay.q[key] = k, k + 1, k + 2, k + 3
                 lay.s[key] = k + 4
@@ -356,12 +364,14 @@ def _torsion_terms(spec: ProblemSpec, blk: ContactBlock, lay: VariableLayout, j:
                    scale: float):
     """(terms, rhs) of ``scale`` × the torsion term in a row s = rhs − Σ terms.
 
-    The term is v (= A|m_n|), or v + ȳ (x − 1) + ½ θ q when majorised.
+    The term is v (= A|m_n|), v + ȳ (x − 1) + ½ θ q when majorised, v − ȳ ℓ when linearised.
     """
     key, i = (j, blk.index), blk.index
     if spec.majorized(blk):
         return [(lay.v[key], scale), (lay.x[key], ("ybar", j, i, scale)),
                 (lay.q[key], ("theta", j, i, 0.5 * scale))], [("ybar", j, i, scale)]
+    if spec.linearized(blk):
+        return [(lay.v[key], scale), (lay.ell[key], ("ybar", j, i, -scale))], []
     return [(lay.v[key], scale)], []
 
 
@@ -401,6 +411,12 @@ def _friction_rows(spec: ProblemSpec, lay: VariableLayout, rows: _Rows) -> None:
                 rows.add([(e2, -1.0), (blk.fn, ("finv", j, i, 1.0 / 3.0))],
                          [1.0 / 3.0, ("finv", j, i, -float(delta[blk.fn]) / 3.0)])
                 rows.add([(e2, -1.0)])
+            if spec.linearized(blk):  # ℓ = (t − 1)/3, t = (f_n + δf_n)/f̄, as two rows
+                ell, dn = lay.ell[j, i], float(delta[blk.fn])
+                rows.add([(ell, 1.0), (blk.fn, ("finv", j, i, -1.0 / 3.0))],
+                         [-1.0 / 3.0, ("finv", j, i, dn / 3.0)])
+                rows.add([(ell, -1.0), (blk.fn, ("finv", j, i, 1.0 / 3.0))],
+                         [1.0 / 3.0, ("finv", j, i, -dn / 3.0)])
     rows.cone("nonneg", len(rows.b) - sum(c[1] for c in rows.cones))
 
 
@@ -417,7 +433,7 @@ def _cone_rows(spec: ProblemSpec, lay: VariableLayout, rows: _Rows) -> None:
                 rows.add(cap + ([(tau, ("b", j, i, -1.0))] if tau is not None else []), rhs)
             rows.add([(s, -1.0)], delta[s])
             rows.add([(s + 1, -1.0)], delta[s + 1])
-            if blk.kind == "ellipse" and spec.majorized(blk):
+            if blk.kind == "ellipse" and (spec.majorized(blk) or spec.linearized(blk)):
                 rows.add(*_torsion_terms(spec, blk, lay, j, -1.0))
             elif blk.kind == "ellipse":
                 rows.add([(s + 3, ("A", j, i, -1.0))], ("A", j, i, float(delta[s + 3])))

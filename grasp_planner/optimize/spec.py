@@ -37,6 +37,17 @@ only sets the curvature and is kept on the scale of the capacity (θ = max(ȳ, �
 unlike the AM–GM bound ½ (θ x² + y²/θ), tight only for θ = ȳ, it does not degenerate
 when the anchor's torsion ȳ tends to 0 (the |m_n| kink, where the optimum often lies).
 Every solution of the majorised program satisfies the true criterion.
+
+With ``linearize`` the torsion term is replaced by its first-order model at the anchor,
+
+    A(f_n)|m_n| ≈ Ā |m_n| − ȳ ℓ,   ℓ = (t − 1)/3,
+
+(v ≥ Ā |m_n| as above; ℓ a variable fixed by two linear rows), whose value and directional
+derivatives equal the true term's at the anchor, |m_n| kink included. It is neither an upper
+nor a lower bound, so its answers are only candidates; but the program is convex with the
+cones of a fixed-A program, and its optimum certifies the anchor: if the model cannot
+improve on the anchor by more than the solver's noise, no feasible direction improves the
+true objective to first order (the anchor is stationary).
 """
 
 from __future__ import annotations
@@ -85,6 +96,7 @@ class ProblemSpec:
     use_max_normal: bool = True
     use_torque: bool = True
     majorize: bool = False
+    linearize: bool = False
     disturbances: np.ndarray | None = None
     sensitivity: np.ndarray | None = None
 
@@ -129,6 +141,12 @@ class ProblemSpec:
         out.majorize = True
         return out
 
+    def linearized_copy(self) -> ProblemSpec:
+        """The same spec with ``linearize`` on (its per-contact arrays shared, not rebuilt)."""
+        out = copy.copy(self)
+        out.linearize = True
+        return out
+
     @property
     def m(self) -> int:
         return int(self.deltas.shape[1])
@@ -162,6 +180,10 @@ class ProblemSpec:
     def majorized(self, blk: ContactBlock) -> bool:
         """Whether this block's torsion term is majorised (see the module docstring)."""
         return self.majorize and blk.variable_A
+
+    def linearized(self, blk: ContactBlock) -> bool:
+        """Whether this block's torsion term is its first-order model (module docstring)."""
+        return self.linearize and blk.variable_A and not self.majorize
 
     def majorization(self, anchor, theta_min: float = 0.1) -> Parameters:
         """The majorisation's parameters at anchor forces (m,) (see the module docstring).
@@ -205,8 +227,9 @@ class ProblemSpec:
     def numerator(self, forces, params: Parameters) -> np.ndarray:
         """N_i [N] at nominal forces (m,) under ``params`` (row 0), shape (n,).
 
-        The value the solver's constraints bound: with the frozen A, or with the
-        majorised torsion term (:meth:`majorized_torsion`, here for all contacts at once).
+        The value the solver's constraints bound: with the frozen A, with the majorised
+        torsion term (:meth:`majorized_torsion`, here for all contacts at once) or with its
+        first-order model (``linearize``).
         """
         f = np.asarray(forces, dtype=float)
         il, im, i_n, imn = self.state_columns
@@ -222,7 +245,26 @@ class ProblemSpec:
             z = A * (mn - params.mbar[0]) / theta
             v = np.where(self.is_variable_A,
                          v + params.ybar[0] * (x - 1.0) + 0.5 * theta * (phi + z * z), v)
+        elif self.linearize and np.any(self.is_variable_A):
+            ell = (np.maximum(fn, 0.0) * params.finv[0] - 1.0) / 3.0
+            lin = v - params.ybar[0] * ell
+            # the ellipse's third entry is bounded by a free v ≥ Ā|m_n|: its model is (·)₊
+            v = np.where(self.is_variable_A,
+                         np.where(self.is_ellipse, np.maximum(lin, 0.0), lin), v)
         return self.gauge(u, v)
+
+    def model_tau(self, forces, params: Parameters) -> float:
+        """τ of max_margin/robust's program at forces (m,): max_ji (N_ji − D_ji) [N].
+
+        N with ``params.A`` frozen (the first-order model's value at its own anchor), D with
+        the program's κ, over every scenario j; what the certificate compares the program's
+        optimum with.
+        """
+        f = np.asarray(forces, dtype=float) + self.deltas
+        il, im, i_n, imn = self.state_columns
+        u = np.hypot(f[:, il], f[:, im])
+        D = self.kappa * np.maximum(f[:, i_n], 0.0) ** self.gamma
+        return float(np.max(self.gauge(u, params.A * np.abs(f[:, imn])) - D))
 
     def gauge(self, u, v) -> np.ndarray:
         """g_i(u, v) [N] per contact (last axis n): u = ‖f_t‖, v = A|m_n| (or its bound).
@@ -349,7 +391,7 @@ def layout_key(spec: ProblemSpec) -> tuple:
                     b.variable_A, b.A_unit, b.facets.tobytes()) for b in spec.blocks)
     return (spec.model, spec.objective, spec.norm, spec.alpha_target, spec.n_facets,
             spec.min_normal, spec.max_normal, spec.use_max_normal, spec.use_torque,
-            spec.majorize, blocks, spec.torque_limits.tobytes(),
+            spec.majorize, spec.linearize, blocks, spec.torque_limits.tobytes(),
             np.packbits(torque_pattern(spec)).tobytes(), spec.torque_rows.shape,
             spec.deltas.shape, spec.deltas.tobytes())
 
