@@ -251,15 +251,19 @@ class ForceOptimizer:
         self.step.set_load(w)
         base = self._base  # A at f_min: conservative for soft contacts
         iterates: list[_Iterate] = []
+        # with model steps ahead, the conservative program is solved as the model program at
+        # the conservative A with ȳ = 0 (the same program): one solver for the whole call
+        first = self._linear_step(self._first, w) if (
+            self.refine and MODEL_STEPS and self.spec.objective != "min_force") else self.step
         try:
-            if not iterates and self.refine and self.spec.objective == "min_alpha":
-                # the max-margin phase 1 only: the model steps take over the Dinkelbach steps
-                f, _ = self._run(self.step, self._first)
+            if self.refine and self.spec.objective == "min_alpha":
+                # the max-margin phase 1 only: the refinement takes over the Dinkelbach steps
+                f, _ = self._run(first, self._first)
                 iterates.append(_Iterate(f, self._first))
-            if not iterates:  # conservative first (also when a warm anchor's program failed)
-                iterates.append(self._solve_fixed(self.step, base, self._start(warm_f, base)))
+            else:
+                iterates.append(self._solve_fixed(first, base, self._start(warm_f, base)))
             if self.refine:
-                iterates += self._refine(iterates[0].forces, w)
+                iterates += self._refine(iterates[0], w)
         except _Failure as failure:
             if not iterates:
                 return self._finish(w, None, failure.result.status, base, started)
@@ -277,8 +281,8 @@ class ForceOptimizer:
         self._lin_step.set_load(w_ext)
         return self._lin_step
 
-    def _refine(self, anchor, w) -> list[_Iterate]:
-        """Soft-contact refinement from the conservative forces ``anchor``; the candidates.
+    def _refine(self, start: _Iterate, w) -> list[_Iterate]:
+        """Soft-contact refinement from the conservative answer ``start``; the candidates.
 
         Each round solves the first-order model at the anchor (A(f_n)|m_n| replaced by its
         tangent model, see :mod:`~grasp_planner.optimize.spec`; for min_alpha one Dinkelbach
@@ -292,7 +296,7 @@ class ForceOptimizer:
         step need not) uses majorisation rounds only.
         """
         spec, out = self.spec, []
-        value = self.verifier.evaluate(anchor, w).value
+        anchor, value = start.forces, start.check(self.verifier, w).value
         try:
             while self._rounds < MAX_REFINE:
                 self._rounds += 1
