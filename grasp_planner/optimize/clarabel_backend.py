@@ -93,8 +93,9 @@ class ClarabelStep:
 
     def set_parameters(self, params: Parameters) -> None:
         """New parameters (rewrites only their entries of A and b; nothing if unchanged)."""
-        if self._solver is not None and (params is self.problem.params
-                                         or params.same_as(self.problem.params)):
+        if params is self.problem.params:  # already in the arrays (and in the solver, if any)
+            return
+        if self._solver is not None and params.same_as(self.problem.params):
             return
         pos, rows = self.problem.set_parameters(params)
         if self._solver is not None:

@@ -12,6 +12,7 @@ import threading
 import time
 from collections import OrderedDict
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -27,6 +28,7 @@ from .spec import (
     initial_parameters,
     layout_key,
     make_spec,
+    respec,
 )
 from .step import Step, StepResult
 
@@ -126,13 +128,16 @@ class ForceOptimizer:
         """
         if grasp is self.grasp:
             return True
-        spec = self.spec.with_grasp(grasp) if self._same_contacts(grasp) else None
+        s = self.spec
+        options: dict[str, Any] = dict(
+            alpha_target=s.alpha_target, norm=s.norm, disturbances=s.disturbances,
+            sensitivity=s.sensitivity, n_facets=s.n_facets)
+        # make_spec's spec, made from this one's blocks when the contact models are the same
+        spec = respec(s, grasp, s.model, s.objective, **options)
         builds = self.builds
         if spec is None or layout_key(spec) != self.layout or self.backend != "clarabel":
-            spec = make_spec(grasp, self.spec.model, self.spec.objective,
-                             alpha_target=self.spec.alpha_target, norm=self.spec.norm,
-                             disturbances=self.spec.disturbances,
-                             sensitivity=self.spec.sensitivity, n_facets=self.spec.n_facets)
+            if spec is None:
+                spec = make_spec(grasp, s.model, s.objective, **options)
             self._setup(spec)
             self.builds = builds + 1
             return False
@@ -157,13 +162,6 @@ class ForceOptimizer:
         if self._lin_step is not None:
             self._lin_step.set_grasp(spec.linearized_copy())  # type: ignore[attr-defined]
         self.last = None
-
-    def _same_contacts(self, grasp) -> bool:
-        """Whether ``grasp`` has this spec's contact models in order (the blocks carry over)."""
-        blocks = self.spec.blocks
-        return len(grasp.contacts) == len(blocks) and all(
-            c.model is b.model or c.model == b.model
-            for c, b in zip(grasp.contacts, blocks, strict=True))
 
     def _make_step(self, spec: ProblemSpec, params: Parameters, w_ext, problem=None) -> Step:
         if self.backend == "clarabel":
@@ -467,9 +465,24 @@ def optimize_forces(grasp, model: str = "linear", objective: str = "min_alpha",
                              sensitivity=sensitivity, n_facets=n_facets, tol=tol,
                              parametrize=parametrize)
         return opt.solve(warm=warm)
-    spec = make_spec(grasp, model, objective, alpha_target=alpha_target, norm=norm,
-                     disturbances=disturbances, sensitivity=sensitivity, n_facets=n_facets)
-    return cached_optimizer(spec, soft, tol).solve(warm=warm, grasp=grasp)
+    options = dict(alpha_target=alpha_target, norm=norm, disturbances=disturbances,
+                   sensitivity=sensitivity, n_facets=n_facets)
+    # the spec from the blocks of the optimiser these options used last, when the grasp has
+    # its contact models (respec checks that, and gives make_spec's spec); the layout is then
+    # looked up by its full key as always
+    recent = _recent()
+    try:
+        last = recent.get((model, objective, soft, tol))
+    except TypeError:  # unhashable options: make_spec says what is wrong with them
+        last = None
+    spec = None if last is None else respec(last.spec, grasp, model, objective, **options)
+    if spec is None:
+        spec = make_spec(grasp, model, objective, **options)
+    opt = cached_optimizer(spec, soft, tol)
+    if len(recent) >= CACHE_SIZE:
+        recent.clear()
+    recent[model, objective, soft, tol] = opt
+    return opt.solve(warm=warm, grasp=grasp)
 
 
 #: how many layouts :func:`optimize_forces` keeps a solver for, per thread
@@ -503,9 +516,18 @@ def cached_optimizer(spec: ProblemSpec, soft: str = "refine", tol: float = 1e-9
     return opt
 
 
+def _recent() -> dict:
+    """This thread's last optimiser per (model, objective, soft, tol) of optimize_forces."""
+    recent = getattr(_local, "recent", None)
+    if recent is None:
+        recent = _local.recent = {}
+    return recent
+
+
 def clear_cache() -> None:
     """Forget this thread's kept optimisers (:func:`cached_optimizer`)."""
     _local.optimizers = OrderedDict()
+    _local.recent = {}
 
 
 def solve_force_problem(problem: ForceProblem, backend: str = "clarabel", *,

@@ -54,7 +54,7 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
@@ -123,6 +123,12 @@ class ProblemSpec:
         self._facets = np.zeros((self.n_contacts, k, 2))  # padded with (0, 0): u, v ≥ 0
         for b in self.blocks:
             self._facets[b.index, : len(b.facets)] = b.facets
+        self._starts = start
+        # the blocks' part of layout_key, with the list it was computed from: a spec that
+        # shares this list (with_grasp, respec, majorized_copy) shares the key part too
+        self._blocks_key = (self.blocks, tuple(
+            (b.sl.start, b.sl.stop, b.kind, b.kappa, b.true_kappa, b.gamma, b.variable_A,
+             b.A_unit, b.facets.tobytes()) for b in self.blocks))
 
     def with_grasp(self, grasp: Grasp) -> ProblemSpec:
         """This spec for another grasp with the same contact models (check :func:`layout_key`).
@@ -131,9 +137,29 @@ class ProblemSpec:
         normal-force bounds — so that :func:`layout_key` sees a change of limits.
         """
         rows, lims = _torque_rows(grasp)
-        return replace(self, grasp=grasp, torque_rows=rows, torque_limits=lims,
-                       min_normal=float(grasp.limits.min_normal),
-                       max_normal=float(grasp.limits.max_normal))
+        return self._for_grasp(grasp, rows, lims, self.deltas, self.disturbances,
+                               self.sensitivity)
+
+    def _for_grasp(self, grasp: Grasp, rows, lims, deltas, W, S) -> ProblemSpec:
+        # a shallow copy: the blocks and the per-contact arrays __post_init__ derives from
+        # them are shared (the caller guarantees the same contact models)
+        out = copy.copy(self)
+        out.grasp, out.torque_rows, out.torque_limits = grasp, rows, lims
+        out.min_normal = float(grasp.limits.min_normal)
+        out.max_normal = float(grasp.limits.max_normal)
+        out.deltas, out.disturbances, out.sensitivity = deltas, W, S
+        return out
+
+    def same_contacts(self, grasp) -> bool:
+        """Whether ``grasp`` has this spec's contact models in order (the blocks carry over).
+
+        Each model is the block's own object or equal to it, so :func:`make_spec` would
+        derive the same blocks from it (:func:`contact_block` depends on nothing else).
+        """
+        blocks = self.blocks
+        return len(grasp.contacts) == len(blocks) and all(
+            c.model is b.model or c.model == b.model
+            for c, b in zip(grasp.contacts, blocks, strict=True))
 
     def majorized_copy(self) -> ProblemSpec:
         """The same spec with ``majorize`` on (its per-contact arrays shared, not rebuilt)."""
@@ -309,21 +335,28 @@ class ProblemSpec:
 def _torque_rows(grasp) -> tuple[np.ndarray, np.ndarray]:
     """The linear rows |r·f| ≤ limit: finite joint torques |Jᵀ f| ≤ τ_max, then the shared
     normal-force limits Σ f_n ≤ f_max of distinct patches on one fingertip (f_n ≥ 0)."""
-    rows, lims = _shared_normal_rows(grasp)
     limits = grasp.limits.joint_torque
     if limits is None or grasp.J is None:
-        return rows, lims
+        return _shared_normal_rows(grasp)
     limits = np.asarray(limits, dtype=float)
     check_shape("limits.joint_torque", limits, (grasp.J.shape[1],))
-    if np.any(limits < 0):
+    if (limits < 0).any():
         raise InputError("limits.joint_torque: must be >= 0 N·m")
     keep = np.isfinite(limits)
-    return np.vstack([grasp.J.T[keep], rows]), np.concatenate([limits[keep], lims])
+    joints = grasp.J.T[keep].astype(float, copy=False)
+    if not _has_shared_normal(grasp):  # (the common case, without stacking an empty block)
+        return joints, limits[keep]
+    rows, lims = _shared_normal_rows(grasp)
+    return np.vstack([joints, rows]), np.concatenate([limits[keep], lims])
+
+
+def _has_shared_normal(grasp) -> bool:
+    return bool(grasp.limits.shared_normal) and math.isfinite(grasp.limits.max_normal)
 
 
 def _shared_normal_rows(grasp) -> tuple[np.ndarray, np.ndarray]:
     groups = grasp.limits.shared_normal
-    if not groups or not math.isfinite(grasp.limits.max_normal):
+    if not _has_shared_normal(grasp):
         return np.zeros((0, grasp.m)), np.zeros(0)
     rows = np.zeros((len(groups), grasp.m))
     normal = grasp.normal_index
@@ -358,6 +391,21 @@ def _block(index: int, sl: slice, model, surface_name: str, n_facets: int) -> Co
         return contact_block(index, sl, model, surface_name, n_facets)
 
 
+def _contact_pattern(spec: ProblemSpec) -> np.ndarray:
+    """(r, n) bool: whether torque row k has a nonzero entry in contact i's components."""
+    T = spec.torque_rows
+    if T.shape[0] == 0:
+        return np.zeros((0, spec.n_contacts), dtype=bool)
+    return np.logical_or.reduceat(T != 0.0, _block_starts(spec), axis=1)
+
+
+def _block_starts(spec: ProblemSpec) -> np.ndarray:
+    """Each block's first column in f (n,) (kept from __post_init__ while the blocks are)."""
+    if spec._blocks_key[0] is spec.blocks:
+        return spec._starts
+    return np.array([b.sl.start for b in spec.blocks])
+
+
 def torque_pattern(spec: ProblemSpec) -> np.ndarray:
     """Which entries of [Jᵀ rows; −Jᵀ rows] (2r, m) the program stores.
 
@@ -365,13 +413,11 @@ def torque_pattern(spec: ProblemSpec) -> np.ndarray:
     pattern of the kinematic chain (which joints move which contact), not accidental zeros
     of one configuration.
     """
-    T = spec.torque_rows
-    if T.shape[0] == 0:
+    if spec.torque_rows.shape[0] == 0:
         return np.zeros((0, spec.m), dtype=bool)
-    starts = np.array([b.sl.start for b in spec.blocks])
+    starts = _block_starts(spec)
     dims = np.diff(np.append(starts, spec.m))
-    per_contact = np.logical_or.reduceat(T != 0.0, starts, axis=1)  # (r, n)
-    mask = np.repeat(per_contact, dims, axis=1)
+    mask = np.repeat(_contact_pattern(spec), dims, axis=1)
     return np.vstack([mask, mask])
 
 
@@ -386,13 +432,18 @@ def layout_key(spec: ProblemSpec) -> tuple:
     disturbance scenarios all enter.
     """
     # a block's numbers are all the program takes from its contact model (hashing the
-    # model dataclasses themselves would cost more than the rest of the key)
-    blocks = tuple((b.sl.start, b.sl.stop, b.kind, b.kappa, b.true_kappa, b.gamma,
-                    b.variable_A, b.A_unit, b.facets.tobytes()) for b in spec.blocks)
+    # model dataclasses themselves would cost more than the rest of the key); computed in
+    # __post_init__ and reused while spec.blocks is the list it was computed from
+    source, blocks = spec._blocks_key
+    if source is not spec.blocks:
+        blocks = tuple((b.sl.start, b.sl.stop, b.kind, b.kappa, b.true_kappa, b.gamma,
+                        b.variable_A, b.A_unit, b.facets.tobytes()) for b in spec.blocks)
+    # the torque rows' pattern per (row, contact) is torque_pattern's (it repeats it over
+    # each contact's components, whose places the blocks fix)
     return (spec.model, spec.objective, spec.norm, spec.alpha_target, spec.n_facets,
             spec.min_normal, spec.max_normal, spec.use_max_normal, spec.use_torque,
             spec.majorize, spec.linearize, blocks, spec.torque_limits.tobytes(),
-            np.packbits(torque_pattern(spec)).tobytes(), spec.torque_rows.shape,
+            _contact_pattern(spec).tobytes(), spec.torque_rows.shape,
             spec.deltas.shape, spec.deltas.tobytes())
 
 
@@ -405,16 +456,10 @@ def make_spec(grasp, model: str = "linear", objective: str = "min_alpha", *,
     check_choice("norm", norm, NORMS)
     if not (alpha_target > 0 and math.isfinite(alpha_target)):
         raise InputError(f"alpha_target: must be a finite number > 0 (got {alpha_target})")
-    if objective == "min_alpha" and not grasp.limits.min_normal > 0:
-        raise InputError("objective 'min_alpha': needs limits.min_normal > 0 (a slack contact "
-                         "has α = inf); use 'max_margin' or 'min_force'")
+    _check_min_normal(grasp, objective)
     blocks = [_block(i, sl, c.model, model, n_facets)
               for i, (c, sl) in enumerate(zip(grasp.contacts, grasp.slices, strict=True))]
-    W = S = None
-    if objective == "robust":
-        deltas, W, S = _scenarios(grasp, disturbances, sensitivity)
-    else:
-        deltas = np.zeros((1, grasp.m))
+    deltas, W, S = _grasp_scenarios(grasp, objective, disturbances, sensitivity)
     rows, lims = _torque_rows(grasp)
     return ProblemSpec(grasp=grasp, model=model, objective=objective, blocks=blocks,
                        deltas=deltas, torque_rows=rows, torque_limits=lims,
@@ -422,6 +467,50 @@ def make_spec(grasp, model: str = "linear", objective: str = "min_alpha", *,
                        max_normal=float(grasp.limits.max_normal), alpha_target=float(alpha_target),
                        norm=norm if objective == "min_force" else "sum", n_facets=n_facets,
                        disturbances=W, sensitivity=S)
+
+
+def _check_min_normal(grasp, objective: str) -> None:
+    if objective == "min_alpha" and not grasp.limits.min_normal > 0:
+        raise InputError("objective 'min_alpha': needs limits.min_normal > 0 (a slack contact "
+                         "has α = inf); use 'max_margin' or 'min_force'")
+
+
+def _grasp_scenarios(grasp, objective: str, disturbances, sensitivity):
+    """(deltas, W, S) of make_spec: the robust scenarios, else one zero row and no W, S."""
+    if objective == "robust":
+        return _scenarios(grasp, disturbances, sensitivity)
+    return np.zeros((1, grasp.m)), None, None
+
+
+def respec(template: ProblemSpec, grasp, model: str = "linear", objective: str = "min_alpha",
+           *, alpha_target: float = 1.0, norm: str = "sum", disturbances=None,
+           sensitivity=None, n_facets: int = 16) -> ProblemSpec | None:
+    """:func:`make_spec` of ``grasp`` made from ``template``'s blocks, or None.
+
+    When the options are the template's and ``grasp`` has its contact models in order
+    (:meth:`ProblemSpec.same_contacts`), the result is what :func:`make_spec` gives for the
+    same arguments, with the blocks and the per-contact arrays shared instead of derived
+    again; otherwise None (call :func:`make_spec`). The grasp's own numbers (torque rows and
+    limits, normal-force bounds, scenarios) are validated as make_spec does.
+    """
+    try:
+        same = (model == template.model and objective == template.objective
+                and norm in NORMS and template.norm == (norm if objective == "min_force"
+                                                        else "sum")
+                and float(alpha_target) == template.alpha_target
+                and type(n_facets) is type(template.n_facets)
+                and n_facets == template.n_facets)
+    except (TypeError, ValueError):  # options make_spec will reject with its own message
+        return None
+    if not (same and template.same_contacts(grasp)):
+        return None
+    _check_min_normal(grasp, objective)
+    deltas, W, S = _grasp_scenarios(grasp, objective, disturbances, sensitivity)
+    rows, lims = _torque_rows(grasp)
+    out = template._for_grasp(grasp, rows, lims, deltas, W, S)
+    out.use_max_normal = out.use_torque = True  # make_spec's (a diagnosis relaxes them)
+    out.majorize = out.linearize = False
+    return out
 
 
 def initial_parameters(spec: ProblemSpec, A=None) -> Parameters:
@@ -439,4 +528,4 @@ def initial_parameters(spec: ProblemSpec, A=None) -> Parameters:
 
 __all__ = ["A_FLOOR_FORCE", "NORMS", "OBJECTIVES", "SOFT_METHODS", "ContactBlock", "Parameters",
            "ProblemSpec", "contact_block", "initial_parameters", "layout_key", "make_spec",
-           "torque_pattern"]
+           "respec", "torque_pattern"]

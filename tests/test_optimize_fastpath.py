@@ -1,0 +1,153 @@
+"""The cached path's shortcut: a spec made from a kept spec's blocks is make_spec's spec.
+
+``optimize_forces`` builds the spec of a new grasp from the blocks of the spec it used last
+with the same options (:func:`~grasp_planner.optimize.spec.respec`) when the grasp has the
+same contact models, and then looks the layout up by its full key. These tests hold the
+shortcut to the full construction: every field and derived array equal to make_spec's, the
+same layout key, and a fall-back (None) whenever a contact model or an option differs.
+"""
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from grasp_planner.contact import PointContact
+from grasp_planner.errors import InputError
+from grasp_planner.friction import Coulomb
+from grasp_planner.grasp import ForceLimits, Grasp
+from grasp_planner.kinematics import build_grasp
+from grasp_planner.optimize import optimize_forces
+from grasp_planner.optimize import optimizer as optimizer_module
+from grasp_planner.optimize.spec import layout_key, make_spec, respec
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = sorted((ROOT / "robots").glob("*.yaml"))
+
+
+def moved(grasp: Grasp, rng, models=None, limits=None) -> Grasp:
+    """Same contacts, new numbers (positions, normals, load, J); optionally other models."""
+    normals = np.array([c.normal for c in grasp.contacts]) + 0.1 * rng.normal(
+        size=(len(grasp.contacts), 3))
+    positions = np.array([c.position for c in grasp.contacts]) + 0.003 * rng.normal(
+        size=(len(grasp.contacts), 3))
+    J = None if grasp.J is None else grasp.J * (1.0 + 0.1 * rng.normal(size=grasp.J.shape))
+    return Grasp.from_contacts(positions, normals, grasp.models if models is None else models,
+                               grasp.com, grasp.w_ext + 0.1 * rng.normal(size=6), J=J,
+                               limits=grasp.limits if limits is None else limits,
+                               frames=[c.frame for c in grasp.contacts])
+
+
+def assert_same_spec(got, want) -> None:
+    """Every attribute of two specs equal: arrays by value, dtype and shape."""
+    assert set(vars(got)) == set(vars(want))
+    for name, a in vars(want).items():
+        b = getattr(got, name)
+        if name == "_blocks_key":
+            assert b[1] == a[1], name
+        elif isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+            assert isinstance(b, np.ndarray) and a.dtype == b.dtype, name
+            assert np.array_equal(a, b), name
+        elif isinstance(a, tuple):  # state_columns
+            assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True)), name
+        else:
+            assert a == b, name
+    assert layout_key(got) == layout_key(want)
+
+
+def robust_options(grasp: Grasp, rng) -> dict:
+    return dict(disturbances=rng.normal(scale=0.2, size=(3, 6)),
+                sensitivity=rng.normal(scale=0.1, size=(grasp.m, 6)))
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
+def test_respec_is_make_spec(path):
+    base = build_grasp(None, path)
+    rng = np.random.default_rng(17)
+    for model in ("linear", "ellipse", "exact", "box"):
+        for objective, extra in (("min_alpha", {}), ("max_margin", {}),
+                                 ("min_force", {"norm": "max", "alpha_target": 0.8}),
+                                 ("robust", robust_options(base, rng))):
+            template = make_spec(base, model, objective, **extra)
+            grasp = moved(base, rng)
+            got = respec(template, grasp, model, objective, **extra)
+            assert got is not None and got.blocks is template.blocks  # the shortcut was taken
+            assert_same_spec(got, make_spec(grasp, model, objective, **extra))
+    # shared normal-force rows stacked under the joint rows
+    L = base.limits
+    shared = moved(base, rng, limits=ForceLimits(L.min_normal, L.max_normal, L.joint_torque,
+                                                 shared_normal=((0, 1),)))
+    template = make_spec(base, "linear", "max_margin")
+    want = make_spec(shared, "linear", "max_margin")
+    assert want.torque_rows.shape[0] == (0 if base.J is None else base.J.shape[1]) + 1
+    assert_same_spec(respec(template, shared, "linear", "max_margin"), want)
+    # a majorised or relaxed template still gives make_spec's plain spec
+    template = dataclasses.replace(make_spec(base, "linear", "max_margin"), use_torque=False,
+                                   use_max_normal=False).majorized_copy()
+    grasp = moved(base, rng)
+    assert_same_spec(respec(template, grasp, "linear", "max_margin"),
+                     make_spec(grasp, "linear", "max_margin"))
+
+
+def test_respec_falls_back_on_any_difference():
+    base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
+    rng = np.random.default_rng(2)
+    template = make_spec(base, "linear", "min_alpha")
+    grasp = moved(base, rng)
+    assert respec(template, grasp, "linear", "min_alpha") is not None
+    for options in (dict(model="ellipse"), dict(objective="max_margin"),
+                    dict(alpha_target=0.5), dict(n_facets=8), dict(norm="bogus")):
+        args = dict(model="linear", objective="min_alpha") | options
+        assert respec(template, grasp, **args) is None, options
+    # one contact model changed (another μ), or one contact fewer
+    models = list(base.models)
+    models[2] = dataclasses.replace(models[2], friction=Coulomb(0.3))
+    assert respec(template, moved(base, rng, models), "linear", "min_alpha") is None
+    point = list(base.models)
+    point[1] = PointContact(Coulomb(0.9))
+    other = Grasp.from_contacts([c.position for c in base.contacts],
+                                [c.normal for c in base.contacts], point, base.com, base.w_ext)
+    assert respec(template, other, "linear", "min_alpha") is None
+    # equal (not identical) models carry the blocks over
+    copies = [dataclasses.replace(m) for m in base.models]
+    assert copies[0] is not base.models[0]
+    assert respec(template, moved(base, rng, copies), "linear", "min_alpha") is not None
+    # and the grasp's own numbers are validated as make_spec validates them
+    L = base.limits
+    slack = moved(base, rng, limits=ForceLimits(0.0, L.max_normal, L.joint_torque))
+    with pytest.raises(InputError, match="min_normal"):
+        respec(template, slack, "linear", "min_alpha")
+    negative = moved(base, rng, limits=ForceLimits(L.min_normal, L.max_normal,
+                                                   -np.ones(base.J.shape[1])))
+    with pytest.raises(InputError, match="joint_torque"):
+        respec(template, negative, "linear", "min_alpha")
+
+
+def test_layout_key_recomputes_the_blocks_of_a_changed_list():
+    """The blocks' key part is kept with the list it came from: another list is keyed anew."""
+    base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
+    spec = make_spec(base, "linear", "max_margin")
+    key = layout_key(spec)
+    other = make_spec(moved(base, np.random.default_rng(4), [
+        dataclasses.replace(m, friction=Coulomb(0.3)) for m in base.models]), "linear",
+        "max_margin")
+    spec.blocks = other.blocks  # (not something the package does: the key must still see it)
+    assert layout_key(spec) != key
+    assert layout_key(spec)[10] == layout_key(other)[10]
+
+
+def test_optimize_forces_shortcut_never_reuses_another_layout():
+    """Alternating contact models through optimize_forces: each grasp gets its own layout's
+    optimum (the fresh build's, bit for bit), the shortcut only when the models are the same."""
+    base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
+    rng = np.random.default_rng(8)
+    slippery = [dataclasses.replace(m, friction=Coulomb(0.35)) for m in base.models]
+    optimizer_module.clear_cache()
+    for k in range(6):
+        grasp = moved(base, rng, slippery if k % 2 else None)
+        got = optimize_forces(grasp, "linear", "max_margin", soft="conservative")
+        ref = optimize_forces(grasp, "linear", "max_margin", soft="conservative", cache=False)
+        assert got.status == ref.status and np.array_equal(got.forces, ref.forces), k
+    kept = optimizer_module._local.optimizers
+    assert len(kept) == 2 and all(opt.builds == 1 for opt in kept.values())
