@@ -1,10 +1,15 @@
-"""The cached path's shortcut: a spec made from a kept spec's blocks is make_spec's spec.
+"""The cached path's shortcuts against the full computations they skip.
+
+The spec: a spec made from a kept spec's blocks is make_spec's spec.
 
 ``optimize_forces`` builds the spec of a new grasp from the blocks of the spec it used last
 with the same options (:func:`~grasp_planner.optimize.spec.respec`) when the grasp has the
 same contact models, and then looks the layout up by its full key. These tests hold the
 shortcut to the full construction: every field and derived array equal to make_spec's, the
 same layout key, and a fall-back (None) whenever a contact model or an option differs.
+
+The verifier: its branch for all contacts pressed, all-Hertz A and one facet per contact
+against slip.alpha / slip.margin on the shipped (all-soft) examples.
 """
 
 import dataclasses
@@ -13,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from grasp_planner import slip
 from grasp_planner.contact import PointContact
 from grasp_planner.errors import InputError
 from grasp_planner.friction import Coulomb
@@ -20,6 +26,7 @@ from grasp_planner.grasp import ForceLimits, Grasp
 from grasp_planner.kinematics import build_grasp
 from grasp_planner.optimize import optimize_forces
 from grasp_planner.optimize import optimizer as optimizer_module
+from grasp_planner.optimize.checks import Verifier
 from grasp_planner.optimize.spec import layout_key, make_spec, respec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -151,3 +158,30 @@ def test_optimize_forces_shortcut_never_reuses_another_layout():
         assert got.status == ref.status and np.array_equal(got.forces, ref.forces), k
     kept = optimizer_module._local.optimizers
     assert len(kept) == 2 and all(opt.builds == 1 for opt in kept.values())
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
+def test_verifier_on_the_examples_matches_slip(path):
+    """α and the objective of Verifier.evaluate against slip.alpha / slip.margin, with every
+    contact pressed (the shortcut) and with one contact lifted off (the general branch)."""
+    grasp = build_grasp(None, path)
+    rng = np.random.default_rng(23)
+    idx = grasp.normal_index
+    for model in ("linear", "ellipse", "box"):
+        for objective in ("max_margin", "min_alpha"):
+            verifier = Verifier(make_spec(grasp, model, objective))
+            for trial in range(4):
+                f = rng.normal(scale=0.3, size=grasp.m)
+                f[idx] = rng.uniform(0.5, 5.0, len(idx))
+                if trial == 3:
+                    f[idx[1]] = -0.1
+                ev = verifier.evaluate(f, grasp.w_ext)
+                alpha = slip.alpha(f, grasp.contacts, model)
+                np.testing.assert_allclose(ev.alpha[0], alpha, rtol=1e-12, atol=1e-12)
+                if objective == "min_alpha":
+                    assert ev.value == pytest.approx(alpha.max(), rel=1e-12)
+                elif trial == 3:
+                    assert ev.value == np.inf  # a separated contact: margin −inf
+                else:
+                    margin = slip.margin(f, grasp.contacts, model)
+                    assert ev.value == pytest.approx(-margin.min(), rel=1e-12, abs=1e-12)

@@ -47,7 +47,11 @@ class Verifier:
         self._fmax = spec.max_normal * (1.0 + BOUND_TOL) if spec.has_max_normal else None
         self._unit_gamma = bool(np.all(spec.gamma == 1.0))
         self._variable = spec.is_variable_A if np.any(spec.is_variable_A) else None
+        self._all_variable = bool(np.all(spec.is_variable_A))
         self._all_points = spec.kinds == {"point"}
+        F = spec._facets
+        self._facet = ((F[:, 0, 0].copy(), F[:, 0, 1].copy())
+                       if spec.kinds == {"polyhedral"} and F.shape[1] == 1 else None)
 
     def set_grasp(self, spec: ProblemSpec) -> None:
         """Judge ``spec``'s grasp from now on: same layout, new G and Jᵀ rows."""
@@ -66,21 +70,26 @@ class Verifier:
         if self._dstate is not None:
             s = s + self._dstate
         fl, fm, fn, mn = s[:, 0], s[:, 1], s[:, 2], s[:, 3]  # each (n_scenarios, n)
-        positive = fn > 0
-        safe = np.where(positive, fn, 1.0)
+        low = float(fn.min())
+        # every contact pressed (the common case): the masks below would select everything
+        pressed = low > 0.0
+        positive = True if pressed else fn > 0
+        safe = fn if pressed else np.where(positive, fn, 1.0)
         D = spec.true_kappa * (safe if self._unit_gamma else safe**spec.gamma)
         if spec.model == "exact":
             states = f + spec.deltas
             alpha = slip.alpha(states, spec.grasp.contacts, spec.model, spec.n_facets)
-            N = np.where(positive, alpha * D, np.inf)
+            N = alpha * D if pressed else np.where(positive, alpha * D, np.inf)
         else:
             N = self._numerator(fl, fm, safe, mn)
-            alpha = np.where(positive, N / D, np.inf)
-        problems = self._problems(f, w_ext, eq, y[6:6 + self._r], fn)
+            alpha = N / D if pressed else np.where(positive, N / D, np.inf)
+        problems = self._problems(f, w_ext, eq, y[6:6 + self._r], fn, low)
         if spec.objective == "min_force":
             value = float(fn[0].max() if spec.norm == "max" else fn[0].sum())
         elif spec.objective == "min_alpha":
             value = float(alpha[0].max())
+        elif pressed:
+            value = -float((D - N).min())
         else:  # −(worst margin D − g) [N]; −inf margin where a contact has separated
             value = -float(np.where(positive, D - N, -np.inf).min())
         return Evaluation(alpha, value, problems)
@@ -91,18 +100,25 @@ class Verifier:
         u = np.hypot(fl, fm)
         if self._all_points:
             return u
-        A = spec.A_unit if self._variable is None else np.where(
-            self._variable, spec.A_unit * np.cbrt(1.0 / fn), spec.A_unit)
-        return spec.gauge(u, A * np.abs(mn))  # v = 0 for point contacts (A_unit = 0)
+        if self._variable is None:
+            A = spec.A_unit
+        elif self._all_variable:
+            A = spec.A_unit * np.cbrt(1.0 / fn)
+        else:
+            A = np.where(self._variable, spec.A_unit * np.cbrt(1.0 / fn), spec.A_unit)
+        v = A * np.abs(mn)  # v = 0 for point contacts (A_unit = 0)
+        if self._facet is not None:  # one facet per contact: spec.gauge's first case
+            return self._facet[0] * u + self._facet[1] * v
+        return spec.gauge(u, v)
 
-    def _problems(self, f, w_ext, eq, tq, fn) -> tuple[str, ...]:
+    def _problems(self, f, w_ext, eq, tq, fn, low: float) -> tuple[str, ...]:
         # ndarray methods: for arrays this small numpy's function wrappers cost more
         out = []
         res = float(np.abs(eq).max())
-        scale = max(1.0, float(np.abs(w_ext).max()), float(np.abs(f).max()))
-        if not res <= 1e-7 * scale:
+        # the tolerance is 1e-7 max(1, |w_ext|, |f|): its scale only matters above 1e-7
+        if not res <= 1e-7 and not res <= 1e-7 * max(1.0, float(np.abs(w_ext).max()),
+                                                       float(np.abs(f).max())):
             out.append(f"equilibrium residual {res:.3g}")
-        low = float(fn.min())
         if not low >= self._fmin:
             out.append(f"normal force {low:.6g} N < min_normal_force")
         if self._fmax is not None:
