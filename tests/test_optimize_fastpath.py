@@ -91,7 +91,7 @@ def test_respec_is_make_spec(path):
     assert_same_spec(respec(template, shared, "linear", "max_margin"), want)
     # a majorised or relaxed template still gives make_spec's plain spec
     template = dataclasses.replace(make_spec(base, "linear", "max_margin"), use_torque=False,
-                                   use_max_normal=False).majorized_copy()
+                                   use_max_normal=False).majorized_copy().linearized_copy()
     grasp = moved(base, rng)
     assert_same_spec(respec(template, grasp, "linear", "max_margin"),
                      make_spec(grasp, "linear", "max_margin"))
