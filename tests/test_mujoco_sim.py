@@ -71,7 +71,10 @@ def test_planned_grasp_holds_with_the_planned_forces(planned):
     from grasp_planner.sim.verify import MOMENT_TOL
 
     assert np.all(result.moment_error() <= MOMENT_TOL)
-    assert np.all(np.sign(result.hold.force[:, 3]) == np.sign(result.planned[:, 3]))
+    # the sign where the plan has a torsional moment at all (a planned 1e-14 N·m has none)
+    twisted = np.abs(result.planned[:, 3]) > 1e-6
+    assert twisted.any()
+    assert np.all(np.sign(result.hold.force[twisted, 3]) == np.sign(result.planned[twisted, 3]))
     residual = grasp.equilibrium_residual(result.hold.force.reshape(-1))
     assert np.linalg.norm(residual[:3]) < 0.05 and np.linalg.norm(residual[3:]) < 5e-3
 
