@@ -298,9 +298,8 @@ class ForceOptimizer:
         try:
             while self._rounds < MAX_REFINE:
                 self._rounds += 1
-                base = spec.majorization(anchor, THETA_MIN)
                 if MODEL_STEPS and spec.objective != "min_force" and np.isfinite(value):
-                    gain, it = self._model_step(base, anchor, w)
+                    gain, it = self._model_step(anchor, w)
                     out.append(it)
                     new = it.check(self.verifier, w).value
                     scale = self._noise * max(1.0, abs(value))
@@ -309,7 +308,7 @@ class ForceOptimizer:
                     if new < value - scale:
                         anchor, value = it.forces, new
                         continue
-                out.append(self._majorized_round(base, anchor, w))
+                out.append(self._majorized_round(anchor, w))
                 new = out[-1].check(self.verifier, w).value
                 done = value - new <= self._noise * max(1.0, abs(new))
                 anchor, value = out[-1].forces, min(value, new)
@@ -319,7 +318,7 @@ class ForceOptimizer:
             pass  # keep the iterates so far: each is a verified, feasible answer
         return out
 
-    def _model_step(self, base: Parameters, anchor, w) -> tuple[float, _Iterate]:
+    def _model_step(self, anchor, w) -> tuple[float, _Iterate]:
         """Solve the first-order model at ``anchor``; (what it gains on the anchor, answer).
 
         max_margin/robust: the anchor's τ under the model minus the model's optimum τ [N];
@@ -327,21 +326,22 @@ class ForceOptimizer:
         which is 0 at the anchor.
         """
         spec = self.spec
+        params = spec.linearization(anchor)  # a = b = 1: max_margin's and robust's scales
         if spec.objective == "min_alpha":
-            lam = float(np.max(spec.model_alpha(anchor, base)))
-            D = np.maximum(spec.capacity(anchor), 1e-12)
-            params = base.with_scales(lam, D[None, :])
+            lam = float(np.max(spec.model_alpha(anchor, params)))
+            params.capacity_scale[...] = lam
+            params.tau_coef[...] = np.maximum(spec.capacity(anchor), 1e-12)
             f, t = self._run(self._linear_step(params, w), params)
             return -t, _Iterate(f, params)
-        params = base.with_scales(self._first.capacity_scale, self._first.tau_coef)
         f, t = self._run(self._linear_step(params, w), params)
         return spec.model_tau(anchor, params) - t, _Iterate(f, params)
 
-    def _majorized_round(self, base: Parameters, anchor, w) -> _Iterate:
+    def _majorized_round(self, anchor, w) -> _Iterate:
         """One majorisation–minimisation round at ``anchor`` (its answer satisfies the true
         criterion and is no worse than the anchor: the bound and its gradient are exact
         there); min_alpha makes one Dinkelbach step (λ and D at the anchor)."""
         spec = self.spec
+        base = spec.majorization(anchor, THETA_MIN)
         step = self._majorized_step(base, w)
         if spec.objective == "min_alpha":
             lam = float(np.max(spec.model_alpha(anchor, base)))

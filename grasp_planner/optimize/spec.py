@@ -211,24 +211,38 @@ class ProblemSpec:
         """Whether this block's torsion term is its first-order model (module docstring)."""
         return self.linearize and blk.variable_A and not self.majorize
 
+    def linearization(self, anchor) -> Parameters:
+        """The first-order model's parameters at anchor forces (m,) (module docstring).
+
+        Per scenario j and variable-A contact i, at f̄ = f + δf_j: Ā = A(f̄_n), finv = 1 / f̄_n
+        and ȳ = Ā |m̄_n|, f̄_n at least max(f_min, A_FLOOR_FORCE); a = b = 1. Other contacts
+        keep their A, finv = 1, ȳ = 0.
+        """
+        f = np.asarray(anchor, dtype=float) + self.deltas
+        fn = np.maximum(f[:, self.normal_index], max(self.min_normal, A_FLOOR_FORCE))
+        var = self.is_variable_A
+        finv = np.where(var, 1.0 / fn, 1.0)
+        # Hertz A = A_unit f_n^(−1/3) (ContactBlock.A_of), else the constant A_unit (own_A)
+        A = np.where(var, self.A_unit * np.cbrt(finv), self.A_unit)
+        ybar = np.where(var, A * np.abs(f[:, self.state_columns[3]]), 0.0)
+        ones = np.ones_like(A)
+        return Parameters(ones, ones.copy(), A, ones.copy(), finv, ybar, np.zeros_like(A))
+
     def majorization(self, anchor, theta_min: float = 0.1) -> Parameters:
         """The majorisation's parameters at anchor forces (m,) (see the module docstring).
 
-        Per scenario j and variable-A contact i, at f̄ = f + δf_j: Ā = A(f̄_n), finv = 1 / f̄_n,
-        m̄ = m̄_n, ȳ = Ā |m̄_n| and θ = max(ȳ, θ_min κ f̄_n^γ) [N] (a and b are left at 1;
-        the caller sets them). Other contacts keep A, θ = finv = 1, ȳ = m̄ = 0.
+        Those of :meth:`linearization` and, per variable-A contact, m̄ = m̄_n and
+        θ = max(ȳ, θ_min κ f̄_n^γ) [N] (a and b are left at 1; the caller sets them). Other
+        contacts keep θ = 1, m̄ = 0.
         """
-        f = np.asarray(anchor, dtype=float) + self.deltas
-        A = self.own_A(anchor)
+        p = self.linearization(anchor)
         var = self.is_variable_A  # (whether or not this spec majorises: the same parameters)
+        f = np.asarray(anchor, dtype=float) + self.deltas
         fn = np.maximum(f[:, self.normal_index], max(self.min_normal, A_FLOOR_FORCE))
-        mn = f[:, self.state_columns[3]]
-        theta = np.where(var, np.maximum(A * np.abs(mn), theta_min * self.kappa
-                                         * fn**self.gamma), 1.0)
-        finv = np.where(var, 1.0 / fn, 1.0)
-        ybar = np.where(var, A * np.abs(mn), 0.0)
-        mbar = np.where(var, mn, 0.0)
-        return Parameters(np.ones_like(A), np.ones_like(A), A, theta, finv, ybar, mbar)
+        p.theta = np.where(var, np.maximum(p.ybar, theta_min * self.kappa * fn**self.gamma),
+                           1.0)
+        p.mbar = np.where(var, f[:, self.state_columns[3]], 0.0)
+        return p
 
     @staticmethod
     def majorized_torsion(fn, mn, params: Parameters, j: int, i: int) -> float:
