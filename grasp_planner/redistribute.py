@@ -29,10 +29,15 @@ for the generalized eigenvector v (vᵀ K_g(1) v = 1); ∂α/∂f from
 :func:`grasp_planner.slip.potential_gradient`: ∇α = (∇V + (1 − α) f_max' e_n) / f_max.
 
 The search starts from the paper's heuristic — relax the worst-case finger by 1/c and
-stiffen the others by c, 1-D search over log c (either sign) — and refines with SLSQP
-over x. The best feasible candidate (nominal, heuristic, SLSQP) on the subsample is
-re-evaluated on the full disturbance set; if it does not beat the nominal stiffness
-there, the nominal stiffness is kept and :attr:`Redistribution.note` says so with numbers.
+stiffen the others by c, a 17-point grid over log c (either sign) and a golden-section
+search around its best point — and refines over x by SQP (:mod:`grasp_planner.sqp`:
+damped-BFGS Hessian, QP steps solved by Clarabel, ℓ1-merit line search; ``method="slsqp"``
+uses scipy's SLSQP instead, as a cross-check). The best feasible candidate (nominal,
+heuristic, best feasible iterate, the refinement's end point pulled back to feasibility)
+on the subsample is re-evaluated on the full disturbance set; if it does not beat the
+nominal stiffness there, the nominal stiffness is kept and :attr:`Redistribution.note`
+says so with numbers. No scipy on this path: the linear algebra is numpy's
+(:mod:`grasp_planner.linalg`).
 """
 
 from __future__ import annotations
@@ -43,8 +48,10 @@ import numpy as np
 
 from . import slip
 from .disturbances import DisturbanceStats, evaluate_disturbances
-from .errors import InputError, check_choice, check_shape
+from .errors import InputError, SingularGraspError, check_choice, check_shape
+from .linalg import cho_solve, cholesky, generalized_eigh
 from .sections import GraspStiffnessChange, StiffnessSection, StiffnessSide
+from .sqp import minimize_sqp
 from .stiffness import (
     contact_stiffness,
     finger_incidence,
@@ -57,6 +64,7 @@ from .stiffness import (
 OBJECTIVES = ("max_alpha", "slip_fraction")
 PER = ("finger", "joint")
 CONSTRAINTS = ("band", "floor")
+METHODS = ("sqp", "slsqp")
 
 
 @dataclass
@@ -132,6 +140,7 @@ class _Problem:
         self.Kg0 = grasp_stiffness(grasp, contact_stiffness(grasp))
         self.evaluations = 0
         self._cache: dict = {}
+        self._values: dict = {}
         self.tau = 1.0
         self.tau = temperature * max(float(self.alpha(np.zeros(self.size)).max()), 1e-6)
 
@@ -148,8 +157,6 @@ class _Problem:
         ``dS_a``, ``dS_b`` (m × nv, 6 × nv): columns a_j = (I + S G) u_j and
         b_j = K_g⁻¹ G u_j of the rank-one ∂S/∂log s_j = −a_j b_jᵀ / K_θj (module docstring).
         """
-        from scipy.linalg import cho_factor, cho_solve
-
         key = np.asarray(x, dtype=float).tobytes()
         if key in self._cache:
             return self._cache[key]
@@ -161,7 +168,8 @@ class _Problem:
         U = K @ g.J  # columns u_j
         GU = g.G @ U
         st = {"K": K, "Kg": Kg, "S": S, "inv_k": 1.0 / k_theta, "GU": GU,
-              "dS_a": U + S @ GU, "dS_b": cho_solve(cho_factor(Kg), GU)}
+              "dS_a": U + S @ GU,
+              "dS_b": cho_solve(cholesky(Kg, "grasp stiffness K_g", SingularGraspError), GU)}
         if len(self._cache) > 8:
             self._cache.clear()
         self._cache[key] = st
@@ -199,7 +207,6 @@ class _Problem:
 
     def _weights(self, a) -> tuple[float, np.ndarray]:
         """Φ and ∂Φ/∂α_ik (same shape as a)."""
-        from scipy.special import expit
         tau = self.tau
         top = float(a.max())
         e = np.exp((a - top) / tau)
@@ -210,12 +217,19 @@ class _Problem:
         tops = a.max(axis=0)
         ec = np.exp((a - tops) / tau)
         m_k = tops + tau * np.log(ec.sum(axis=0))
-        sig = expit((m_k - 1.0) / tau)
+        sig = _expit((m_k - 1.0) / tau)
         w = (sig * (1.0 - sig) / tau / a.shape[1]) * (ec / ec.sum(axis=0))
         return float(sig.mean()) + 1e-3 * lse, w + 1e-3 * p
 
     def surrogate(self, x) -> float:
-        return self._weights(self.alpha(x))[0]
+        # the optimiser asks again for the value at an accepted point (the best-iterate
+        # check): remember the last few rather than recompute α over the subsample
+        key = np.asarray(x, dtype=float).tobytes()
+        if key not in self._values:
+            if len(self._values) > 8:
+                self._values.clear()
+            self._values[key] = self._weights(self.alpha(x))[0]
+        return self._values[key]
 
     def surrogate_grad(self, x) -> np.ndarray:
         """∂Φ/∂x = Mᵀ ∂Φ/∂log s, ∂Φ/∂log s_j = −a_jᵀ Σ_k g_k δw_kᵀ b_j / K_θj (module docstring)."""
@@ -236,15 +250,17 @@ class _Problem:
             else (top, top)
 
     def _eig(self, x):
-        from scipy.linalg import eigh
-        lam, V = eigh(self.state(x)["Kg"], self.Kg0)
-        return lam, V
+        st = self.state(x)
+        if "eig" not in st:  # constraints and their Jacobian at the same x share it
+            st["eig"] = generalized_eigh(st["Kg"], self.Kg0, "nominal grasp stiffness K_g(1)",
+                                         SingularGraspError)
+        return st["eig"]
 
     def constraints(self, x) -> np.ndarray:
         """λ_k − (1 − tol) ≥ 0 for all six generalized eigenvalues, and (band) (1 + tol) − λ_k ≥ 0.
 
         Every eigenvalue gets its own row, not only the extreme ones: where two of them
-        cross, λ_max alone has a kink that stalls SLSQP.
+        cross, λ_max alone has a kink that stalls an SQP method.
         """
         lam, _ = self._eig(x)
         c = lam - (1.0 - self.tol)
@@ -261,9 +277,45 @@ class _Problem:
         return bool(np.all(self.constraints(x) >= -slack))
 
 
+def _expit(z) -> np.ndarray:
+    """σ(z) = 1 / (1 + e^(−z)) without overflow: with e = e^(−|z|), 1 / (1 + e) for z ≥ 0 and
+    e / (1 + e) for z < 0."""
+    e = np.exp(-np.abs(z))
+    return np.where(z >= 0, 1.0, e) / (1.0 + e)
+
+
+#: 1/φ, φ the golden ratio: the golden-section search keeps this fraction of the bracket
+_INV_PHI = (np.sqrt(5.0) - 1.0) / 2.0
+
+
+def golden_section(fun, a: float, b: float, xatol: float = 1e-3) -> tuple[float, float]:
+    """(t, fun(t)) of the smallest value seen by a golden-section search of fun on [a, b].
+
+    Each step keeps the part of the bracket that holds the smaller of two interior values
+    at a + (1 − 1/φ)(b − a) and a + (b − a)/φ, so the bracket shrinks by 1/φ ≈ 0.618 per
+    evaluation, until it is at most 2 ``xatol`` wide; the answer is within ``xatol`` of the
+    minimiser of a unimodal fun.
+    """
+    c, d = b - _INV_PHI * (b - a), a + _INV_PHI * (b - a)
+    fc, fd = fun(c), fun(d)
+    while b - a > 2.0 * xatol:
+        if fc <= fd:
+            b, d, fd = d, c, fc
+            c = b - _INV_PHI * (b - a)
+            fc = fun(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + _INV_PHI * (b - a)
+            fd = fun(d)
+    return (c, fc) if fc <= fd else (d, fd)
+
+
 def _heuristic(prob: _Problem, worst: int, c_max: float):
-    """Paper heuristic: worst finger × 1/c, the others × c; 1-D search over log c ∈ ±log c_max."""
-    from scipy.optimize import minimize_scalar
+    """Paper heuristic: worst finger × 1/c, the others × c; 1-D search over log c ∈ ±log c_max.
+
+    A 17-point grid on [−log c_max, log c_max], then a golden-section search (xatol 10⁻³)
+    between the best grid point's neighbours.
+    """
     n = len(prob.grasp.contacts)
 
     def x_of(t: float) -> np.ndarray:
@@ -277,7 +329,7 @@ def _heuristic(prob: _Problem, worst: int, c_max: float):
         x = x_of(t)
         if prob.feasible(x):
             return prob.surrogate(x)
-        # a finite penalty growing with the violation keeps Brent's parabolic steps defined
+        # a finite penalty growing with the violation steers the search back to feasibility
         return 1e6 * (1.0 + float(np.max(-prob.constraints(x))))
 
     grid = np.linspace(-np.log(c_max), np.log(c_max), 17)
@@ -286,10 +338,9 @@ def _heuristic(prob: _Problem, worst: int, c_max: float):
     t_best = float(grid[k])
     if costs[k] < 1e6:
         lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
-        res = minimize_scalar(cost, bounds=(lo, hi), method="bounded",
-                              options={"xatol": 1e-3})
-        if res.fun < costs[k]:
-            t_best = float(res.x)
+        t, val = golden_section(cost, float(lo), float(hi), xatol=1e-3)
+        if val < costs[k]:
+            t_best = float(t)
     return x_of(t_best), float(np.exp(t_best))
 
 
@@ -304,9 +355,34 @@ def _pull_back(prob: _Problem, start, x, steps: int = 30):
     return start + lo * (x - start)
 
 
-def _search(prob: _Problem, lo: float, hi: float, maxiter: int, starts=()):
-    """Heuristic, then SLSQP from the best start; returns (x_best, x_heuristic, info)."""
+def _refine_slsqp(prob: _Problem, start, box, maxiter: int, callback):
+    """scipy's SLSQP from ``start`` (the cross-check of :func:`_refine_sqp`; imports scipy)."""
     from scipy.optimize import minimize
+
+    res = minimize(prob.surrogate, start, jac=prob.surrogate_grad, method="SLSQP",
+                   bounds=[box] * prob.size,
+                   constraints=[{"type": "ineq", "fun": prob.constraints,
+                                 "jac": prob.constraints_jac}],
+                   options={"maxiter": maxiter, "ftol": 1e-10}, callback=callback)
+    return res.x, int(res.get("status", 0)), str(res.message), int(res.get("nit", 0))
+
+
+def _refine_sqp(prob: _Problem, start, box, maxiter: int, callback):
+    """:func:`~grasp_planner.sqp.minimize_sqp` (QP steps by Clarabel) from ``start``."""
+    res = minimize_sqp(prob.surrogate, prob.surrogate_grad, prob.constraints,
+                       prob.constraints_jac, start, *box, maxiter=maxiter, ftol=1e-10,
+                       callback=callback)
+    return res.x, res.status, res.message, res.nit
+
+
+_REFINE = {"sqp": _refine_sqp, "slsqp": _refine_slsqp}
+
+
+def _search(prob: _Problem, lo: float, hi: float, maxiter: int, starts=(), method: str = "sqp"):
+    """Heuristic, then the refinement ``method`` from the best start.
+
+    Returns (x_best, x_heuristic, info).
+    """
     x0 = np.zeros(prob.size)
     worst = int(np.argmax(prob.alpha(x0).max(axis=1)))
     x_h, c_h = _heuristic(prob, worst, min(1.0 / lo, hi))
@@ -315,26 +391,21 @@ def _search(prob: _Problem, lo: float, hi: float, maxiter: int, starts=()):
     start = min((x for x in starts if prob.feasible(x)), key=prob.surrogate, default=x0)
     best_iterate = [start, prob.surrogate(start)]
 
-    def keep_best(x):  # SLSQP iterates may be slightly infeasible; remember the best feasible
+    def keep_best(x):  # iterates may be slightly infeasible; remember the best feasible one
         if prob.feasible(x):
             val = prob.surrogate(x)
             if val < best_iterate[1]:
                 best_iterate[:] = [np.array(x), val]
 
-    res = minimize(prob.surrogate, start, jac=prob.surrogate_grad, method="SLSQP",
-                   bounds=[box] * prob.size,
-                   constraints=[{"type": "ineq", "fun": prob.constraints,
-                                 "jac": prob.constraints_jac}],
-                   options={"maxiter": maxiter, "ftol": 1e-10}, callback=keep_best)
-    x_opt = _pull_back(prob, start, np.clip(res.x, *box))
+    x_end, status, message, nit = _REFINE[method](prob, start, box, maxiter, keep_best)
+    x_opt = _pull_back(prob, start, np.clip(x_end, *box))
     candidates = {"nominal": x0, "heuristic": x_h, "start": start,
-                  "best_iterate": best_iterate[0], "slsqp": x_opt}
+                  "best_iterate": best_iterate[0], method: x_opt}
     scored = {k: (*prob.metric(x), prob.surrogate(x)) for k, x in candidates.items()
               if prob.feasible(x)}
     best = min(scored, key=scored.__getitem__)
-    info = {"worst": worst, "heuristic_factor": c_h, "chosen": best,
-            "status": int(res.get("status", 0)), "message": str(res.message),
-            "iterations": int(res.get("nit", 0)),
+    info = {"worst": worst, "heuristic_factor": c_h, "chosen": best, "method": method,
+            "status": status, "message": message, "iterations": nit,
             "subsample_metric": {k: v[0] for k, v in scored.items()}}
     return candidates[best], x_h, info
 
@@ -343,7 +414,7 @@ def redistribute(grasp, forces, wrenches, model: str = "linear", bounds=(0.25, 4
                  stiffness_tolerance: float = 0.2, per: str = "finger",
                  objective: str = "max_alpha", constraint: str = "band", n_opt: int = 2000,
                  seed=0, temperature: float = 0.02, n_facets: int = 16,
-                 maxiter: int = 200) -> Redistribution:
+                 maxiter: int = 200, method: str = "sqp") -> Redistribution:
     """Stiffness scale factors minimising slip over ``wrenches`` (N × 6) [N, N·m].
 
     ``forces`` (m,): nominal contact forces (unchanged by the stiffness); ``bounds``:
@@ -354,7 +425,9 @@ def redistribute(grasp, forces, wrenches, model: str = "linear", bounds=(0.25, 4
     factor per contact) or ``joint`` (one per joint that moves a contact; the finger
     solution is one of its starting points); ``objective``: ``max_alpha`` or
     ``slip_fraction``; ``n_opt``: size of the fixed random subsample (``seed``) the
-    optimiser sees. See the module docstring for the method.
+    optimiser sees; ``method``: the refinement, ``sqp`` (:mod:`grasp_planner.sqp`) or
+    ``slsqp`` (scipy's, a cross-check: it imports scipy.optimize). See the module
+    docstring for the method.
     """
     if grasp.J is None:
         raise InputError("redistribute: the grasp has no hand Jacobian, so no joint stiffness "
@@ -373,6 +446,7 @@ def redistribute(grasp, forces, wrenches, model: str = "linear", bounds=(0.25, 4
     check_choice("per", per, PER)
     check_choice("constraint", constraint, CONSTRAINTS)
     check_choice("objective", objective, OBJECTIVES)
+    check_choice("method", method, METHODS)
 
     rng = np.random.default_rng(seed)
     sub = wrenches if len(wrenches) <= n_opt else \
@@ -386,9 +460,9 @@ def redistribute(grasp, forces, wrenches, model: str = "linear", bounds=(0.25, 4
     starts = []
     if per == "joint":
         finger_prob = problem("finger")
-        x_f, _, _ = _search(finger_prob, lo, hi, maxiter)
+        x_f, _, _ = _search(finger_prob, lo, hi, maxiter, method=method)
         starts.append(np.log(finger_prob.joint_scale(x_f)[prob.active]))
-    x_best, x_h, info = _search(prob, lo, hi, maxiter, starts)
+    x_best, x_h, info = _search(prob, lo, hi, maxiter, starts, method)
     frames = tuple(c.frame for c in grasp.contacts)
     if per == "finger":
         names = frames
@@ -425,4 +499,5 @@ def redistribute(grasp, forces, wrenches, model: str = "linear", bounds=(0.25, 4
         note=note, optimizer=info)
 
 
-__all__ = ["CONSTRAINTS", "OBJECTIVES", "PER", "Redistribution", "redistribute"]
+__all__ = ["CONSTRAINTS", "METHODS", "OBJECTIVES", "PER", "Redistribution", "golden_section",
+           "redistribute"]

@@ -36,6 +36,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from .errors import InputError, SingularGraspError, UnknownNameError, check_shape
+from .linalg import cho_solve, cholesky, generalized_eigh
 
 #: relative eigenvalue below which a (length-scaled) stiffness is treated as singular
 SINGULAR_RTOL = 1e-9
@@ -81,7 +82,6 @@ def contact_stiffness(grasp, joint_scale=None) -> np.ndarray:
     C is symmetric positive definite (the pads alone make it so), so K comes from a
     Cholesky solve rather than a general inverse.
     """
-    from scipy.linalg import cho_factor, cho_solve
     C = pad_compliance(grasp)
     if grasp.J is None:
         if joint_scale is not None:
@@ -89,7 +89,8 @@ def contact_stiffness(grasp, joint_scale=None) -> np.ndarray:
     else:
         k = _joint_stiffness(grasp, joint_scale)
         C = C + (grasp.J / k) @ grasp.J.T
-    K = cho_solve(cho_factor(C), np.eye(grasp.m))
+    L = cholesky(C, "contact compliance C = J K_θ⁻¹ Jᵀ + C_pad (pad and joint stiffness)")
+    K = cho_solve(L, np.eye(grasp.m))
     return 0.5 * (K + K.T)
 
 
@@ -182,10 +183,12 @@ def check_resisted(grasp, M, what: str = "grasp stiffness", rtol: float = SINGUL
     same units; it is singular when its smallest eigenvalue is ≤ ``rtol`` × its largest.
     The message names each unresisted direction.
     """
-    from scipy.linalg import eigh
     L = grasp_length(grasp)
     D = np.array([1.0, 1.0, 1.0, 1.0 / L, 1.0 / L, 1.0 / L])
-    lam, V = eigh(D[:, None] * M * D[None, :])
+    M = D[:, None] * np.asarray(M, dtype=float) * D[None, :]
+    if not np.all(np.isfinite(M)):
+        raise InputError(f"{what}: holds inf or NaN entries")
+    lam, V = np.linalg.eigh(M)
     top = max(float(lam[-1]), 0.0)
     weak = lam <= rtol * top
     if top == 0.0 or np.any(weak):
@@ -202,13 +205,12 @@ def force_sensitivity(grasp, K=None, rtol: float = SINGULAR_RTOL) -> np.ndarray:
     stiffness. G S = −I, i.e. the force change balances the disturbance wrench δw.
     Raises :class:`SingularGraspError` if K_g is singular (see :func:`check_resisted`).
     """
-    from scipy.linalg import cho_factor, cho_solve
     K = contact_stiffness(grasp) if K is None else np.asarray(K, dtype=float)
     check_shape("K", K, (grasp.m, grasp.m))
     GK = grasp.G @ K  # (6, m); K symmetric so (K Gᵀ)ᵀ = G K
     Kg = 0.5 * (GK @ grasp.G.T + (GK @ grasp.G.T).T)
     check_resisted(grasp, Kg, "grasp stiffness K_g = G K Gᵀ", rtol)
-    return -cho_solve(cho_factor(Kg), GK).T
+    return -cho_solve(cholesky(Kg, "grasp stiffness K_g = G K Gᵀ", SingularGraspError), GK).T
 
 
 def stiffness_change(Kg_before, Kg_after) -> tuple[float, float, float]:
@@ -217,9 +219,10 @@ def stiffness_change(Kg_before, Kg_after) -> tuple[float, float, float]:
     λ are the generalized eigenvalues of (K_g', K_g): the stiffness ratios along the
     principal directions, independent of units. λ_min ≥ 1 − tol exactly when
     K_g' ⪰ (1 − tol) K_g (the grasp is nowhere softer than 1 − tol of before).
+    Raises :class:`~grasp_planner.errors.InputError` if K_g (before) is not positive
+    definite.
     """
-    from scipy.linalg import eigh
-    lam = eigh(np.asarray(Kg_after, float), np.asarray(Kg_before, float), eigvals_only=True)
+    lam, _ = generalized_eigh(Kg_after, Kg_before, "grasp stiffness K_g (before)")
     return float(np.sum(np.log(lam))), float(lam[0]), float(lam[-1])
 
 

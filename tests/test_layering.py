@@ -20,7 +20,7 @@ PACKAGE = ROOT / "grasp_planner"
 #: layer only the cycle test applies. A new module needs a line here.
 LAYERS = [
     ["errors", "version"],
-    ["frames", "pressure", "friction", "shapes", "files", "sections"],
+    ["linalg", "frames", "pressure", "friction", "shapes", "files", "sections"],
     ["limit_surface"],
     ["contact"],
     ["grasp"],
@@ -30,8 +30,9 @@ LAYERS = [
     ["slip"],
     ["stiffness", "pad"],  # pad: the pads' stiffness at the planned forces
     ["disturbances"],
-    ["redistribute"],
     ["optimize"],  # the subpackage: optimize and optimize.*
+    ["sqp"],  # QP steps by the optimiser's Clarabel plumbing
+    ["redistribute"],
     ["planner", "report", "result", "report_schema"],
     ["candidates", "grasp_file", "synthesis"],  # the grasp search, over the planner
     ["tables", "plotting", "geometry3d", "html_view", "browser", "sim",
