@@ -406,7 +406,8 @@ def _search(prob: _Problem, lo: float, hi: float, maxiter: int, starts=(), metho
     best = min(scored, key=scored.__getitem__)
     info = {"worst": worst, "heuristic_factor": c_h, "chosen": best, "method": method,
             "status": status, "message": message, "iterations": nit,
-            "subsample_metric": {k: v[0] for k, v in scored.items()}}
+            "subsample_metric": {k: v[0] for k, v in scored.items()},
+            "surrogate": {k: v[2] for k, v in scored.items()}}
     return candidates[best], x_h, info
 
 

@@ -7,6 +7,7 @@ The imports are read from the source (AST), function-level ones included, so a l
 from __future__ import annotations
 
 import ast
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -164,3 +165,19 @@ def test_heavy_libraries_are_imported_where_used():
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                          text=True, timeout=120, check=True)
     assert out.stdout.split() == ["False"] * 4
+
+
+def test_default_cli_run_imports_no_scipy(tmp_path):
+    """The default ``plan-grasp`` run (disturbances and the stiffness redistribution) needs no
+    scipy: importing it would cost more CPU than the whole analysis."""
+    report = tmp_path / "report.json"
+    example = ROOT / "robots" / "allegro_sphere.yaml"
+    argv = ["allegro_right_hand", str(example), "--json", str(report)]
+    code = ("import sys; from grasp_planner import cli; "
+            f"code = cli.main({argv!r}); print('RESULT', code, 'scipy' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                         text=True, timeout=300, check=True)
+    assert out.stdout.splitlines()[-1] == "RESULT 0 False"
+    stiffness = json.loads(report.read_text(encoding="utf-8"))["stiffness"]
+    assert stiffness["improved"]  # the redistribution ran, and did something
+    assert stiffness["after"]["alpha_max"] < stiffness["before"]["alpha_max"]
