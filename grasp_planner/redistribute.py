@@ -140,7 +140,7 @@ class _Problem:
         self.Kg0 = grasp_stiffness(grasp, contact_stiffness(grasp))
         self.evaluations = 0
         self._cache: dict = {}
-        self._values: dict = {}
+        self._alphas: dict = {}
         self.tau = 1.0
         self.tau = temperature * max(float(self.alpha(np.zeros(self.size)).max()), 1e-6)
 
@@ -198,12 +198,24 @@ class _Problem:
         return a, da
 
     def alpha(self, x, need_grad: bool = False):
-        """α (n_contacts, n_sub), and ∂α_ik/∂f_i stacked per contact if requested."""
+        """α (n_contacts, n_sub), and ∂α_ik/∂f_i stacked per contact if requested.
+
+        Without the gradient, the last few results are kept: the search asks for the
+        surrogate and the true metric at the same points (accepted iterates, candidates).
+        """
+        key = np.asarray(x, dtype=float).tobytes()
+        if not need_grad and key in self._alphas:
+            return self._alphas[key]
         self.evaluations += 1
         S = self.state(x)["S"]
         parts = [self._contact_alpha(S, i, need_grad) for i in range(len(self.grasp.contacts))]
         a = np.array([p[0] for p in parts])
-        return (a, [p[1] for p in parts]) if need_grad else a
+        if need_grad:
+            return a, [p[1] for p in parts]
+        if len(self._alphas) > 8:
+            self._alphas.clear()
+        self._alphas[key] = a
+        return a
 
     def _weights(self, a) -> tuple[float, np.ndarray]:
         """Φ and ∂Φ/∂α_ik (same shape as a)."""
@@ -222,14 +234,7 @@ class _Problem:
         return float(sig.mean()) + 1e-3 * lse, w + 1e-3 * p
 
     def surrogate(self, x) -> float:
-        # the optimiser asks again for the value at an accepted point (the best-iterate
-        # check): remember the last few rather than recompute α over the subsample
-        key = np.asarray(x, dtype=float).tobytes()
-        if key not in self._values:
-            if len(self._values) > 8:
-                self._values.clear()
-            self._values[key] = self._weights(self.alpha(x))[0]
-        return self._values[key]
+        return self._weights(self.alpha(x))[0]
 
     def surrogate_grad(self, x) -> np.ndarray:
         """∂Φ/∂x = Mᵀ ∂Φ/∂log s, ∂Φ/∂log s_j = −a_jᵀ Σ_k g_k δw_kᵀ b_j / K_θj (module docstring)."""
