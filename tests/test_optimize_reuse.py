@@ -18,6 +18,7 @@ from grasp_planner.kinematics import build_grasp
 from grasp_planner.optimize import ForceOptimizer, optimize_forces
 from grasp_planner.optimize import optimizer as optimizer_module
 from grasp_planner.optimize.spec import layout_key, make_spec
+from grasp_planner.optimize.step import StepResult
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted((ROOT / "robots").glob("*.yaml"))
@@ -231,3 +232,23 @@ def test_each_baked_in_layout_component_rebuilds(what):
                                                         abs=1e-8)
     assert layout_key(make_spec(first, "linear", objective)) != layout_key(
         make_spec(second, "linear", objective))
+
+
+def test_a_failed_model_step_falls_back_to_majorisation(monkeypatch):
+    """When the first-order model program fails, refinement goes on by majorisation rounds
+    and reaches what plain majorisation reaches."""
+    base = example_grasp(ROOT / "robots" / "allegro_sphere.yaml")
+    plain_opt = optimizer_module.ForceOptimizer(base, "linear", "max_margin")
+    monkeypatch.setattr(optimizer_module, "MODEL_STEPS", False)
+    plain = plain_opt.solve()
+    monkeypatch.setattr(optimizer_module, "MODEL_STEPS", True)
+
+    def fail(self, anchor, w):
+        raise optimizer_module._Failure(StepResult("failed", None, float("nan"), 0, 0.0, "test"))
+
+    monkeypatch.setattr(optimizer_module.ForceOptimizer, "_model_step", fail)
+    got = optimizer_module.ForceOptimizer(base, "linear", "max_margin").solve()
+    assert got.soft_method == "refine" and got.refine_iterations >= 1
+    assert got.objective_value == pytest.approx(plain.objective_value, rel=1e-9)
+    assert got.objective_value > optimize_forces(base, "linear", "max_margin",
+                                                 soft="conservative").objective_value + 1e-3

@@ -295,11 +295,18 @@ class ForceOptimizer:
         """
         spec, out = self.spec, []
         anchor, value = start.forces, start.check(self.verifier, w).value
+        models = MODEL_STEPS and spec.objective != "min_force"
         try:
             while self._rounds < MAX_REFINE:
                 self._rounds += 1
-                if MODEL_STEPS and spec.objective != "min_force" and np.isfinite(value):
-                    gain, it = self._model_step(anchor, w)
+                step = None
+                if models and np.isfinite(value):
+                    try:
+                        step = self._model_step(anchor, w)
+                    except _Failure:  # the model program failed: majorisation from here on
+                        models = False
+                if step is not None:
+                    gain, it = step
                     out.append(it)
                     new = it.check(self.verifier, w).value
                     scale = self._noise * max(1.0, abs(value))
