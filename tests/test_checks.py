@@ -24,7 +24,8 @@ def test_forces_off_equilibrium_by_1e_5_are_rejected(objective):
         target *= 1e-5 / np.abs(target).max()
         push = np.linalg.pinv(grasp.G) @ target
         off = forces + push
-        assert np.abs(grasp.equilibrium_residual(off)).max() == pytest.approx(1e-5, rel=1e-6)
+        moved = grasp.equilibrium_residual(off) - grasp.equilibrium_residual(forces)
+        assert np.abs(moved).max() == pytest.approx(1e-5, rel=1e-6)
         problems = verifier.evaluate(off, grasp.w_ext).problems
         assert any("equilibrium residual" in p for p in problems), problems
         # the same push without its G-component (an internal force) stays in equilibrium

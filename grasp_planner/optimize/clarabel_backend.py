@@ -26,6 +26,11 @@ _INFEASIBLE = {"PrimalInfeasible", "AlmostPrimalInfeasible"}
 _UNBOUNDED = {"DualInfeasible", "AlmostDualInfeasible"}
 #: statuses that need no second attempt
 _DEFINITE = {"Solved", "PrimalInfeasible", "DualInfeasible"}
+#: the fixed-cone programs are solved without Clarabel's equilibration: they are scaled in
+#: newtons already (torsion as A m_n, κ clamped), take ~10 % fewer iterations without it, and
+#: a solver without it can be updated to a new grasp's data (see ClarabelStep.set_grasp).
+#: A solve short of Solved is retried with equilibration (``clarabel_settings`` defaults).
+FIXED_UNEQUILIBRATED = True
 
 
 def classify(solver_status: str) -> str:
@@ -50,7 +55,8 @@ def clarabel_cones(cones: list[tuple]) -> list:
 
 
 def clarabel_settings(tol: float = 1e-9, max_iter: int = 200,
-                      iterative_refinement: bool = True) -> clarabel.DefaultSettings:
+                      iterative_refinement: bool = True,
+                      equilibrate: bool = True) -> clarabel.DefaultSettings:
     """Settings for repeated solves with data updates: quiet, no presolve, tolerance ``tol``.
 
     ``iterative_refinement`` of the KKT solves costs a third of the solve time. The fixed-A
@@ -64,6 +70,7 @@ def clarabel_settings(tol: float = 1e-9, max_iter: int = 200,
     settings.presolve_enable = False
     settings.chordal_decomposition_enable = False
     settings.iterative_refinement_enable = iterative_refinement
+    settings.equilibrate_enable = equilibrate
     settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = tol
     settings.tol_infeas_abs = settings.tol_infeas_rel = tol
     settings.max_iter = max_iter
@@ -81,7 +88,9 @@ class ClarabelStep:
 
     def __init__(self, problem: ForceProblem, tol: float = 1e-9):
         self.problem = problem
-        self.settings = clarabel_settings(tol, iterative_refinement=problem.spec.majorize)
+        fixed = not problem.spec.majorize
+        self.settings = clarabel_settings(tol, iterative_refinement=not fixed,
+                                          equilibrate=not (fixed and FIXED_UNEQUILIBRATED))
         self._solver: clarabel.DefaultSolver | None = None
         self._load_rows = np.arange(6)
         self.extra_iterations = 0  # iterations of the last solve's retry, if any
@@ -116,15 +125,19 @@ class ClarabelStep:
     def set_grasp(self, spec) -> None:
         """Another grasp of the same layout: its G and Jᵀ numbers go into the arrays.
 
-        The Clarabel solver object is then set up again from the arrays at the next solve
-        (about 70 µs here) rather than updated: a data update of ~100 entries of A makes
-        Clarabel take other interior-point steps than a solver set up on the same data
-        (8 against 17 iterations on the tri-hand example), so answers would depend on
-        which grasp the solver was first built for. Set up afresh, the same grasp gives
-        the same bits whichever grasps came before.
+        Without equilibration (the fixed-cone programs, :data:`FIXED_UNEQUILIBRATED`) the
+        kept solver gets all of A and b as a data update: it then takes bit for bit the
+        steps of a solver set up afresh on the same data (tested), for a quarter of the set-up
+        cost. With equilibration an update keeps the scaling computed for the first
+        grasp's data, so Clarabel takes other interior-point steps than a fresh solver (8
+        against 17 iterations on the tri-hand example) and answers would depend on which
+        grasp came first; those solvers are set up afresh at the next solve.
         """
         self.problem.set_grasp(spec)
-        self._solver = None
+        if self._solver is not None and not self.settings.equilibrate_enable:
+            self._solver.update(A=self.problem.csc.data, b=self.problem.b)
+        else:
+            self._solver = None
 
     def _new_solver(self, settings) -> clarabel.DefaultSolver:
         p = self.problem
