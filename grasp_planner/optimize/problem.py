@@ -31,121 +31,77 @@ is what Clarabel's ``DefaultSolver.update`` requires).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
-from .spec import (
-    ContactBlock,
-    Parameters,
-    ProblemSpec,
-    initial_parameters,
-    make_spec,
-    torque_pattern,
-)
-
-#: parameter kinds a coefficient can hold; "Aot" = Ā/θ, "Amot" = Ā m̄/θ (the majorisation's z)
-_KINDS = {"a": 0, "b": 1, "A": 2, "theta": 3, "finv": 4, "ybar": 5, "Aot": 6, "Amot": 7}
+from .rows import KINDS as _KINDS
+from .rows import Columns, build, columns
+from .spec import Parameters, ProblemSpec, initial_parameters, make_spec
 
 
-@dataclass
 class VariableLayout:
-    """Where each quantity lives in x: ``forces`` slice, ``tau`` index (or None), aux indices."""
+    """Where each quantity lives in x: ``forces`` slice, ``tau`` index (or None), ``n``
+    columns, and per auxiliary variable a dict (j, i) → column: ``u``, ``v``, ``w``, ``x``,
+    ``e1``, ``e2``, ``q``, ``s``, ``ell`` (made from the column arrays on first use)."""
 
-    forces: slice
-    tau: int | None
-    u: dict[tuple[int, int], int] = field(default_factory=dict)
-    v: dict[tuple[int, int], int] = field(default_factory=dict)
-    w: dict[tuple[int, int], int] = field(default_factory=dict)
-    x: dict[tuple[int, int], int] = field(default_factory=dict)
-    e1: dict[tuple[int, int], int] = field(default_factory=dict)
-    e2: dict[tuple[int, int], int] = field(default_factory=dict)
-    q: dict[tuple[int, int], int] = field(default_factory=dict)
-    s: dict[tuple[int, int], int] = field(default_factory=dict)
-    ell: dict[tuple[int, int], int] = field(default_factory=dict)
-    n: int = 0
+    AUX = ("u", "v", "w", "x", "e1", "e2", "q", "s", "ell")
+
+    def __init__(self, cols: Columns):
+        self.forces, self.tau, self.n = slice(0, cols.m), cols.tau, cols.n
+        self._cols = cols
+
+    def _table(self, arr: np.ndarray, offset: int = 0) -> dict[tuple[int, int], int]:
+        js, i_s = np.nonzero(arr >= 0)
+        return dict(zip(zip(js.tolist(), i_s.tolist(), strict=True),
+                        (arr[js, i_s] + offset).tolist(), strict=True))
+
+    @cached_property
+    def u(self) -> dict[tuple[int, int], int]:
+        return self._table(self._cols.u)
+
+    @cached_property
+    def v(self) -> dict[tuple[int, int], int]:
+        return self._table(self._cols.v)
+
+    @cached_property
+    def w(self) -> dict[tuple[int, int], int]:
+        return self._table(self._cols.w)
+
+    @cached_property
+    def ell(self) -> dict[tuple[int, int], int]:
+        return self._table(self._cols.ell)
+
+    @cached_property
+    def x(self) -> dict[tuple[int, int], int]:
+        return self._table(self._cols.x)
+
+    @cached_property
+    def e1(self) -> dict[tuple[int, int], int]:
+        return self._table(self._cols.x, 1)
+
+    @cached_property
+    def e2(self) -> dict[tuple[int, int], int]:
+        return self._table(self._cols.x, 2)
+
+    @cached_property
+    def q(self) -> dict[tuple[int, int], int]:
+        return self._table(self._cols.x, 3)
+
+    @cached_property
+    def s(self) -> dict[tuple[int, int], int]:
+        return self._table(self._cols.x, 4)
 
     def names(self) -> list[str]:
         """A readable name per variable, e.g. ``f[3]``, ``tau``, ``u[j=0,i=2]``."""
         out = [f"f[{k}]" for k in range(self.forces.stop)] + [""] * (self.n - self.forces.stop)
         if self.tau is not None:
             out[self.tau] = "tau"
-        for label, table in (("u", self.u), ("v", self.v), ("w", self.w), ("x", self.x),
-                             ("e1", self.e1), ("e2", self.e2), ("q", self.q), ("s", self.s),
-                             ("ell", self.ell)):
-            for (j, i), k in table.items():
+        for label in self.AUX:
+            for (j, i), k in getattr(self, label).items():
                 out[k] = f"{label}[j={j},i={i}]"
         return out
-
-
-class _Rows:
-    """Collects constraint rows s = rhs − Σ coef x_col.
-
-    A coefficient is a number or a parameter (kind, j, i, coef); the rhs is a number, a
-    parameter, or a list of both (summed). :meth:`add_matrix` adds a block of rows of a
-    dense matrix at once (the grasp matrix and the joint-torque rows) and records where its
-    entries go, so that a grasp with the same layout only rewrites those numbers.
-    """
-
-    def __init__(self) -> None:
-        self.r: list = []  # chunks: ints or arrays (concatenated at the end)
-        self.c: list = []
-        self.v: list = []
-        self.n_entries = 0
-        self.param_entries: list[tuple[int, int, int, int, float]] = []  # entry, kind, j, i, coef
-        self.b: list[float] = []
-        self.param_rhs: list[tuple[int, int, int, int, float]] = []  # row, kind, j, i, coef
-        self.cones: list[tuple] = []
-        self.matrix_entries: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # name: (entry, src)
-
-    def add(self, terms, rhs=0.0) -> None:
-        row = len(self.b)
-        for col, coef in terms:
-            if isinstance(coef, tuple):
-                kind, j, i, scale = coef
-                self.param_entries.append((self.n_entries, _KINDS[kind], j, i, scale))
-                coef = 0.0
-            self.r.append(row)
-            self.c.append(col)
-            self.v.append(float(coef))
-            self.n_entries += 1
-        const = 0.0
-        for term in (rhs if isinstance(rhs, list) else [rhs]):
-            if isinstance(term, tuple):
-                kind, j, i, scale = term
-                self.param_rhs.append((row, _KINDS[kind], j, i, scale))
-            else:
-                const += float(term)
-        self.b.append(const)
-
-    def add_matrix(self, name: str, M: np.ndarray, mask: np.ndarray, rhs) -> None:
-        """Rows s = rhs − M x over the first columns of x (M (k, c) dense, c ≤ len(x)).
-
-        Stores the entries where ``mask`` (k, c) is true, explicit zeros included, and
-        records them under ``name`` as (entry numbers, flat indices into M).
-        """
-        rows, cols = np.nonzero(mask)
-        k = len(rows)
-        entries = np.arange(self.n_entries, self.n_entries + k)
-        self.matrix_entries[name] = (entries, rows * M.shape[1] + cols)
-        self.r.append(rows + len(self.b))
-        self.c.append(cols)
-        self.v.append(M[rows, cols])
-        self.n_entries += k
-        self.b.extend(np.broadcast_to(np.asarray(rhs, dtype=float), (M.shape[0],)).tolist())
-
-    def cone(self, kind: str, size: int, *extra) -> None:
-        if kind == "nonneg" and self.cones and self.cones[-1][0] == "nonneg":
-            self.cones[-1] = ("nonneg", self.cones[-1][1] + size)
-        elif size > 0:
-            self.cones.append((kind, size, *extra))
-
-    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(rows, columns, values) of every entry, in the order they were added."""
-        def flat(chunks, dtype):
-            return np.concatenate([np.atleast_1d(np.asarray(x, dtype=dtype)) for x in chunks]) \
-                if chunks else np.zeros(0, dtype=dtype)
-        return flat(self.r, int), flat(self.c, int), flat(self.v, float)
 
 
 def _unique(a: np.ndarray) -> np.ndarray:
@@ -328,196 +284,28 @@ class ForceProblem:
         return float(x[self.layout.tau]) if self.layout.tau is not None else float("nan")
 
 
-def _layout(spec: ProblemSpec) -> VariableLayout:
-    lay = VariableLayout(forces=slice(0, spec.m), tau=None)
-    k = spec.m
-    if spec.has_tau:
-        lay.tau, k = k, k + 1
-    for j in range(spec.n_scenarios):
-        for blk in spec.blocks:
-            key = (j, blk.index)
-            if blk.kind == "polyhedral":
-                lay.u[key], k = k, k + 1
-            if blk.kind == "polyhedral" or spec.majorized(blk) or spec.linearized(blk):
-                lay.v[key], k = k, k + 1
-            if spec.linearized(blk):
-                lay.ell[key], k = k, k + 1
-            if spec.majorized(blk):
-                lay.x[key], lay.e1[key], lay.e2[key], lay.q[key] = k, k + 1, k + 2, k + 3
-                lay.s[key] = k + 4
-                k += 5
-            if blk.gamma < 1.0:
-                lay.w[key], k = k, k + 1
-    lay.n = k
-    return lay
-
-
-def _minus_capacity(blk: ContactBlock, lay: VariableLayout, j: int, delta: np.ndarray):
-    """Terms of −a D(f + δf) in a row, and the rhs part a κ δf_n that D at f + δf brings."""
-    if blk.gamma < 1.0:
-        return [(lay.w[j, blk.index], ("a", j, blk.index, -1.0))], 0.0
-    return ([(blk.fn, ("a", j, blk.index, -blk.kappa))],
-            ("a", j, blk.index, blk.kappa * float(delta[blk.fn])))
-
-
-def _torsion_terms(spec: ProblemSpec, blk: ContactBlock, lay: VariableLayout, j: int,
-                   scale: float):
-    """(terms, rhs) of ``scale`` × the torsion term in a row s = rhs − Σ terms.
-
-    The term is v (= A|m_n|), v + ȳ (x − 1) + ½ θ q when majorised, v − ȳ ℓ when linearised.
-    """
-    key, i = (j, blk.index), blk.index
-    if spec.majorized(blk):
-        return [(lay.v[key], scale), (lay.x[key], ("ybar", j, i, scale)),
-                (lay.q[key], ("theta", j, i, 0.5 * scale))], [("ybar", j, i, scale)]
-    if spec.linearized(blk):
-        return [(lay.v[key], scale), (lay.ell[key], ("ybar", j, i, -scale))], []
-    return [(lay.v[key], scale)], []
-
-
-def _friction_rows(spec: ProblemSpec, lay: VariableLayout, rows: _Rows) -> None:
-    """Nonnegative rows of every (j, i): disturbed f_n ≥ f_min, v ≥ ±A m_n, facets, w ≤ κ."""
-    tau = lay.tau if spec.tau_in_friction else None
-    for j, delta in enumerate(spec.deltas):
-        for blk in spec.blocks:
-            i = blk.index
-            if j > 0:
-                rows.add([(blk.fn, -1.0)], -spec.min_normal + delta[blk.fn])
-            if (j, i) in lay.v:
-                # v ≥ A |m_n + δm_n| in newtons: A (up to ~10⁴ 1/m) multiplies m_n here
-                # rather than v in the facets, so the rows' residuals are not amplified by A
-                mn, v = blk.sl.start + 3, lay.v[j, i]
-                rows.add([(mn, ("A", j, i, 1.0)), (v, -1.0)], ("A", j, i, -float(delta[mn])))
-                rows.add([(mn, ("A", j, i, -1.0)), (v, -1.0)], ("A", j, i, float(delta[mn])))
-            if blk.kind == "polyhedral":
-                cap, rhs = _minus_capacity(blk, lay, j, delta)
-                for c, d in blk.facets:
-                    terms = list(cap)
-                    if c != 0.0:
-                        terms.append((lay.u[j, i], c))
-                    extra = []
-                    if d != 0.0:
-                        torsion, extra = _torsion_terms(spec, blk, lay, j, d)
-                        terms += torsion
-                    if tau is not None:
-                        terms.append((tau, ("b", j, i, -1.0)))
-                    rows.add(terms, [rhs, *extra])
-            if blk.gamma == 0.0:
-                rows.add([(lay.w[j, i], 1.0)], blk.kappa)
-            if spec.majorized(blk):  # e₁ ≥ (x − 1)₊, e₂ ≥ ((t − 1)/3)₊, t = (f_n + δf_n)/f̄
-                e1, e2 = lay.e1[j, i], lay.e2[j, i]
-                rows.add([(e1, -1.0), (lay.x[j, i], 1.0)], 1.0)
-                rows.add([(e1, -1.0)])
-                rows.add([(e2, -1.0), (blk.fn, ("finv", j, i, 1.0 / 3.0))],
-                         [1.0 / 3.0, ("finv", j, i, -float(delta[blk.fn]) / 3.0)])
-                rows.add([(e2, -1.0)])
-            if spec.linearized(blk):  # ℓ = (t − 1)/3, t = (f_n + δf_n)/f̄, as two rows
-                ell, dn = lay.ell[j, i], float(delta[blk.fn])
-                rows.add([(ell, 1.0), (blk.fn, ("finv", j, i, -1.0 / 3.0))],
-                         [-1.0 / 3.0, ("finv", j, i, dn / 3.0)])
-                rows.add([(ell, -1.0), (blk.fn, ("finv", j, i, 1.0 / 3.0))],
-                         [1.0 / 3.0, ("finv", j, i, -dn / 3.0)])
-    rows.cone("nonneg", len(rows.b) - sum(c[1] for c in rows.cones))
-
-
-def _cone_rows(spec: ProblemSpec, lay: VariableLayout, rows: _Rows) -> None:
-    """Second-order cones of every (j, i), then the power cones."""
-    tau = lay.tau if spec.tau_in_friction else None
-    for j, delta in enumerate(spec.deltas):
-        for blk in spec.blocks:
-            i, s = blk.index, blk.sl.start
-            if blk.kind == "polyhedral":
-                rows.add([(lay.u[j, i], -1.0)])
-            else:
-                cap, rhs = _minus_capacity(blk, lay, j, delta)
-                rows.add(cap + ([(tau, ("b", j, i, -1.0))] if tau is not None else []), rhs)
-            rows.add([(s, -1.0)], delta[s])
-            rows.add([(s + 1, -1.0)], delta[s + 1])
-            if blk.kind == "ellipse" and (spec.majorized(blk) or spec.linearized(blk)):
-                rows.add(*_torsion_terms(spec, blk, lay, j, -1.0))
-            elif blk.kind == "ellipse":
-                rows.add([(s + 3, ("A", j, i, -1.0))], ("A", j, i, float(delta[s + 3])))
-            rows.cone("soc", 4 if blk.kind == "ellipse" else 3)
-            if spec.majorized(blk):  # q ≥ e₁² + e₂² + z²: (q + 1, q − 1, 2e₁, 2e₂, 2z) ∈ SOC(5)
-                q, mn = lay.q[j, i], s + 3
-                rows.add([(q, -1.0)], 1.0)
-                rows.add([(q, -1.0)], -1.0)
-                rows.add([(lay.e1[j, i], -2.0)])
-                rows.add([(lay.e2[j, i], -2.0)])
-                # 2z = 2 Ā (m_n + δm_n − m̄_j) / θ, m̄_j the anchor's moment in this scenario
-                rows.add([(mn, ("Aot", j, i, -2.0))],
-                         [("Aot", j, i, 2.0 * float(delta[mn])), ("Amot", j, i, -2.0)])
-                rows.cone("soc", 5)
-                # x ≥ t^(−1/3) ⟺ x³ t ≥ 1 ⟺ s² ≤ x t and x s ≥ 1 (s ≥ 0): two rotated
-                # SOC(3), (x + t, x − t, 2s) and (x + s, x − s, 2); symmetric cones, where a
-                # power cone would send Clarabel down its slower non-symmetric path
-                x, sv, fn = lay.x[j, i], lay.s[j, i], blk.fn
-                dn = float(delta[fn])
-                rows.add([(x, -1.0), (fn, ("finv", j, i, -1.0))], ("finv", j, i, dn))
-                rows.add([(x, -1.0), (fn, ("finv", j, i, 1.0))], ("finv", j, i, -dn))
-                rows.add([(sv, -2.0)])
-                rows.cone("soc", 3)
-                rows.add([(x, -1.0), (sv, -1.0)])
-                rows.add([(x, -1.0), (sv, 1.0)])
-                rows.add([], 2.0)
-                rows.cone("soc", 3)
-    # w ≤ κ f_n^γ as (c₁ f_n, c₂, w) ∈ PowerCone(γ) with c₁^γ c₂^(1−γ) = κ; c₁ = κ / f₀^(1−γ),
-    # c₂ = κ f₀^γ put all three entries on the scale of the capacity at f₀ (an unscaled
-    # (f_n, 1, w/κ) stalls Clarabel on some grasps)
-    f0 = spec.max_normal if np.isfinite(spec.max_normal) else max(1.0, spec.min_normal)
-    for j, delta in enumerate(spec.deltas):
-        for blk in spec.blocks:
-            if 0.0 < blk.gamma < 1.0:
-                c1, c2 = blk.kappa / f0 ** (1.0 - blk.gamma), blk.kappa * f0**blk.gamma
-                rows.add([(blk.fn, -c1)], c1 * delta[blk.fn])
-                rows.add([], c2)
-                rows.add([(lay.w[j, blk.index], -1.0)])
-                rows.cone("pow", 3, blk.gamma)
-
-
 def assemble(spec: ProblemSpec, params: Parameters, w_ext) -> ForceProblem:
-    """Write ``spec`` in standard form with ``params`` and the load ``w_ext`` (6,)."""
-    lay = _layout(spec)
-    rows = _Rows()
-    # every entry of G is stored (zeros too): its pattern is then the layout's, not the grasp's
-    rows.add_matrix("G", spec.grasp.G, np.ones((6, spec.m), dtype=bool), 0.0)
-    rows.cone("zero", 6)
-    for blk in spec.blocks:
-        rows.add([(blk.fn, -1.0)], -spec.min_normal)
-        if spec.has_max_normal:
-            rows.add([(blk.fn, 1.0)], spec.max_normal)
-        if spec.norm == "max":
-            rows.add([(blk.fn, 1.0), (lay.tau, -1.0)], 0.0)
-    if spec.use_torque and len(spec.torque_limits):
-        T = np.vstack([spec.torque_rows, -spec.torque_rows])
-        rows.add_matrix("torque", T, torque_pattern(spec),
-                        np.concatenate([spec.torque_limits, spec.torque_limits]))
-    _friction_rows(spec, lay, rows)
-    _cone_rows(spec, lay, rows)
+    """Write ``spec`` in standard form with ``params`` and the load ``w_ext`` (6,).
 
-    ri, ci, vals = rows.arrays()
-    order = np.lexsort((ri, ci))  # CSC order: by column, then row
-    pos = np.empty_like(order)
-    pos[order] = np.arange(len(order))
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(ci, minlength=lay.n))])
+    The rows are written per row kind for all scenarios and contacts at once
+    (:mod:`~grasp_planner.optimize.rows`).
+    """
+    cols = columns(spec)
+    built = build(spec, cols)
     # (data, indices, indptr) as built: explicit zeros (parameters at 0) stay stored
-    A = CscMatrix(vals[order], ri[order], indptr, (len(rows.b), lay.n))
-    pe = np.array(rows.param_entries, dtype=float).reshape(-1, 5)
-    pr = np.array(rows.param_rhs, dtype=float).reshape(-1, 5)
-    q = np.zeros(lay.n)
-    if lay.tau is not None:
-        q[lay.tau] = 1.0
+    A = CscMatrix(built.data, built.indices, built.indptr, built.shape)
+    q = np.zeros(cols.n)
+    if cols.tau is not None:
+        q[cols.tau] = 1.0
     else:
-        q[[blk.fn for blk in spec.blocks]] = 1.0
+        q[spec.normal_index] = 1.0
     empty = (np.zeros(0, dtype=int), np.zeros(0, dtype=int))
-    geometry = {name: (pos[entries], src) for name, (entries, src) in rows.matrix_entries.items()}
+    e, t = built.entries, built.terms
     slots = ParameterSlots(
-        entry_pos=pos[pe[:, 0].astype(int)], entry_kind=pe[:, 1].astype(int),
-        entry_j=pe[:, 2].astype(int), entry_i=pe[:, 3].astype(int), entry_coef=pe[:, 4],
-        term_row=pr[:, 0].astype(int), term_kind=pr[:, 1].astype(int),
-        term_j=pr[:, 2].astype(int), term_i=pr[:, 3].astype(int), term_coef=pr[:, 4],
-        b_const=np.array(rows.b), G=geometry["G"], torque=geometry.get("torque", empty))
-    problem = ForceProblem(spec, params, q, A, rows.cones, lay, slots)
+        entry_pos=e[0], entry_kind=e[1], entry_j=e[2], entry_i=e[3], entry_coef=e[4],
+        term_row=t[0], term_kind=t[1], term_j=t[2], term_i=t[3], term_coef=t[4],
+        b_const=built.b, G=built.grasp[1], torque=built.grasp.get(2, empty))
+    problem = ForceProblem(spec, params, q, A, built.cones, VariableLayout(cols), slots)
     problem.set_parameters(params, changed_only=False)
     problem.set_load(w_ext)
     return problem
