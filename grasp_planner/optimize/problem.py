@@ -187,29 +187,54 @@ class ForceProblem:
         self.b = slots.b_const.copy()
         self.w_ext = np.zeros(6)
         s = slots
-        # the entries and b rows that hold a or b only: a Dinkelbach step changes just
-        # those, so it rewrites (and hands the solver) only them
-        ab = s.entry_kind <= _KINDS["b"]
-        self._ab_entries = tuple(x[ab] for x in (s.entry_pos, s.entry_kind, s.entry_j,
-                                                 s.entry_i, s.entry_coef))
         self._param_rows = s.parameter_rows
-        rows = _unique(s.term_row[s.term_kind <= _KINDS["b"]])
-        holds = np.zeros(len(slots.b_const) + 1, dtype=bool)
-        holds[rows] = True
-        terms = holds[s.term_row]
-        self._ab_rows = rows
-        self._ab_terms = (np.searchsorted(rows, s.term_row[terms]), s.term_kind[terms],
-                          s.term_j[terms], s.term_i[terms], s.term_coef[terms])
-        self._ab_needs_all = bool(len(self._ab_terms[1])
-                                  and self._ab_terms[1].max() > _KINDS["b"])
         self._all_terms = (np.searchsorted(self._param_rows, s.term_row), s.term_kind,
                            s.term_j, s.term_i, s.term_coef)
         self._stack = np.empty((len(_KINDS),) + params.A.shape)
-        # the torque entries' sources as (index into Jᵀ rows (r, m), sign)
-        size = spec.torque_rows.size
-        self._t_src = s.torque[1] % size if size else s.torque[1]
-        self._t_sign = np.where(s.torque[1] >= size, -1.0, 1.0)
-        self._grasp_pos = np.concatenate([s.G[0], s.torque[0]])
+
+    # what only some programs need is derived on first use (a new layout solved once
+    # never rewrites a and b alone, nor another grasp's numbers)
+    @cached_property
+    def _ab(self) -> tuple:
+        """The entries and b rows that hold a or b only: a Dinkelbach step changes just
+        those, so it rewrites (and hands the solver) only them."""
+        s = self.slots
+        ab = s.entry_kind <= _KINDS["b"]
+        entries = tuple(x[ab] for x in (s.entry_pos, s.entry_kind, s.entry_j, s.entry_i,
+                                        s.entry_coef))
+        rows = _unique(s.term_row[s.term_kind <= _KINDS["b"]])
+        holds = np.zeros(len(s.b_const) + 1, dtype=bool)
+        holds[rows] = True
+        terms = holds[s.term_row]
+        ab_terms = (np.searchsorted(rows, s.term_row[terms]), s.term_kind[terms],
+                    s.term_j[terms], s.term_i[terms], s.term_coef[terms])
+        needs_all = bool(len(ab_terms[1]) and ab_terms[1].max() > _KINDS["b"])
+        return entries, rows, ab_terms, needs_all
+
+    @property
+    def _ab_entries(self) -> tuple:
+        return self._ab[0]
+
+    @property
+    def _ab_rows(self) -> np.ndarray:
+        return self._ab[1]
+
+    @property
+    def _ab_terms(self) -> tuple:
+        return self._ab[2]
+
+    @property
+    def _ab_needs_all(self) -> bool:
+        return self._ab[3]
+
+    @cached_property
+    def _grasp_slots(self) -> tuple:
+        """(positions of G and Jᵀ entries in A.data, torque sources as index into the Jᵀ
+        rows (r, m), their signs)."""
+        s, size = self.slots, self.spec.torque_rows.size
+        t_src = s.torque[1] % size if size else s.torque[1]
+        t_sign = np.where(s.torque[1] >= size, -1.0, 1.0)
+        return np.concatenate([s.G[0], s.torque[0]]), t_src, t_sign
 
     @property
     def A(self):
@@ -270,10 +295,11 @@ class ForceProblem:
         self.spec = spec
         gpos, gsrc = self.slots.G
         tpos = self.slots.torque[0]
+        written, t_src, t_sign = self._grasp_slots
         self.csc.data[gpos] = spec.grasp.G.ravel()[gsrc]
         if len(tpos):
-            self.csc.data[tpos] = self._t_sign * spec.torque_rows.ravel()[self._t_src]
-        return self._grasp_pos
+            self.csc.data[tpos] = t_sign * spec.torque_rows.ravel()[t_src]
+        return written
 
     def forces_of(self, x) -> np.ndarray:
         """The stacked forces f (m,) of a solution vector x."""

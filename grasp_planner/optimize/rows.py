@@ -43,15 +43,16 @@ def columns(spec: ProblemSpec) -> Columns:
     S, n = spec.n_scenarios, spec.n_contacts
     poly = ~(spec.is_point | spec.is_ellipse)
     maj, lin = _soft_kinds(spec)
-    has = np.stack([poly, poly | maj | lin, lin, maj, spec.gamma < 1.0]).astype(int)
-    has[3] *= 5
-    has = np.tile(has, S)  # (5, S n)
+    # per contact, how many columns of each kind (u, v, ℓ, x…s, w): (n, 5), pair-major
+    has = np.column_stack([poly, poly | maj | lin, lin, 5 * maj, spec.gamma < 1.0]).astype(int)
+    if S > 1:
+        has = np.tile(has, (S, 1))
+    flat = has.ravel()
     base = spec.m + (1 if spec.has_tau else 0)
-    per = has.sum(axis=0)
-    start = base + np.cumsum(has, axis=0) - has + (np.cumsum(per) - per)  # (5, S n)
-    col = np.where(has > 0, start, -1).reshape(5, S, n)
-    return Columns(spec.m, spec.m if spec.has_tau else None, col[0], col[1], col[2], col[3],
-                   col[4], int(base + per.sum()))
+    first = np.cumsum(flat)
+    col = np.where(flat > 0, base + first - flat, -1).reshape(S, n, 5)
+    return Columns(spec.m, spec.m if spec.has_tau else None, col[..., 0], col[..., 1],
+                   col[..., 2], col[..., 3], col[..., 4], int(base + first[-1]))
 
 
 def _soft_kinds(spec: ProblemSpec) -> tuple[np.ndarray, np.ndarray]:
@@ -63,28 +64,32 @@ def _soft_kinds(spec: ProblemSpec) -> tuple[np.ndarray, np.ndarray]:
 class Entries:
     """Rows s = rhs − Σ coef x_col collected part by part, expanded into arrays at the end.
 
-    A part is a set of entries at one place of their rows: rows (k,), columns, and either a
-    numeric value or a parameter (kind, pairs p (k,), coefficient: the entry is coefficient
-    × parameter[j, i], 0 until written). Columns, values, coefficients are scalars or (k,).
-    Grasp-matrix (tag 1) and joint-torque (tag 2) parts carry ``src``, the flat index of each
-    entry into the dense matrix it comes from.
+    A part is a set of entries at one place of their rows (rows (k,), columns (k,)) with a
+    numeric value (scalar or (k,)), or a parameter coefficient: kind, pairs p (k,) and a
+    coefficient (scalar or (k,)) — the entry is then coefficient × parameter[j, i], 0 until
+    written. The grasp-matrix (tag 1) and joint-torque (tag 2) parts also keep ``src``,
+    each entry's flat index into the dense matrix it comes from.
     """
 
     def __init__(self) -> None:
-        self.parts: list[tuple] = []  # (rows, col, place, value, kind, pairs, coef, tag, src)
+        self.terms: list[tuple] = []  # (rows, cols, place, value)
+        self.params: list[tuple] = []  # (rows, cols, place, kind, pairs, coef)
+        self.grasp: dict[int, tuple[int, np.ndarray]] = {}  # tag: (part number, src)
         self.rhs: list[tuple] = []  # (rows, place, kind, pairs, coef)
         self.const: list[tuple] = []  # (rows, values)
         self.n_rows = 0
         self.cones: list[tuple] = []
 
-    def term(self, rows, col, place: int, value) -> None:
-        self.parts.append((rows, col, place, value, -1, 0, 0.0, 0, None))
+    def term(self, rows, cols, place: int, value) -> None:
+        self.terms.append((rows, cols, place, value))
 
-    def param(self, rows, col, place: int, kind: str, pairs, coef) -> None:
-        self.parts.append((rows, col, place, 0.0, KINDS[kind], pairs, coef, 0, None))
+    def param(self, rows, cols, place: int, kind: str, pairs, coef) -> None:
+        self.params.append((rows, cols, place, KINDS[kind], pairs, coef))
 
     def matrix(self, tag: int, rows, cols, values, src) -> None:
-        self.parts.append((rows, cols, cols, values, -1, 0, 0.0, tag, src))
+        self.grasp[tag] = (len(self.terms), src)
+        # one place for the whole row: the stable sorts keep the entries in column order
+        self.terms.append((rows, cols, 0, values))
 
     def b(self, rows, values) -> None:
         """Numeric rhs (each of these rows has no other number in its rhs)."""
@@ -99,17 +104,17 @@ class Entries:
         return first
 
 
-def _spread(items: list, counts: list[int], dtype) -> np.ndarray:
-    """The per-part scalars or (k,) arrays of ``items`` as one array (parts concatenated)."""
-    arrays = [isinstance(x, np.ndarray) for x in items]
-    out = np.repeat(np.array([0 if a else x for x, a in zip(items, arrays, strict=True)],
+def _spread(items, counts: list[int], dtype) -> np.ndarray:
+    """Per-part scalars or (k,) arrays ``items`` as one array (the parts concatenated)."""
+    if all(isinstance(x, np.ndarray) for x in items):
+        return np.concatenate(items).astype(dtype, copy=False) if items else np.zeros(0, dtype)
+    out = np.repeat(np.array([0 if isinstance(x, np.ndarray) else x for x in items],
                              dtype=dtype), counts)
-    if any(arrays):
-        o = 0
-        for x, k, a in zip(items, counts, arrays, strict=True):
-            if a:
-                out[o:o + k] = x
-            o += k
+    o = 0
+    for x, k in zip(items, counts, strict=True):
+        if isinstance(x, np.ndarray):
+            out[o:o + k] = x
+        o += k
     return out
 
 
@@ -118,18 +123,20 @@ class _Pairs:
 
     def __init__(self, spec: ProblemSpec, cols: Columns):
         S, n = spec.n_scenarios, spec.n_contacts
-        self.P = np.arange(S * n)
-        self.J, self.I = np.divmod(self.P, n)
-        self.start = spec.state_columns[0][self.I]
-        self.fn = self.start + 2
-        self.mn = spec.state_columns[3][self.I]  # f_n's column for a point contact (no m_n)
-        self.dn, self.dm = spec.deltas[self.J, self.fn], spec.deltas[self.J, self.mn]
         maj, lin = _soft_kinds(spec)
-        self.maj, self.lin = maj[self.I], lin[self.I]
-        self.poly = ~(spec.is_point | spec.is_ellipse)[self.I]
-        self.ellipse = spec.is_ellipse[self.I]
-        self.power = spec.gamma[self.I] < 1.0
-        self.kappa = spec.kappa[self.I]
+        start, mn = spec.state_columns[0], spec.state_columns[3]  # (mn: f_n's for a point)
+        poly = ~(spec.is_point | spec.is_ellipse)
+        per = [start, mn, maj, lin, poly, spec.is_ellipse, spec.gamma < 1.0, spec.kappa]
+        self.P = np.arange(S * n)
+        if S == 1:  # (the pairs are the contacts)
+            self.J, self.I = np.zeros(n, dtype=int), self.P
+        else:
+            self.J, self.I = np.divmod(self.P, n)
+            per = [np.tile(a, S) for a in per]
+        self.start, self.mn, self.maj, self.lin, self.poly, self.ellipse, self.power, \
+            self.kappa = per
+        self.fn = self.start + 2
+        self.dn, self.dm = spec.deltas[self.J, self.fn], spec.deltas[self.J, self.mn]
         self.u, self.v, self.ell = cols.u.ravel(), cols.v.ravel(), cols.ell.ravel()
         self.x, self.w, self.tau = cols.x.ravel(), cols.w.ravel(), cols.tau
         # which kinds occur at all (most programs have few of them)
@@ -137,20 +144,33 @@ class _Pairs:
         self.any_maj, self.any_lin = bool(maj.any()), bool(lin.any())
         self.any_poly, self.any_ellipse = "polyhedral" in kinds, "ellipse" in kinds
         self.all_poly = kinds == {"polyhedral"}
-        self.any_power = bool((spec.gamma < 1.0).any())
+        self.any_power = bool(per[6].any())
         self.any_g0 = bool((spec.gamma == 0.0).any())
 
 
-def _laid_out(out: Entries, counts: list[np.ndarray]) -> list[np.ndarray]:
+def _laid_out(out: Entries, counts: list) -> list:
     """Per kind, each pair's first row of that kind: the rows (reserved here) in order,
-    pair-major, the kinds in list order."""
-    total = np.sum(counts, axis=0)
+    pair-major, the kinds in list order (None: a kind no pair has)."""
+    present = [c for c in counts if c is not None]
+    if not present:
+        return [None] * len(counts)
+    total = present[0]
+    for c in present[1:]:
+        total = total + c
     row = out.rows(int(total.sum())) + np.cumsum(total) - total
     firsts = []
     for c in counts:
-        firsts.append(row)
-        row = row + c
+        firsts.append(None if c is None else row)
+        if c is not None:
+            row = row + c
     return firsts
+
+
+def _select(mask: np.ndarray, *arrays):
+    """The arrays at ``mask`` (themselves when the mask is all true)."""
+    if mask.all():
+        return arrays
+    return tuple(a[mask] for a in arrays)
 
 
 def _capacity(out: Entries, rows, p, q: _Pairs) -> None:
@@ -163,7 +183,7 @@ def _capacity(out: Entries, rows, p, q: _Pairs) -> None:
     out.b_param(rows, 0, "a", p, q.kappa[p] * q.dn[p])
 
 
-def _torsion(out: Entries, rows, p, q: _Pairs, scale, place: int, rhs_place: int) -> None:
+def _torsion(out: Entries, rows, p, scale, q: _Pairs, place: int, rhs_place: int) -> None:
     """``scale`` × the torsion term at places ``place``…: v, v + ȳ (x − 1) + ½ θ q
     (majorised) or v − ȳ ℓ (linearised)."""
     out.term(rows, q.v[p], place, scale)
@@ -186,36 +206,45 @@ def friction_rows(out: Entries, spec: ProblemSpec, q: _Pairs) -> None:
     K = np.array([len(b.facets) if b.kind == "polyhedral" else 0 for b in spec.blocks])
     has_v = q.v >= 0
     g0 = spec.gamma[I] == 0.0
-    counts = [(J > 0).astype(int), 2 * has_v, K[I], g0.astype(int), 4 * q.maj, 2 * q.lin]
+    any_v = q.any_poly or q.any_maj or q.any_lin
+    counts = [(J > 0).astype(int) if spec.n_scenarios > 1 else None,
+              2 * has_v if any_v else None, K[I] if q.any_poly else None,
+              g0.astype(int) if q.any_g0 else None, 4 * q.maj if q.any_maj else None,
+              2 * q.lin if q.any_lin else None]
     r_dist, r_v, r_fac, r_g0, r_maj, r_lin = _laid_out(out, counts)
 
     d = J > 0  # disturbed f_n + δf_n ≥ f_min
     if spec.n_scenarios > 1:
         out.term(r_dist[d], q.fn[d], 0, -1.0)
         out.b(r_dist[d], 0.0 + (-spec.min_normal + q.dn[d]))
-    if q.any_poly or q.any_maj or q.any_lin:
+    if any_v:
         # v ≥ A |m_n + δm_n| in newtons: A (up to ~10⁴ 1/m) multiplies m_n here rather
         # than v in the facets, so the rows' residuals are not amplified by A
-        p, v, dm = P[has_v], q.v[has_v], q.dm[has_v]
+        p, v, dm, mn, rv = _select(has_v, P, q.v, q.dm, q.mn, r_v)
         for k, sign in enumerate((1.0, -1.0)):
-            rows = r_v[has_v] + k
-            out.param(rows, q.mn[p], 0, "A", p, sign)
+            rows = rv + k
+            out.param(rows, mn, 0, "A", p, sign)
             out.term(rows, v, 1, -1.0)
             out.b_param(rows, 0, "A", p, -sign * dm)
-    pf = np.repeat(P, counts[2])  # the facets c_k u + d_k v ≤ a D + b τ: K_i rows per pair
-    if len(pf):
-        local = np.arange(len(pf)) - np.repeat(np.cumsum(counts[2]) - counts[2], counts[2])
+    if q.any_poly:  # the facets c_k u + d_k v ≤ a D + b τ: K_i rows per pair
         table = np.concatenate([b.facets for b in spec.blocks if b.kind == "polyhedral"])
-        k = np.cumsum(K)[I[pf]] - K[I[pf]] + local
+        if K.max() == 1:  # (one facet per polyhedral contact: no expansion)
+            pf, rows, If = _select(q.poly, P, r_fac, I)
+            k = np.cumsum(K)[If] - 1
+        else:
+            Kp = K[I]
+            pf = np.repeat(P, Kp)
+            local = np.arange(len(pf)) - np.repeat(np.cumsum(Kp) - Kp, Kp)
+            k = np.cumsum(K)[I[pf]] - K[I[pf]] + local
+            rows = r_fac[pf] + local
         c, dd = table[k, 0], table[k, 1]
-        rows = r_fac[pf] + local
         _capacity(out, rows, pf, q)
-        nz = c != 0.0
-        out.term(rows[nz], q.u[pf[nz]], 1, c[nz])
-        nz = dd != 0.0
-        _torsion(out, rows[nz], pf[nz], q, dd[nz], 2, 1)
+        r, p, cc = _select(c != 0.0, rows, pf, c)
+        out.term(r, q.u[p], 1, cc)
+        r, p, d = _select(dd != 0.0, rows, pf, dd)
+        _torsion(out, r, p, d, q, 2, 1)
         if spec.tau_in_friction:
-            out.param(rows, q.tau, 5, "b", pf, -1.0)
+            out.param(rows, np.full(len(rows), q.tau), 5, "b", pf, -1.0)
     if q.any_g0:  # w ≤ κ
         out.term(r_g0[g0], q.w[g0], 0, 1.0)
         out.b(r_g0[g0], 0.0 + q.kappa[g0])
@@ -242,22 +271,25 @@ def friction_rows(out: Entries, spec: ProblemSpec, q: _Pairs) -> None:
 def cone_rows(out: Entries, spec: ProblemSpec, q: _Pairs) -> None:
     """Second-order cones of every pair (and the majorisation's), then the power cones."""
     P, J, start = q.P, q.J, q.start
-    counts = [np.full(len(P), 3), q.ellipse.astype(int), 11 * q.maj]
+    counts = [np.full(len(P), 3), q.ellipse.astype(int) if q.any_ellipse else None,
+              11 * q.maj if q.any_maj else None]
     r0, r_ell, r_maj = _laid_out(out, counts)
     # (u, f_t + δf_t) or (a D + b τ, f_t + δf_t[, A (m_n + δm_n)])
     if q.any_poly:
-        out.term(r0[q.poly], q.u[q.poly], 0, -1.0)
+        r, u = _select(q.poly, r0, q.u)
+        out.term(r, u, 0, -1.0)
     if not q.all_poly:
         other = ~q.poly
         _capacity(out, r0[other], P[other], q)
         if spec.tau_in_friction:
-            out.param(r0[other], q.tau, 1, "b", P[other], -1.0)
+            out.param(r0[other], np.full(int(other.sum()), q.tau), 1, "b", P[other],
+                      -1.0)
     for k in (0, 1):
         out.term(r0 + 1 + k, start + k, 0, -1.0)
         out.b(r0 + 1 + k, 0.0 + spec.deltas[J, start + k])
     if q.any_ellipse:
         soft = q.ellipse & (q.maj | q.lin)
-        _torsion(out, r_ell[soft], P[soft], q, -1.0, 0, 0)
+        _torsion(out, r_ell[soft], P[soft], -1.0, q, 0, 0)
         plain = q.ellipse & ~(q.maj | q.lin)
         out.param(r_ell[plain], q.mn[plain], 0, "A", P[plain], -1.0)
         out.b_param(r_ell[plain], 0, "A", P[plain], q.dm[plain])
@@ -313,8 +345,9 @@ def bound_rows(out: Entries, spec: ProblemSpec, q: _Pairs) -> None:
     (norm "max"), and the joint-torque rows ±r·f ≤ limit."""
     m, n = spec.m, spec.n_contacts
     # every entry of G is stored (zeros too): its pattern is then the layout's, not the grasp's
-    rows, cc = np.divmod(np.arange(6 * m), m)
-    out.matrix(1, out.rows(6) + rows, cc, spec.grasp.G.ravel().astype(float), rows * m + cc)
+    src = np.arange(6 * m)
+    rows, cc = np.divmod(src, m)
+    out.matrix(1, out.rows(6) + rows, cc, spec.grasp.G.astype(float, copy=False).ravel(), src)
     out.cones.append(("zero", 6))
     per = 1 + int(spec.has_max_normal) + int(spec.norm == "max")
     r = out.rows(per * n) + per * np.arange(n)
@@ -328,7 +361,7 @@ def bound_rows(out: Entries, spec: ProblemSpec, q: _Pairs) -> None:
     if spec.norm == "max":
         r = r + 1
         out.term(r, fn, 0, 1.0)
-        out.term(r, q.tau, 1, -1.0)
+        out.term(r, np.full(n, q.tau), 1, -1.0)
     if spec.use_torque and len(spec.torque_limits):
         T = np.vstack([spec.torque_rows, -spec.torque_rows])
         tr, tc = np.nonzero(torque_pattern(spec))
@@ -364,14 +397,15 @@ def build(spec: ProblemSpec, cols: Columns) -> Built:
     out.cones.insert(1, ("nonneg", out.n_rows - 6))
     cone_rows(out, spec, q)
 
-    rows_, col_, place_, value_, kind_, pair_, coef_, tag_, _ = zip(*out.parts, strict=True)
-    counts = [len(r) for r in rows_]
-    row = np.concatenate(rows_)
-    col = _spread(list(col_), counts, int)
-    value = _spread(list(value_), counts, float)
-    kind = np.repeat(np.array(kind_), counts)
-    tag = np.repeat(np.array(tag_), counts)
-    in_row = row * _PLACES + _spread(list(place_), counts, int)  # the rows' order of entries
+    t_rows, t_cols, t_place, t_value = zip(*out.terms, strict=True)
+    p_rows, p_cols, p_place, p_kind, p_pairs, p_coef = zip(*out.params, strict=True)
+    tc, pc = [len(r) for r in t_rows], [len(r) for r in p_rows]
+    n_terms = sum(tc)
+    row = np.concatenate(t_rows + p_rows)
+    col = np.concatenate(t_cols + p_cols)
+    # an entry's place among its row's entries: row and place in one key
+    in_row = row * _PLACES + np.repeat(np.array(t_place + p_place), tc + pc)
+    value = np.concatenate([_spread(t_value, tc, float), np.zeros(len(row) - n_terms)])
     order = np.argsort(col * (out.n_rows * _PLACES) + in_row, kind="stable")  # CSC order
     pos = np.empty_like(order)
     pos[order] = np.arange(len(order))
@@ -379,23 +413,21 @@ def build(spec: ProblemSpec, cols: Columns) -> Built:
     b = np.zeros(out.n_rows)
     for rows, values in out.const:
         b[rows] = values
-    par = np.flatnonzero(kind >= 0)
-    par = par[np.argsort(in_row[par], kind="stable")]
-    pairs = _spread(list(pair_), counts, int)[par]
-    entries = (pos[par], kind[par], pairs // n, pairs % n, _spread(list(coef_), counts, float)[par])
-    t_rows, t_place, t_kind, t_pair, t_coef = zip(*out.rhs, strict=True) if out.rhs else \
-        ((), (), (), (), ())
-    t_counts = [len(r) for r in t_rows]
-    t_row = np.concatenate(t_rows) if t_rows else np.zeros(0, dtype=int)
-    o = np.argsort(t_row * _PLACES + _spread(list(t_place), t_counts, int), kind="stable")
-    t_pair_ = _spread(list(t_pair), t_counts, int)[o]
-    terms = (t_row[o], np.repeat(np.array(t_kind, dtype=int), t_counts)[o], t_pair_ // n,
-             t_pair_ % n, _spread(list(t_coef), t_counts, float)[o])
-    grasp = {}
-    for t in (1, 2):
-        sel = np.flatnonzero(tag == t)
-        if len(sel):
-            src = np.concatenate([p[8] for p in out.parts if p[7] == t])
-            grasp[t] = (pos[sel], src)  # (added in row-major order: already the rows' order)
+    # the parameter entries (after the numeric ones), and the rhs terms, in the rows' order
+    o = np.argsort(in_row[n_terms:], kind="stable")
+    pairs = np.concatenate(p_pairs)[o]
+    entries = (pos[n_terms:][o], np.repeat(np.array(p_kind), pc)[o], pairs // n, pairs % n,
+               _spread(p_coef, pc, float)[o])
+    r_rows, r_place, r_kind, r_pairs, r_coef = zip(*out.rhs, strict=True)
+    rc = [len(r) for r in r_rows]
+    r_row = np.concatenate(r_rows)
+    o = np.argsort(r_row * _PLACES + np.repeat(np.array(r_place), rc), kind="stable")
+    pairs = np.concatenate(r_pairs)[o]
+    terms = (r_row[o], np.repeat(np.array(r_kind), rc)[o], pairs // n, pairs % n,
+             _spread(r_coef, rc, float)[o])
+    grasp = {}  # (each matrix was added in row-major order: already the rows' order)
+    starts = np.cumsum(tc) - tc
+    for tag, (part, src) in out.grasp.items():
+        grasp[tag] = (pos[starts[part]:starts[part] + tc[part]], src)
     return Built(value[order], row[order], indptr, (out.n_rows, cols.n), b, out.cones,
                  entries, terms, grasp)
