@@ -36,7 +36,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .rows import KINDS as _KINDS
+from .entries import KINDS as _KINDS
 from .rows import Columns, build, columns
 from .spec import Parameters, ProblemSpec, initial_parameters, make_spec
 

@@ -15,11 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .entries import Built, Entries, finish
 from .spec import ProblemSpec, torque_pattern
-
-#: parameter kinds a coefficient can hold; "Aot" = Ā/θ, "Amot" = Ā m̄/θ (the majorisation's z)
-KINDS = {"a": 0, "b": 1, "A": 2, "theta": 3, "finv": 4, "ybar": 5, "Aot": 6, "Amot": 7}
-_PLACES = 8  # more than the terms of any row
 
 
 @dataclass
@@ -59,63 +56,6 @@ def _soft_kinds(spec: ProblemSpec) -> tuple[np.ndarray, np.ndarray]:
     """Per contact (n,): majorised, linearised (ProblemSpec.majorized / linearized)."""
     var = spec.is_variable_A
     return var & spec.majorize, var & (spec.linearize and not spec.majorize)
-
-
-class Entries:
-    """Rows s = rhs − Σ coef x_col collected part by part, expanded into arrays at the end.
-
-    A part is a set of entries at one place of their rows (rows (k,), columns (k,)) with a
-    numeric value (scalar or (k,)), or a parameter coefficient: kind, pairs p (k,) and a
-    coefficient (scalar or (k,)) — the entry is then coefficient × parameter[j, i], 0 until
-    written. The grasp-matrix (tag 1) and joint-torque (tag 2) parts also keep ``src``,
-    each entry's flat index into the dense matrix it comes from.
-    """
-
-    def __init__(self) -> None:
-        self.terms: list[tuple] = []  # (rows, cols, place, value)
-        self.params: list[tuple] = []  # (rows, cols, place, kind, pairs, coef)
-        self.grasp: dict[int, tuple[int, np.ndarray]] = {}  # tag: (part number, src)
-        self.rhs: list[tuple] = []  # (rows, place, kind, pairs, coef)
-        self.const: list[tuple] = []  # (rows, values)
-        self.n_rows = 0
-        self.cones: list[tuple] = []
-
-    def term(self, rows, cols, place: int, value) -> None:
-        self.terms.append((rows, cols, place, value))
-
-    def param(self, rows, cols, place: int, kind: str, pairs, coef) -> None:
-        self.params.append((rows, cols, place, KINDS[kind], pairs, coef))
-
-    def matrix(self, tag: int, rows, cols, values, src) -> None:
-        self.grasp[tag] = (len(self.terms), src)
-        # one place for the whole row: the stable sorts keep the entries in column order
-        self.terms.append((rows, cols, 0, values))
-
-    def b(self, rows, values) -> None:
-        """Numeric rhs (each of these rows has no other number in its rhs)."""
-        self.const.append((rows, values))
-
-    def b_param(self, rows, place: int, kind: str, pairs, coef) -> None:
-        self.rhs.append((rows, place, KINDS[kind], pairs, coef))
-
-    def rows(self, k: int) -> int:
-        """Reserve k rows; returns the first."""
-        first, self.n_rows = self.n_rows, self.n_rows + k
-        return first
-
-
-def _spread(items, counts: list[int], dtype) -> np.ndarray:
-    """Per-part scalars or (k,) arrays ``items`` as one array (the parts concatenated)."""
-    if all(isinstance(x, np.ndarray) for x in items):
-        return np.concatenate(items).astype(dtype, copy=False) if items else np.zeros(0, dtype)
-    out = np.repeat(np.array([0 if isinstance(x, np.ndarray) else x for x in items],
-                             dtype=dtype), counts)
-    o = 0
-    for x, k in zip(items, counts, strict=True):
-        if isinstance(x, np.ndarray):
-            out[o:o + k] = x
-        o += k
-    return out
 
 
 class _Pairs:
@@ -371,24 +311,6 @@ def bound_rows(out: Entries, spec: ProblemSpec, q: _Pairs) -> None:
               np.concatenate([spec.torque_limits, spec.torque_limits]))
 
 
-@dataclass
-class Built:
-    """The rows as arrays: A in CSC (``data``, ``indices``, ``indptr``, ``shape``), ``b``,
-    ``cones``; the parameter entries (positions in data, kind, j, i, coefficient) and rhs
-    terms (row, kind, j, i, coefficient) in the rows' order; per tag (1: G, 2: joint
-    torques) the grasp's entries (positions in data, src)."""
-
-    data: np.ndarray
-    indices: np.ndarray
-    indptr: np.ndarray
-    shape: tuple[int, int]
-    b: np.ndarray
-    cones: list[tuple]
-    entries: tuple[np.ndarray, ...]
-    terms: tuple[np.ndarray, ...]
-    grasp: dict[int, tuple[np.ndarray, np.ndarray]]
-
-
 def build(spec: ProblemSpec, cols: Columns) -> Built:
     """Every row of ``spec``'s program in standard form (see the module docstring)."""
     out, q, n = Entries(), _Pairs(spec, cols), spec.n_contacts
@@ -397,37 +319,4 @@ def build(spec: ProblemSpec, cols: Columns) -> Built:
     out.cones.insert(1, ("nonneg", out.n_rows - 6))
     cone_rows(out, spec, q)
 
-    t_rows, t_cols, t_place, t_value = zip(*out.terms, strict=True)
-    p_rows, p_cols, p_place, p_kind, p_pairs, p_coef = zip(*out.params, strict=True)
-    tc, pc = [len(r) for r in t_rows], [len(r) for r in p_rows]
-    n_terms = sum(tc)
-    row = np.concatenate(t_rows + p_rows)
-    col = np.concatenate(t_cols + p_cols)
-    # an entry's place among its row's entries: row and place in one key
-    in_row = row * _PLACES + np.repeat(np.array(t_place + p_place), tc + pc)
-    value = np.concatenate([_spread(t_value, tc, float), np.zeros(len(row) - n_terms)])
-    order = np.argsort(col * (out.n_rows * _PLACES) + in_row, kind="stable")  # CSC order
-    pos = np.empty_like(order)
-    pos[order] = np.arange(len(order))
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(col, minlength=cols.n))])
-    b = np.zeros(out.n_rows)
-    for rows, values in out.const:
-        b[rows] = values
-    # the parameter entries (after the numeric ones), and the rhs terms, in the rows' order
-    o = np.argsort(in_row[n_terms:], kind="stable")
-    pairs = np.concatenate(p_pairs)[o]
-    entries = (pos[n_terms:][o], np.repeat(np.array(p_kind), pc)[o], pairs // n, pairs % n,
-               _spread(p_coef, pc, float)[o])
-    r_rows, r_place, r_kind, r_pairs, r_coef = zip(*out.rhs, strict=True)
-    rc = [len(r) for r in r_rows]
-    r_row = np.concatenate(r_rows)
-    o = np.argsort(r_row * _PLACES + np.repeat(np.array(r_place), rc), kind="stable")
-    pairs = np.concatenate(r_pairs)[o]
-    terms = (r_row[o], np.repeat(np.array(r_kind), rc)[o], pairs // n, pairs % n,
-             _spread(r_coef, rc, float)[o])
-    grasp = {}  # (each matrix was added in row-major order: already the rows' order)
-    starts = np.cumsum(tc) - tc
-    for tag, (part, src) in out.grasp.items():
-        grasp[tag] = (pos[starts[part]:starts[part] + tc[part]], src)
-    return Built(value[order], row[order], indptr, (out.n_rows, cols.n), b, out.cones,
-                 entries, terms, grasp)
+    return finish(out, cols.n, n)
