@@ -95,6 +95,7 @@ class ClarabelStep:
         self._load_rows = np.arange(6)
         self.extra_iterations = 0  # iterations of the last solve's retry, if any
         self._fixed: tuple | None = None
+        self._stale = False  # the solver lacks the arrays' numbers (one full update pending)
 
     @property
     def spec(self):
@@ -107,7 +108,7 @@ class ClarabelStep:
         if self._solver is not None and params.same_as(self.problem.params):
             return
         pos, rows = self.problem.set_parameters(params)
-        if self._solver is not None:
+        if self._solver is not None and not self._stale:
             update = {}
             if len(pos):
                 update["A"] = (pos, self.problem.csc.data[pos])
@@ -119,14 +120,15 @@ class ClarabelStep:
     def set_load(self, w_ext) -> None:
         """New external wrench (6,) [N, N·m]: only the equilibrium rows of b change."""
         self.problem.set_load(w_ext)
-        if self._solver is not None:
+        if self._solver is not None and not self._stale:
             self._solver.update(b=(self._load_rows, self.problem.b[:6]))
 
     def set_grasp(self, spec) -> None:
         """Another grasp of the same layout: its G and Jᵀ numbers go into the arrays.
 
         Without equilibration (the fixed-cone programs, :data:`FIXED_UNEQUILIBRATED`) the
-        kept solver gets all of A and b as a data update: it then takes bit for bit the
+        kept solver gets all of A and b as one data update at the next solve (the parameter
+        and load writes in between go only into the arrays): it then takes bit for bit the
         steps of a solver set up afresh on the same data (tested), for a quarter of the set-up
         cost. With equilibration an update keeps the scaling computed for the first
         grasp's data, so Clarabel takes other interior-point steps than a fresh solver (8
@@ -135,7 +137,7 @@ class ClarabelStep:
         """
         self.problem.set_grasp(spec)
         if self._solver is not None and not self.settings.equilibrate_enable:
-            self._solver.update(A=self.problem.csc.data, b=self.problem.b)
+            self._stale = True  # one update of all of A and b at the next solve
         else:
             self._solver = None
 
@@ -182,6 +184,9 @@ class ClarabelStep:
         try:
             if self._solver is None:
                 self._solver = self._new_solver(self.settings)
+            elif self._stale:
+                self._solver.update(A=p.csc.data, b=p.b)
+            self._stale = False
             sol = self._solver.solve()
             first = int(sol.iterations)
             status = str(sol.status)

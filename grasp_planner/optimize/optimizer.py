@@ -173,9 +173,8 @@ class ForceOptimizer:
 
     def _majorized_step(self, params: Parameters, w_ext) -> Step:
         """The solver of the majorised program (built on first use, then updated)."""
-        if self._mm_step is None:
+        if self._mm_step is None:  # built with this load; solve() sets later ones
             self._mm_step = self._make_step(self.spec.majorized_copy(), params, w_ext)
-        self._mm_step.set_load(w_ext)
         return self._mm_step
 
     # one convex solve and the Dinkelbach loop ------------------------------------------
@@ -246,7 +245,9 @@ class ForceOptimizer:
         started = time.perf_counter()
         self._solves = self._iterations = self._rounds = 0
         self._solver_status = ""
-        self.step.set_load(w)
+        for step in (self.step, self._lin_step, self._mm_step):
+            if step is not None:
+                step.set_load(w)
         base = self._base  # A at f_min: conservative for soft contacts
         iterates: list[_Iterate] = []
         # with model steps ahead, the conservative program is solved as the model program at
@@ -274,9 +275,8 @@ class ForceOptimizer:
 
     def _linear_step(self, params: Parameters, w_ext) -> Step:
         """The solver of the first-order model program (built on first use, then updated)."""
-        if self._lin_step is None:
+        if self._lin_step is None:  # built with this load; solve() sets later ones
             self._lin_step = self._make_step(self.spec.linearized_copy(), params, w_ext)
-        self._lin_step.set_load(w_ext)
         return self._lin_step
 
     def _refine(self, start: _Iterate, w) -> list[_Iterate]:
