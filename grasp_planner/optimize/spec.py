@@ -143,7 +143,8 @@ class ProblemSpec:
     def _for_grasp(self, grasp: Grasp, rows, lims, deltas, W, S) -> ProblemSpec:
         # a shallow copy: the blocks and the per-contact arrays __post_init__ derives from
         # them are shared (the caller guarantees the same contact models)
-        out = copy.copy(self)
+        out = object.__new__(ProblemSpec)  # copy.copy, without its generic protocol
+        out.__dict__.update(self.__dict__)
         out.grasp, out.torque_rows, out.torque_limits = grasp, rows, lims
         out.min_normal = float(grasp.limits.min_normal)
         out.max_normal = float(grasp.limits.max_normal)
@@ -519,7 +520,10 @@ def respec(template: ProblemSpec, grasp, model: str = "linear", objective: str =
     if not (same and template.same_contacts(grasp)):
         return None
     _check_min_normal(grasp, objective)
-    deltas, W, S = _grasp_scenarios(grasp, objective, disturbances, sensitivity)
+    if objective == "robust":
+        deltas, W, S = _scenarios(grasp, disturbances, sensitivity)
+    else:  # (grasp.m is the template's: the same contact models)
+        deltas, W, S = np.zeros((1, template.m)), None, None
     rows, lims = _torque_rows(grasp)
     out = template._for_grasp(grasp, rows, lims, deltas, W, S)
     out.use_max_normal = out.use_torque = True  # make_spec's (a diagnosis relaxes them)
