@@ -422,3 +422,17 @@ def test_assembly_matches_on_mixed_grasps(seed):
     spec = make_spec(grasp, "ellipse", "max_margin")
     spec.use_torque = spec.use_max_normal = False
     assert_same_program(spec, f"seed {seed} relaxed")
+
+
+def test_assembly_matches_on_point_and_ellipse_only_grasps():
+    """Programs without some row kinds at all: Coulomb point contacts only (no v, no facets),
+    and the ellipse model on soft contacts (no facets)."""
+    rng = np.random.default_rng(40)
+    points = random_grasp(rng, kinds=["point"] * 3, torque_limits=True)
+    for label, spec in specs_of(points, rng):
+        assert_same_program(spec, f"points {label}")
+    soft = random_grasp(rng, kinds=["soft", "very_soft", "soft"])
+    for objective in ("max_margin", "min_force"):
+        spec = make_spec(soft, "ellipse", objective)
+        for kind, s in variants(spec):
+            assert_same_program(s, f"ellipse {objective} {kind}")

@@ -96,7 +96,9 @@ def finish(out: Entries, n_cols: int, n: int) -> Built:
     """The entries of ``out`` as a :class:`Built` program (x has ``n_cols`` columns;
     ``n`` contacts per scenario: pair p = j n + i)."""
     t_rows, t_cols, t_place, t_value = zip(*out.terms, strict=True)
-    p_rows, p_cols, p_place, p_kind, p_pairs, p_coef = zip(*out.params, strict=True)
+    p_rows, p_cols, p_place, p_kind, p_pairs, p_coef = zip(*(out.params or [
+        (np.zeros(0, dtype=int), np.zeros(0, dtype=int), 0, 0, np.zeros(0, dtype=int), 0.0)]),
+        strict=True)
     tc, pc = [len(r) for r in t_rows], [len(r) for r in p_rows]
     n_terms = sum(tc)
     row = np.concatenate(t_rows + p_rows)
@@ -116,7 +118,8 @@ def finish(out: Entries, n_cols: int, n: int) -> Built:
     pairs = np.concatenate(p_pairs)[o]
     entries = (pos[n_terms:][o], np.repeat(np.array(p_kind), pc)[o], pairs // n, pairs % n,
                _spread(p_coef, pc, float)[o])
-    r_rows, r_place, r_kind, r_pairs, r_coef = zip(*out.rhs, strict=True)
+    empty = (np.zeros(0, dtype=int), 0, 0, np.zeros(0, dtype=int), 0.0)
+    r_rows, r_place, r_kind, r_pairs, r_coef = zip(*(out.rhs or [empty]), strict=True)
     rc = [len(r) for r in r_rows]
     r_row = np.concatenate(r_rows)
     o = np.argsort(r_row * _PLACES + np.repeat(np.array(r_place), rc), kind="stable")
