@@ -120,6 +120,17 @@ def test_respec_falls_back_on_any_difference():
     copies = [dataclasses.replace(m) for m in base.models]
     assert copies[0] is not base.models[0]
     assert respec(template, moved(base, rng, copies), "linear", "min_alpha") is not None
+    # a model whose == is elementwise (not a truth value) is "not the same", not an error
+    @dataclasses.dataclass(frozen=True, eq=False)
+    class ArrayEq(type(base.models[0])):
+        def __eq__(self, other):
+            return np.ones(3, dtype=bool)
+
+        __hash__ = object.__hash__
+
+    odd = [ArrayEq(**{f.name: getattr(m, f.name) for f in dataclasses.fields(m) if f.init})
+           for m in base.models]
+    assert not template.same_contacts(moved(base, rng, odd))
     # and the grasp's own numbers are validated as make_spec validates them
     L = base.limits
     slack = moved(base, rng, limits=ForceLimits(0.0, L.max_normal, L.joint_torque))

@@ -158,9 +158,13 @@ class ProblemSpec:
         derive the same blocks from it (:func:`contact_block` depends on nothing else).
         """
         blocks = self.blocks
-        return len(grasp.contacts) == len(blocks) and all(
-            c.model is b.model or c.model == b.model
-            for c, b in zip(grasp.contacts, blocks, strict=True))
+        if len(grasp.contacts) != len(blocks):
+            return False
+        try:
+            return all(c.model is b.model or bool(c.model == b.model)
+                       for c, b in zip(grasp.contacts, blocks, strict=True))
+        except (TypeError, ValueError):  # a model whose == is not a truth value: not "same"
+            return False
 
     def majorized_copy(self) -> ProblemSpec:
         """The same spec with ``majorize`` on (its per-contact arrays shared, not rebuilt)."""
