@@ -105,30 +105,30 @@ def finish(out: Entries, n_cols: int, n: int) -> Built:
     col = np.concatenate(t_cols + p_cols)
     # an entry's place among its row's entries: row and place in one key
     in_row = row * _PLACES + np.repeat(np.array(t_place + p_place), tc + pc)
-    value = np.concatenate([_spread(t_value, tc, float), np.zeros(len(row) - n_terms)])
+    value = _spread(t_value + (0.0,) * len(pc), tc + pc, float)  # (parameters: 0 until set)
     order = np.argsort(col * (out.n_rows * _PLACES) + in_row, kind="stable")  # CSC order
     pos = np.empty_like(order)
     pos[order] = np.arange(len(order))
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(col, minlength=n_cols))])
+    indptr = np.zeros(n_cols + 1, dtype=int)
+    np.cumsum(np.bincount(col, minlength=n_cols), out=indptr[1:])
     b = np.zeros(out.n_rows)
     for rows, values in out.const:
         b[rows] = values
     # the parameter entries (after the numeric ones), and the rhs terms, in the rows' order
     o = np.argsort(in_row[n_terms:], kind="stable")
-    pairs = np.concatenate(p_pairs)[o]
-    entries = (pos[n_terms:][o], np.repeat(np.array(p_kind), pc)[o], pairs // n, pairs % n,
+    j, i = np.divmod(np.concatenate(p_pairs)[o], n)
+    entries = (pos[n_terms:][o], np.repeat(np.array(p_kind), pc)[o], j, i,
                _spread(p_coef, pc, float)[o])
     empty = (np.zeros(0, dtype=int), 0, 0, np.zeros(0, dtype=int), 0.0)
     r_rows, r_place, r_kind, r_pairs, r_coef = zip(*(out.rhs or [empty]), strict=True)
     rc = [len(r) for r in r_rows]
     r_row = np.concatenate(r_rows)
     o = np.argsort(r_row * _PLACES + np.repeat(np.array(r_place), rc), kind="stable")
-    pairs = np.concatenate(r_pairs)[o]
-    terms = (r_row[o], np.repeat(np.array(r_kind), rc)[o], pairs // n, pairs % n,
-             _spread(r_coef, rc, float)[o])
+    j, i = np.divmod(np.concatenate(r_pairs)[o], n)
+    terms = (r_row[o], np.repeat(np.array(r_kind), rc)[o], j, i, _spread(r_coef, rc, float)[o])
     grasp = {}  # (each matrix was added in row-major order: already the rows' order)
-    starts = np.cumsum(tc) - tc
     for tag, (part, src) in out.grasp.items():
-        grasp[tag] = (pos[starts[part]:starts[part] + tc[part]], src)
+        start = sum(tc[:part])
+        grasp[tag] = (pos[start:start + tc[part]], src)
     return Built(value[order], row[order], indptr, (out.n_rows, n_cols), b, out.cones,
                  entries, terms, grasp)
