@@ -148,6 +148,19 @@ def test_majorised_torsion_bounds_the_true_term_and_touches_at_the_anchor():
                 assert got == pytest.approx(num, rel=1e-5)
 
 
+def test_conservative_A_is_taken_at_f_min_even_below_a_millinewton():
+    """soft="conservative" freezes A at the largest value it takes on the feasible set,
+    A(f_min), however small f_min is; only f_min = 0 (A(0) = inf) falls back to 1 mN."""
+    soft = SoftContact(Coulomb(MU), fingertip_radius=0.012, modulus=2e6, poisson=0.5)
+    base = pinch([soft, soft], RADIUS, MASS, 0.004)
+    for f_min, at in ((2e-4, 2e-4), (0.3, 0.3), (0.0, 1e-3)):
+        grasp = Grasp.from_contacts([c.position for c in base.contacts],
+                                    [c.normal for c in base.contacts], base.models, base.com,
+                                    base.w_ext, limits=ForceLimits(f_min, FMAX))
+        spec = build_force_problem(grasp, "linear", "max_margin").spec
+        assert spec.conservative_A() == pytest.approx(np.full((1, 2), hertz_A(at)), rel=1e-12)
+
+
 def test_first_order_model_matches_the_true_term_to_first_order():
     """The refinement's model step: value and directional derivatives of the torsion term
     equal A(f_n)|m_n|'s at the anchor (central differences of the Hertz formula written

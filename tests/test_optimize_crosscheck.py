@@ -216,23 +216,66 @@ def test_first_order_model_program_backends_agree(seed):
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_model_steps_reach_the_majorisation_fixed_point(seed, monkeypatch):
-    """Refinement with first-order model steps ends where plain majorisation from the
-    conservative answer ends (the same stationary point, within the solver tolerance)."""
+def test_model_steps_end_at_a_proven_stationary_point(seed, monkeypatch):
+    """What refinement guarantees, checked at its answer: the first-order model cannot gain
+    on it and neither can a majorisation round (both by at most the noise), and it is no
+    worse than the conservative answer. On these grasps it is also where plain
+    majorisation from the conservative answer ends (in general two stationary points of
+    the non-convex problem may differ)."""
     from grasp_planner.optimize import optimizer
 
     rng = np.random.default_rng(800 + seed)
     grasp = random_grasp(rng, kinds=["soft", "soft", "soft", "point"][: 3 + seed % 2],
                          power_law=seed == 4)
-    cases = [(m, o) for m in ("linear", "ellipse", "box") for o in ("min_alpha", "max_margin")]
-    fast = {c: optimize_forces(grasp, *c, cache=False) for c in cases}
+    for model in ("linear", "ellipse", "box"):
+        for objective in ("min_alpha", "max_margin"):
+            where = (seed, model, objective)
+            opt = optimizer.ForceOptimizer(grasp, model, objective)
+            sol = opt.solve()
+            cons = optimize_forces(grasp, model, objective, soft="conservative")
+            if sol.status != "optimal":
+                assert sol.status == cons.status, where
+                continue
+            better = -1 if objective == "min_alpha" else 1
+            assert better * (sol.objective_value - cons.objective_value) >= -1e-8, where
+            w, f = grasp.w_ext, sol.forces
+            noise = opt._noise * max(1.0, abs(sol.objective_value))
+            opt._solves = opt._iterations = opt._rounds = 0
+            gain, _ = opt._model_step(f, opt.spec.linearization(f), w)
+            assert gain <= noise, where
+            start = optimizer._Iterate(f, opt.spec.linearization(f))
+            mm = opt._majorized_round(f, w)
+            params = opt.spec.linearization(mm.forces)
+            assert opt._program_value(start, opt.spec.linearization(f), w) <= \
+                opt._program_value(mm, params, w) + noise, where
+            monkeypatch.setattr(optimizer, "MODEL_STEPS", False)
+            plain = optimize_forces(grasp, model, objective, cache=False)
+            monkeypatch.setattr(optimizer, "MODEL_STEPS", True)
+            assert plain.status == sol.status, where
+            assert sol.objective_value == pytest.approx(plain.objective_value, rel=1e-6,
+                                                        abs=1e-8), where
+
+
+def test_robust_model_steps_do_not_crawl(monkeypatch):
+    """A robust grasp where accepted model steps realised only 10–20 % of their promise and
+    crawled to MAX_REFINE: with the ratio test the refinement ends well before the cap and
+    no worse than plain majorisation."""
+    from grasp_planner.optimize import optimizer
+
+    rng = np.random.default_rng(10_017)
+    n = int(rng.integers(3, 6))
+    kinds = [str(k) for k in rng.choice(["soft", "soft", "soft", "point", "very_soft"], n)]
+    grasp = random_grasp(rng, kinds=kinds, power_law=True, torque_limits=True)
+    S, W = random_sensitivity(grasp, rng), cross_polytope(0.1, 0.003)
+    sol = optimize_forces(grasp, "linear", "robust", disturbances=W, sensitivity=S,
+                          cache=False)
     monkeypatch.setattr(optimizer, "MODEL_STEPS", False)
-    for c in cases:
-        plain = optimize_forces(grasp, *c, cache=False)
-        assert fast[c].status == plain.status, (seed, c)
-        if plain.status == "optimal":
-            assert fast[c].objective_value == pytest.approx(plain.objective_value, rel=1e-6,
-                                                            abs=1e-8), (seed, c)
+    plain = optimize_forces(grasp, "linear", "robust", disturbances=W, sensitivity=S,
+                            cache=False)
+    assert sol.status == plain.status and sol.forces is not None
+    assert sol.refine_iterations < optimizer.MAX_REFINE // 2
+    slack = 1e-8 * max(1.0, abs(plain.objective_value))
+    assert sol.objective_value >= plain.objective_value - slack
 
 
 def cross_polytope(force=0.3, torque=0.01):

@@ -128,9 +128,10 @@ def test_a_layout_change_rebuilds():
 
 @pytest.mark.parametrize("objective", ["min_alpha", "max_margin"])
 def test_refinement_result_does_not_depend_on_the_first_anchor(objective, monkeypatch):
-    """The first-order model steps only save solves: plain majorisation from the
-    conservative forces (no model steps) reaches the same stationary point, within the
-    solver tolerance, and it is no worse than the conservative answer."""
+    """On the Allegro example and grasps near it the first-order model steps only save
+    solves: plain majorisation from the conservative forces (no model steps) ends at the
+    same stationary point within the solver tolerance, and no worse than the conservative
+    answer."""
     base = example_grasp(ROOT / "robots" / "allegro_sphere.yaml")
     rng = np.random.default_rng(5)
     grasps = [base] + [perturbed(base, rng, 0.5) for _ in range(5)]
@@ -243,7 +244,7 @@ def test_a_failed_model_step_falls_back_to_majorisation(monkeypatch):
     plain = plain_opt.solve()
     monkeypatch.setattr(optimizer_module, "MODEL_STEPS", True)
 
-    def fail(self, anchor, w):
+    def fail(self, anchor, params, w):
         raise optimizer_module._Failure(StepResult("failed", None, float("nan"), 0, 0.0, "test"))
 
     monkeypatch.setattr(optimizer_module.ForceOptimizer, "_model_step", fail)

@@ -49,7 +49,9 @@ forces balance the load within the friction limits", "the normal force limits ..
 Soft contacts (Hertz, A(f_n) = Ā (f_n/f̄)^(−1/3)) make the torsion term A(f_n)|m_n| — and
 so the criterion — non-convex in f. ``soft="conservative"``: A frozen at f_min, the
 largest value A takes on the feasible set: a tighter constraint than the true one — safe,
-one convex solve (or Dinkelbach run). ``soft="refine"`` (default): sequential refinement
+one convex solve (or Dinkelbach run). (With f_min = 0, A(0) = ∞: A is then frozen at
+1 mN, :data:`~grasp_planner.optimize.spec.A_FLOOR_FORCE`, and the verifier below judges
+the forces with the true A.) ``soft="refine"`` (default): sequential refinement
 from the conservative solution (for min_alpha its max-margin phase 1). Each round solves
 the *first-order model* at the anchor forces f̄: the torsion term replaced by
 Ā|m_n| − ȳ (f_n/f̄ − 1)/3, whose value and directional derivatives equal A(f_n)|m_n|'s at
@@ -57,20 +59,23 @@ f̄ (the |m_n| kink included; derived in :mod:`~grasp_planner.optimize.spec`; th
 are a fixed-A program's, plus two linear rows per contact); min_alpha makes one
 Dinkelbach step on it (λ and D at the anchor). If the model cannot improve on the anchor
 by more than the solvers' noise, max(1e-9, 10 tol) relative to max(1, |objective|), the
-anchor is proven stationary and the loop stops. If it can, and its answer is better by
-the true criterion, that answer is the next anchor. If the model's promise does not hold
-up (it is not a bound), a *majorisation* round follows: the torsion term replaced by a
-convex upper bound that is exact, with the exact gradient, at the anchor (two rotated
-SOC(3) (x³ t ≥ 1), four nonnegative rows and an SOC(5) per contact), whose answer
-satisfies the true criterion and is no worse than the anchor; the loop ends when such a
-round gains no more than the noise. min_force, whose answers must keep α ≤ α_target,
-uses majorisation rounds only. The refined answer is safe because every candidate is
-judged by the verifier below with each contact's own A(f_n), and an anchor is replaced
-only by a verified better one, so the objective improves monotonically from the
-conservative answer (the best verified iterate, the conservative one included, is
-returned). It is not proven globally optimal: the limit is a stationary point of
-the non-convex problem. A very-soft contact or an explicit A is constant (``soft_method``
-``constant``).
+anchor is proven stationary and the loop stops. If it can, and its answer passes the
+checks below and is better, that answer is the next anchor. If the model's promise does
+not hold up (it is not a bound), or the step realised less than a quarter of it (a
+trust-region ratio test that keeps the steps from crawling), a *majorisation* round
+follows: the torsion term replaced by a convex upper bound that is exact, with the exact
+gradient, at the anchor (two rotated SOC(3) (x³ t ≥ 1), four nonnegative rows and an
+SOC(5) per contact), whose answer satisfies the true criterion and is no worse than the
+anchor; the loop ends when such a round gains no more than the noise (a fixed point of
+the bound: stationary too). "Better" and "gain" are in the program's own criterion with
+each contact's own A(f_n): for ``exact`` that is its inscribed polygon, so the anchor is
+stationary for the polygon. min_force, whose answers must keep α ≤ α_target, uses
+majorisation rounds only. The refined answer is safe because every candidate is judged
+by the verifier below with each contact's own A(f_n) and the model's own curve, and the
+best verified iterate, the conservative one included, is returned. It is not proven
+globally optimal: the limit is a stationary point of the non-convex problem, and from
+other starts another one may be found. A very-soft contact or an explicit A is constant
+(``soft_method`` ``constant``).
 
 Every answer is verified, not trusted: each solve's forces are re-evaluated
 independently of the solver (:class:`~grasp_planner.optimize.checks.Verifier`, one
@@ -78,8 +83,8 @@ vectorised pass: G f + w_ext, the normal-force and joint-torque bounds, and α w
 contact's own A(f_n) and the model's own curve); iterates that break a constraint
 (equilibrium, bounds, α ≤ α_target for min_force) are discarded and the best remaining
 one by that evaluation is returned (``soft_method`` ``refine``, or ``refine-fallback``
-when that is not the last iterate, e.g. the conservative start); if none remains the
-status is ``failed``.
+when that is the conservative start without a proof that it is stationary); if none
+remains the status is ``failed``.
 
 Backends: ``clarabel`` builds the standard form min qᵀx s.t. Ax + s = b, s ∈ K directly
 (:func:`build_force_problem`, :class:`ForceProblem`; no cvxpy import) and keeps the solver

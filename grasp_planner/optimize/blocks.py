@@ -105,10 +105,10 @@ class Parameters:
     ``capacity_scale`` a: multiplier of the capacity D (the λ of a Dinkelbach step);
     ``tau_coef`` b: coefficient of τ in the friction rows (N ≤ a D + b τ); ``A``:
     torsion–shear ratio [1/m] (ignored for point contacts; Ā = A(f̄_n) at the anchor
-    when majorising). The
-    majorisation's anchor (majorised blocks only, see :mod:`~grasp_planner.optimize.spec`):
-    ``theta`` θ [N] (its curvature balance), ``finv`` = 1 / f̄_n [1/N], ``ybar`` =
-    Ā |m̄_n| [N] and ``mbar`` = m̄_n [N·m], the anchor's torsion term and moment.
+    when majorising or linearising). The anchor of a majorised or linearised block (see
+    :mod:`~grasp_planner.optimize.spec`): ``finv`` = 1 / f̄_n [1/N] and ``ybar`` = Ā |m̄_n|
+    [N], the anchor's torsion term (both forms); ``theta`` θ [N] (the bound's curvature
+    balance) and ``mbar`` = m̄_n [N·m], the anchor's moment (majorised only).
     """
 
     capacity_scale: np.ndarray

@@ -26,10 +26,11 @@ _INFEASIBLE = {"PrimalInfeasible", "AlmostPrimalInfeasible"}
 _UNBOUNDED = {"DualInfeasible", "AlmostDualInfeasible"}
 #: statuses that need no second attempt
 _DEFINITE = {"Solved", "PrimalInfeasible", "DualInfeasible"}
-#: the fixed-cone programs are solved without Clarabel's equilibration: they are scaled in
-#: newtons already (torsion as A m_n, κ clamped), take ~10 % fewer iterations without it, and
-#: a solver without it can be updated to a new grasp's data (see ClarabelStep.set_grasp).
-#: A solve short of Solved is retried with equilibration (``clarabel_settings`` defaults).
+#: the fixed-cone programs are solved without Clarabel's equilibration: their rows are in
+#: newtons (torsion as A m_n, κ clamped), so for grasps on the newton scale they take ~10 %
+#: fewer iterations without it, and a solver without it can be updated to a new grasp's data
+#: (see ClarabelStep.set_grasp). A solve short of Solved is retried with equilibration
+#: (``clarabel_settings`` defaults); on 1440 random grasps it changed no status.
 FIXED_UNEQUILIBRATED = True
 
 

@@ -1,7 +1,8 @@
 """The solve loop: Dinkelbach steps for min_alpha, soft-contact refinement, checks.
 
-:class:`ForceOptimizer` keeps one backend solver for a grasp and re-solves it for
-new loads (only b changes) and new parameters (only the a, b, A entries change);
+:class:`ForceOptimizer` keeps its backend solvers (the program, and for soft-contact
+refinement the first-order model program and, if needed, the majorised one) and re-solves
+them for new loads (only b changes) and new parameters (only their entries change);
 :func:`optimize_forces` is the one-shot wrapper. The methods are described in the
 :mod:`grasp_planner.optimize` docstring.
 """
@@ -39,6 +40,9 @@ REFINE_TOL = 1e-9
 #: refinement tries first-order model steps before majorisation rounds (False: majorisation
 #: rounds only, the slower method the tests check the model steps against)
 MODEL_STEPS = True
+#: a model step that realises less than this fraction of the gain it promised is followed by
+#: a majorisation round (the ratio test of trust-region methods)
+RHO = 0.25
 #: θ's lower bound relative to the capacity in the majorisation (it sets curvature only)
 THETA_MIN = 0.1
 
@@ -71,12 +75,13 @@ class ForceOptimizer:
     what a planner calls thousands of times. ``solve(w_ext, grasp=other)`` solves another
     grasp: if its layout (:func:`~grasp_planner.optimize.spec.layout_key`: the contact
     models, limits, the joint-torque rows' pattern, ...) is this one's, only its grasp
-    matrix and joint-torque numbers are written into the kept program (the Clarabel solver
-    object is set up again from it, ~70 µs, so the answer is bit for bit a fresh build's);
-    otherwise everything is rebuilt. By default each min_alpha call for the same grasp
-    starts its conservative Dinkelbach run from the previous solution's λ and capacities
-    (``warm_start``); soft-contact refinement always starts from this load's own
-    conservative solution; a new grasp starts cold. Options as :func:`optimize_forces`.
+    matrix and joint-torque numbers are written into the kept programs (the fixed-cone
+    Clarabel solvers get them as a data update, the majorised one is set up again: either
+    way the answer is bit for bit a fresh build's); otherwise everything is rebuilt. By
+    default a min_alpha call with a conservative Dinkelbach run (constant A, or
+    ``soft="conservative"``) starts it from the previous solution's λ and capacities for
+    the same grasp (``warm_start``); soft-contact refinement always starts from this load's
+    own conservative answer; a new grasp starts cold. Options as :func:`optimize_forces`.
     """
 
     def __init__(self, grasp, model: str = "linear", objective: str = "min_alpha",
@@ -244,6 +249,7 @@ class ForceOptimizer:
         warm_f = warm.forces if warm is not None else None
         started = time.perf_counter()
         self._solves = self._iterations = self._rounds = 0
+        self._certified = False
         self._solver_status = ""
         for step in (self.step, self._lin_step, self._mm_step):
             if step is not None:
@@ -266,9 +272,9 @@ class ForceOptimizer:
         except _Failure as failure:
             if not iterates:
                 return self._finish(w, None, failure.result.status, base, started)
-        best, fallback = self._select(iterates, w)
-        # the conservative start is a fallback too when no refinement round succeeded
-        fallback = fallback or (self._rounds == 0 and len(iterates) == 1)
+        best = self._select(iterates, w)
+        # the conservative start, returned without a proof that it is stationary
+        fallback = best is None or (best is iterates[0] and not self._certified)
         method = ("refine-fallback" if fallback else "refine") if self.refine else (
             "conservative" if self._variable_A else "constant")
         return self._finish(w, best, "solved", base, started, method)
@@ -286,60 +292,91 @@ class ForceOptimizer:
         tangent model, see :mod:`~grasp_planner.optimize.spec`; for min_alpha one Dinkelbach
         step with λ and D at the anchor). If the model cannot improve on the anchor by more
         than the solver's noise (10 tol, at least REFINE_TOL, relative), the anchor is
-        stationary: stop, proven. If it can and its answer is better by the true criterion,
-        that answer is the next anchor. If the model's promise does not hold up (the tangent
-        model is not a bound), a majorisation round follows (:meth:`_majorized_round`), whose
-        answer is never worse than the anchor; the loop ends when that round gains no more
-        than the noise. min_force (whose answers must satisfy α ≤ target, which a model
-        step need not) uses majorisation rounds only.
+        stationary: stop, proven. If it can and its answer is valid and better, that answer
+        is the next anchor; if it realised less than RHO of the promised gain, the next round
+        is a majorisation round (:meth:`_majorized_round`, whose answer is never worse than
+        the anchor), which keeps the model steps from crawling. A promise that does not hold
+        up at all, or a negative promise (an inaccurate solve), also gets a majorisation
+        round; the loop ends when such a round gains no more than the noise (a fixed point).
+        Values here are the program's own criterion with each contact's own A(f_n)
+        (:meth:`_program_value`): the one the model and the bound are exact for. min_force
+        (whose answers must keep α ≤ target, which a model step need not) uses
+        majorisation rounds only.
         """
         spec, out = self.spec, []
-        anchor, value = start.forces, start.check(self.verifier, w).value
+        anchor, params = start.forces, spec.linearization(start.forces)
+        value = self._program_value(start, params, w)
         models = MODEL_STEPS and spec.objective != "min_force"
+        trust = True  # whether the last model step kept its promise (the ratio test)
         try:
             while self._rounds < MAX_REFINE:
                 self._rounds += 1
-                step = None
-                if models and np.isfinite(value):
+                scale = self._noise * max(1.0, abs(value))
+                if models and trust and np.isfinite(value):
                     try:
-                        step = self._model_step(anchor, w)
+                        gain, it = self._model_step(anchor, params, w)
                     except _Failure:  # the model program failed: majorisation from here on
                         models = False
-                if step is not None:
-                    gain, it = step
-                    out.append(it)
-                    new = it.check(self.verifier, w).value
-                    scale = self._noise * max(1.0, abs(value))
-                    if gain <= scale:
-                        break  # proven: the anchor is stationary
-                    if new < value - scale:
-                        anchor, value = it.forces, new
-                        continue
+                    else:
+                        if abs(gain) <= scale:
+                            self._certified = True  # proven: the anchor is stationary
+                            break
+                        if gain > scale:
+                            out.append(it)
+                            new_params = spec.linearization(it.forces)
+                            new = self._program_value(it, new_params, w)
+                            if new < value - scale:
+                                trust = value - new >= RHO * gain
+                                anchor, params, value = it.forces, new_params, new
+                                continue
+                trust = True
                 out.append(self._majorized_round(anchor, w))
-                new = out[-1].check(self.verifier, w).value
-                done = value - new <= self._noise * max(1.0, abs(new))
-                anchor, value = out[-1].forces, min(value, new)
-                if done:
+                new_params = spec.linearization(out[-1].forces)
+                new = self._program_value(out[-1], new_params, w)
+                if not new < value - scale:
+                    self._certified = new <= value + scale  # a fixed point of the bound
                     break
+                anchor, params, value = out[-1].forces, new_params, new
         except _Failure:
             pass  # keep the iterates so far: each is a verified, feasible answer
         return out
 
-    def _model_step(self, anchor, w) -> tuple[float, _Iterate]:
+    def _program_value(self, it: _Iterate, params: Parameters, w) -> float:
+        """The refinement's criterion at an iterate: inf unless its forces pass the checks.
+
+        max_margin/robust: τ = max_ji (N_ji − D_ji) [N] and min_alpha: max_i α_i, both with
+        the program's surfaces and κ and each contact's own A (``params``, the
+        linearisation at the iterate: the model is exact there); min_force: Σ f_n as the
+        verifier computes it. For ``exact`` the program's surface is the inscribed polygon,
+        so this differs from the verifier's value (the exact curve), which still decides
+        which candidate is returned.
+        """
+        checked = it.check(self.verifier, w)
+        if checked.problems:
+            return float("inf")
+        spec = self.spec
+        if spec.objective == "min_alpha":
+            return float(np.max(spec.model_alpha(it.forces, params)))
+        if spec.objective == "min_force":
+            return checked.value
+        return spec.model_tau(it.forces, params)
+
+    def _model_step(self, anchor, params: Parameters, w) -> tuple[float, _Iterate]:
         """Solve the first-order model at ``anchor``; (what it gains on the anchor, answer).
 
-        max_margin/robust: the anchor's τ under the model minus the model's optimum τ [N];
-        min_alpha: −t of the Dinkelbach step (λ = the anchor's max α, D = its capacities),
-        which is 0 at the anchor.
+        ``params``: :meth:`~grasp_planner.optimize.spec.ProblemSpec.linearization` at the
+        anchor (a = b = 1: max_margin's and robust's scales). max_margin/robust: the
+        anchor's τ under the model minus the model's optimum τ [N]; min_alpha: −t of the
+        Dinkelbach step (λ = the anchor's max α, D = its capacities), which is 0 at the
+        anchor.
         """
         spec = self.spec
-        params = spec.linearization(anchor)  # a = b = 1: max_margin's and robust's scales
         if spec.objective == "min_alpha":
             lam = float(np.max(spec.model_alpha(anchor, params)))
-            params.capacity_scale[...] = lam
-            params.tau_coef[...] = np.maximum(spec.capacity(anchor), 1e-12)
-            f, t = self._run(self._linear_step(params, w), params)
-            return -t, _Iterate(f, params)
+            D = np.maximum(spec.capacity(anchor), 1e-12)
+            step = params.with_scales(lam, D[None, :])
+            f, t = self._run(self._linear_step(step, w), step)
+            return -t, _Iterate(f, step)
         f, t = self._run(self._linear_step(params, w), params)
         return spec.model_tau(anchor, params) - t, _Iterate(f, params)
 
@@ -357,7 +394,7 @@ class ForceOptimizer:
             return _Iterate(f, base)
         return self._solve_fixed(step, base, self._start(anchor, base))
 
-    def _select(self, iterates: list[_Iterate], w) -> tuple[_Iterate | None, bool]:
+    def _select(self, iterates: list[_Iterate], w) -> _Iterate | None:
         """The valid iterate with the best objective judged by slip (own A).
 
         The last one unless an earlier one is better by more than the solver's noise.
@@ -371,14 +408,14 @@ class ForceOptimizer:
             if valid:
                 break
         if not valid:
-            return None, True
+            return None
         best = valid[-1]
         best_value = best.check(ver, w).value
         for it in valid[:-1]:
             value = it.check(ver, w).value
             if value < best_value - self._noise * max(1.0, abs(best_value)):
                 best, best_value = it, value
-        return best, best is not iterates[-1]
+        return best
 
     def _finish(self, w, best: _Iterate | None, kind: str, base: Parameters, started: float,
                 method: str | None = None) -> ForceSolution:

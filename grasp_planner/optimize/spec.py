@@ -67,7 +67,8 @@ from .blocks import ContactBlock, Parameters, contact_block
 OBJECTIVES = ("min_alpha", "max_margin", "min_force", "robust")
 SOFT_METHODS = ("refine", "conservative")
 NORMS = ("sum", "max")
-#: the soft contacts' A is evaluated at no less than this normal force [N] (A(0) = inf)
+#: with f_min = 0 the soft contacts' A is evaluated at no less than this normal force [N]
+#: (A(0) = inf); with f_min > 0 at no less than f_min, the largest A on the feasible set
 A_FLOOR_FORCE = 1e-3
 
 
@@ -200,6 +201,12 @@ class ProblemSpec:
         return self.tau_in_friction or self.norm == "max"
 
     @property
+    def A_floor(self) -> float:
+        """The least normal force [N] a soft contact's A is evaluated at: f_min, or
+        :data:`A_FLOOR_FORCE` when f_min = 0 (A(0) = inf)."""
+        return self.min_normal if self.min_normal > 0 else A_FLOOR_FORCE
+
+    @property
     def has_max_normal(self) -> bool:
         return self.use_max_normal and math.isfinite(self.max_normal)
 
@@ -220,15 +227,18 @@ class ProblemSpec:
         """The first-order model's parameters at anchor forces (m,) (module docstring).
 
         Per scenario j and variable-A contact i, at f̄ = f + δf_j: Ā = A(f̄_n), finv = 1 / f̄_n
-        and ȳ = Ā |m̄_n|, f̄_n at least max(f_min, A_FLOOR_FORCE); a = b = 1. Other contacts
-        keep their A, finv = 1, ȳ = 0.
+        and ȳ = Ā |m̄_n|; a = b = 1. Other contacts keep their A, finv = 1, ȳ = 0, and so
+        does a pair whose f̄_n is below :attr:`A_floor` (A is frozen at the floor there, and
+        the model with it).
         """
         f = np.asarray(anchor, dtype=float) + self.deltas
-        fn = np.maximum(f[:, self.normal_index], max(self.min_normal, A_FLOOR_FORCE))
-        var = self.is_variable_A
+        raw = f[:, self.normal_index]
+        floor = self.A_floor
+        fn = np.maximum(raw, floor)
+        var = self.is_variable_A & (raw >= floor)
         finv = np.where(var, 1.0 / fn, 1.0)
         # Hertz A = A_unit f_n^(−1/3) (ContactBlock.A_of), else the constant A_unit (own_A)
-        A = np.where(var, self.A_unit * np.cbrt(finv), self.A_unit)
+        A = np.where(self.is_variable_A, self.A_unit * np.cbrt(1.0 / fn), self.A_unit)
         ybar = np.where(var, A * np.abs(f[:, self.state_columns[3]]), 0.0)
         ones = np.ones_like(A)
         return Parameters(ones, ones.copy(), A, ones.copy(), finv, ybar, np.zeros_like(A))
@@ -236,18 +246,22 @@ class ProblemSpec:
     def majorization(self, anchor, theta_min: float = 0.1) -> Parameters:
         """The majorisation's parameters at anchor forces (m,) (see the module docstring).
 
-        Those of :meth:`linearization` and, per variable-A contact, m̄ = m̄_n and
+        Per scenario j and variable-A contact i, at f̄ = f + δf_j (f̄_n at least
+        :attr:`A_floor`): Ā = A(f̄_n), finv = 1 / f̄_n, m̄ = m̄_n, ȳ = Ā |m̄_n| and
         θ = max(ȳ, θ_min κ f̄_n^γ) [N] (a and b are left at 1; the caller sets them). Other
-        contacts keep θ = 1, m̄ = 0.
+        contacts keep A, θ = finv = 1, ȳ = m̄ = 0.
         """
-        p = self.linearization(anchor)
-        var = self.is_variable_A  # (whether or not this spec majorises: the same parameters)
         f = np.asarray(anchor, dtype=float) + self.deltas
-        fn = np.maximum(f[:, self.normal_index], max(self.min_normal, A_FLOOR_FORCE))
-        p.theta = np.where(var, np.maximum(p.ybar, theta_min * self.kappa * fn**self.gamma),
-                           1.0)
-        p.mbar = np.where(var, f[:, self.state_columns[3]], 0.0)
-        return p
+        A = self.own_A(anchor)
+        var = self.is_variable_A  # (whether or not this spec majorises: the same parameters)
+        fn = np.maximum(f[:, self.normal_index], self.A_floor)
+        mn = f[:, self.state_columns[3]]
+        theta = np.where(var, np.maximum(A * np.abs(mn), theta_min * self.kappa
+                                         * fn**self.gamma), 1.0)
+        finv = np.where(var, 1.0 / fn, 1.0)
+        ybar = np.where(var, A * np.abs(mn), 0.0)
+        mbar = np.where(var, mn, 0.0)
+        return Parameters(np.ones_like(A), np.ones_like(A), A, theta, finv, ybar, mbar)
 
     @staticmethod
     def majorized_torsion(fn, mn, params: Parameters, j: int, i: int) -> float:
@@ -339,10 +353,10 @@ class ProblemSpec:
     def own_A(self, forces) -> np.ndarray:
         """Each contact's A at f_n,i + δf_n,ji, shape (n_scenarios, n) [1/m]; 0 for point contacts.
 
-        Evaluated at no less than max(f_min, A_FLOOR_FORCE) (A → ∞ as f_n → 0).
+        Evaluated at no less than :attr:`A_floor` (A → ∞ as f_n → 0).
         """
         f = np.asarray(forces, dtype=float) + self.deltas
-        fn = np.maximum(f[:, self.normal_index], max(self.min_normal, A_FLOOR_FORCE))
+        fn = np.maximum(f[:, self.normal_index], self.A_floor)
         # Hertz A = A_unit f_n^(−1/3) (ContactBlock.A_of), else the constant A_unit
         return np.where(self.is_variable_A, self.A_unit * np.cbrt(1.0 / fn), self.A_unit)
 
