@@ -54,6 +54,20 @@ def pinch_parts(sol, grasp):
     return np.array(out)
 
 
+def soft_pinch_anchors(seed, n=20):
+    """A soft-contact pinch's spec and n anchors (f̄_n, m̄_n) on its first contact, half of
+    them at the |m_n| kink (m̄_n = 0): (spec, f̄_n, m̄_n, anchor forces (m,))."""
+    soft = SoftContact(Coulomb(MU), fingertip_radius=0.012, modulus=2e6, poisson=0.5)
+    spec = build_force_problem(pinch([soft, soft], RADIUS, MASS, 0.004), "linear",
+                               "max_margin").spec
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        fbar, mbar = rng.uniform(0.3, 9.0), rng.choice([0.0, rng.normal(scale=0.003)])
+        anchor = np.zeros(spec.m)
+        anchor[2], anchor[3] = fbar, mbar
+        yield spec, fbar, mbar, anchor
+
+
 # ---------------------------------------------------------------- closed forms
 @pytest.mark.parametrize("model", ["linear", "ellipse", "box"])
 @pytest.mark.parametrize("backend", ["clarabel", "cvxpy"])
@@ -118,17 +132,11 @@ def test_majorised_torsion_bounds_the_true_term_and_touches_at_the_anchor():
     differences of the true term, which is smooth at anchors with m̄_n ≠ 0. With
     m̄_n = 0 only the values are compared (|m_n| has a kink there).
     """
-    soft = SoftContact(Coulomb(MU), fingertip_radius=0.012, modulus=2e6, poisson=0.5)
-    spec = build_force_problem(pinch([soft, soft], RADIUS, MASS, 0.004), "linear",
-                               "max_margin").spec
     rng = np.random.default_rng(3)
-    for _ in range(20):
-        fbar, mbar = rng.uniform(0.3, 9.0), rng.choice([0.0, rng.normal(scale=0.003)])
-        anchor = np.zeros(spec.m)
-        anchor[2], anchor[3] = fbar, mbar
+    for spec, fbar, mbar, anchor in soft_pinch_anchors(3):
         params = spec.majorization(anchor)
 
-        def surrogate(fn, mn, params=params):
+        def surrogate(fn, mn, params=params, spec=spec):
             return spec.majorized_torsion(fn, mn, params, 0, 0)
 
         def true(fn, mn):
@@ -166,21 +174,14 @@ def test_first_order_model_matches_the_true_term_to_first_order():
     equal A(f_n)|m_n|'s at the anchor (central differences of the Hertz formula written
     here; at m̄_n = 0 the one-sided derivatives in ±m_n, the |m_n| kink), in every scenario
     of the program it is solved in."""
-    soft = SoftContact(Coulomb(MU), fingertip_radius=0.012, modulus=2e6, poisson=0.5)
-    spec = build_force_problem(pinch([soft, soft], RADIUS, MASS, 0.004), "linear",
-                               "max_margin").spec.linearized_copy()
-    rng = np.random.default_rng(4)
-
     def true(fn, mn):
         return hertz_A(fn) * abs(mn)
 
-    for _ in range(20):
-        fbar, mbar = rng.uniform(0.3, 9.0), rng.choice([0.0, rng.normal(scale=0.003)])
-        anchor = np.zeros(spec.m)
-        anchor[2], anchor[3] = fbar, mbar
-        params = spec.majorization(anchor)
+    for plain, fbar, mbar, anchor in soft_pinch_anchors(4):
+        spec = plain.linearized_copy()
+        params = spec.linearization(anchor)
 
-        def model(fn, mn, params=params):
+        def model(fn, mn, params=params, spec=spec):
             f = np.zeros(spec.m)
             f[2], f[3] = fn, mn  # f_t = 0: the linear gauge is then the torsion term alone
             return spec.numerator(f, params)[0]
