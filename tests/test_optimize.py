@@ -169,6 +169,29 @@ def test_conservative_A_is_taken_at_f_min_even_below_a_millinewton():
         assert spec.conservative_A() == pytest.approx(np.full((1, 2), hertz_A(at)), rel=1e-12)
 
 
+def test_the_model_below_the_A_floor_is_the_floor_s_frozen_A():
+    """With f_min = 0 an anchor below 1 mN gets A frozen at the floor and no first-order
+    term (ȳ = 0, 1/f̄ = 1), so the model's value there is the one ``model_tau`` uses."""
+    soft = SoftContact(Coulomb(MU), fingertip_radius=0.012, modulus=2e6, poisson=0.5)
+    base = pinch([soft, soft], RADIUS, MASS, 0.004)
+    grasp = Grasp.from_contacts([c.position for c in base.contacts],
+                                [c.normal for c in base.contacts], base.models, base.com,
+                                base.w_ext, limits=ForceLimits(0.0, FMAX))
+    spec = build_force_problem(grasp, "linear", "max_margin").spec.linearized_copy()
+    anchor = np.zeros(spec.m)
+    anchor[2], anchor[3] = 2e-4, 1e-7  # contact 0: below the floor, twisted
+    anchor[6], anchor[7] = 3.0, 2e-3  # contact 1: above it
+    p = spec.linearization(anchor)
+    assert p.ybar[0, 0] == 0.0 and p.finv[0, 0] == 1.0
+    assert p.A[0, 0] == pytest.approx(hertz_A(1e-3), rel=1e-12)
+    assert p.ybar[0, 1] == pytest.approx(hertz_A(3.0) * 2e-3, rel=1e-12)
+    N = spec.numerator(anchor, p)
+    assert N[0] == pytest.approx(hertz_A(1e-3) * 1e-7, rel=1e-12)
+    kappa = spec.kappa
+    expected = max(N[0] - kappa[0] * 2e-4, N[1] - kappa[1] * 3.0)
+    assert spec.model_tau(anchor, p) == pytest.approx(expected, rel=1e-12)
+
+
 def test_first_order_model_matches_the_true_term_to_first_order():
     """The refinement's model step: value and directional derivatives of the torsion term
     equal A(f_n)|m_n|'s at the anchor (central differences of the Hertz formula written

@@ -206,7 +206,7 @@ def test_first_order_model_program_backends_agree(seed):
         if not cons.feasible:
             continue
         spec = make_spec(grasp, model, "max_margin").linearized_copy()
-        params = spec.majorization(cons.forces)
+        params = spec.linearization(cons.forces)
         a = ClarabelStep(assemble(spec, params, grasp.w_ext)).solve()
         b = CvxpyStep(spec, params, grasp.w_ext, parametrize=seed % 2 == 0).solve()
         assert a.status == b.status == "solved", (seed, model)

@@ -253,3 +253,50 @@ def test_a_failed_model_step_falls_back_to_majorisation(monkeypatch):
     assert got.objective_value == pytest.approx(plain.objective_value, rel=1e-9)
     assert got.objective_value > optimize_forces(base, "linear", "max_margin",
                                                  soft="conservative").objective_value + 1e-3
+
+
+def test_refinement_claims_a_proof_only_when_it_has_one(monkeypatch):
+    """An inaccurate model step (a negative promised gain) is no proof: majorisation rounds
+    take over and end where plain majorisation ends. An invalid start (its value inf) is
+    no anchor to certify. A loop cut short by MAX_REFINE says ``refine-unproven``."""
+    base = example_grasp(ROOT / "robots" / "allegro_sphere.yaml")
+    cons = optimize_forces(base, "linear", "max_margin", soft="conservative", cache=False)
+    monkeypatch.setattr(optimizer_module, "MODEL_STEPS", False)
+    plain = {o: optimize_forces(base, "linear", o, cache=False)
+             for o in ("max_margin", "min_alpha")}
+    monkeypatch.setattr(optimizer_module, "MODEL_STEPS", True)
+    real_step = optimizer_module.ForceOptimizer._model_step
+
+    def inaccurate(self, anchor, params, w):
+        gain, it = real_step(self, anchor, params, w)
+        return -1.0 - abs(gain), it
+
+    with monkeypatch.context() as m:
+        m.setattr(optimizer_module.ForceOptimizer, "_model_step", inaccurate)
+        got = optimize_forces(base, "linear", "max_margin", cache=False)
+    assert got.soft_method == "refine"
+    assert got.objective_value == pytest.approx(plain["max_margin"].objective_value, rel=1e-8)
+    assert got.objective_value > cons.objective_value + 1e-3
+
+    real_value = optimizer_module.ForceOptimizer._program_value
+    calls = []
+
+    def start_invalid(self, it, params, w):
+        calls.append(it)
+        return float("inf") if len(calls) == 1 else real_value(self, it, params, w)
+
+    for objective in ("max_margin", "min_alpha"):
+        calls.clear()
+        with monkeypatch.context() as m:
+            m.setattr(optimizer_module.ForceOptimizer, "_program_value", start_invalid)
+            got = optimize_forces(base, "linear", objective, cache=False)
+        assert got.soft_method == "refine" and got.refine_iterations > 1, objective
+        assert got.objective_value == pytest.approx(plain[objective].objective_value,
+                                                    rel=1e-7), objective
+
+    full = optimize_forces(base, "linear", "min_alpha", cache=False)
+    assert full.soft_method == "refine" and full.refine_iterations > 1
+    monkeypatch.setattr(optimizer_module, "MAX_REFINE", 1)
+    cut = optimize_forces(base, "linear", "min_alpha", cache=False)
+    assert cut.soft_method == "refine-unproven"
+    assert cut.objective_value > full.objective_value + 1e-4

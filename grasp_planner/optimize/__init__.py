@@ -82,9 +82,11 @@ independently of the solver (:class:`~grasp_planner.optimize.checks.Verifier`, o
 vectorised pass: G f + w_ext, the normal-force and joint-torque bounds, and α with each
 contact's own A(f_n) and the model's own curve); iterates that break a constraint
 (equilibrium, bounds, α ≤ α_target for min_force) are discarded and the best remaining
-one by that evaluation is returned (``soft_method`` ``refine``, or ``refine-fallback``
-when that is the conservative start without a proof that it is stationary); if none
-remains the status is ``failed``.
+one by that evaluation is returned; ``soft_method`` says how far refinement got:
+``refine`` (it ended with a proof that its anchor is stationary: the model's certificate
+or a majorisation fixed point), ``refine-fallback`` (the conservative start, without such
+a proof) or ``refine-unproven`` (a refined iterate, the loop having ended at its round
+limit or on a solver failure). If none remains the status is ``failed``.
 
 Backends: ``clarabel`` builds the standard form min qᵀx s.t. Ax + s = b, s ∈ K directly
 (:func:`build_force_problem`, :class:`ForceProblem`; no cvxpy import) and keeps the solver

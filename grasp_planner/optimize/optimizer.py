@@ -81,25 +81,30 @@ class ForceOptimizer:
     default a min_alpha call with a conservative Dinkelbach run (constant A, or
     ``soft="conservative"``) starts it from the previous solution's λ and capacities for
     the same grasp (``warm_start``); soft-contact refinement always starts from this load's
-    own conservative answer; a new grasp starts cold. Options as :func:`optimize_forces`.
+    own conservative answer; a new grasp starts cold. Options as :func:`optimize_forces`;
+    ``problem`` (a :class:`ForceProblem`) or ``spec`` (a :class:`ProblemSpec` from
+    ``make_spec``) built by the caller replace ``grasp`` and the program options.
     """
 
     def __init__(self, grasp, model: str = "linear", objective: str = "min_alpha",
                  backend: str = "clarabel", *, soft: str = "refine", alpha_target: float = 1.0,
                  norm: str = "sum", disturbances=None, sensitivity=None, n_facets: int = 16,
                  tol: float = 1e-9, parametrize: bool = True, warm_start: bool = True,
-                 problem: ForceProblem | None = None):
+                 problem: ForceProblem | None = None, spec: ProblemSpec | None = None):
         check_choice("backend", backend, BACKENDS)
         check_choice("soft-contact method", soft, SOFT_METHODS)
         self.backend, self.soft, self.tol, self.parametrize = backend, soft, tol, parametrize
         self.warm_start = warm_start
         # relative changes of an objective below this are the solver's noise (its tolerances)
         self._noise = max(REFINE_TOL, 10.0 * tol)
-        if problem is None:
+        if problem is None and spec is None:
             spec = make_spec(grasp, model, objective, alpha_target=alpha_target, norm=norm,
                              disturbances=disturbances, sensitivity=sensitivity,
                              n_facets=n_facets)
             self._setup(spec)
+        elif problem is None:
+            assert spec is not None
+            self._setup(spec)  # a spec the caller built (make_spec): the options are its own
         else:
             self._setup(problem.spec, problem)
 
@@ -115,15 +120,28 @@ class ForceOptimizer:
         # identity: no solver update needed)
         self._base = initial_parameters(spec)
         self._first = initial_parameters(spec, self._base.A)
-        if problem is None:
-            self.step = self._make_step(spec, self._first, spec.grasp.w_ext)
-        else:
-            self.step = self._make_step(spec, problem.params, problem.w_ext, problem)
-        self.problem = getattr(self.step, "problem", problem)
+        self._load = spec.grasp.w_ext
+        # the fixed-A program, built on first use: soft-contact refinement (but for
+        # min_force) solves everything on the model program instead
+        self._step: Step | None = None
+        if problem is not None:
+            self._step = self._make_step(spec, problem.params, problem.w_ext, problem)
         self._mm_step: Step | None = None
         self._lin_step: Step | None = None
         self.last: ForceSolution | None = None
         self.builds = 1  # solver structures built for this optimiser (new layouts)
+
+    @property
+    def step(self) -> Step:
+        """The solver of the spec's own (fixed-A) program."""
+        if self._step is None:
+            self._step = self._make_step(self.spec, self._first, self._load)
+        return self._step
+
+    @property
+    def problem(self) -> ForceProblem | None:
+        """The spec's own program in standard form (Clarabel backend; None for cvxpy)."""
+        return getattr(self.step, "problem", None)
 
     def set_grasp(self, grasp) -> bool:
         """Solve ``grasp`` from now on; True if its layout was this one's (numbers only).
@@ -161,7 +179,8 @@ class ForceOptimizer:
     def _write_grasp(self, spec: ProblemSpec) -> None:
         self.spec, self.grasp = spec, spec.grasp
         self.verifier.set_grasp(spec)
-        self.step.set_grasp(spec)  # type: ignore[attr-defined]  # clarabel only
+        if self._step is not None:
+            self._step.set_grasp(spec)  # type: ignore[attr-defined]  # clarabel only
         if self._mm_step is not None:
             self._mm_step.set_grasp(spec.majorized_copy())  # type: ignore[attr-defined]
         if self._lin_step is not None:
@@ -249,9 +268,10 @@ class ForceOptimizer:
         warm_f = warm.forces if warm is not None else None
         started = time.perf_counter()
         self._solves = self._iterations = self._rounds = 0
-        self._certified = False
+        self._certified, self._unproven = False, False
         self._solver_status = ""
-        for step in (self.step, self._lin_step, self._mm_step):
+        self._load = w
+        for step in (self._step, self._lin_step, self._mm_step):
             if step is not None:
                 step.set_load(w)
         base = self._base  # A at f_min: conservative for soft contacts
@@ -273,10 +293,16 @@ class ForceOptimizer:
             if not iterates:
                 return self._finish(w, None, failure.result.status, base, started)
         best = self._select(iterates, w)
-        # the conservative start, returned without a proof that it is stationary
-        fallback = best is None or (best is iterates[0] and not self._certified)
-        method = ("refine-fallback" if fallback else "refine") if self.refine else (
-            "conservative" if self._variable_A else "constant")
+        method = "conservative" if self._variable_A else "constant"
+        if self.refine:
+            # fallback: the conservative start, returned without a proof that it is
+            # stationary; unproven: a later iterate, the loop having ended at MAX_REFINE
+            # or on a solver failure before a proof
+            method = "refine"
+            if best is None or (best is iterates[0] and not self._certified):
+                method = "refine-fallback"
+            elif self._unproven:
+                method = "refine-unproven"
         return self._finish(w, best, "solved", base, started, method)
 
     def _linear_step(self, params: Parameters, w_ext) -> Step:
@@ -308,18 +334,20 @@ class ForceOptimizer:
         value = self._program_value(start, params, w)
         models = MODEL_STEPS and spec.objective != "min_force"
         trust = True  # whether the last model step kept its promise (the ratio test)
+        self._unproven = True  # until a certificate or a fixed point ends the loop
         try:
             while self._rounds < MAX_REFINE:
                 self._rounds += 1
-                scale = self._noise * max(1.0, abs(value))
+                scale = self._noise * max(1.0, abs(value)) if np.isfinite(value) else 0.0
                 if models and trust and np.isfinite(value):
                     try:
                         gain, it = self._model_step(anchor, params, w)
                     except _Failure:  # the model program failed: majorisation from here on
                         models = False
                     else:
-                        if abs(gain) <= scale:
+                        if abs(gain) <= scale:  # a negative gain: an inaccurate solve
                             self._certified = True  # proven: the anchor is stationary
+                            self._unproven = False
                             break
                         if gain > scale:
                             out.append(it)
@@ -333,8 +361,10 @@ class ForceOptimizer:
                 out.append(self._majorized_round(anchor, w))
                 new_params = spec.linearization(out[-1].forces)
                 new = self._program_value(out[-1], new_params, w)
-                if not new < value - scale:
-                    self._certified = new <= value + scale  # a fixed point of the bound
+                if not new < value - scale:  # (an invalid anchor, value inf: any valid answer)
+                    # a fixed point of the bound, if both are valid
+                    self._certified = bool(np.isfinite(value) and new <= value + scale)
+                    self._unproven = not self._certified
                     break
                 anchor, params, value = out[-1].forces, new_params, new
         except _Failure:
@@ -372,9 +402,7 @@ class ForceOptimizer:
         """
         spec = self.spec
         if spec.objective == "min_alpha":
-            lam = float(np.max(spec.model_alpha(anchor, params)))
-            D = np.maximum(spec.capacity(anchor), 1e-12)
-            step = params.with_scales(lam, D[None, :])
+            step = self._dinkelbach_scales(anchor, params)
             f, t = self._run(self._linear_step(step, w), step)
             return -t, _Iterate(f, step)
         f, t = self._run(self._linear_step(params, w), params)
@@ -388,11 +416,16 @@ class ForceOptimizer:
         base = spec.majorization(anchor, THETA_MIN)
         step = self._majorized_step(base, w)
         if spec.objective == "min_alpha":
-            lam = float(np.max(spec.model_alpha(anchor, base)))
-            D = np.maximum(spec.capacity(anchor), 1e-12)
-            f, _ = self._run(step, base.with_scales(lam, D[None, :]))
+            f, _ = self._run(step, self._dinkelbach_scales(anchor, base))
             return _Iterate(f, base)
         return self._solve_fixed(step, base, self._start(anchor, base))
+
+    def _dinkelbach_scales(self, anchor, params: Parameters) -> Parameters:
+        """``params`` with the normalised Dinkelbach step's scales at ``anchor``: a = λ, its
+        max α under ``params``, and b = D̄, its capacities (N ≤ λ D + D̄ t)."""
+        lam = float(np.max(self.spec.model_alpha(anchor, params)))
+        D = np.maximum(self.spec.capacity(anchor), 1e-12)
+        return params.with_scales(lam, D[None, :])
 
     def _select(self, iterates: list[_Iterate], w) -> _Iterate | None:
         """The valid iterate with the best objective judged by slip (own A).
@@ -549,8 +582,7 @@ def cached_optimizer(spec: ProblemSpec, soft: str = "refine", tol: float = 1e-9
     key = (layout, soft, tol)
     opt = cache.get(key)
     if opt is None:
-        opt = ForceOptimizer(spec.grasp, soft=soft, tol=tol, warm_start=False,
-                             problem=assemble(spec, initial_parameters(spec), spec.grasp.w_ext))
+        opt = ForceOptimizer(spec.grasp, soft=soft, tol=tol, warm_start=False, spec=spec)
         cache[key] = opt
         while len(cache) > CACHE_SIZE:
             cache.popitem(last=False)
