@@ -51,8 +51,7 @@ from dataclasses import dataclass
 import clarabel
 import numpy as np
 
-from .optimize.clarabel_backend import clarabel_settings, classify
-from .optimize.problem import CscMatrix
+from .conic import clarabel_settings, classify, dense_csc
 
 #: Armijo constant of the line search
 ARMIJO = 1e-4
@@ -82,18 +81,6 @@ class SQPResult:
     @property
     def success(self) -> bool:
         return self.status == 0
-
-
-def dense_csc(M: np.ndarray, upper: bool = False) -> CscMatrix:
-    """M (r × n) as a :class:`CscMatrix` of all its entries (``upper``: only i ≤ j)."""
-    r, n = M.shape
-    rows, cols = np.indices((r, n))
-    keep = rows <= cols if upper else np.ones((r, n), dtype=bool)
-    # column-major order: transpose before masking
-    ri, ci, vals = rows.T[keep.T], cols.T[keep.T], M.T[keep.T]
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(ci, minlength=n))])
-    return CscMatrix(np.ascontiguousarray(vals, dtype=float), ri.astype(np.int64),
-                     indptr.astype(np.int64), (r, n))
 
 
 class _QP:
@@ -284,4 +271,4 @@ def _bfgs(H: np.ndarray, s: np.ndarray, y: np.ndarray, first: bool) -> np.ndarra
     return 0.5 * (H + H.T)
 
 
-__all__ = ["SQPResult", "dense_csc", "minimize_sqp"]
+__all__ = ["SQPResult", "minimize_sqp"]

@@ -21,7 +21,8 @@ PACKAGE = ROOT / "grasp_planner"
 #: layer only the cycle test applies. A new module needs a line here.
 LAYERS = [
     ["errors", "version"],
-    ["linalg", "frames", "pressure", "friction", "shapes", "files", "sections"],
+    ["linalg", "conic", "sqp", "frames", "pressure", "friction", "shapes", "files",
+     "sections"],  # conic: Clarabel plumbing (CSC, settings) of optimize and sqp
     ["limit_surface"],
     ["contact"],
     ["grasp"],
@@ -31,9 +32,8 @@ LAYERS = [
     ["slip"],
     ["stiffness", "pad"],  # pad: the pads' stiffness at the planned forces
     ["disturbances"],
-    ["optimize"],  # the subpackage: optimize and optimize.*
-    ["sqp"],  # QP steps by the optimiser's Clarabel plumbing
     ["redistribute"],
+    ["optimize"],  # the subpackage: optimize and optimize.*
     ["planner", "report", "result", "report_schema"],
     ["candidates", "grasp_file", "synthesis"],  # the grasp search, over the planner
     ["tables", "plotting", "geometry3d", "html_view", "browser", "sim",

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
+from grasp_planner.conic import dense_csc
 from grasp_planner.redistribute import _expit, golden_section
-from grasp_planner.sqp import dense_csc, minimize_sqp
+from grasp_planner.sqp import minimize_sqp
 
 
 def disk_problem(radius2=2.0):

@@ -16,14 +16,12 @@ import time
 import clarabel
 import numpy as np
 
+from ..conic import CscMatrix, clarabel_settings, classify
 from ..errors import SolverError
-from .problem import CscMatrix, ForceProblem
+from .problem import ForceProblem
 from .spec import Parameters
 from .step import StepResult
 
-_SOLVED = {"Solved", "AlmostSolved"}
-_INFEASIBLE = {"PrimalInfeasible", "AlmostPrimalInfeasible"}
-_UNBOUNDED = {"DualInfeasible", "AlmostDualInfeasible"}
 #: statuses that need no second attempt
 _DEFINITE = {"Solved", "PrimalInfeasible", "DualInfeasible"}
 #: the fixed-cone programs are solved without Clarabel's equilibration: their rows are in
@@ -34,17 +32,6 @@ _DEFINITE = {"Solved", "PrimalInfeasible", "DualInfeasible"}
 FIXED_UNEQUILIBRATED = True
 
 
-def classify(solver_status: str) -> str:
-    """Map a Clarabel status name to ``solved``, ``infeasible``, ``unbounded`` or ``failed``."""
-    if solver_status in _SOLVED:
-        return "solved"
-    if solver_status in _INFEASIBLE:
-        return "infeasible"
-    if solver_status in _UNBOUNDED:
-        return "unbounded"
-    return "failed"
-
-
 def clarabel_cones(cones: list[tuple]) -> list:
     """The Clarabel cone objects of a :class:`ForceProblem` cone list."""
     make = {"zero": clarabel.ZeroConeT, "nonneg": clarabel.NonnegativeConeT,
@@ -53,29 +40,6 @@ def clarabel_cones(cones: list[tuple]) -> list:
     for kind, size, *extra in cones:
         out.append(clarabel.PowerConeT(float(extra[0])) if kind == "pow" else make[kind](size))
     return out
-
-
-def clarabel_settings(tol: float = 1e-9, max_iter: int = 200,
-                      iterative_refinement: bool = True,
-                      equilibrate: bool = True) -> clarabel.DefaultSettings:
-    """Settings for repeated solves with data updates: quiet, no presolve, tolerance ``tol``.
-
-    ``iterative_refinement`` of the KKT solves costs a third of the solve time. The fixed-A
-    programs (linear, SOC and power-law capacity cones) reach the tolerance without it (the
-    same answers to ~1e-12 on the shipped examples); the majorised soft-contact programs
-    need it (without it a third of their solves stall). :class:`ClarabelStep` turns it off
-    for the former, and repeats with it any solve that ends short of ``Solved``.
-    """
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
-    settings.presolve_enable = False
-    settings.chordal_decomposition_enable = False
-    settings.iterative_refinement_enable = iterative_refinement
-    settings.equilibrate_enable = equilibrate
-    settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = tol
-    settings.tol_infeas_abs = settings.tol_infeas_rel = tol
-    settings.max_iter = max_iter
-    return settings
 
 
 __all__ = ["ClarabelStep", "StepResult", "classify", "clarabel_cones", "clarabel_settings"]

@@ -36,6 +36,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ..conic import CscMatrix
 from .entries import KINDS as _KINDS
 from .rows import Columns, build, columns
 from .spec import Parameters, ProblemSpec, initial_parameters, make_spec
@@ -139,31 +140,6 @@ class ParameterSlots:
     def parameter_rows(self) -> np.ndarray:
         """The distinct rows of b that hold a parameter term, sorted."""
         return _unique(self.term_row)
-
-
-class CscMatrix:
-    """A compressed-sparse-column matrix as Clarabel reads it (``data``, ``indices``, ``indptr``).
-
-    Kept free of scipy so that the solve path does not import it; :meth:`to_scipy` gives a
-    ``scipy.sparse.csc_matrix`` sharing the arrays.
-    """
-
-    format = "csc"
-    has_canonical_format = True
-
-    def __init__(self, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray,
-                 shape: tuple[int, int]):
-        self.data, self.indices, self.indptr, self.shape = data, indices, indptr, shape
-
-    @property
-    def nnz(self) -> int:
-        return len(self.data)
-
-    def to_scipy(self):
-        from scipy import sparse
-
-        return sparse.csc_matrix((self.data, self.indices, self.indptr), shape=self.shape,
-                                 copy=False)
 
 
 class ForceProblem:
