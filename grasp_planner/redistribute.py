@@ -36,7 +36,8 @@ uses scipy's SLSQP instead, as a cross-check). The best feasible candidate (nomi
 heuristic, best feasible iterate, the refinement's end point pulled back to feasibility)
 on the subsample is re-evaluated on the full disturbance set; if it does not beat the
 nominal stiffness there, the nominal stiffness is kept and :attr:`Redistribution.note`
-says so with numbers. No scipy on this path: the linear algebra is numpy's
+says so with numbers; it also says when the refinement stopped short of convergence (an
+iteration limit: status ≠ 0). No scipy on this path: the linear algebra is numpy's
 (:mod:`grasp_planner.linalg`).
 """
 
@@ -494,6 +495,12 @@ def redistribute(grasp, forces, wrenches, model: str = "linear", bounds=(0.25, 4
                 f"(bounds {lo:g}..{hi:g}, {constraint} tolerance {stiffness_tolerance:g}); "
                 f"keeping the nominal stiffness")
         x_best, after = np.zeros(prob.size), before
+    if info["status"] != 0:  # the answer is then the best candidate seen, not a local optimum
+        stopped = (f"the {method} refinement stopped before converging after "
+                   f"{info['iterations']} iterations (status {info['status']}: "
+                   f"{info['message']}; maxiter {maxiter}), so the answer is the best feasible "
+                   f"candidate found ({info['chosen']}), not a converged optimum")
+        note = f"{note}; {stopped}" if note else stopped
     log_det, min_ratio, max_ratio = stiffness_change(prob.Kg0, prob.state(x_best)["Kg"])
     info.update(evaluations=prob.evaluations, subsample=len(sub))
     return Redistribution(

@@ -15,8 +15,10 @@ Iteration k at x (inside the box), g = ∇f(x), c = c(x), J = ∂c/∂x (p × n)
     QP:  min_d ½ dᵀ H d + gᵀ d   s.t.  c + J d ≥ 0,   max(lo − x, −Δ) ≤ d ≤ min(hi − x, Δ)
 
 (Δ: trust radius in the ∞-norm). Clarabel also returns the multipliers λ ≥ 0 of the
-linearised constraints. If the linearisation has no point in the trust region (x far
-outside c ≥ 0), the elastic QP is solved instead: c + J d + t ≥ 0, t ≥ 0, cost + ρ Σ t.
+linearised constraints. If Clarabel does not solve that QP — mostly because the
+linearisation has no point in the trust region (x far outside c ≥ 0), but on any status
+short of Solved, an iteration limit included — the elastic QP is solved instead:
+c + J d + t ≥ 0, t ≥ 0, cost + ρ Σ t.
 
 Merit (Powell): φ(x) = f(x) + Σ_i μ_i max(0, −c_i(x)), μ_i = max(λ_i, ½(μ_i + λ_i)) ≥ λ_i,
 which makes d a descent direction of φ: its directional derivative is at most
@@ -29,7 +31,8 @@ f): curved constraints then neither make the merit reject good steps (the Marato
 effect) nor leave the iterates just outside the feasible set.
 Backtracking: the largest a ∈ {1, ...} (quadratic interpolation, a shrinks by 2–10×
 per trial) with φ(z(a)) ≤ φ(x) + 10⁻⁴ a D. The trust radius doubles after a full
-step that reached it, and shrinks to aΔ after a shortened one that reached it.
+step that reached it, and shrinks to aΔ after a shortened one that reached it; a failed
+line search resets H (once) and shrinks Δ tenfold (not below 10⁻⁶, never growing).
 
 Hessian: damped BFGS (Powell) on the Lagrangian L = f − λᵀ c: s = x⁺ − x,
 y = ∇L(x⁺) − ∇L(x) (same λ); if sᵀy < 0.2 sᵀHs, y ← θ y + (1 − θ) H s with
@@ -93,7 +96,7 @@ class _QP:
         self.settings.tol_gap_abs = 1e-16
 
     def solve(self, H, g, c, J, lower, upper, rho=None):
-        """(d, λ, t) of the QP (``rho`` None) or of its elastic form (cost ρ Σ t); None on failure.
+        """(d, λ) of the QP (``rho`` None) or of its elastic form (cost ρ Σ t); None unless Solved.
 
         Rows: −J d (− t) ≤ c, d ≤ upper, −d ≤ −lower (and −t ≤ 0), one nonnegative cone.
         """
@@ -114,9 +117,7 @@ class _QP:
         sol = solver.solve()
         if classify(str(sol.status)) != "solved":
             return None
-        x, z = np.asarray(sol.x), np.asarray(sol.z)
-        t = x[n:] if rho is not None else np.zeros(p)
-        return x[:n], z[:p], t
+        return np.asarray(sol.x)[:n], np.asarray(sol.z)[:p]
 
 
 def _violation(c: np.ndarray) -> np.ndarray:
@@ -173,9 +174,8 @@ def minimize_sqp(fun: Callable, grad: Callable, cons: Callable, cons_jac: Callab
         return x_t, c_t
 
     g, J = np.asarray(grad(x), dtype=float)[free], np.asarray(cons_jac(x), dtype=float)[:, free]
-    nf = int(free.sum())
     mu = np.zeros(len(c))
-    H = np.eye(nf) * max(float(np.linalg.norm(g)), 1e-12) / FIRST_STEP
+    H = _initial_hessian(g)
     fresh_H, reset_done = True, False
     delta = radius
     status, message, nit = 1, MESSAGES[1], 0
@@ -192,7 +192,7 @@ def minimize_sqp(fun: Callable, grad: Callable, cons: Callable, cons_jac: Callab
         if out is None:
             status, message = 3, MESSAGES[3]
             break
-        d_free, lam, _ = out
+        d_free, lam = out
         d = np.zeros_like(x)
         d[free] = np.clip(d_free, lower, upper)
         if np.abs(d).max() < xtol:
@@ -204,7 +204,7 @@ def minimize_sqp(fun: Callable, grad: Callable, cons: Callable, cons_jac: Callab
         D = float(g @ d[free] + mu @ (_violation(c + J @ d[free]) - _violation(c)))
         if D >= 0.0:  # no descent: numerically at the model's optimum, or H is poor
             if not fresh_H:
-                H = np.eye(nf) * max(float(np.linalg.norm(g)), 1e-12) / FIRST_STEP
+                H = _initial_hessian(g)
                 fresh_H = True
                 continue
             status, message = 0, "converged: no descent direction of the merit function"
@@ -225,9 +225,9 @@ def minimize_sqp(fun: Callable, grad: Callable, cons: Callable, cons_jac: Callab
             if reset_done:
                 status, message = 2, MESSAGES[2]
                 break
-            H = np.eye(nf) * max(float(np.linalg.norm(g)), 1e-12) / FIRST_STEP
+            H = _initial_hessian(g)
             fresh_H, reset_done = True, True
-            delta = max(0.1 * delta, 1e-3)
+            delta = max(0.1 * delta, min(delta, 1e-6))  # shrinks (never grows) after a failure
             continue
         nit += 1
         if np.abs(d).max() >= 0.99 * delta:  # the radius limited the step
@@ -252,6 +252,11 @@ def minimize_sqp(fun: Callable, grad: Callable, cons: Callable, cons_jac: Callab
             break
     viol = float(_violation(c).max(initial=0.0))
     return SQPResult(x, f, viol, status, message, nit, nfev)
+
+
+def _initial_hessian(g: np.ndarray) -> np.ndarray:
+    """H₀ = (‖g‖ / δ₀) I: the first QP step is about δ₀ = :data:`FIRST_STEP` along −g."""
+    return np.eye(len(g)) * max(float(np.linalg.norm(g)), 1e-12) / FIRST_STEP
 
 
 def _bfgs(H: np.ndarray, s: np.ndarray, y: np.ndarray, first: bool) -> np.ndarray:

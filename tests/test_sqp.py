@@ -102,3 +102,68 @@ def test_expit_is_stable():
     with np.errstate(over="raise", invalid="raise", divide="raise"):
         got = _expit(z)
     np.testing.assert_allclose(got, expit(z), rtol=1e-14, atol=0)
+
+
+def circle_problem():
+    """min −x0 on the unit circle, ‖x‖² = 1 as the two rows 1 − ‖x‖² ≥ 0, ‖x‖² − 1 ≥ 0:
+    x* = (1, 0), f* = −1. A full SQP step along the tangent leaves the circle by O(‖d‖²),
+    which an ℓ1 merit can reject near x* (the Maratos effect)."""
+    return (lambda x: -x[0], lambda x: np.array([-1.0, 0.0]),
+            lambda x: np.array([1.0 - x @ x, x @ x - 1.0]),
+            lambda x: np.vstack([-2.0 * x, 2.0 * x]))
+
+
+@pytest.mark.parametrize("theta", [0.1, 0.5, 2.0])
+def test_iterates_stay_on_a_curved_equality(theta):
+    """The second-order correction projects every accepted iterate back onto the circle:
+    without it (RESTORE_STEPS = 0) the accepted iterates are 10⁻³–10⁻¹ off it."""
+    fun, grad, cons, jac = circle_problem()
+    off = []
+    r = minimize_sqp(fun, grad, cons, jac, [np.cos(theta), np.sin(theta)], -2.0, 2.0,
+                     radius=0.3, callback=lambda x: off.append(abs(x @ x - 1.0)))
+    assert r.success, r.message
+    np.testing.assert_allclose(r.x, [1.0, 0.0], atol=1e-6)
+    assert off and max(off) <= 1e-8
+
+
+def test_trust_radius_follows_the_accepted_steps(monkeypatch):
+    """Δ doubles (up to ``radius``) after a full step that reached it and shrinks to aΔ after a
+    shortened one (a: the accepted fraction of the QP step d): read off the QP boxes on a
+    smoothed cone √(ε + ‖x − c‖²), whose overshooting QP steps get shortened."""
+    from grasp_planner import sqp
+
+    c0, eps, radius = np.array([5.0, -3.0]), 1e-6, 10.0
+    qps, steps = [], []  # (Δ of the QP's box, its d); (index of the QP, accepted x)
+    solve = sqp._QP.solve
+
+    def recording(self, H, g, c, J, lower, upper, rho=None):
+        out = solve(self, H, g, c, J, lower, upper, rho)
+        qps.append((float(upper.max()), None if out is None else out[0]))
+        return out
+
+    monkeypatch.setattr(sqp._QP, "solve", recording)
+    x0 = np.array([-20.0, 20.0])
+    r = minimize_sqp(lambda x: float(np.sqrt(eps + (x - c0) @ (x - c0))),
+                     lambda x: (x - c0) / np.sqrt(eps + (x - c0) @ (x - c0)),
+                     lambda x: np.array([100.0 - x[0]]), lambda x: np.array([[-1.0, 0.0]]),
+                     x0, -50.0, 50.0, radius=radius,
+                     callback=lambda x: steps.append((len(qps) - 1, np.array(x))))
+    assert r.success, r.message
+    np.testing.assert_allclose(r.x, c0, atol=1e-6)
+    seen = set()
+    xs = [x0] + [x for _, x in steps]
+    for k, (i, _) in enumerate(steps[:-1]):
+        if steps[k + 1][0] != i + 1:  # a reset between the two steps: no rule to check
+            continue
+        delta, d = qps[i]
+        length = float(np.abs(d).max())
+        a = float(np.abs(xs[k + 1] - xs[k]).max()) / length
+        if length < 0.99 * delta:
+            expected, kind = delta, "inside"
+        elif a > 1.0 - 1e-12:
+            expected, kind = min(2.0 * delta, radius), "full"
+        else:
+            expected, kind = max(a * delta, 1e-6), "shortened"
+        assert qps[i + 1][0] == pytest.approx(expected, rel=1e-9), (k, kind)
+        seen.add(kind)
+    assert {"shortened", "full"} <= seen  # both rules were exercised
