@@ -93,11 +93,10 @@ def bare_clarabel(grasp: Grasp, objective: str):
     P, A = problem.P, problem.A.copy()
     q, b, cones = problem.q, problem.b.copy(), clarabel_cones(problem.cones)
     settings = clarabel_settings(1e-9, iterative_refinement=False)
-    pos, kind, j, i, coef = problem._ab_entries
-    rows, (local, bkind, bj, bi, bcoef) = problem._ab_rows, problem._ab_terms
+    (pos, kind, j, i, coef), rows, (local, bkind, bj, bi, bcoef), needs_all = problem._ab
     const = problem.slots.b_const[rows]
     fslice, tau = problem.layout.forces, problem.layout.tau
-    assert not problem._ab_needs_all  # a Dinkelbach step writes only a and b here
+    assert not needs_all  # a Dinkelbach step writes only a and b here
 
     def call():
         solver = clarabel.DefaultSolver(P, q, A, b, cones, settings)

@@ -114,6 +114,9 @@ def finish(out: Entries, n_cols: int, n: int) -> Built:
     b = np.zeros(out.n_rows)
     for rows, values in out.const:
         b[rows] = values
+    # −0.0 → +0.0 (x + 0.0 does that): the rhs then matches a builder that sums its terms
+    # onto 0.0, byte for byte
+    b += 0.0
     # the parameter entries (after the numeric ones), and the rhs terms, in the rows' order
     o = np.argsort(in_row[n_terms:], kind="stable")
     j, i = np.divmod(np.concatenate(p_pairs)[o], n)

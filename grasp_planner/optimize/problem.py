@@ -187,22 +187,6 @@ class ForceProblem:
         needs_all = bool(len(ab_terms[1]) and ab_terms[1].max() > _KINDS["b"])
         return entries, rows, ab_terms, needs_all
 
-    @property
-    def _ab_entries(self) -> tuple:
-        return self._ab[0]
-
-    @property
-    def _ab_rows(self) -> np.ndarray:
-        return self._ab[1]
-
-    @property
-    def _ab_terms(self) -> tuple:
-        return self._ab[2]
-
-    @property
-    def _ab_needs_all(self) -> bool:
-        return self._ab[3]
-
     @cached_property
     def _grasp_slots(self) -> tuple:
         """(positions of G and Jᵀ entries in A.data, torque sources as index into the Jᵀ
@@ -238,8 +222,7 @@ class ForceProblem:
             for k in Parameters.KEYS[2:])
         s = self.slots
         if ab_only:
-            pos, kind, j, i, coef = self._ab_entries
-            rows, terms, needs_all = self._ab_rows, self._ab_terms, self._ab_needs_all
+            (pos, kind, j, i, coef), rows, terms, needs_all = self._ab
         else:
             pos, kind, j, i, coef = (s.entry_pos, s.entry_kind, s.entry_j, s.entry_i,
                                      s.entry_coef)

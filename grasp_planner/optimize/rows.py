@@ -156,7 +156,7 @@ def friction_rows(out: Entries, spec: ProblemSpec, q: _Pairs) -> None:
     d = J > 0  # disturbed f_n + δf_n ≥ f_min
     if spec.n_scenarios > 1:
         out.term(r_dist[d], q.fn[d], 0, -1.0)
-        out.b(r_dist[d], 0.0 + (-spec.min_normal + q.dn[d]))
+        out.b(r_dist[d], -spec.min_normal + q.dn[d])
     if any_v:
         # v ≥ A |m_n + δm_n| in newtons: A (up to ~10⁴ 1/m) multiplies m_n here rather
         # than v in the facets, so the rows' residuals are not amplified by A
@@ -187,7 +187,7 @@ def friction_rows(out: Entries, spec: ProblemSpec, q: _Pairs) -> None:
             out.param(rows, np.full(len(rows), q.tau), 5, "b", pf, -1.0)
     if q.any_g0:  # w ≤ κ
         out.term(r_g0[g0], q.w[g0], 0, 1.0)
-        out.b(r_g0[g0], 0.0 + q.kappa[g0])
+        out.b(r_g0[g0], q.kappa[g0])
     if q.any_maj:  # e₁ ≥ (x − 1)₊, e₂ ≥ ((t − 1)/3)₊, t = (f_n + δf_n)/f̄
         p, r, x = P[q.maj], r_maj[q.maj], q.x[q.maj]
         out.term(r, x + 1, 0, -1.0)
@@ -196,7 +196,7 @@ def friction_rows(out: Entries, spec: ProblemSpec, q: _Pairs) -> None:
         out.term(r + 1, x + 1, 0, -1.0)
         out.term(r + 2, x + 2, 0, -1.0)
         out.param(r + 2, q.fn[p], 1, "finv", p, 1.0 / 3.0)
-        out.b(r + 2, 0.0 + 1.0 / 3.0)
+        out.b(r + 2, 1.0 / 3.0)
         out.b_param(r + 2, 1, "finv", p, -q.dn[p] / 3.0)
         out.term(r + 3, x + 2, 0, -1.0)
     if q.any_lin:  # ℓ = (t − 1)/3 as two rows
@@ -204,7 +204,7 @@ def friction_rows(out: Entries, spec: ProblemSpec, q: _Pairs) -> None:
         for k, sign in enumerate((1.0, -1.0)):
             out.term(r + k, ell, 0, sign)
             out.param(r + k, q.fn[p], 1, "finv", p, -sign / 3.0)
-            out.b(r + k, 0.0 + -sign / 3.0)
+            out.b(r + k, -sign / 3.0)
             out.b_param(r + k, 1, "finv", p, sign * q.dn[p] / 3.0)
 
 
@@ -226,7 +226,7 @@ def cone_rows(out: Entries, spec: ProblemSpec, q: _Pairs) -> None:
                       -1.0)
     for k in (0, 1):
         out.term(r0 + 1 + k, start + k, 0, -1.0)
-        out.b(r0 + 1 + k, 0.0 + spec.deltas[J, start + k])
+        out.b(r0 + 1 + k, spec.deltas[J, start + k])
     if q.any_ellipse:
         soft = q.ellipse & (q.maj | q.lin)
         _torsion(out, r_ell[soft], P[soft], -1.0, q, 0, 0)
@@ -237,7 +237,7 @@ def cone_rows(out: Entries, spec: ProblemSpec, q: _Pairs) -> None:
         p, r, x = P[q.maj], r_maj[q.maj], q.x[q.maj]
         for k, value in enumerate((1.0, -1.0)):
             out.term(r + k, x + 3, 0, -1.0)
-            out.b(r + k, 0.0 + value)
+            out.b(r + k, value)
         out.term(r + 2, x + 1, 0, -2.0)
         out.term(r + 3, x + 2, 0, -2.0)
         # 2z = 2 Ā (m_n + δm_n − m̄_j) / θ, m̄_j the anchor's moment in this scenario
@@ -274,8 +274,8 @@ def cone_rows(out: Entries, spec: ProblemSpec, q: _Pairs) -> None:
         pw = q.power & (spec.gamma[q.I] > 0.0)
         r = out.rows(3 * int(pw.sum())) + 3 * np.arange(int(pw.sum()))
         out.term(r, q.fn[pw], 0, -c1[pw])
-        out.b(r, 0.0 + c1[pw] * q.dn[pw])
-        out.b(r + 1, 0.0 + c2[pw])
+        out.b(r, c1[pw] * q.dn[pw])
+        out.b(r + 1, c2[pw])
         out.term(r + 2, q.w[pw], 0, -1.0)
         out.cones += [("pow", 3, b.gamma) for b in powered] * spec.n_scenarios
 
@@ -293,11 +293,11 @@ def bound_rows(out: Entries, spec: ProblemSpec, q: _Pairs) -> None:
     r = out.rows(per * n) + per * np.arange(n)
     fn = spec.normal_index
     out.term(r, fn, 0, -1.0)
-    out.b(r, 0.0 + -spec.min_normal)
+    out.b(r, -spec.min_normal)
     if spec.has_max_normal:
         r = r + 1
         out.term(r, fn, 0, 1.0)
-        out.b(r, 0.0 + spec.max_normal)
+        out.b(r, spec.max_normal)
     if spec.norm == "max":
         r = r + 1
         out.term(r, fn, 0, 1.0)
