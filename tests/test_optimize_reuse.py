@@ -244,7 +244,7 @@ def test_a_failed_model_step_falls_back_to_majorisation(monkeypatch):
     plain = plain_opt.solve()
     monkeypatch.setattr(optimizer_module, "MODEL_STEPS", True)
 
-    def fail(self, anchor, params, w):
+    def fail(self, anchor, params, w, value=None):
         raise optimizer_module._Failure(StepResult("failed", None, float("nan"), 0, 0.0, "test"))
 
     monkeypatch.setattr(optimizer_module.ForceOptimizer, "_model_step", fail)
@@ -267,8 +267,8 @@ def test_refinement_claims_a_proof_only_when_it_has_one(monkeypatch):
     monkeypatch.setattr(optimizer_module, "MODEL_STEPS", True)
     real_step = optimizer_module.ForceOptimizer._model_step
 
-    def inaccurate(self, anchor, params, w):
-        gain, it = real_step(self, anchor, params, w)
+    def inaccurate(self, anchor, params, w, value=None):
+        gain, it = real_step(self, anchor, params, w, value)
         return -1.0 - abs(gain), it
 
     with monkeypatch.context() as m:

@@ -341,7 +341,7 @@ class ForceOptimizer:
                 scale = self._noise * max(1.0, abs(value)) if np.isfinite(value) else 0.0
                 if models and trust and np.isfinite(value):
                     try:
-                        gain, it = self._model_step(anchor, params, w)
+                        gain, it = self._model_step(anchor, params, w, value)
                     except _Failure:  # the model program failed: majorisation from here on
                         models = False
                     else:
@@ -391,22 +391,25 @@ class ForceOptimizer:
             return checked.value
         return spec.model_tau(it.forces, params)
 
-    def _model_step(self, anchor, params: Parameters, w) -> tuple[float, _Iterate]:
+    def _model_step(self, anchor, params: Parameters, w, value: float | None = None
+                    ) -> tuple[float, _Iterate]:
         """Solve the first-order model at ``anchor``; (what it gains on the anchor, answer).
 
         ``params``: :meth:`~grasp_planner.optimize.spec.ProblemSpec.linearization` at the
-        anchor (a = b = 1: max_margin's and robust's scales). max_margin/robust: the
-        anchor's τ under the model minus the model's optimum τ [N]; min_alpha: −t of the
-        Dinkelbach step (λ = the anchor's max α, D = its capacities), which is 0 at the
+        anchor (a = b = 1: max_margin's and robust's scales); ``value``: the anchor's
+        :meth:`_program_value`, if known (the model's own value there). max_margin/robust:
+        the anchor's τ under the model minus the model's optimum τ [N]; min_alpha: −t of
+        the Dinkelbach step (λ = the anchor's max α, D = its capacities), which is 0 at the
         anchor.
         """
         spec = self.spec
         if spec.objective == "min_alpha":
-            step = self._dinkelbach_scales(anchor, params)
+            step = self._dinkelbach_scales(anchor, params, value)
             f, t = self._run(self._linear_step(step, w), step)
             return -t, _Iterate(f, step)
         f, t = self._run(self._linear_step(params, w), params)
-        return spec.model_tau(anchor, params) - t, _Iterate(f, params)
+        tau = spec.model_tau(anchor, params) if value is None else value
+        return tau - t, _Iterate(f, params)
 
     def _majorized_round(self, anchor, w) -> _Iterate:
         """One majorisation–minimisation round at ``anchor`` (its answer satisfies the true
@@ -420,10 +423,12 @@ class ForceOptimizer:
             return _Iterate(f, base)
         return self._solve_fixed(step, base, self._start(anchor, base))
 
-    def _dinkelbach_scales(self, anchor, params: Parameters) -> Parameters:
+    def _dinkelbach_scales(self, anchor, params: Parameters, lam: float | None = None
+                           ) -> Parameters:
         """``params`` with the normalised Dinkelbach step's scales at ``anchor``: a = λ, its
-        max α under ``params``, and b = D̄, its capacities (N ≤ λ D + D̄ t)."""
-        lam = float(np.max(self.spec.model_alpha(anchor, params)))
+        max α under ``params`` (if not given), and b = D̄, its capacities (N ≤ λ D + D̄ t)."""
+        if lam is None:
+            lam = float(np.max(self.spec.model_alpha(anchor, params)))
         D = np.maximum(self.spec.capacity(anchor), 1e-12)
         return params.with_scales(lam, D[None, :])
 
