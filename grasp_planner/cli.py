@@ -26,6 +26,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from .progress import ProgressBar
+
 EXIT_HOLDS, EXIT_FAILS, EXIT_BAD_INPUT, EXIT_FAILED = 0, 1, 2, 3
 
 
@@ -254,7 +256,7 @@ def _run(args, err):
         from .html_view import require_viz
 
         require_viz()
-    with _progress(err) as progress:
+    with ProgressBar(err, "disturbances", min_total=100_000) as progress:
         result = analyse(robot, scene, model=args.model, objective=args.objective,
                          backend=args.backend, disturbances=not args.no_disturbances,
                          redistribute=not args.no_redistribute, samples=args.samples,
@@ -276,34 +278,6 @@ def _run(args, err):
         hand_off(report, args.robot, args.object, simulate=args.simulate,
                  export=args.export_mujoco, seed=args.seed)
     return report
-
-
-class _progress:
-    """A rich progress bar on standard error for long disturbance runs; silent when not a TTY."""
-
-    def __init__(self, console):
-        self.console = console
-        self.bar = None
-        self.task = None
-
-    def __enter__(self):
-        return self.update
-
-    def update(self, done: int, total: int) -> None:
-        if total < 100_000 or not self.console.is_terminal:
-            return
-        if self.bar is None:
-            from rich.progress import Progress
-
-            self.bar = Progress(console=self.console, transient=True)
-            self.bar.start()
-            self.task = self.bar.add_task("disturbances", total=total)
-        self.bar.update(self.task, completed=done)
-
-    def __exit__(self, *exc):
-        if self.bar is not None:
-            self.bar.stop()
-        return False
 
 
 if __name__ == "__main__":  # pragma: no cover

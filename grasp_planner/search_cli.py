@@ -12,6 +12,8 @@ import json
 import math
 import os
 
+from .progress import ProgressBar
+
 
 def add_arguments(parser) -> None:
     """The search options of ``plan-grasp``."""
@@ -48,7 +50,7 @@ def run(args, out, err) -> int:
     if args.workers < 1:
         raise InputError(f"--workers: must be >= 1 (got {args.workers})")
     hand, scene = resolve(args.robot, args.object)
-    with _Bar(err, args.search) as progress:
+    with ProgressBar(err, "candidates") as progress:
         result = search_grasps(hand, scene, args.search,
                                seed=args.seed if args.seed is not None else 0,
                                rank=args.rank, safety=args.safety, workers=args.workers,
@@ -105,27 +107,3 @@ def _fmt(x, digits: int = 3) -> str:
     return f"{x:.{digits}g}"
 
 
-class _Bar:
-    """A rich progress bar of the candidates on a terminal; silent otherwise."""
-
-    def __init__(self, console, total: int):
-        self.console, self.total, self.bar, self.task = console, total, None, None
-
-    def __enter__(self):
-        if self.console.is_terminal:
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
-
-            self.bar = Progress("candidates", BarColumn(), MofNCompleteColumn(),
-                                TimeRemainingColumn(), console=self.console, transient=True)
-            self.bar.start()
-            self.task = self.bar.add_task("search", total=self.total)
-        return self.update
-
-    def update(self, done: int, total: int) -> None:
-        if self.bar is not None:
-            self.bar.update(self.task, completed=done)
-
-    def __exit__(self, *exc):
-        if self.bar is not None:
-            self.bar.stop()
-        return False

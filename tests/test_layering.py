@@ -36,7 +36,7 @@ LAYERS = [
     ["optimize"],  # the subpackage: optimize and optimize.*
     ["planner", "report", "result", "report_schema"],
     ["candidates", "grasp_file", "synthesis"],  # the grasp search, over the planner
-    ["tables", "plotting", "geometry3d", "html_view", "browser", "sim",
+    ["tables", "progress", "plotting", "geometry3d", "html_view", "browser", "sim",
      "mujoco", "batch"],  # sim, batch: the subpackages and their modules
     ["cli", "search_cli"],
     ["__init__"],

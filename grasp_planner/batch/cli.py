@@ -15,6 +15,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from ..progress import ProgressBar
+
 EXIT_DONE, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED = 0, 2, 3, 130
 PROG = "plan-grasp batch"
 INSTALL_HINT = "pip install 'grasp-planner[batch]'"
@@ -107,9 +109,14 @@ def _run(args, err) -> dict:
     manifest = load_manifest(args.manifest)
     previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
-        with _Bar(err) as bar:
+        with ProgressBar(err, "batch", fields=("{task.fields[rate]:.1f} grasps/s",
+                                               "{task.fields[lost]}")) as bar:
             stats = run_batch(manifest, args.out, scheduler=args.scheduler,
-                              workers=args.workers, chunk=args.chunk, progress=bar.update)
+                              workers=args.workers, chunk=args.chunk,
+                              progress=lambda st: bar(
+                                  st.skipped + st.units_done, st.units, rate=st.rate,
+                                  lost=f"{st.workers_lost} workers lost" if st.workers_lost
+                                  else ""))
     finally:
         signal.signal(signal.SIGTERM, previous)
     with ResultStore(args.out) as store:
@@ -118,47 +125,6 @@ def _run(args, err) -> dict:
 
 def _interrupt(signum, frame) -> NoReturn:
     raise KeyboardInterrupt
-
-
-class _Bar:
-    """A rich progress bar on standard error (grasps done, grasps/s, workers lost); TTY only."""
-
-    def __init__(self, console):
-        self.console = console
-        self.bar = None
-        self.task = None
-
-    def __enter__(self):
-        return self
-
-    def update(self, stats) -> None:
-        if not self.console.is_terminal:
-            return
-        if self.bar is None:
-            from rich.progress import (
-                BarColumn,
-                MofNCompleteColumn,
-                Progress,
-                TextColumn,
-                TimeElapsedColumn,
-                TimeRemainingColumn,
-            )
-
-            self.bar = Progress(TextColumn("batch"), BarColumn(), MofNCompleteColumn(),
-                                TextColumn("{task.fields[rate]:.1f} grasps/s"),
-                                TimeElapsedColumn(), TimeRemainingColumn(),
-                                TextColumn("{task.fields[lost]}"),
-                                console=self.console, transient=True)
-            self.bar.start()
-            self.task = self.bar.add_task("batch", total=stats.units, rate=0.0, lost="")
-        lost = f"{stats.workers_lost} workers lost" if stats.workers_lost else ""
-        self.bar.update(self.task, completed=stats.skipped + stats.units_done,
-                        rate=stats.rate, lost=lost)
-
-    def __exit__(self, *exc):
-        if self.bar is not None:
-            self.bar.stop()
-        return False
 
 
 __all__ = ["build_parser", "main"]
