@@ -231,14 +231,9 @@ class ProblemSpec:
         does a pair whose f̄_n is below :attr:`A_floor` (A is frozen at the floor there, and
         the model with it).
         """
-        f = np.asarray(anchor, dtype=float) + self.deltas
-        raw = f[:, self.normal_index]
-        floor = self.A_floor
-        fn = np.maximum(raw, floor)
-        var = self.is_variable_A & (raw >= floor)
+        f, raw, fn, A = self._at(anchor)
+        var = self.is_variable_A & (raw >= self.A_floor)
         finv = np.where(var, 1.0 / fn, 1.0)
-        # Hertz A = A_unit f_n^(−1/3) (ContactBlock.A_of), else the constant A_unit (own_A)
-        A = np.where(self.is_variable_A, self.A_unit * np.cbrt(1.0 / fn), self.A_unit)
         ybar = np.where(var, A * np.abs(f[:, self.state_columns[3]]), 0.0)
         ones = np.ones_like(A)
         return Parameters(ones, ones.copy(), A, ones.copy(), finv, ybar, np.zeros_like(A))
@@ -251,10 +246,8 @@ class ProblemSpec:
         θ = max(ȳ, θ_min κ f̄_n^γ) [N] (a and b are left at 1; the caller sets them). Other
         contacts keep A, θ = finv = 1, ȳ = m̄ = 0.
         """
-        f = np.asarray(anchor, dtype=float) + self.deltas
-        A = self.own_A(anchor)
+        f, _, fn, A = self._at(anchor)
         var = self.is_variable_A  # (whether or not this spec majorises: the same parameters)
-        fn = np.maximum(f[:, self.normal_index], self.A_floor)
         mn = f[:, self.state_columns[3]]
         theta = np.where(var, np.maximum(A * np.abs(mn), theta_min * self.kappa
                                          * fn**self.gamma), 1.0)
@@ -355,10 +348,17 @@ class ProblemSpec:
 
         Evaluated at no less than :attr:`A_floor` (A → ∞ as f_n → 0).
         """
+        return self._at(forces)[3]
+
+    def _at(self, forces):
+        """(f + δf_j (n_scenarios, m), its f_n, f_n floored at :attr:`A_floor`, own A), the
+        last three (n_scenarios, n)."""
         f = np.asarray(forces, dtype=float) + self.deltas
-        fn = np.maximum(f[:, self.normal_index], self.A_floor)
+        raw = f[:, self.normal_index]
+        fn = np.maximum(raw, self.A_floor)
         # Hertz A = A_unit f_n^(−1/3) (ContactBlock.A_of), else the constant A_unit
-        return np.where(self.is_variable_A, self.A_unit * np.cbrt(1.0 / fn), self.A_unit)
+        return f, raw, fn, np.where(self.is_variable_A, self.A_unit * np.cbrt(1.0 / fn),
+                                    self.A_unit)
 
     def conservative_A(self) -> np.ndarray:
         """A at the smallest allowed normal force, shape (n_scenarios, n): A(f_n) only decreases."""
