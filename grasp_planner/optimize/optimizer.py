@@ -345,7 +345,8 @@ class ForceOptimizer:
                     except _Failure:  # the model program failed: majorisation from here on
                         models = False
                     else:
-                        if abs(gain) <= scale:  # a negative gain: an inaccurate solve
+                        # a gain below −noise is an inaccurate solve, not a proof
+                        if abs(gain) <= scale:
                             self._certified = True  # proven: the anchor is stationary
                             self._unproven = False
                             break
@@ -361,8 +362,8 @@ class ForceOptimizer:
                 out.append(self._majorized_round(anchor, w))
                 new_params = spec.linearization(out[-1].forces)
                 new = self._program_value(out[-1], new_params, w)
-                if not new < value - scale:  # (an invalid anchor, value inf: any valid answer)
-                    # a fixed point of the bound, if both are valid
+                # (after an invalid start, value = inf, any valid answer is progress)
+                if not new < value - scale:  # a fixed point of the bound, if both are valid
                     self._certified = bool(np.isfinite(value) and new <= value + scale)
                     self._unproven = not self._certified
                     break
