@@ -18,6 +18,7 @@ import numpy as np
 
 from ..conic import CscMatrix, clarabel_settings, classify
 from ..errors import SolverError
+from .certificate import DualRepair
 from .problem import ForceProblem
 from .spec import Parameters
 from .step import StepResult
@@ -61,6 +62,8 @@ class ClarabelStep:
         self.extra_iterations = 0  # iterations of the last solve's retry, if any
         self._fixed: tuple | None = None
         self._stale = False  # the solver lacks the arrays' numbers (one full update pending)
+        self._dual = None  # the last solve's dual z (rows,), if it solved
+        self._repair: DualRepair | None = None
 
     @property
     def spec(self):
@@ -81,6 +84,20 @@ class ClarabelStep:
                 update["b"] = (rows, self.problem.b[rows])
             if update:
                 self._solver.update(**update)
+
+    def dual_bound(self, params: Parameters) -> float | None:
+        """A lower bound on the optimum of the program with ``params``, from the last solve's
+        dual repaired for them (:class:`~grasp_planner.optimize.certificate.DualRepair`),
+        or None. ``params`` go into the arrays; the solver gets them (as one update of all
+        the data) only if it solves again."""
+        if self._dual is None:
+            return None
+        if params is not self.problem.params:
+            self.problem.set_parameters(params)
+            self._stale = self._solver is not None
+        if self._repair is None:
+            self._repair = DualRepair(self.problem)
+        return self._repair.bound(self._dual, self.settings.tol_feas)
 
     def set_load(self, w_ext) -> None:
         """New external wrench (6,) [N, N·m]: only the equilibrium rows of b change."""
@@ -182,5 +199,7 @@ class ClarabelStep:
         x = np.asarray(sol.x) if scale is None else scale * np.asarray(sol.x)
         forces = p.forces_of(x) if kind == "solved" else None
         tau = p.tau_of(x) if kind == "solved" else float("nan")
+        # (a rescaled solve has the same rows, so the same dual; kept only for plain solves)
+        self._dual = sol.z if kind == "solved" and scale is None else None
         # every interior-point iteration spent, the retry's too
         return StepResult(kind, forces, tau, first + self.extra_iterations, elapsed, status)

@@ -43,6 +43,10 @@ MODEL_STEPS = True
 #: a model step that realises less than this fraction of the gain it promised is followed by
 #: a majorisation round (the ratio test of trust-region methods)
 RHO = 0.25
+#: an accepted model step's answer is first certified from that solve's dual, repaired for
+#: the model at the new anchor (:mod:`~grasp_planner.optimize.certificate`), before the model
+#: program at the new anchor is solved (False: always solved, what the tests compare with)
+DUAL_CERTIFICATE = True
 #: θ's lower bound relative to the capacity in the majorisation (it sets curvature only)
 THETA_MIN = 0.1
 
@@ -357,6 +361,10 @@ class ForceOptimizer:
                             if new < value - scale:
                                 trust = value - new >= RHO * gain
                                 anchor, params, value = it.forces, new_params, new
+                                if trust and self._dual_certified(params, w, value):
+                                    self._certified = True
+                                    self._unproven = False
+                                    break
                                 continue
                 trust = True
                 out.append(self._majorized_round(anchor, w))
@@ -371,6 +379,20 @@ class ForceOptimizer:
         except _Failure:
             pass  # keep the iterates so far: each is a verified, feasible answer
         return out
+
+    def _dual_certified(self, params: Parameters, w, value: float) -> bool:
+        """Whether the model program at the anchor (``params``, its linearisation; ``value``,
+        its value) is proven unable to gain more than the noise without solving it: a dual
+        bound (:meth:`ClarabelStep.dual_bound`) within the noise of the value (max_margin and
+        robust, whose model steps change only the linearisation; otherwise False)."""
+        if not DUAL_CERTIFICATE or self.spec.objective not in ("max_margin", "robust"):
+            return False
+        step = self._linear_step(params, w)
+        bound = getattr(step, "dual_bound", None)
+        if bound is None:
+            return False
+        d = bound(params)
+        return d is not None and abs(value - d) <= self._noise * max(1.0, abs(value))
 
     def _program_value(self, it: _Iterate, params: Parameters, w) -> float:
         """The refinement's criterion at an iterate: inf unless its forces pass the checks.

@@ -1,0 +1,145 @@
+"""The refinement's dual certificate (optimize/certificate.py) against independent solves.
+
+The bound a repaired dual gives must never exceed the optimum of the program it bounds
+(weak duality), here the optimum cvxpy finds for the same first-order model program; where
+the refinement uses it to stop, the answers must be those of solving that program.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import clarabel
+import numpy as np
+import pytest
+from test_optimize_fastpath import moved
+
+from grasp_planner.conic import CscMatrix
+from grasp_planner.kinematics import build_grasp
+from grasp_planner.optimize import clear_cache, optimize_forces
+from grasp_planner.optimize import optimizer as optimizer_module
+from grasp_planner.optimize.certificate import DualRepair
+from grasp_planner.optimize.clarabel_backend import clarabel_cones, clarabel_settings
+from grasp_planner.optimize.cvxpy_backend import CvxpyStep
+from grasp_planner.optimize.problem import assemble
+from grasp_planner.optimize.spec import initial_parameters, make_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = sorted((ROOT / "robots").glob("*.yaml"))
+TOL = 1e-9
+
+
+def solve_dual(problem):
+    """(forces, dual z) of the program as its arrays stand, by a fresh Clarabel solver."""
+    n = problem.layout.n
+    P = CscMatrix(np.zeros(0), np.zeros(0, dtype=int), np.zeros(n + 1, dtype=int), (n, n))
+    sol = clarabel.DefaultSolver(P, problem.q, problem.csc, problem.b,
+                                 clarabel_cones(problem.cones), clarabel_settings(TOL)).solve()
+    assert str(sol.status) in ("Solved", "AlmostSolved")
+    return problem.forces_of(np.asarray(sol.x)), np.asarray(sol.z)
+
+
+def cvxpy_optimum(spec, params, w) -> float:
+    """The model program's optimum τ* as cvxpy builds and solves it (the independent truth)."""
+    result = CvxpyStep(spec, params, w, TOL).solve()
+    assert result.status == "solved"
+    return result.tau
+
+
+def model_chain(grasp):
+    """The refinement's first two anchors, computed here: the conservative answer f₀ and the
+    model program's answer f₁ at f₀; (linearised spec, problem, params at f₀, f₁, duals)."""
+    spec = make_spec(grasp, "linear", "max_margin")
+    lin = spec.linearized_copy()
+    problem = assemble(lin, initial_parameters(spec), grasp.w_ext)
+    f0, z0 = solve_dual(problem)
+    p0 = spec.linearization(f0)
+    problem.set_parameters(p0)
+    f1, z1 = solve_dual(problem)
+    return spec, lin, problem, p0, spec.linearization(f1), f1, z0, z1
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
+def test_repaired_dual_bounds_the_model_program(path):
+    """Weak duality against cvxpy: the bound from the last solve's dual, repaired for the
+    model at the new anchor, is at most that program's optimum; on the ball (the thumb's f_n
+    pinned at f_max, the other m_n at 0) it is within the noise of it."""
+    rng = np.random.default_rng(7)
+    base = build_grasp(None, path)
+    tight = 0
+    for k in range(4):
+        grasp = base if k == 0 else moved(base, rng)
+        spec, lin, problem, p0, p1, f1, _, z1 = model_chain(grasp)
+        problem.set_parameters(p1)
+        bound = DualRepair(problem).bound(z1, TOL)
+        truth = cvxpy_optimum(lin, p1, grasp.w_ext)
+        scale = max(1.0, abs(truth))
+        if bound is not None:
+            assert bound <= truth + 1e-7 * scale
+            tight += bound >= truth - 1e-7 * scale
+            # the anchor's own value: the certificate compares with it
+            assert spec.model_tau(f1, p1) >= bound - 1e-7 * scale
+    if path.stem == "allegro_sphere":
+        assert tight == 4
+
+
+def test_unrelated_duals_never_overstate():
+    """Duals of other programs (the conservative solve, other grasps) repaired for a model
+    program: no bound, or one below its optimum (cvxpy) — whatever the repair is handed."""
+    rng = np.random.default_rng(3)
+    base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
+    chains = [model_chain(base if k == 0 else moved(base, rng)) for k in range(3)]
+    given = 0
+    for spec, lin, problem, p0, p1, _, z0, _ in chains:
+        truth = {0: cvxpy_optimum(lin, p0, problem.w_ext), 1: cvxpy_optimum(lin, p1,
+                                                                          problem.w_ext)}
+        for target, params in ((0, p0), (1, p1)):
+            problem.set_parameters(params)
+            for z in [z0] + [other[7] for other in chains if other[2] is not problem]:
+                bound = DualRepair(problem).bound(z, TOL)
+                if bound is not None:
+                    given += 1
+                    assert bound <= truth[target] + 1e-7 * max(1.0, abs(truth[target]))
+    # the conservative dual certifies nothing here: its model gains ~0.2 N at f₀
+    problem = chains[0][2]
+    problem.set_parameters(chains[0][3])
+    bound = DualRepair(problem).bound(chains[0][6], TOL)
+    f0_value = chains[0][0].model_tau(
+        optimize_forces(base, "linear", "max_margin", soft="conservative").forces, chains[0][3])
+    assert bound is None or f0_value - bound > 0.1
+
+
+def test_programs_it_does_not_cover_get_no_bound():
+    """Disturbance scenarios (robust) and a spec without linearised contacts: None."""
+    rng = np.random.default_rng(1)
+    grasp = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
+    robust = make_spec(grasp, "linear", "robust", disturbances=rng.normal(scale=0.2,
+                                                                          size=(3, 6)),
+                       sensitivity=rng.normal(scale=0.1, size=(grasp.m, 6)))
+    fixed = make_spec(grasp, "linear", "max_margin")
+    for spec in (robust.linearized_copy(), fixed):
+        problem = assemble(spec, initial_parameters(spec), grasp.w_ext)
+        _, z = solve_dual(problem)
+        assert DualRepair(problem).bound(z, TOL) is None
+
+
+@pytest.mark.parametrize("model", ["linear", "exact", "ellipse"])
+def test_certified_answers_are_those_of_solving(monkeypatch, model):
+    """With and without the certificate: the same forces bit for bit and the same method on
+    fresh Allegro ball grasps; with it, fewer solves (linear: 2 per call, the certificate in
+    place of the third solve, on nearly all of them)."""
+    rng = np.random.default_rng(11)
+    base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
+    grasps = [moved(base, rng) for _ in range(12)]
+    out = {}
+    for flag in (False, True):
+        monkeypatch.setattr(optimizer_module, "DUAL_CERTIFICATE", flag)
+        clear_cache()
+        out[flag] = [optimize_forces(g, model, "max_margin") for g in grasps]
+    for off, on in zip(out[False], out[True], strict=True):
+        assert on.status == off.status and on.soft_method == off.soft_method
+        assert np.array_equal(on.forces, off.forces)
+        assert on.cone_solves <= off.cone_solves
+    if model == "linear":
+        assert sum(s.cone_solves == 2 for s in out[True]) >= 10
+        assert sum(s.cone_solves for s in out[True]) < sum(s.cone_solves for s in out[False])
