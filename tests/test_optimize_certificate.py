@@ -89,8 +89,7 @@ def test_unrelated_duals_never_overstate():
     rng = np.random.default_rng(3)
     base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
     chains = [model_chain(base if k == 0 else moved(base, rng)) for k in range(3)]
-    given = 0
-    for spec, lin, problem, p0, p1, _, z0, _ in chains:
+    for _, lin, problem, p0, p1, _, z0, _ in chains:
         truth = {0: cvxpy_optimum(lin, p0, problem.w_ext), 1: cvxpy_optimum(lin, p1,
                                                                           problem.w_ext)}
         for target, params in ((0, p0), (1, p1)):
@@ -98,7 +97,6 @@ def test_unrelated_duals_never_overstate():
             for z in [z0] + [other[7] for other in chains if other[2] is not problem]:
                 bound = DualRepair(problem).bound(z, TOL)
                 if bound is not None:
-                    given += 1
                     assert bound <= truth[target] + 1e-7 * max(1.0, abs(truth[target]))
     # the conservative dual certifies nothing here: its model gains ~0.2 N at f₀
     problem = chains[0][2]
@@ -107,6 +105,17 @@ def test_unrelated_duals_never_overstate():
     f0_value = chains[0][0].model_tau(
         optimize_forces(base, "linear", "max_margin", soft="conservative").forces, chains[0][3])
     assert bound is None or f0_value - bound > 0.1
+
+
+def test_a_residual_it_cannot_repair_gives_no_bound():
+    """Half the last dual (still in the dual cone) leaves half of q unbalanced in τ's column,
+    which no linearised contact's rows touch: no bound (it would exceed the optimum)."""
+    base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
+    _, lin, problem, _, p1, _, _, z1 = model_chain(base)
+    problem.set_parameters(p1)
+    assert DualRepair(problem).bound(z1, TOL) is not None
+    assert -(problem.b @ (0.5 * z1)) > cvxpy_optimum(lin, p1, base.w_ext)
+    assert DualRepair(problem).bound(0.5 * z1, TOL) is None
 
 
 def test_programs_it_does_not_cover_get_no_bound():
@@ -127,7 +136,8 @@ def test_programs_it_does_not_cover_get_no_bound():
 def test_certified_answers_are_those_of_solving(monkeypatch, model):
     """With and without the certificate: the same forces bit for bit and the same method on
     fresh Allegro ball grasps; with it, fewer solves (linear: 2 per call, the certificate in
-    place of the third solve, on nearly all of them)."""
+    place of the third solve, on nearly all of them). Each answer is what a proof claims:
+    the model program at it (solved by cvxpy) gains no more than the noise, 1e-8 relative."""
     rng = np.random.default_rng(11)
     base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
     grasps = [moved(base, rng) for _ in range(12)]
@@ -140,6 +150,11 @@ def test_certified_answers_are_those_of_solving(monkeypatch, model):
         assert on.status == off.status and on.soft_method == off.soft_method
         assert np.array_equal(on.forces, off.forces)
         assert on.cone_solves <= off.cone_solves
+        spec = make_spec(on.grasp, model, "max_margin")
+        params = spec.linearization(on.forces)
+        value = spec.model_tau(on.forces, params)
+        gain = value - cvxpy_optimum(spec.linearized_copy(), params, on.grasp.w_ext)
+        assert abs(gain) <= 1e-8 * max(1.0, abs(value))
     if model == "linear":
         assert sum(s.cone_solves == 2 for s in out[True]) >= 10
         assert sum(s.cone_solves for s in out[True]) < sum(s.cone_solves for s in out[False])

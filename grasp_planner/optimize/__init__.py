@@ -60,7 +60,11 @@ are a fixed-A program's, plus two linear rows per contact); min_alpha makes one
 Dinkelbach step on it (λ and D at the anchor). If the model cannot improve on the anchor
 by more than the solvers' noise, max(1e-9, 10 tol) relative to max(1, |objective|), the
 anchor is proven stationary and the loop stops. If it can, and its answer passes the
-checks below and is better, that answer is the next anchor. If the model's promise does
+checks below and is better, that answer is the next anchor; for max_margin (one
+scenario) the step's dual, repaired for the model at the new anchor
+(:mod:`~grasp_planner.optimize.certificate`), first bounds that model's optimum from
+below, and a bound within the noise of the anchor's value proves it stationary without
+solving the model there. If the model's promise does
 not hold up (it is not a bound), or the step realised less than a quarter of it (a
 trust-region ratio test that keeps the steps from crawling), a *majorisation* round
 follows: the torsion term replaced by a convex upper bound that is exact, with the exact

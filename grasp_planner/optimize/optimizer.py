@@ -323,15 +323,16 @@ class ForceOptimizer:
         step with λ and D at the anchor). If the model cannot improve on the anchor by more
         than the solver's noise (10 tol, at least REFINE_TOL, relative), the anchor is
         stationary: stop, proven. If it can and its answer is valid and better, that answer
-        is the next anchor; if it realised less than RHO of the promised gain, the next round
-        is a majorisation round (:meth:`_majorized_round`, whose answer is never worse than
-        the anchor), which keeps the model steps from crawling. A promise that does not hold
-        up at all, or a negative promise (an inaccurate solve), also gets a majorisation
-        round; the loop ends when such a round gains no more than the noise (a fixed point).
-        Values here are the program's own criterion with each contact's own A(f_n)
-        (:meth:`_program_value`): the one the model and the bound are exact for. min_force
-        (whose answers must keep α ≤ target, which a model step need not) uses
-        majorisation rounds only.
+        is the next anchor (proven stationary at once if the step's repaired dual bounds the
+        model there within the noise: :meth:`_dual_certified`); if it realised less than RHO
+        of the promised gain, the next round is a majorisation round
+        (:meth:`_majorized_round`, whose answer is never worse than the anchor), which keeps
+        the model steps from crawling. A promise that does not hold up at all, or a negative
+        promise (an inaccurate solve), also gets a majorisation round; the loop ends when such
+        a round gains no more than the noise (a fixed point). Values here are the program's
+        own criterion with each contact's own A(f_n) (:meth:`_program_value`): the one the
+        model and the bound are exact for. min_force (whose answers must keep α ≤ target,
+        which a model step need not) uses majorisation rounds only.
         """
         spec, out = self.spec, []
         anchor, params = start.forces, spec.linearization(start.forces)
