@@ -70,10 +70,12 @@ class ClarabelStep:
         return self.problem.spec
 
     def set_parameters(self, params: Parameters) -> None:
-        """New parameters (rewrites only their entries of A and b; nothing if unchanged)."""
+        """New parameters (rewrites only their entries of A and b; nothing if unchanged).
+
+        The problem compares them with the current ones once and writes only what changed
+        (:meth:`ForceProblem.set_parameters`); the solver is handed just those entries.
+        """
         if params is self.problem.params:  # already in the arrays (and in the solver, if any)
-            return
-        if self._solver is not None and params.same_as(self.problem.params):
             return
         pos, rows = self.problem.set_parameters(params)
         if self._solver is not None and not self._stale:

@@ -105,6 +105,17 @@ class VariableLayout:
         return out
 
 
+def _same(x: np.ndarray, y: np.ndarray) -> bool:
+    """Whether two parameter arrays hold the same numbers: the same object, or the same
+    shape and equal values (np.array_equal's test, without its input conversion)."""
+    return x is y or (x.shape == y.shape and bool((x == y).all()))
+
+
+#: what :meth:`ForceProblem.set_parameters` returns when nothing changed (no positions, no rows)
+_NOTHING = (np.zeros(0, dtype=int), np.zeros(0, dtype=int))
+_NOTHING[0].flags.writeable = _NOTHING[1].flags.writeable = False
+
+
 def _unique(a: np.ndarray) -> np.ndarray:
     """The sorted distinct values of an int array (np.unique imports numpy.ma: 60 ms)."""
     x = np.sort(a)
@@ -212,16 +223,19 @@ class ForceProblem:
                        ) -> tuple[np.ndarray, np.ndarray]:
         """Write ``params`` into A and b in place; return (positions in A.data, changed b rows).
 
-        With ``changed_only``, when A and the anchor are those of the current parameters
-        (the same arrays or equal ones) only the a and b entries are rewritten.
+        With ``changed_only``, parameters equal to the current ones (array by array: the
+        same object or equal values) write nothing and return two empty arrays; when only
+        a and b differ (A and the anchor equal) only the a and b entries are rewritten.
         """
         old, self.params = self.params, params
-        ab_only = changed_only and all(
-            getattr(params, k) is getattr(old, k) or np.array_equal(getattr(params, k),
-                                                                    getattr(old, k))
-            for k in Parameters.KEYS[2:])
         s = self.slots
-        if ab_only:
+        # A and the anchor first: after a new anchor (the common case) A already differs,
+        # which settles it with one comparison
+        if changed_only and all(_same(getattr(params, k), getattr(old, k))
+                                for k in Parameters.KEYS[2:]):
+            if _same(params.capacity_scale, old.capacity_scale) and _same(params.tau_coef,
+                                                                          old.tau_coef):
+                return _NOTHING
             (pos, kind, j, i, coef), rows, terms, needs_all = self._ab
         else:
             pos, kind, j, i, coef = (s.entry_pos, s.entry_kind, s.entry_j, s.entry_i,
