@@ -10,6 +10,10 @@ same layout key, and a fall-back (None) whenever a contact model or an option di
 
 The verifier: its branch for all contacts pressed, all-Hertz A and one facet per contact
 against slip.alpha / slip.margin on the shipped (all-soft) examples.
+
+The refinement's criterion: made from the verifier's gauge and capacity when those are the
+program's, bit for bit model_tau's / model_alpha's, and computed again where they are not
+(exact, a clamped κ, an A floor reached, a lifted contact, parameters of another A).
 """
 
 import dataclasses
@@ -26,6 +30,7 @@ from grasp_planner.grasp import ForceLimits, Grasp
 from grasp_planner.kinematics import build_grasp
 from grasp_planner.optimize import optimize_forces
 from grasp_planner.optimize import optimizer as optimizer_module
+from grasp_planner.optimize.blocks import KAPPA_PROGRAM_MAX
 from grasp_planner.optimize.checks import Verifier
 from grasp_planner.optimize.spec import layout_key, make_spec, respec
 
@@ -196,3 +201,94 @@ def test_verifier_on_the_examples_matches_slip(path):
                 else:
                     margin = slip.margin(f, grasp.contacts, model)
                     assert ev.value == pytest.approx(-margin.min(), rel=1e-12, abs=1e-12)
+
+
+def _criterion(opt, f, params, w):
+    """(_program_value, the value computed again, whether the verifier's terms were used)."""
+    it = optimizer_module._Iterate(f, params)
+    got = opt._program_value(it, params, w)
+    spec = opt.spec
+    want = (float(np.max(spec.model_alpha(f, params))) if spec.objective == "min_alpha"
+            else spec.model_tau(f, params))
+    terms = it.checked.program_terms
+    used = terms is not None and bool((params.A == terms[2]).all())
+    return got, want, used, it.checked
+
+
+def _pressed_forces(grasp, rng, low=0.5):
+    f = rng.normal(scale=0.3, size=grasp.m)
+    f[grasp.normal_index] = rng.uniform(low, 5.0, len(grasp.normal_index))
+    return f
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
+def test_program_value_from_the_verifier_is_the_programs(path):
+    """On random pressed forces (balanced load, within the bounds) the criterion made from
+    the verifier's N and D equals model_tau / model_alpha bit for bit (sign of 0 included);
+    for ``exact`` (the verifier judges the curve) it is always computed again."""
+    grasp = build_grasp(None, path)
+    grasp = Grasp.from_contacts([c.position for c in grasp.contacts],
+                                [c.normal for c in grasp.contacts], grasp.models, grasp.com,
+                                grasp.w_ext, limits=ForceLimits(0.2, 20.0))  # no torque rows
+    rng = np.random.default_rng(29)
+    for model in ("linear", "ellipse", "box", "exact"):
+        for objective, extra in (("max_margin", {}), ("min_alpha", {}), ("robust", dict(
+                disturbances=rng.normal(scale=0.1, size=(3, 6)),
+                sensitivity=rng.normal(scale=0.05, size=(grasp.m, 6))))):
+            opt = optimizer_module.ForceOptimizer(grasp, model, objective, **extra)
+            used = 0
+            for _ in range(6):
+                f = _pressed_forces(grasp, rng)
+                got, want, shortcut, checked = _criterion(opt, f, opt.spec.linearization(f),
+                                                          -(grasp.G @ f))
+                assert not checked.problems
+                assert got == want and np.copysign(1.0, got) == np.copysign(1.0, want)
+                used += shortcut
+            assert used == (0 if model == "exact" else 6), (model, objective)
+
+
+def test_program_value_falls_back_where_the_verifier_differs():
+    """An A floor reached, a lifted contact, parameters with another A or a clamped κ: the
+    verifier's numbers are not the program's, so the criterion is computed again (and differs
+    from what the verifier's numbers would give)."""
+    base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
+    rng = np.random.default_rng(31)
+
+    def grasp(limits, models=None):
+        return Grasp.from_contacts([c.position for c in base.contacts],
+                                   [c.normal for c in base.contacts],
+                                   base.models if models is None else models, base.com,
+                                   base.w_ext, limits=limits)
+
+    # f_min = 0: the A floor is A_FLOOR_FORCE, below which a pressed contact may be
+    slack = grasp(ForceLimits(0.0, 20.0))
+    opt = optimizer_module.ForceOptimizer(slack, "linear", "max_margin")
+    f = _pressed_forces(slack, rng)
+    f[slack.normal_index[1]] = 0.5 * opt.spec.A_floor  # linearization freezes A at the floor
+    got, want, used, checked = _criterion(opt, f, opt.spec.linearization(f), -(slack.G @ f))
+    assert not checked.problems and checked.program_terms is not None
+    assert not used and got == want
+    N, D, _ = checked.program_terms
+    assert float(np.max(N - D)) != want  # the guard matters
+    f[slack.normal_index[2]] = 0.0  # a lifted contact: the verifier's masked branch
+    got, want, used, checked = _criterion(opt, f, opt.spec.linearization(f), -(slack.G @ f))
+    assert not checked.problems and checked.program_terms is None and got == want
+    # parameters of another A (the conservative ones, A at f_min)
+    for objective in ("max_margin", "min_alpha"):
+        tight = grasp(ForceLimits(0.2, 20.0))
+        opt = optimizer_module.ForceOptimizer(tight, "linear", objective)
+        f = _pressed_forces(tight, rng)
+        got, want, used, checked = _criterion(opt, f, opt._base, -(tight.G @ f))
+        assert not checked.problems and not used and got == want
+        assert (checked.value if objective == "min_alpha" else float(np.max(
+            checked.program_terms[0] - checked.program_terms[1]))) != want
+    # μ beyond the program's clamp: the verifier judges with the true κ
+    sticky = grasp(ForceLimits(0.2, 20.0),
+                   [dataclasses.replace(m, friction=Coulomb(1e6)) for m in base.models])
+    opt = optimizer_module.ForceOptimizer(sticky, "linear", "max_margin")
+    assert np.all(opt.spec.kappa == KAPPA_PROGRAM_MAX)
+    f = _pressed_forces(sticky, rng)
+    got, want, used, checked = _criterion(opt, f, opt.spec.linearization(f),
+                                          -(sticky.G @ f))
+    assert not checked.problems and checked.program_terms is None and got == want
+    assert checked.value != want

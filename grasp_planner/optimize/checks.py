@@ -52,6 +52,10 @@ class Verifier:
         F = spec._facets
         self._facet = ((F[:, 0, 0].copy(), F[:, 0, 1].copy())
                        if spec.kinds == {"polyhedral"} and F.shape[1] == 1 else None)
+        # the gauge and capacity computed below are the program's own (see
+        # Evaluation.program_terms): its surfaces (not the exact curve) and κ (not clamped)
+        self._program_terms = spec.model != "exact" and bool(np.all(spec.kappa
+                                                                    == spec.true_kappa))
 
     def set_grasp(self, spec: ProblemSpec) -> None:
         """Judge ``spec``'s grasp from now on: same layout, new G and Jᵀ rows."""
@@ -76,13 +80,16 @@ class Verifier:
         positive = True if pressed else fn > 0
         safe = fn if pressed else np.where(positive, fn, 1.0)
         D = spec.true_kappa * (safe if self._unit_gamma else safe**spec.gamma)
+        terms = None
         if spec.model == "exact":
             states = f + spec.deltas
             alpha = slip.alpha(states, spec.grasp.contacts, spec.model, spec.n_facets)
             N = alpha * D if pressed else np.where(positive, alpha * D, np.inf)
         else:
-            N = self._numerator(fl, fm, safe, mn)
+            N, A = self._numerator(fl, fm, safe, mn)
             alpha = N / D if pressed else np.where(positive, N / D, np.inf)
+            if pressed and self._program_terms:
+                terms = (N, D, A)
         problems = self._problems(f, w_ext, eq, y[6:6 + self._r], fn, low)
         if spec.objective == "min_force":
             value = float(fn[0].max() if spec.norm == "max" else fn[0].sum())
@@ -92,14 +99,15 @@ class Verifier:
             value = -float((D - N).min())
         else:  # −(worst margin D − g) [N]; −inf margin where a contact has separated
             value = -float(np.where(positive, D - N, -np.inf).min())
-        return Evaluation(alpha, value, problems)
+        return Evaluation(alpha, value, problems, terms)
 
-    def _numerator(self, fl, fm, fn, mn) -> np.ndarray:
-        """g_i with each contact's own A(f_n) at f_n > 0 (``fn`` already made positive)."""
+    def _numerator(self, fl, fm, fn, mn) -> tuple[np.ndarray, np.ndarray]:
+        """(g_i, A) with each contact's own A(f_n) [1/m] at f_n > 0 (``fn`` already made
+        positive); A is (n_scenarios, n) or, with no A depending on f_n, (n,)."""
         spec = self.spec
         u = np.hypot(fl, fm)
         if self._all_points:
-            return u
+            return u, spec.A_unit
         if self._variable is None:
             A = spec.A_unit
         elif self._all_variable:
@@ -108,8 +116,8 @@ class Verifier:
             A = np.where(self._variable, spec.A_unit * np.cbrt(1.0 / fn), spec.A_unit)
         v = A * np.abs(mn)  # v = 0 for point contacts (A_unit = 0)
         if self._facet is not None:  # one facet per contact: spec.gauge's first case
-            return self._facet[0] * u + self._facet[1] * v
-        return spec.gauge(u, v)
+            return self._facet[0] * u + self._facet[1] * v, A
+        return spec.gauge(u, v), A
 
     def _problems(self, f, w_ext, eq, tq, fn, low: float) -> tuple[str, ...]:
         # ndarray methods: for arrays this small numpy's function wrappers cost more
@@ -138,11 +146,19 @@ class Evaluation:
     ``value``: the true objective (lower is better: max α, −(worst margin) [N], Σ f_n or
     max f_n [N]); ``problems``: what the forces violate besides friction (equilibrium,
     normal-force bounds, joint torques), empty if nothing.
+
+    ``program_terms``: (N, D, A), each (n_scenarios, n) (A may be (n,)): the gauge
+    g_i(‖f_t‖, A |m_n|) [N], the capacity κ_i f_n^γ_i [N] and the own A(f_n) [1/m] behind
+    ``alpha``, when they are also what the program's criterion computes with that A
+    (:meth:`~grasp_planner.optimize.spec.ProblemSpec.model_tau`, ``model_alpha``): the
+    program's surfaces (not ``exact``'s curve) and κ (none clamped), every contact pressed
+    (f_n > 0, no mask); else None.
     """
 
     alpha: np.ndarray
     value: float
     problems: tuple[str, ...]
+    program_terms: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def holds(self, alpha_limit: float, rtol: float = ALPHA_TOL) -> bool:
         """Whether every α ≤ α_limit (1 + rtol)."""

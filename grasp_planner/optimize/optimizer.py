@@ -404,15 +404,28 @@ class ForceOptimizer:
         verifier computes it. For ``exact`` the program's surface is the inscribed polygon,
         so this differs from the verifier's value (the exact curve), which still decides
         which candidate is returned.
+
+        When the verifier's gauge and capacity are the program's
+        (:attr:`~grasp_planner.optimize.checks.Evaluation.program_terms`) and it judged
+        with ``params.A`` itself (no A floor reached), the value is made from its numbers:
+        the same operations on the same numbers as ``model_tau`` / ``model_alpha``, so the
+        same bits (tested); otherwise it is computed again.
         """
         checked = it.check(self.verifier, w)
         if checked.problems:
             return float("inf")
         spec = self.spec
-        if spec.objective == "min_alpha":
-            return float(np.max(spec.model_alpha(it.forces, params)))
         if spec.objective == "min_force":
             return checked.value
+        terms = checked.program_terms
+        if terms is not None and not (spec.majorize or spec.linearize) and bool(
+                (params.A == terms[2]).all()):
+            N, D, _ = terms
+            # min_alpha: the verifier's value is max_i N_0i / D_0i; max_margin/robust:
+            # model_tau's max_ji (N_ji − D_ji)
+            return checked.value if spec.objective == "min_alpha" else float(np.max(N - D))
+        if spec.objective == "min_alpha":
+            return float(np.max(spec.model_alpha(it.forces, params)))
         return spec.model_tau(it.forces, params)
 
     def _model_step(self, anchor, params: Parameters, w, value: float | None = None
