@@ -112,6 +112,8 @@ class ProblemSpec:
         self.is_point = np.array([b.kind == "point" for b in self.blocks])
         self.is_ellipse = np.array([b.kind == "ellipse" for b in self.blocks])
         self.is_variable_A = np.array([b.variable_A for b in self.blocks])
+        #: every contact's A depends on f_n (the masks by is_variable_A select everything)
+        self._all_variable = bool(self.is_variable_A.all())
         #: the set of block kinds present
         self.kinds = frozenset(b.kind for b in self.blocks)
         #: (f_l, f_m, f_n, m_n) column of every contact in f, each (n,) (m_n: f_n's column for
@@ -231,12 +233,17 @@ class ProblemSpec:
         does a pair whose f̄_n is below :attr:`A_floor` (A is frozen at the floor there, and
         the model with it).
         """
-        f, raw, fn, A = self._at(anchor)
-        var = self.is_variable_A & (raw >= self.A_floor)
-        finv = np.where(var, 1.0 / fn, 1.0)
-        ybar = np.where(var, A * np.abs(f[:, self.state_columns[3]]), 0.0)
-        ones = np.ones_like(A)
-        return Parameters(ones, ones.copy(), A, ones.copy(), finv, ybar, np.zeros_like(A))
+        f, raw, fn, inv, A = self._at(anchor)
+        y = A * np.abs(f[:, self.state_columns[3]])
+        var = raw >= self.A_floor
+        if self._all_variable and var.all():  # (the common case: the masks select everything)
+            finv, ybar = inv, y
+        else:
+            var &= self.is_variable_A
+            finv, ybar = np.where(var, inv, 1.0), np.where(var, y, 0.0)
+        # a = b = θ = 1 and m̄ = 0: shared read-only arrays (nothing writes parameters in place)
+        one, zero = _filled(A.shape, 1.0), _filled(A.shape, 0.0)
+        return Parameters(one, one, A, one, finv, ybar, zero)
 
     def majorization(self, anchor, theta_min: float = 0.1) -> Parameters:
         """The majorisation's parameters at anchor forces (m,) (see the module docstring).
@@ -246,12 +253,12 @@ class ProblemSpec:
         θ = max(ȳ, θ_min κ f̄_n^γ) [N] (a and b are left at 1; the caller sets them). Other
         contacts keep A, θ = finv = 1, ȳ = m̄ = 0.
         """
-        f, _, fn, A = self._at(anchor)
+        f, _, fn, inv, A = self._at(anchor)
         var = self.is_variable_A  # (whether or not this spec majorises: the same parameters)
         mn = f[:, self.state_columns[3]]
         theta = np.where(var, np.maximum(A * np.abs(mn), theta_min * self.kappa
                                          * fn**self.gamma), 1.0)
-        finv = np.where(var, 1.0 / fn, 1.0)
+        finv = np.where(var, inv, 1.0)
         ybar = np.where(var, A * np.abs(mn), 0.0)
         mbar = np.where(var, mn, 0.0)
         return Parameters(np.ones_like(A), np.ones_like(A), A, theta, finv, ybar, mbar)
@@ -348,21 +355,32 @@ class ProblemSpec:
 
         Evaluated at no less than :attr:`A_floor` (A → ∞ as f_n → 0).
         """
-        return self._at(forces)[3]
+        return self._at(forces)[4]
 
     def _at(self, forces):
-        """(f + δf_j (n_scenarios, m), its f_n, f_n floored at :attr:`A_floor`, own A), the
-        last three (n_scenarios, n)."""
+        """(f + δf_j (n_scenarios, m), its f_n, f_n floored at :attr:`A_floor`, 1 / floored
+        f_n, own A), the last four (n_scenarios, n)."""
         f = np.asarray(forces, dtype=float) + self.deltas
         raw = f[:, self.normal_index]
         fn = np.maximum(raw, self.A_floor)
+        inv = 1.0 / fn
         # Hertz A = A_unit f_n^(−1/3) (ContactBlock.A_of), else the constant A_unit
-        return f, raw, fn, np.where(self.is_variable_A, self.A_unit * np.cbrt(1.0 / fn),
-                                    self.A_unit)
+        A = self.A_unit * np.cbrt(inv)
+        if not self._all_variable:
+            A = np.where(self.is_variable_A, A, self.A_unit)
+        return f, raw, fn, inv, A
 
     def conservative_A(self) -> np.ndarray:
         """A at the smallest allowed normal force, shape (n_scenarios, n): A(f_n) only decreases."""
         return self.own_A(np.full(self.m, -np.inf))
+
+
+@lru_cache(maxsize=64)
+def _filled(shape: tuple[int, ...], value: float) -> np.ndarray:
+    """A read-only array of ``value``, shared by every caller asking for the same one."""
+    out = np.full(shape, value)
+    out.flags.writeable = False
+    return out
 
 
 def _torque_rows(grasp) -> tuple[np.ndarray, np.ndarray]:
