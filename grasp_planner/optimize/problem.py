@@ -174,29 +174,39 @@ class ForceProblem:
         self.b = slots.b_const.copy()
         self.w_ext = np.zeros(6)
         s = slots
-        self._param_rows = s.parameter_rows
-        self._all_terms = (np.searchsorted(self._param_rows, s.term_row), s.term_kind,
-                           s.term_j, s.term_i, s.term_coef)
+        # every parameter value by kind, scenario and contact (kind, j, i), and the same
+        # array flat: each entry and b term reads its parameter by one flat index
         self._stack = np.empty((len(_KINDS),) + params.A.shape)
+        self._flat = self._stack.reshape(-1)  # a view (the stack is contiguous)
+        self._all = self._writes(np.ones(len(s.entry_pos), dtype=bool),
+                                 s.parameter_rows)
+
+    def _writes(self, entries: np.ndarray, rows: np.ndarray) -> tuple:
+        """What one kind of rewrite touches: ((positions in A.data, coefficients, flat
+        sources) of the selected ``entries`` (bool mask), (b ``rows``, their constant part,
+        each term's place in ``rows``, coefficient and flat source) for all terms of those
+        rows, whether a kind beyond a and b is read)."""
+        s, shape = self.slots, self._stack.shape
+        src = np.ravel_multi_index((s.entry_kind, s.entry_j, s.entry_i), shape)
+        holds = np.zeros(len(s.b_const) + 1, dtype=bool)
+        holds[rows] = True
+        terms = holds[s.term_row]
+        term_src = np.ravel_multi_index((s.term_kind, s.term_j, s.term_i), shape)[terms]
+        kinds = np.concatenate([s.entry_kind[entries], s.term_kind[terms]])
+        return ((s.entry_pos[entries], s.entry_coef[entries], src[entries]),
+                (rows, s.b_const[rows], np.searchsorted(rows, s.term_row[terms]),
+                 s.term_coef[terms], term_src),
+                bool(len(kinds) and kinds.max() > _KINDS["b"]))
 
     # what only some programs need is derived on first use (a new layout solved once
     # never rewrites a and b alone, nor another grasp's numbers)
     @cached_property
     def _ab(self) -> tuple:
         """The entries and b rows that hold a or b only: a Dinkelbach step changes just
-        those, so it rewrites (and hands the solver) only them."""
+        those, so it rewrites (and hands the solver) only them (:meth:`_writes`)."""
         s = self.slots
-        ab = s.entry_kind <= _KINDS["b"]
-        entries = tuple(x[ab] for x in (s.entry_pos, s.entry_kind, s.entry_j, s.entry_i,
-                                        s.entry_coef))
-        rows = _unique(s.term_row[s.term_kind <= _KINDS["b"]])
-        holds = np.zeros(len(s.b_const) + 1, dtype=bool)
-        holds[rows] = True
-        terms = holds[s.term_row]
-        ab_terms = (np.searchsorted(rows, s.term_row[terms]), s.term_kind[terms],
-                    s.term_j[terms], s.term_i[terms], s.term_coef[terms])
-        needs_all = bool(len(ab_terms[1]) and ab_terms[1].max() > _KINDS["b"])
-        return entries, rows, ab_terms, needs_all
+        return self._writes(s.entry_kind <= _KINDS["b"],
+                            _unique(s.term_row[s.term_kind <= _KINDS["b"]]))
 
     @cached_property
     def _grasp_slots(self) -> tuple:
@@ -228,7 +238,6 @@ class ForceProblem:
         a and b differ (A and the anchor equal) only the a and b entries are rewritten.
         """
         old, self.params = self.params, params
-        s = self.slots
         # A and the anchor first: after a new anchor (the common case) A already differs,
         # which settles it with one comparison
         if changed_only and all(_same(getattr(params, k), getattr(old, k))
@@ -236,11 +245,10 @@ class ForceProblem:
             if _same(params.capacity_scale, old.capacity_scale) and _same(params.tau_coef,
                                                                           old.tau_coef):
                 return _NOTHING
-            (pos, kind, j, i, coef), rows, terms, needs_all = self._ab
+            (pos, coef, src), (rows, const, local, bcoef, bsrc), needs_all = self._ab
         else:
-            pos, kind, j, i, coef = (s.entry_pos, s.entry_kind, s.entry_j, s.entry_i,
-                                     s.entry_coef)
-            rows, terms, needs_all = self._param_rows, self._all_terms, True
+            (pos, coef, src), (rows, const, local, bcoef, bsrc), _ = self._all
+            needs_all = True
         stack = self._stack  # preallocated: (kind, j, i)
         stack[0], stack[1] = params.capacity_scale, params.tau_coef
         if needs_all:
@@ -248,10 +256,9 @@ class ForceProblem:
                 params.ybar
             np.divide(params.A, params.theta, out=stack[6])
             np.multiply(stack[6], params.mbar, out=stack[7])
-        self.csc.data[pos] = coef * stack[kind, j, i]
-        local, bkind, bj, bi, bcoef = terms
-        self.b[rows] = s.b_const[rows] + np.bincount(
-            local, bcoef * stack[bkind, bj, bi], minlength=len(rows))
+        flat = self._flat
+        self.csc.data[pos] = coef * flat[src]
+        self.b[rows] = const + np.bincount(local, bcoef * flat[bsrc], minlength=len(rows))
         return pos, rows
 
     def set_load(self, w_ext) -> None:
