@@ -52,7 +52,6 @@ true objective to first order (the anchor is stationary).
 
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -146,8 +145,7 @@ class ProblemSpec:
     def _for_grasp(self, grasp: Grasp, rows, lims, deltas, W, S) -> ProblemSpec:
         # a shallow copy: the blocks and the per-contact arrays __post_init__ derives from
         # them are shared (the caller guarantees the same contact models)
-        out = object.__new__(ProblemSpec)  # copy.copy, without its generic protocol
-        out.__dict__.update(self.__dict__)
+        out = self._copy()
         out.grasp, out.torque_rows, out.torque_limits = grasp, rows, lims
         out.min_normal = float(grasp.limits.min_normal)
         out.max_normal = float(grasp.limits.max_normal)
@@ -169,15 +167,21 @@ class ProblemSpec:
         except (TypeError, ValueError):  # a model whose == is not a truth value: not "same"
             return False
 
+    def _copy(self) -> ProblemSpec:
+        """A shallow copy (copy.copy, without its generic protocol: once per new grasp)."""
+        out = object.__new__(ProblemSpec)
+        out.__dict__.update(self.__dict__)
+        return out
+
     def majorized_copy(self) -> ProblemSpec:
         """The same spec with ``majorize`` on (its per-contact arrays shared, not rebuilt)."""
-        out = copy.copy(self)
+        out = self._copy()
         out.majorize = True
         return out
 
     def linearized_copy(self) -> ProblemSpec:
         """The same spec with ``linearize`` on (its per-contact arrays shared, not rebuilt)."""
-        out = copy.copy(self)
+        out = self._copy()
         out.linearize = True
         return out
 
