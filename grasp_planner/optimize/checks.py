@@ -36,6 +36,7 @@ class Verifier:
     def __init__(self, spec: ProblemSpec):
         self.spec, g = spec, spec.grasp
         n, m = spec.n_contacts, spec.m
+        self._n = n
         gather = np.concatenate(spec.state_columns)  # (4n,): f_l, f_m, f_n, m_n of every contact
         T = spec.torque_rows if spec.use_torque else np.zeros((0, m))
         self._r = T.shape[0]
@@ -66,7 +67,7 @@ class Verifier:
 
     def evaluate(self, forces, w_ext) -> Evaluation:
         """The :class:`Evaluation` of forces (m,) [N, N·m] under load w_ext (6,)."""
-        spec, n = self.spec, self.spec.n_contacts
+        spec, n = self.spec, self._n
         f = np.asarray(forces, dtype=float)
         y = self._K @ f
         eq = y[:6] + w_ext

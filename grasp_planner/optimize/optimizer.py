@@ -423,7 +423,7 @@ class ForceOptimizer:
             N, D, _ = terms
             # min_alpha: the verifier's value is max_i N_0i / D_0i; max_margin/robust:
             # model_tau's max_ji (N_ji − D_ji)
-            return checked.value if spec.objective == "min_alpha" else float(np.max(N - D))
+            return checked.value if spec.objective == "min_alpha" else float((N - D).max())
         if spec.objective == "min_alpha":
             return float(np.max(spec.model_alpha(it.forces, params)))
         return spec.model_tau(it.forces, params)
