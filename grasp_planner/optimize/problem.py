@@ -178,6 +178,14 @@ class ForceProblem:
         # array flat: each entry and b term reads its parameter by one flat index
         self._stack = np.empty((len(_KINDS),) + params.A.shape)
         self._flat = self._stack.reshape(-1)  # a view (the stack is contiguous)
+        # the kinds beyond a and b this program reads (the others are never written: a
+        # fixed-A program reads only A, the model program no θ, m̄): the plain ones as
+        # (kind, Parameters field), and whether A/θ and A m̄/θ are read
+        read = np.zeros(len(_KINDS), dtype=bool)
+        read[s.entry_kind] = read[s.term_kind] = True
+        self._plain = tuple((k, key) for key, k in _KINDS.items()
+                            if key in ("A", "theta", "finv", "ybar") and read[k])
+        self._derived = bool(read[_KINDS["Aot"]] or read[_KINDS["Amot"]])
         self._all = self._writes(np.ones(len(s.entry_pos), dtype=bool),
                                  s.parameter_rows)
 
@@ -252,10 +260,11 @@ class ForceProblem:
         stack = self._stack  # preallocated: (kind, j, i)
         stack[0], stack[1] = params.capacity_scale, params.tau_coef
         if needs_all:
-            stack[2], stack[3], stack[4], stack[5] = params.A, params.theta, params.finv, \
-                params.ybar
-            np.divide(params.A, params.theta, out=stack[6])
-            np.multiply(stack[6], params.mbar, out=stack[7])
+            for k, key in self._plain:
+                stack[k] = getattr(params, key)
+            if self._derived:
+                np.divide(params.A, params.theta, out=stack[6])
+                np.multiply(stack[6], params.mbar, out=stack[7])
         flat = self._flat
         self.csc.data[pos] = coef * flat[src]
         self.b[rows] = const + np.bincount(local, bcoef * flat[bsrc], minlength=len(rows))
