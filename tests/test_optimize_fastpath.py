@@ -11,6 +11,10 @@ same layout key, and a fall-back (None) whenever a contact model or an option di
 The verifier: its branch for all contacts pressed, all-Hertz A and one facet per contact
 against slip.alpha / slip.margin on the shipped (all-soft) examples.
 
+Parameter writes: after any sequence of new parameters (a new anchor, new scales only, equal
+values in new arrays) A and b hold bit for bit what a fresh assembly with the last ones holds,
+and only what changed is written.
+
 The refinement's criterion: made from the verifier's gauge and capacity when those are the
 program's, bit for bit model_tau's / model_alpha's, and computed again where they are not
 (exact, a clamped κ, an A floor reached, a lifted contact, parameters of another A).
@@ -32,7 +36,8 @@ from grasp_planner.optimize import optimize_forces
 from grasp_planner.optimize import optimizer as optimizer_module
 from grasp_planner.optimize.blocks import KAPPA_PROGRAM_MAX
 from grasp_planner.optimize.checks import Verifier
-from grasp_planner.optimize.spec import layout_key, make_spec, respec
+from grasp_planner.optimize.problem import assemble
+from grasp_planner.optimize.spec import Parameters, layout_key, make_spec, respec
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted((ROOT / "robots").glob("*.yaml"))
@@ -292,3 +297,42 @@ def test_program_value_falls_back_where_the_verifier_differs():
                                           -(sticky.G @ f))
     assert not checked.problems and checked.program_terms is None and got == want
     assert checked.value != want
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
+def test_parameter_writes_equal_a_fresh_assembly(path):
+    grasp = build_grasp(None, path)
+    rng = np.random.default_rng(37)
+    for objective, extra in (("min_alpha", {}), ("robust", robust_options(grasp, rng))):
+        base = make_spec(grasp, "linear", objective, **extra)
+        for spec in (base, base.majorized_copy(), base.linearized_copy()):
+            anchor = _pressed_forces(grasp, rng)
+            params = (spec.majorization(anchor) if spec.majorize
+                      else spec.linearization(anchor))
+            problem = assemble(spec, params, grasp.w_ext)
+            for step in range(6):
+                if step % 3 == 0:  # a new anchor: every parameter entry
+                    anchor = _pressed_forces(grasp, rng)
+                    new = (spec.majorization(anchor) if spec.majorize
+                           else spec.linearization(anchor))
+                elif step % 3 == 1:  # new scales (a Dinkelbach step): the a, b entries only
+                    new = params.with_scales(rng.uniform(0.5, 2.0),
+                                             rng.uniform(0.5, 2.0, (1, spec.n_contacts)))
+                else:  # the same numbers in new arrays: nothing
+                    new = params.copy()
+                pos, rows = problem.set_parameters(new)
+                want = assemble(spec, new, grasp.w_ext)
+                assert np.array_equal(problem.csc.data, want.csc.data), (spec.majorize, step)
+                assert np.array_equal(problem.b, want.b), (spec.majorize, step)
+                # what differs, array by array: nothing, a and b only, or the anchor
+                differs = [not np.array_equal(getattr(new, k), getattr(params, k))
+                           for k in Parameters.KEYS]
+                slots = problem.slots
+                if any(differs[2:]):
+                    assert np.array_equal(pos, slots.entry_pos), step
+                elif any(differs):
+                    ab = slots.entry_pos[slots.entry_kind <= 1]
+                    assert len(ab) and np.array_equal(np.sort(pos), np.sort(ab)), step
+                else:
+                    assert len(pos) == len(rows) == 0, step
+                params = new
