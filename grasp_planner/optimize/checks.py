@@ -53,6 +53,9 @@ class Verifier:
         F = spec._facets
         self._facet = ((F[:, 0, 0].copy(), F[:, 0, 1].copy())
                        if spec.kinds == {"polyhedral"} and F.shape[1] == 1 else None)
+        # c = d = 1 (the linear surface): g = u + v, the same numbers as c u + d v (1·x = x)
+        self._unit_facet = self._facet is not None and bool(
+            np.all(self._facet[0] == 1.0) and np.all(self._facet[1] == 1.0))
         # the gauge and capacity computed below are the program's own (see
         # Evaluation.program_terms): its surfaces (not the exact curve) and κ (not clamped)
         self._program_terms = spec.model != "exact" and bool(np.all(spec.kappa
@@ -74,7 +77,7 @@ class Verifier:
         s = y[6 + self._r:].reshape(1, 4, n)
         if self._dstate is not None:
             s = s + self._dstate
-        fl, fm, fn, mn = s[:, 0], s[:, 1], s[:, 2], s[:, 3]  # each (n_scenarios, n)
+        fl, fm, fn, mn = s.swapaxes(0, 1)  # each (n_scenarios, n)
         low = float(fn.min())
         # every contact pressed (the common case): the masks below would select everything
         pressed = low > 0.0
@@ -116,6 +119,8 @@ class Verifier:
         else:
             A = np.where(self._variable, spec.A_unit * np.cbrt(1.0 / fn), spec.A_unit)
         v = A * np.abs(mn)  # v = 0 for point contacts (A_unit = 0)
+        if self._unit_facet:
+            return u + v, A
         if self._facet is not None:  # one facet per contact: spec.gauge's first case
             return self._facet[0] * u + self._facet[1] * v, A
         return spec.gauge(u, v), A
