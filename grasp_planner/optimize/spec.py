@@ -119,6 +119,7 @@ class ProblemSpec:
         #: a point contact, whose A_unit is 0)
         self.state_columns = (start, start + 1, start + 2,
                               np.where(self.is_point, start + 2, start + 3))
+        self._fn_mn = np.concatenate(self.state_columns[2:])  # (2n,): f_n, then m_n
         #: A at f_n = 1 N (Hertz: A = A_unit f_n^(−1/3)) or the constant A, (n,) [1/m]
         self.A_unit = np.array([b.A_unit for b in self.blocks])
         k = max([len(b.facets) for b in self.blocks] + [1])
@@ -237,8 +238,8 @@ class ProblemSpec:
         does a pair whose f̄_n is below :attr:`A_floor` (A is frozen at the floor there, and
         the model with it).
         """
-        f, raw, fn, inv, A = self._at(anchor)
-        y = A * np.abs(f[:, self.state_columns[3]])
+        raw, mn, fn, inv, A = self._at(anchor)
+        y = A * np.abs(mn)
         var = raw >= self.A_floor
         if self._all_variable and var.all():  # (the common case: the masks select everything)
             finv, ybar = inv, y
@@ -257,9 +258,8 @@ class ProblemSpec:
         θ = max(ȳ, θ_min κ f̄_n^γ) [N] (a and b are left at 1; the caller sets them). Other
         contacts keep A, θ = finv = 1, ȳ = m̄ = 0.
         """
-        f, _, fn, inv, A = self._at(anchor)
+        _, mn, fn, inv, A = self._at(anchor)
         var = self.is_variable_A  # (whether or not this spec majorises: the same parameters)
-        mn = f[:, self.state_columns[3]]
         theta = np.where(var, np.maximum(A * np.abs(mn), theta_min * self.kappa
                                          * fn**self.gamma), 1.0)
         finv = np.where(var, inv, 1.0)
@@ -362,17 +362,18 @@ class ProblemSpec:
         return self._at(forces)[4]
 
     def _at(self, forces):
-        """(f + δf_j (n_scenarios, m), its f_n, f_n floored at :attr:`A_floor`, 1 / floored
-        f_n, own A), the last four (n_scenarios, n)."""
-        f = np.asarray(forces, dtype=float) + self.deltas
-        raw = f[:, self.normal_index]
+        """(f_n and m_n of f + δf_j, f_n floored at :attr:`A_floor`, 1 / floored f_n, own A),
+        each (n_scenarios, n)."""
+        n = self.n_contacts
+        both = (np.asarray(forces, dtype=float) + self.deltas)[:, self._fn_mn]  # one gather
+        raw, mn = both[:, :n], both[:, n:]
         fn = np.maximum(raw, self.A_floor)
         inv = 1.0 / fn
         # Hertz A = A_unit f_n^(−1/3) (ContactBlock.A_of), else the constant A_unit
         A = self.A_unit * np.cbrt(inv)
         if not self._all_variable:
             A = np.where(self.is_variable_A, A, self.A_unit)
-        return f, raw, fn, inv, A
+        return raw, mn, fn, inv, A
 
     def conservative_A(self) -> np.ndarray:
         """A at the smallest allowed normal force, shape (n_scenarios, n): A(f_n) only decreases."""
