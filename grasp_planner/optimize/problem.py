@@ -190,20 +190,22 @@ class ForceProblem:
                                  s.parameter_rows)
 
     def _writes(self, entries: np.ndarray, rows: np.ndarray) -> tuple:
-        """What one kind of rewrite touches: ((positions in A.data, coefficients, flat
-        sources) of the selected ``entries`` (bool mask), (b ``rows``, their constant part,
-        each term's place in ``rows``, coefficient and flat source) for all terms of those
-        rows, whether a kind beyond a and b is read)."""
+        """What one kind of rewrite touches: the selected ``entries`` (bool mask) of A and
+        all the terms of the b ``rows``, as (positions in A.data, how many entries, b rows,
+        their constant part, each term's place in ``rows``, the coefficients and flat
+        sources of the entries followed by the terms, whether a kind beyond a and b is
+        read)."""
         s, shape = self.slots, self._stack.shape
-        src = np.ravel_multi_index((s.entry_kind, s.entry_j, s.entry_i), shape)
         holds = np.zeros(len(s.b_const) + 1, dtype=bool)
         holds[rows] = True
         terms = holds[s.term_row]
-        term_src = np.ravel_multi_index((s.term_kind, s.term_j, s.term_i), shape)[terms]
         kinds = np.concatenate([s.entry_kind[entries], s.term_kind[terms]])
-        return ((s.entry_pos[entries], s.entry_coef[entries], src[entries]),
-                (rows, s.b_const[rows], np.searchsorted(rows, s.term_row[terms]),
-                 s.term_coef[terms], term_src),
+        src = np.concatenate([
+            np.ravel_multi_index((s.entry_kind, s.entry_j, s.entry_i), shape)[entries],
+            np.ravel_multi_index((s.term_kind, s.term_j, s.term_i), shape)[terms]])
+        pos = s.entry_pos[entries]
+        return (pos, len(pos), rows, s.b_const[rows], np.searchsorted(rows, s.term_row[terms]),
+                np.concatenate([s.entry_coef[entries], s.term_coef[terms]]), src,
                 bool(len(kinds) and kinds.max() > _KINDS["b"]))
 
     # what only some programs need is derived on first use (a new layout solved once
@@ -253,9 +255,9 @@ class ForceProblem:
             if _same(params.capacity_scale, old.capacity_scale) and _same(params.tau_coef,
                                                                           old.tau_coef):
                 return _NOTHING
-            (pos, coef, src), (rows, const, local, bcoef, bsrc), needs_all = self._ab
+            pos, n_entries, rows, const, local, coef, src, needs_all = self._ab
         else:
-            (pos, coef, src), (rows, const, local, bcoef, bsrc), _ = self._all
+            pos, n_entries, rows, const, local, coef, src, _ = self._all
             needs_all = True
         stack = self._stack  # preallocated: (kind, j, i)
         stack[0], stack[1] = params.capacity_scale, params.tau_coef
@@ -265,9 +267,10 @@ class ForceProblem:
             if self._derived:
                 np.divide(params.A, params.theta, out=stack[6])
                 np.multiply(stack[6], params.mbar, out=stack[7])
-        flat = self._flat
-        self.csc.data[pos] = coef * flat[src]
-        self.b[rows] = const + np.bincount(local, bcoef * flat[bsrc], minlength=len(rows))
+        # every entry's and term's value, coefficient × parameter, in one gather
+        value = coef * self._flat[src]
+        self.csc.data[pos] = value[:n_entries]
+        self.b[rows] = const + np.bincount(local, value[n_entries:], minlength=len(rows))
         return pos, rows
 
     def set_load(self, w_ext) -> None:
