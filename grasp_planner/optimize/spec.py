@@ -535,7 +535,7 @@ def _grasp_scenarios(grasp, objective: str, disturbances, sensitivity):
     """(deltas, W, S) of make_spec: the robust scenarios, else one zero row and no W, S."""
     if objective == "robust":
         return _scenarios(grasp, disturbances, sensitivity)
-    return np.zeros((1, grasp.m)), None, None
+    return _filled((1, grasp.m), 0.0), None, None  # (read-only: nothing writes deltas)
 
 
 def respec(template: ProblemSpec, grasp, model: str = "linear", objective: str = "min_alpha",
@@ -564,7 +564,7 @@ def respec(template: ProblemSpec, grasp, model: str = "linear", objective: str =
     if objective == "robust":
         deltas, W, S = _scenarios(grasp, disturbances, sensitivity)
     else:  # (grasp.m is the template's: the same contact models)
-        deltas, W, S = np.zeros((1, template.m)), None, None
+        deltas, W, S = _filled((1, template.m), 0.0), None, None
     rows, lims = _torque_rows(grasp)
     out = template._for_grasp(grasp, rows, lims, deltas, W, S)
     out.use_max_normal = out.use_torque = True  # make_spec's (a diagnosis relaxes them)
