@@ -418,6 +418,7 @@ class ForceOptimizer:
         if spec.objective == "min_force":
             return checked.value
         terms = checked.program_terms
+        # (a majorising or linearising spec's model_alpha would use its own torsion term)
         if terms is not None and not (spec.majorize or spec.linearize) and bool(
                 (params.A == terms[2]).all()):
             N, D, _ = terms
