@@ -62,7 +62,7 @@ class ClarabelStep:
         self.extra_iterations = 0  # iterations of the last solve's retry, if any
         self._fixed: tuple | None = None
         self._stale = False  # the solver lacks the arrays' numbers (one full update pending)
-        self._dual = None  # the last solve's dual z (rows,), if it solved
+        self._solved = None  # the last solve's Clarabel solution, if it solved
         self._repair: DualRepair | None = None
 
     @property
@@ -92,14 +92,14 @@ class ClarabelStep:
         dual repaired for them (:class:`~grasp_planner.optimize.certificate.DualRepair`),
         or None. ``params`` go into the arrays; the solver gets them (as one update of all
         the data) only if it solves again."""
-        if self._dual is None:
+        if self._solved is None:
             return None
         if params is not self.problem.params:
             self.problem.set_parameters(params)
             self._stale = self._solver is not None
         if self._repair is None:
             self._repair = DualRepair(self.problem)
-        return self._repair.bound(self._dual, self.settings.tol_feas)
+        return self._repair.bound(self._solved.z, self.settings.tol_feas)
 
     def set_load(self, w_ext) -> None:
         """New external wrench (6,) [N, N·m]: only the equilibrium rows of b change."""
@@ -189,19 +189,22 @@ class ClarabelStep:
                 if str(again.status) in _DEFINITE or classify(status) == "failed":
                     sol = again
             scale = None
-            if classify(str(sol.status)) in ("failed", "unbounded"):
+            status = str(sol.status)
+            if classify(status) in ("failed", "unbounded"):
                 sol, scale = self._scaled(sol)
+                status = str(sol.status)
         except BaseException as exc:  # the Rust extension raises PanicException (BaseException)
             if isinstance(exc, KeyboardInterrupt | SystemExit):
                 raise
             raise SolverError(f"clarabel: {exc}") from exc
         elapsed = time.perf_counter() - start
-        status = str(sol.status)
         kind = classify(status)
-        x = np.asarray(sol.x) if scale is None else scale * np.asarray(sol.x)
-        forces = p.forces_of(x) if kind == "solved" else None
-        tau = p.tau_of(x) if kind == "solved" else float("nan")
-        # (a rescaled solve has the same rows, so the same dual; kept only for plain solves)
-        self._dual = sol.z if kind == "solved" and scale is None else None
+        forces, tau = None, float("nan")
+        if kind == "solved":
+            x = np.asarray(sol.x) if scale is None else scale * np.asarray(sol.x)
+            forces, tau = p.forces_of(x), p.tau_of(x)
+        # its dual z is read (a new list on every access) only if a bound is asked for; a
+        # rescaled solve has the same rows, so the same dual, but is not kept
+        self._solved = sol if kind == "solved" and scale is None else None
         # every interior-point iteration spent, the retry's too
         return StepResult(kind, forces, tau, first + self.extra_iterations, elapsed, status)
