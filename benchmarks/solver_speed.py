@@ -93,10 +93,21 @@ def bare_clarabel(grasp: Grasp, objective: str):
     P, A = problem.P, problem.A.copy()
     q, b, cones = problem.q, problem.b.copy(), clarabel_cones(problem.cones)
     settings = clarabel_settings(1e-9, iterative_refinement=False)
-    (pos, kind, j, i, coef), rows, (local, bkind, bj, bi, bcoef), needs_all = problem._ab
-    const = problem.slots.b_const[rows]
+    # a Dinkelbach step rewrites the entries that hold a or b, and the b rows with a term
+    # in a or b (each row's constant part plus all its terms), from the program's slots
+    s = problem.slots
+    stack = np.zeros((8,) + first.A.shape)  # the parameter kinds, in the slots' numbering
+    stack[2:6] = first.A, first.theta, first.finv, first.ybar
+    ab = s.entry_kind <= 1
+    pos, kind, j, i, coef = (x[ab] for x in (s.entry_pos, s.entry_kind, s.entry_j, s.entry_i,
+                                             s.entry_coef))
+    rows = np.unique(s.term_row[s.term_kind <= 1])
+    in_rows = np.isin(s.term_row, rows)
+    local = np.searchsorted(rows, s.term_row[in_rows])
+    bkind, bj, bi, bcoef = (x[in_rows] for x in (s.term_kind, s.term_j, s.term_i,
+                                                 s.term_coef))
+    const = s.b_const[rows]
     fslice, tau = problem.layout.forces, problem.layout.tau
-    assert not needs_all  # a Dinkelbach step writes only a and b here
 
     def call():
         solver = clarabel.DefaultSolver(P, q, A, b, cones, settings)
@@ -107,8 +118,7 @@ def bare_clarabel(grasp: Grasp, objective: str):
         f = np.asarray(sol.x)[fslice]
         lam = float(np.max(spec.model_alpha(f, first)))
         for _ in range(50):
-            D = spec.capacity(f)
-            stack = np.stack([np.full_like(D, lam)[None], D[None]])
+            stack[0], stack[1] = lam, spec.capacity(f)
             solver.update(A=(pos, coef * stack[kind, j, i]),
                           b=(rows, const + np.bincount(local, bcoef * stack[bkind, bj, bi],
                                                        minlength=len(rows))))
