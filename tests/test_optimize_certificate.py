@@ -23,6 +23,7 @@ from grasp_planner.optimize.clarabel_backend import clarabel_cones, clarabel_set
 from grasp_planner.optimize.cvxpy_backend import CvxpyStep
 from grasp_planner.optimize.problem import assemble
 from grasp_planner.optimize.spec import initial_parameters, make_spec
+from grasp_planner.optimize.step import StepResult
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted((ROOT / "robots").glob("*.yaml"))
@@ -132,12 +133,15 @@ def test_programs_it_does_not_cover_get_no_bound():
         assert DualRepair(problem).bound(z, TOL) is None
 
 
+@pytest.mark.parametrize("optimistic", [False, True], ids=["conservative", "optimistic"])
 @pytest.mark.parametrize("model", ["linear", "exact", "ellipse"])
-def test_certified_answers_are_those_of_solving(monkeypatch, model):
+def test_certified_answers_are_those_of_solving(monkeypatch, model, optimistic):
     """With and without the certificate: the same forces bit for bit and the same method on
-    fresh Allegro ball grasps; with it, fewer solves (linear: 2 per call, the certificate in
-    place of the third solve, on nearly all of them). Each answer is what a proof claims:
-    the model program at it (solved by cvxpy) gains no more than the noise, 1e-8 relative."""
+    fresh Allegro ball grasps; with it, fewer solves (linear: the certificate in place of the
+    last solve on nearly all of them, which leaves 2 solves per call from the conservative
+    start and 1 from the optimistic one). Each answer is what a proof claims: the model
+    program at it (solved by cvxpy) gains no more than the noise, 1e-8 relative."""
+    monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", optimistic)
     rng = np.random.default_rng(11)
     base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
     grasps = [moved(base, rng) for _ in range(12)]
@@ -156,5 +160,48 @@ def test_certified_answers_are_those_of_solving(monkeypatch, model):
         gain = value - cvxpy_optimum(spec.linearized_copy(), params, on.grasp.w_ext)
         assert abs(gain) <= 1e-8 * max(1.0, abs(value))
     if model == "linear":
-        assert sum(s.cone_solves == 2 for s in out[True]) >= 10
+        expected = 1 if optimistic else 2
+        assert sum(s.cone_solves == expected for s in out[True]) >= 10
         assert sum(s.cone_solves for s in out[True]) < sum(s.cone_solves for s in out[False])
+
+
+@pytest.mark.parametrize("example", ["allegro_sphere", "allegro_cylinder"])
+def test_both_starts_reach_the_same_margin(monkeypatch, example):
+    """max_margin refinement from the optimistic start (A at f_max) and from the conservative
+    one (A at f_min) end at the same margin within 1e-8 relative on fresh grasps of the soft
+    examples (linear model), the optimistic one with fewer solves in all."""
+    rng = np.random.default_rng(5)
+    base = build_grasp(None, ROOT / "robots" / f"{example}.yaml")
+    grasps = [base] + [moved(base, rng) for _ in range(7)]
+    out = {}
+    for flag in (False, True):
+        monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", flag)
+        clear_cache()
+        out[flag] = [optimize_forces(g, "linear", "max_margin") for g in grasps]
+    for cons, opt in zip(out[False], out[True], strict=True):
+        assert cons.soft_method == opt.soft_method == "refine"
+        assert opt.objective_value == pytest.approx(cons.objective_value, rel=1e-8, abs=1e-8)
+    assert sum(s.cone_solves for s in out[True]) < sum(s.cone_solves for s in out[False])
+
+
+def test_a_failed_optimistic_solve_falls_back_to_the_conservative_start(monkeypatch):
+    """If the optimistic program fails, the call is the conservative start's, bit for bit,
+    one solve more."""
+    base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
+    monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", False)
+    want = optimizer_module.ForceOptimizer(base, "linear", "max_margin").solve()
+    monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", True)
+    opt = optimizer_module.ForceOptimizer(base, "linear", "max_margin")
+    real_run = optimizer_module.ForceOptimizer._run
+
+    def run(self, step, params):
+        if params is self._optimistic:
+            real_run(self, step, params)  # (counted as the solve it is)
+            raise optimizer_module._Failure(StepResult("failed", None, float("nan"), 0, 0.0,
+                                                       "test"))
+        return real_run(self, step, params)
+
+    monkeypatch.setattr(optimizer_module.ForceOptimizer, "_run", run)
+    got = opt.solve()
+    assert np.array_equal(got.forces, want.forces) and got.soft_method == want.soft_method
+    assert got.cone_solves == want.cone_solves + 1

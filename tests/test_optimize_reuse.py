@@ -248,6 +248,9 @@ def test_a_failed_model_step_falls_back_to_majorisation(monkeypatch):
         raise optimizer_module._Failure(StepResult("failed", None, float("nan"), 0, 0.0, "test"))
 
     monkeypatch.setattr(optimizer_module.ForceOptimizer, "_model_step", fail)
+    # from the conservative start, which is not stationary (the optimistic start would be
+    # certified before any model step)
+    monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", False)
     got = optimizer_module.ForceOptimizer(base, "linear", "max_margin").solve()
     assert got.soft_method == "refine" and got.refine_iterations >= 1
     assert got.objective_value == pytest.approx(plain.objective_value, rel=1e-9)

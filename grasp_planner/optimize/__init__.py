@@ -52,7 +52,10 @@ largest value A takes on the feasible set: a tighter constraint than the true on
 one convex solve (or Dinkelbach run). (With f_min = 0, A(0) = ∞: A is then frozen at
 1 mN, :data:`~grasp_planner.optimize.spec.A_FLOOR_FORCE`, and the verifier below judges
 the forces with the true A.) ``soft="refine"`` (default): sequential refinement
-from the conservative solution (for min_alpha its max-margin phase 1). Each round solves
+from the conservative solution (for min_alpha its max-margin phase 1), or for max_margin
+with a normal-force limit from the *optimistic* one: A at f_max, the smallest it takes on
+the feasible set (an anchor f_n = f_max, m_n = 0 below; a grasp whose loaded contacts
+press at f_max is then solved at once). Each round solves
 the *first-order model* at the anchor forces f̄: the torsion term replaced by
 Ā|m_n| − ȳ (f_n/f̄ − 1)/3, whose value and directional derivatives equal A(f_n)|m_n|'s at
 f̄ (the |m_n| kink included; derived in :mod:`~grasp_planner.optimize.spec`; the cones
@@ -60,11 +63,11 @@ are a fixed-A program's, plus two linear rows per contact); min_alpha makes one
 Dinkelbach step on it (λ and D at the anchor). If the model cannot improve on the anchor
 by more than the solvers' noise, max(1e-9, 10 tol) relative to max(1, |objective|), the
 anchor is proven stationary and the loop stops. If it can, and its answer passes the
-checks below and is better, that answer is the next anchor; for max_margin (one
-scenario) the step's dual, repaired for the model at the new anchor
-(:mod:`~grasp_planner.optimize.certificate`), first bounds that model's optimum from
-below, and a bound within the noise of the anchor's value proves it stationary without
-solving the model there. If the model's promise does
+checks below and is better, that answer is the next anchor. For max_margin (one
+scenario) the dual of the solve that gave an anchor (the start included), repaired for
+the model at that anchor (:mod:`~grasp_planner.optimize.certificate`), first bounds the
+model's optimum from below, and a bound within the noise of the anchor's value proves it
+stationary without solving the model there. If the model's promise does
 not hold up (it is not a bound), or the step realised less than a quarter of it (a
 trust-region ratio test that keeps the steps from crawling), a *majorisation* round
 follows: the torsion term replaced by a convex upper bound that is exact, with the exact
@@ -76,7 +79,9 @@ each contact's own A(f_n): for ``exact`` that is its inscribed polygon, so the a
 stationary for the polygon. min_force, whose answers must keep α ≤ α_target, uses
 majorisation rounds only. The refined answer is safe because every candidate is judged
 by the verifier below with each contact's own A(f_n) and the model's own curve, and the
-best verified iterate, the conservative one included, is returned. It is not proven
+best verified iterate, the start included, is returned (from the optimistic start the
+conservative answer is not computed; on the tested grasps the refined margin was never
+below it, ``tests/test_optimize_crosscheck.py``). It is not proven
 globally optimal: the limit is a stationary point of the non-convex problem, and from
 other starts another one may be found. A very-soft contact or an explicit A is constant
 (``soft_method`` ``constant``).
@@ -88,9 +93,9 @@ contact's own A(f_n) and the model's own curve); iterates that break a constrain
 (equilibrium, bounds, α ≤ α_target for min_force) are discarded and the best remaining
 one by that evaluation is returned; ``soft_method`` says how far refinement got:
 ``refine`` (it ended with a proof that its anchor is stationary: the model's certificate
-or a majorisation fixed point), ``refine-fallback`` (the conservative start, without such
-a proof) or ``refine-unproven`` (a refined iterate, the loop having ended at its round
-limit or on a solver failure). If none remains the status is ``failed``.
+or a majorisation fixed point), ``refine-fallback`` (the start, without such a proof)
+or ``refine-unproven`` (a refined iterate, the loop having ended at its round limit or
+on a solver failure). If none remains the status is ``failed``.
 
 Backends: ``clarabel`` builds the standard form min qᵀx s.t. Ax + s = b, s ∈ K directly
 (:func:`build_force_problem`, :class:`ForceProblem`; no cvxpy import) and keeps the solver

@@ -47,6 +47,10 @@ RHO = 0.25
 #: the model at the new anchor (:mod:`~grasp_planner.optimize.certificate`), before the model
 #: program at the new anchor is solved (False: always solved, what the tests compare with)
 DUAL_CERTIFICATE = True
+#: max_margin refinement with a normal-force limit starts from the model program at the
+#: anchor f_n = f_max, m_n = 0 (A at its smallest on the feasible set) instead of the
+#: conservative program (False: the conservative start, what the tests compare with)
+OPTIMISTIC_START = True
 #: θ's lower bound relative to the capacity in the majorisation (it sets curvature only)
 THETA_MIN = 0.1
 
@@ -124,6 +128,7 @@ class ForceOptimizer:
         # identity: no solver update needed)
         self._base = initial_parameters(spec)
         self._first = initial_parameters(spec, self._base.A)
+        self._optimistic = _optimistic_parameters(spec)
         self._load = spec.grasp.w_ext
         # the fixed-A program, built on first use: soft-contact refinement (but for
         # min_force) solves everything on the model program instead
@@ -280,16 +285,22 @@ class ForceOptimizer:
                 step.set_load(w)
         base = self._base  # A at f_min: conservative for soft contacts
         iterates: list[_Iterate] = []
-        # with model steps ahead, the conservative program is solved as the model program at
-        # the conservative A with ȳ = 0 (the same program): one solver for the whole call
+        # with model steps ahead, the start is solved as the model program at its anchor (the
+        # conservative one: A at f_min, ȳ = 0, the same program): one solver for the call
         first = self._linear_step(self._first, w) if (
             self.refine and MODEL_STEPS and self.spec.objective != "min_force") else self.step
         try:
-            if self.refine and self.spec.objective == "min_alpha":
+            if OPTIMISTIC_START and self._optimistic is not None and self.refine and MODEL_STEPS:
+                try:
+                    f, _ = self._run(first, self._optimistic)
+                    iterates.append(_Iterate(f, self._optimistic))
+                except _Failure:
+                    pass  # the conservative start below decides (and diagnoses)
+            if not iterates and self.refine and self.spec.objective == "min_alpha":
                 # the max-margin phase 1 only: the refinement takes over the Dinkelbach steps
                 f, _ = self._run(first, self._first)
                 iterates.append(_Iterate(f, self._first))
-            else:
+            elif not iterates:
                 iterates.append(self._solve_fixed(first, base, self._start(warm_f, base)))
             if self.refine:
                 iterates += self._refine(iterates[0], w)
@@ -299,9 +310,9 @@ class ForceOptimizer:
         best = self._select(iterates, w)
         method = "conservative" if self._variable_A else "constant"
         if self.refine:
-            # fallback: the conservative start, returned without a proof that it is
-            # stationary; unproven: a later iterate, the loop having ended at MAX_REFINE
-            # or on a solver failure before a proof
+            # fallback: the start (conservative, or optimistic for max_margin), returned
+            # without a proof that it is stationary; unproven: a later iterate, the loop
+            # having ended at MAX_REFINE or on a solver failure before a proof
             method = "refine"
             if best is None or (best is iterates[0] and not self._certified):
                 method = "refine-fallback"
@@ -316,11 +327,14 @@ class ForceOptimizer:
         return self._lin_step
 
     def _refine(self, start: _Iterate, w) -> list[_Iterate]:
-        """Soft-contact refinement from the conservative answer ``start``; the candidates.
+        """Soft-contact refinement from the answer ``start`` (the conservative one, or for
+        max_margin the optimistic one: :func:`_optimistic_parameters`); the candidates.
 
-        Each round solves the first-order model at the anchor (A(f_n)|m_n| replaced by its
-        tangent model, see :mod:`~grasp_planner.optimize.spec`; for min_alpha one Dinkelbach
-        step with λ and D at the anchor). If the model cannot improve on the anchor by more
+        The start itself is first offered to the dual certificate (:meth:`_dual_certified`):
+        stationary already, it is the answer after one round. Each round solves the
+        first-order model at the anchor (A(f_n)|m_n| replaced by its tangent model, see
+        :mod:`~grasp_planner.optimize.spec`; for min_alpha one Dinkelbach step with λ and D at
+        the anchor). If the model cannot improve on the anchor by more
         than the solver's noise (10 tol, at least REFINE_TOL, relative), the anchor is
         stationary: stop, proven. If it can and its answer is valid and better, that answer
         is the next anchor (proven stationary at once if the step's repaired dual bounds the
@@ -334,12 +348,17 @@ class ForceOptimizer:
         model and the bound are exact for. min_force (whose answers must keep α ≤ target,
         which a model step need not) uses majorisation rounds only.
         """
-        spec, out = self.spec, []
+        spec = self.spec
+        out: list[_Iterate] = []
         anchor, params = start.forces, spec.linearization(start.forces)
         value = self._program_value(start, params, w)
         models = MODEL_STEPS and spec.objective != "min_force"
         trust = True  # whether the last model step kept its promise (the ratio test)
         self._unproven = True  # until a certificate or a fixed point ends the loop
+        if np.isfinite(value) and self._dual_certified(params, w, value):
+            # the start is stationary: the certificate is this round's model program
+            self._certified, self._unproven, self._rounds = True, False, 1
+            return out
         try:
             while self._rounds < MAX_REFINE:
                 self._rounds += 1
@@ -537,6 +556,18 @@ class ForceOptimizer:
         if solution.feasible:
             self.last = solution
         return solution
+
+
+def _optimistic_parameters(spec: ProblemSpec) -> Parameters | None:
+    """The first-order model's parameters at f_n = f_max, m_n = 0 (every contact's smallest A
+    on the feasible set, ȳ = 0): the start of max_margin refinement (:data:`OPTIMISTIC_START`),
+    or None (another objective, disturbance scenarios or no normal-force limit)."""
+    if not (spec.objective == "max_margin" and spec.has_max_normal
+            and spec.n_scenarios == 1 and spec.variable_A):
+        return None
+    anchor = np.zeros(spec.m)
+    anchor[spec.normal_index] = spec.max_normal
+    return spec.linearization(anchor)
 
 
 def optimize_forces(grasp, model: str = "linear", objective: str = "min_alpha",
