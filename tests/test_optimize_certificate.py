@@ -15,6 +15,9 @@ import pytest
 from test_optimize_fastpath import moved
 
 from grasp_planner.conic import CscMatrix
+from grasp_planner.contact import PointContact, SoftContact
+from grasp_planner.friction import Coulomb
+from grasp_planner.grasp import ForceLimits, Grasp
 from grasp_planner.kinematics import build_grasp
 from grasp_planner.optimize import clear_cache, optimize_forces
 from grasp_planner.optimize import optimizer as optimizer_module
@@ -133,15 +136,14 @@ def test_programs_it_does_not_cover_get_no_bound():
         assert DualRepair(problem).bound(z, TOL) is None
 
 
-@pytest.mark.parametrize("optimistic", [False, True], ids=["conservative", "optimistic"])
 @pytest.mark.parametrize("model", ["linear", "exact", "ellipse"])
-def test_certified_answers_are_those_of_solving(monkeypatch, model, optimistic):
-    """With and without the certificate: the same forces bit for bit and the same method on
-    fresh Allegro ball grasps; with it, fewer solves (linear: the certificate in place of the
-    last solve on nearly all of them, which leaves 2 solves per call from the conservative
-    start and 1 from the optimistic one). Each answer is what a proof claims: the model
-    program at it (solved by cvxpy) gains no more than the noise, 1e-8 relative."""
-    monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", optimistic)
+def test_certified_answers_are_those_of_solving(monkeypatch, model):
+    """With and without the certificate (from the conservative start): the same forces bit
+    for bit and the same method on fresh Allegro ball grasps; with it, fewer solves (linear:
+    2 per call, the certificate in place of the third solve, on nearly all of them). Each
+    answer is what a proof claims: the model program at it (solved by cvxpy) gains no more
+    than the noise, 1e-8 relative."""
+    monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", False)
     rng = np.random.default_rng(11)
     base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
     grasps = [moved(base, rng) for _ in range(12)]
@@ -154,15 +156,55 @@ def test_certified_answers_are_those_of_solving(monkeypatch, model, optimistic):
         assert on.status == off.status and on.soft_method == off.soft_method
         assert np.array_equal(on.forces, off.forces)
         assert on.cone_solves <= off.cone_solves
-        spec = make_spec(on.grasp, model, "max_margin")
-        params = spec.linearization(on.forces)
-        value = spec.model_tau(on.forces, params)
-        gain = value - cvxpy_optimum(spec.linearized_copy(), params, on.grasp.w_ext)
-        assert abs(gain) <= 1e-8 * max(1.0, abs(value))
+        assert_stationary(on, model)
     if model == "linear":
-        expected = 1 if optimistic else 2
-        assert sum(s.cone_solves == expected for s in out[True]) >= 10
+        assert sum(s.cone_solves == 2 for s in out[True]) >= 10
         assert sum(s.cone_solves for s in out[True]) < sum(s.cone_solves for s in out[False])
+
+
+def assert_stationary(sol, model: str) -> None:
+    """The model program at the answer (cvxpy) gains at most 1e-8 relative on it."""
+    spec = make_spec(sol.grasp, model, "max_margin")
+    params = spec.linearization(sol.forces)
+    value = spec.model_tau(sol.forces, params)
+    gain = value - cvxpy_optimum(spec.linearized_copy(), params, sol.grasp.w_ext)
+    assert abs(gain) <= 1e-8 * max(1.0, abs(value))
+
+
+def test_optimistic_start_proves_the_ball_optimal(monkeypatch):
+    """Linear model, Allegro ball: the relaxation (A at f_max, solved here by cvxpy) bounds
+    every force's margin; the answer reaches the bound (optimal, one solve), and the
+    conservative start's answer does not exceed it."""
+    rng = np.random.default_rng(13)
+    base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
+    for grasp in [base] + [moved(base, rng) for _ in range(5)]:
+        clear_cache()
+        sol = optimize_forces(grasp, "linear", "max_margin")
+        assert sol.status == "optimal" and sol.soft_method == "refine"
+        assert sol.cone_solves == 1
+        spec = make_spec(grasp, "linear", "max_margin")
+        A = spec.own_A(np.full(spec.m, spec.max_normal))  # A(f_max) everywhere
+        bound = -cvxpy_optimum(spec, initial_parameters(spec, A), grasp.w_ext)
+        scale = 1e-8 * max(1.0, abs(bound))
+        assert sol.objective_value >= bound - scale
+        with monkeypatch.context() as m:
+            m.setattr(optimizer_module, "OPTIMISTIC_START", False)
+            clear_cache()
+            old = optimize_forces(grasp, "linear", "max_margin")
+        assert old.objective_value <= bound + scale
+
+
+@pytest.mark.parametrize("model", ["ellipse", "box", "exact"])
+def test_optimistic_start_is_for_the_linear_model_only(monkeypatch, model):
+    """Other models: the same call bit for bit with the optimistic start on and off."""
+    base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
+    out = []
+    for flag in (True, False):
+        monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", flag)
+        clear_cache()
+        out.append(optimize_forces(base, model, "max_margin"))
+    assert np.array_equal(out[0].forces, out[1].forces)
+    assert out[0].cone_solves == out[1].cone_solves
 
 
 @pytest.mark.parametrize("example", ["allegro_sphere", "allegro_cylinder"])
@@ -205,3 +247,31 @@ def test_a_failed_optimistic_solve_falls_back_to_the_conservative_start(monkeypa
     got = opt.solve()
     assert np.array_equal(got.forces, want.forces) and got.soft_method == want.soft_method
     assert got.cone_solves == want.cone_solves + 1
+
+
+def test_an_optimistic_answer_short_of_optimal_is_not_returned():
+    """A slipping grasp (a point and a soft contact) whose optimistic answer is stationary
+    but below the relaxation's bound: the call is the conservative start's, bit for bit, one
+    solve more (that answer's margin, −3743 N, is far below the −634 N found from there)."""
+    grasp = Grasp.from_contacts(
+        np.array([[-0.0590384, -0.0129356, -0.0035192], [-0.0593156, 0.0118246, 0.0026617]]),
+        np.array([[0.9751759, 0.2136657, 0.0581285], [0.9797548, -0.1953144, -0.0439643]]),
+        [PointContact(Coulomb(0.8774)),
+         SoftContact(Coulomb(0.5566), fingertip_radius=0.02445, modulus=3.992e6)],
+        np.zeros(3), np.array([0.1243, 0.1103, -4.4289, 4.04e-4, 1.49e-4, -2.504e-3]),
+        limits=ForceLimits(0.05, 20.0))
+    out = {}
+    for flag in (False, True):
+        optimizer_module.OPTIMISTIC_START = flag
+        try:
+            out[flag] = optimizer_module.ForceOptimizer(grasp, "linear", "max_margin").solve()
+        finally:
+            optimizer_module.OPTIMISTIC_START = True
+    assert out[True].status == "slips"
+    assert np.array_equal(out[True].forces, out[False].forces)
+    assert out[True].cone_solves == out[False].cone_solves + 1
+    optimistic = optimizer_module.ForceOptimizer(grasp, "linear", "max_margin")
+    optimistic._solves = optimistic._iterations = 0
+    first = optimistic._run(optimistic._linear_step(optimistic._optimistic, grasp.w_ext),
+                            optimistic._optimistic)[0]
+    assert -optimistic.verifier.evaluate(first, grasp.w_ext).value < out[True].objective_value - 1

@@ -43,13 +43,15 @@ MODEL_STEPS = True
 #: a model step that realises less than this fraction of the gain it promised is followed by
 #: a majorisation round (the ratio test of trust-region methods)
 RHO = 0.25
-#: an accepted model step's answer is first certified from that solve's dual, repaired for
-#: the model at the new anchor (:mod:`~grasp_planner.optimize.certificate`), before the model
-#: program at the new anchor is solved (False: always solved, what the tests compare with)
+#: the start, and an accepted model step's answer that kept its promise, are first offered
+#: to the dual certificate: the last solve's dual repaired for the model at the new anchor
+#: (:mod:`~grasp_planner.optimize.certificate`), before the model program there is solved
+#: (False: always solved, what the tests compare with)
 DUAL_CERTIFICATE = True
-#: max_margin refinement with a normal-force limit starts from the model program at the
-#: anchor f_n = f_max, m_n = 0 (A at its smallest on the feasible set) instead of the
-#: conservative program (False: the conservative start, what the tests compare with)
+#: max_margin refinement with a normal-force limit first solves the model program at the
+#: anchor f_n = f_max, m_n = 0 (A at its smallest on the feasible set: a relaxation), whose
+#: answer is returned if it is optimal for the true criterion; otherwise the conservative
+#: start follows (False: the conservative start only, what the tests compare with)
 OPTIMISTIC_START = True
 #: θ's lower bound relative to the capacity in the majorisation (it sets curvature only)
 THETA_MIN = 0.1
@@ -277,7 +279,7 @@ class ForceOptimizer:
         warm_f = warm.forces if warm is not None else None
         started = time.perf_counter()
         self._solves = self._iterations = self._rounds = 0
-        self._certified, self._unproven = False, False
+        self._proven: _Iterate | None = None  # the iterate the refinement proved stationary
         self._solver_status = ""
         self._load = w
         for step in (self._step, self._lin_step, self._mm_step):
@@ -291,18 +293,17 @@ class ForceOptimizer:
             self.refine and MODEL_STEPS and self.spec.objective != "min_force") else self.step
         try:
             if OPTIMISTIC_START and self._optimistic is not None and self.refine and MODEL_STEPS:
-                try:
-                    f, _ = self._run(first, self._optimistic)
-                    iterates.append(_Iterate(f, self._optimistic))
-                except _Failure:
-                    pass  # the conservative start below decides (and diagnoses)
+                optimal = self._optimistic_solve(first, w)
+                if optimal is not None:
+                    iterates.append(optimal)
+                    self._proven, self._rounds = optimal, 1
             if not iterates and self.refine and self.spec.objective == "min_alpha":
                 # the max-margin phase 1 only: the refinement takes over the Dinkelbach steps
                 f, _ = self._run(first, self._first)
                 iterates.append(_Iterate(f, self._first))
             elif not iterates:
                 iterates.append(self._solve_fixed(first, base, self._start(warm_f, base)))
-            if self.refine:
+            if self.refine and self._proven is None:
                 iterates += self._refine(iterates[0], w)
         except _Failure as failure:
             if not iterates:
@@ -310,15 +311,37 @@ class ForceOptimizer:
         best = self._select(iterates, w)
         method = "conservative" if self._variable_A else "constant"
         if self.refine:
-            # fallback: the start (conservative, or optimistic for max_margin), returned
-            # without a proof that it is stationary; unproven: a later iterate, the loop
-            # having ended at MAX_REFINE or on a solver failure before a proof
+            # fallback: the start, returned without a proof that it is stationary; unproven:
+            # another iterate than the one proven (the verifier rated it better, or the loop
+            # ended at MAX_REFINE or on a solver failure before a proof)
             method = "refine"
-            if best is None or (best is iterates[0] and not self._certified):
+            if best is None or (best is iterates[0] and best is not self._proven):
                 method = "refine-fallback"
-            elif self._unproven:
+            elif best is not self._proven:
                 method = "refine-unproven"
         return self._finish(w, best, "solved", base, started, method)
+
+    def _optimistic_solve(self, step: Step, w) -> _Iterate | None:
+        """The optimistic program's answer (:func:`_optimistic_parameters`) if it is optimal.
+
+        That program is a relaxation of max_margin's: on the feasible set A(f_n) ≥ A(f_max),
+        so its τ = max_i (N_i − D_i) is at most the true one at every force and its optimum
+        t bounds the true optimum from below. An answer that passes the checks with a true
+        value (the verifier's, each contact's own A) within the noise of t is optimal, not
+        merely stationary. Otherwise (or if the solve fails) None: the conservative start
+        takes over, as without this solve.
+        """
+        params = self._optimistic
+        assert params is not None
+        try:
+            f, t = self._run(step, params)
+        except _Failure:
+            return None
+        it = _Iterate(f, params)
+        checked = it.check(self.verifier, w)
+        if checked.problems or not checked.value <= t + self._noise * max(1.0, abs(t)):
+            return None
+        return it
 
     def _linear_step(self, params: Parameters, w_ext) -> Step:
         """The solver of the first-order model program (built on first use, then updated)."""
@@ -350,14 +373,14 @@ class ForceOptimizer:
         """
         spec = self.spec
         out: list[_Iterate] = []
-        anchor, params = start.forces, spec.linearization(start.forces)
+        current, params = start, spec.linearization(start.forces)
         value = self._program_value(start, params, w)
         models = MODEL_STEPS and spec.objective != "min_force"
         trust = True  # whether the last model step kept its promise (the ratio test)
-        self._unproven = True  # until a certificate or a fixed point ends the loop
+        settled = False  # the last majorisation round gained nothing: a model step must prove it
         if np.isfinite(value) and self._dual_certified(params, w, value):
-            # the start is stationary: the certificate is this round's model program
-            self._certified, self._unproven, self._rounds = True, False, 1
+            self._rounds = 1  # the start is stationary: the certificate is this round's model
+            self._proven = start
             return out
         try:
             while self._rounds < MAX_REFINE:
@@ -365,14 +388,13 @@ class ForceOptimizer:
                 scale = self._noise * max(1.0, abs(value)) if np.isfinite(value) else 0.0
                 if models and trust and np.isfinite(value):
                     try:
-                        gain, it = self._model_step(anchor, params, w, value)
+                        gain, it = self._model_step(current.forces, params, w, value)
                     except _Failure:  # the model program failed: majorisation from here on
                         models = False
                     else:
                         # a gain below −noise is an inaccurate solve, not a proof
                         if abs(gain) <= scale:
-                            self._certified = True  # proven: the anchor is stationary
-                            self._unproven = False
+                            self._proven = current  # proven: the anchor is stationary
                             break
                         if gain > scale:
                             out.append(it)
@@ -380,22 +402,30 @@ class ForceOptimizer:
                             new = self._program_value(it, new_params, w)
                             if new < value - scale:
                                 trust = value - new >= RHO * gain
-                                anchor, params, value = it.forces, new_params, new
+                                current, params, value = it, new_params, new
+                                settled = False
                                 if trust and self._dual_certified(params, w, value):
-                                    self._certified = True
-                                    self._unproven = False
+                                    self._proven = current
                                     break
                                 continue
+                        if settled:  # neither the bound nor the model gets further: no proof
+                            break
                 trust = True
-                out.append(self._majorized_round(anchor, w))
+                out.append(self._majorized_round(current.forces, w))
                 new_params = spec.linearization(out[-1].forces)
                 new = self._program_value(out[-1], new_params, w)
                 # (after an invalid start, value = inf, any valid answer is progress)
                 if not new < value - scale:  # a fixed point of the bound, if both are valid
-                    self._certified = bool(np.isfinite(value) and new <= value + scale)
-                    self._unproven = not self._certified
+                    if models and np.isfinite(value):
+                        # a bound with much curvature can stall short of a stationary
+                        # point: the model step at the anchor decides
+                        settled = True
+                        continue
+                    if np.isfinite(value) and new <= value + scale:
+                        self._proven = current  # (no model step: the fixed point proves it)
                     break
-                anchor, params, value = out[-1].forces, new_params, new
+                current, params, value = out[-1], new_params, new
+                settled = False
         except _Failure:
             pass  # keep the iterates so far: each is a verified, feasible answer
         return out
@@ -403,9 +433,10 @@ class ForceOptimizer:
     def _dual_certified(self, params: Parameters, w, value: float) -> bool:
         """Whether the model program at the anchor (``params``, its linearisation; ``value``,
         its value) is proven unable to gain more than the noise without solving it: a dual
-        bound (:meth:`ClarabelStep.dual_bound`) within the noise of the value (max_margin and
-        robust, whose model steps change only the linearisation; otherwise False)."""
-        if not DUAL_CERTIFICATE or self.spec.objective not in ("max_margin", "robust"):
+        bound (:meth:`ClarabelStep.dual_bound`) within the noise of the value. max_margin
+        only, whose model steps change only the linearisation (the bound covers one
+        scenario); otherwise False."""
+        if not (DUAL_CERTIFICATE and MODEL_STEPS and self.spec.objective == "max_margin"):
             return False
         step = self._linear_step(params, w)
         bound = getattr(step, "dual_bound", None)
@@ -508,7 +539,9 @@ class ForceOptimizer:
         best_value = best.check(ver, w).value
         for it in valid[:-1]:
             value = it.check(ver, w).value
-            if value < best_value - self._noise * max(1.0, abs(best_value)):
+            # (a last iterate judged inf loses to any finite one: inf − noise·inf is nan)
+            slack = self._noise * max(1.0, abs(best_value)) if np.isfinite(best_value) else 0.0
+            if value < best_value - slack:
                 best, best_value = it, value
         return best
 
@@ -524,7 +557,9 @@ class ForceOptimizer:
             # the forces balance the load within the bounds (they passed the checks) but not
             # inside the friction limits: the grasp slips; keep them as the best found
             status = "slips"
-            reason = checks.diagnose(spec, best.params.A, w, self._make_step)
+            # (with the answer's own A: the optimistic start's parameters are a relaxation)
+            A = spec.own_A(best.forces) if best.params is self._optimistic else best.params.A
+            reason = checks.diagnose(spec, A, w, self._make_step)
             if spec.objective == "min_alpha":
                 best_alpha = float(np.max(best.check(self.verifier, w).alpha[0]))
                 reason += f" (smallest achievable max α = {best_alpha:.4g})"
@@ -560,10 +595,17 @@ class ForceOptimizer:
 
 def _optimistic_parameters(spec: ProblemSpec) -> Parameters | None:
     """The first-order model's parameters at f_n = f_max, m_n = 0 (every contact's smallest A
-    on the feasible set, ȳ = 0): the start of max_margin refinement (:data:`OPTIMISTIC_START`),
-    or None (another objective, disturbance scenarios or no normal-force limit)."""
-    if not (spec.objective == "max_margin" and spec.has_max_normal
-            and spec.n_scenarios == 1 and spec.variable_A):
+    on the feasible set, ȳ = 0), whose program max_margin refinement solves first
+    (:data:`OPTIMISTIC_START`, :meth:`ForceOptimizer._optimistic_solve`); or None: another
+    objective, disturbance scenarios, no normal-force limit, no force-dependent A, a clamped
+    κ (then that program is no relaxation) or another model than ``linear``. The linear
+    surface's kink at m_n = 0 often leaves every contact but the torsion-loaded ones at
+    m_n = 0 and those at f_max, where A(f_max) is exact: the relaxation is then tight (on
+    the Allegro ball and cylinder examples for nearly every grasp). Under the ellipse and
+    box models it seldom is, and the solve would only add to the conservative start's."""
+    if not (spec.objective == "max_margin" and spec.model == "linear" and spec.has_max_normal
+            and spec.n_scenarios == 1 and spec.variable_A
+            and np.array_equal(spec.kappa, spec.true_kappa)):
         return None
     anchor = np.zeros(spec.m)
     anchor[spec.normal_index] = spec.max_normal
