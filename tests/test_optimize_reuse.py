@@ -262,6 +262,9 @@ def test_refinement_claims_a_proof_only_when_it_has_one(monkeypatch):
     """An inaccurate model step (a negative promised gain) is no proof: majorisation rounds
     take over and end where plain majorisation ends. An invalid start (its value inf) is
     no anchor to certify. A loop cut short by MAX_REFINE says ``refine-unproven``."""
+    # the refinement loop from the conservative start (the optimistic start's answer on the
+    # ball is proven optimal before any model step)
+    monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", False)
     base = example_grasp(ROOT / "robots" / "allegro_sphere.yaml")
     cons = optimize_forces(base, "linear", "max_margin", soft="conservative", cache=False)
     monkeypatch.setattr(optimizer_module, "MODEL_STEPS", False)

@@ -95,3 +95,38 @@ def test_a_finite_iterate_beats_a_last_one_judged_infinite():
     cons = optimize_forces(grasp, "ellipse", "max_margin", soft="conservative")
     assert np.isfinite(sol.objective_value)
     assert sol.objective_value == pytest.approx(cons.objective_value, rel=1e-3)
+
+
+def test_min_force_refinement_ends_on_its_proven_anchor():
+    """min_force refines by majorisation rounds only and ends at a fixed point of the bound:
+    the answer is its proven anchor (``refine``) on nearly every random grasp it holds, and
+    every answer keeps α ≤ α_target with each contact's own A."""
+    methods = []
+    for grasp in random_grasps(2, 40):
+        sol = optimize_forces(grasp, "linear", "min_force")
+        if sol.status == "optimal":
+            methods.append(sol.soft_method)
+            assert sol.max_alpha <= 1.0 + 1e-6
+    assert len(methods) >= 15 and methods.count("refine") >= 0.8 * len(methods)
+
+
+def test_a_stalled_majorisation_round_is_not_taken_for_a_proof(monkeypatch):
+    """With a bound of huge curvature (θ_min = 1e6) a majorisation round barely moves, and
+    with every model step failing the ratio test (RHO = 2) such a round follows each one:
+    the stall must not end the loop as proven while the model still gains; the answer
+    labelled ``refine`` is stationary (cvxpy) and as good as the unhindered refinement's."""
+    from pathlib import Path
+
+    from grasp_planner.kinematics import build_grasp
+    from grasp_planner.optimize import optimizer as optimizer_module
+
+    grasp = build_grasp(None, Path(__file__).resolve().parents[1] / "robots"
+                        / "allegro_sphere.yaml")
+    monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", False)
+    free = optimize_forces(grasp, "linear", "max_margin", cache=False)
+    monkeypatch.setattr(optimizer_module, "THETA_MIN", 1e6)
+    monkeypatch.setattr(optimizer_module, "RHO", 2.0)
+    sol = optimize_forces(grasp, "linear", "max_margin", cache=False)
+    assert sol.soft_method == "refine"
+    assert abs(model_gain(sol, "linear")) <= 1e-8
+    assert sol.objective_value == pytest.approx(free.objective_value, rel=1e-8)
