@@ -408,7 +408,12 @@ class ForceOptimizer:
                                     self._proven = current
                                     break
                                 continue
-                        if settled:  # neither the bound nor the model gets further: no proof
+                        if settled:
+                            # after a fixed point of the bound: an inaccurate model step
+                            # leaves it the proof; a gain it promises but does not deliver
+                            # leaves no proof
+                            if gain < -scale:
+                                self._proven = current
                             break
                 trust = True
                 out.append(self._majorized_round(current.forces, w))
@@ -523,7 +528,9 @@ class ForceOptimizer:
     def _select(self, iterates: list[_Iterate], w) -> _Iterate | None:
         """The valid iterate with the best objective judged by slip (own A).
 
-        The last one unless an earlier one is better by more than the solver's noise.
+        The last one unless an earlier one is better by more than the solver's noise; the
+        iterate the refinement proved stationary wherever it is within that noise of the
+        best (a majorisation fixed point's last answer ties with its proven anchor).
         """
         spec, ver = self.spec, self.verifier
         valid: list[_Iterate] = []
@@ -543,6 +550,11 @@ class ForceOptimizer:
             slack = self._noise * max(1.0, abs(best_value)) if np.isfinite(best_value) else 0.0
             if value < best_value - slack:
                 best, best_value = it, value
+        proven = self._proven
+        if proven is not None and proven is not best and any(it is proven for it in valid) \
+                and np.isfinite(best_value):
+            if proven.check(ver, w).value <= best_value + self._noise * max(1.0, abs(best_value)):
+                return proven
         return best
 
     def _finish(self, w, best: _Iterate | None, kind: str, base: Parameters, started: float,
