@@ -84,6 +84,7 @@ def bare_clarabel(grasp: Grasp, objective: str):
     import clarabel
 
     from grasp_planner.optimize.clarabel_backend import clarabel_cones, clarabel_settings
+    from grasp_planner.optimize.entries import KINDS
     from grasp_planner.optimize.problem import assemble
     from grasp_planner.optimize.spec import initial_parameters, make_spec
 
@@ -96,12 +97,13 @@ def bare_clarabel(grasp: Grasp, objective: str):
     # a Dinkelbach step rewrites the entries that hold a or b, and the b rows with a term
     # in a or b (each row's constant part plus all its terms), from the program's slots
     s = problem.slots
-    stack = np.zeros((8,) + first.A.shape)  # the parameter kinds, in the slots' numbering
-    stack[2:6] = first.A, first.theta, first.finv, first.ybar
-    ab = s.entry_kind <= 1
+    stack = np.zeros((len(KINDS),) + first.A.shape)  # parameter kinds, as the slots number them
+    for key in ("A", "theta", "finv", "ybar"):
+        stack[KINDS[key]] = getattr(first, key)
+    ab = s.entry_kind <= KINDS["b"]
     pos, kind, j, i, coef = (x[ab] for x in (s.entry_pos, s.entry_kind, s.entry_j, s.entry_i,
                                              s.entry_coef))
-    rows = np.unique(s.term_row[s.term_kind <= 1])
+    rows = np.unique(s.term_row[s.term_kind <= KINDS["b"]])
     in_rows = np.isin(s.term_row, rows)
     local = np.searchsorted(rows, s.term_row[in_rows])
     bkind, bj, bi, bcoef = (x[in_rows] for x in (s.term_kind, s.term_j, s.term_i,
@@ -118,7 +120,7 @@ def bare_clarabel(grasp: Grasp, objective: str):
         f = np.asarray(sol.x)[fslice]
         lam = float(np.max(spec.model_alpha(f, first)))
         for _ in range(50):
-            stack[0], stack[1] = lam, spec.capacity(f)
+            stack[KINDS["a"]], stack[KINDS["b"]] = lam, spec.capacity(f)
             solver.update(A=(pos, coef * stack[kind, j, i]),
                           b=(rows, const + np.bincount(local, bcoef * stack[bkind, bj, bi],
                                                        minlength=len(rows))))

@@ -51,11 +51,8 @@ so the criterion — non-convex in f. ``soft="conservative"``: A frozen at f_min
 largest value A takes on the feasible set: a tighter constraint than the true one — safe,
 one convex solve (or Dinkelbach run). (With f_min = 0, A(0) = ∞: A is then frozen at
 1 mN, :data:`~grasp_planner.optimize.spec.A_FLOOR_FORCE`, and the verifier below judges
-the forces with the true A.) ``soft="refine"`` (default): sequential refinement
-from the conservative solution (for min_alpha its max-margin phase 1), or for max_margin
-with a normal-force limit from the *optimistic* one: A at f_max, the smallest it takes on
-the feasible set (an anchor f_n = f_max, m_n = 0 below; a grasp whose loaded contacts
-press at f_max is then solved at once). Each round solves
+the forces with the true A.) ``soft="refine"`` (default): sequential refinement from
+the conservative solution (for min_alpha its max-margin phase 1). Each round solves
 the *first-order model* at the anchor forces f̄: the torsion term replaced by
 Ā|m_n| − ȳ (f_n/f̄ − 1)/3, whose value and directional derivatives equal A(f_n)|m_n|'s at
 f̄ (the |m_n| kink included; derived in :mod:`~grasp_planner.optimize.spec`; the cones
@@ -64,38 +61,52 @@ Dinkelbach step on it (λ and D at the anchor). If the model cannot improve on t
 by more than the solvers' noise, max(1e-9, 10 tol) relative to max(1, |objective|), the
 anchor is proven stationary and the loop stops. If it can, and its answer passes the
 checks below and is better, that answer is the next anchor. For max_margin (one
-scenario) the dual of the solve that gave an anchor (the start included), repaired for
-the model at that anchor (:mod:`~grasp_planner.optimize.certificate`), first bounds the
-model's optimum from below, and a bound within the noise of the anchor's value proves it
-stationary without solving the model there. If the model's promise does
-not hold up (it is not a bound), or the step realised less than a quarter of it (a
-trust-region ratio test that keeps the steps from crawling), a *majorisation* round
-follows: the torsion term replaced by a convex upper bound that is exact, with the exact
-gradient, at the anchor (two rotated SOC(3) (x³ t ≥ 1), four nonnegative rows and an
-SOC(5) per contact), whose answer satisfies the true criterion and is no worse than the
-anchor; the loop ends when such a round gains no more than the noise (a fixed point of
-the bound: stationary too). "Better" and "gain" are in the program's own criterion with
-each contact's own A(f_n): for ``exact`` that is its inscribed polygon, so the anchor is
-stationary for the polygon. min_force, whose answers must keep α ≤ α_target, uses
-majorisation rounds only. The refined answer is safe because every candidate is judged
-by the verifier below with each contact's own A(f_n) and the model's own curve, and the
-best verified iterate, the start included, is returned (from the optimistic start the
-conservative answer is not computed; on the tested grasps the refined margin was never
-below it, ``tests/test_optimize_crosscheck.py``). It is not proven
-globally optimal: the limit is a stationary point of the non-convex problem, and from
-other starts another one may be found. A very-soft contact or an explicit A is constant
-(``soft_method`` ``constant``).
+scenario) the start and every answer of a model step that kept its promise are first
+offered to a *dual certificate*: the dual of the solve that gave them, repaired for the
+model at them (:mod:`~grasp_planner.optimize.certificate`), bounds that model's optimum
+from below, and a bound within the noise of the anchor's value proves it stationary
+without solving the model there. If the model's promise does not hold up (it is not a
+bound), or the step realised less than a quarter of it (a trust-region ratio test that
+keeps the steps from crawling), a *majorisation* round follows: the torsion term
+replaced by a convex upper bound that is exact, with the exact gradient, at the anchor
+(two rotated SOC(3) (x³ t ≥ 1), four nonnegative rows and an SOC(5) per contact), whose
+answer satisfies the true criterion and is no worse than the anchor. A round that gains
+no more than the noise is a fixed point of the bound; as a bound of much curvature can
+stall short of a stationary point, the model step at the anchor then decides (proven if
+it gains nothing or is inaccurate, no proof if it promises a gain it does not deliver).
+min_force, whose answers must keep α ≤ α_target, uses majorisation rounds only and ends
+at such a fixed point. "Better" and "gain" are in the program's own criterion with each
+contact's own A(f_n): for ``exact`` that is its inscribed polygon, so the anchor is
+stationary for the polygon.
+
+max_margin under the ``linear`` model with a normal-force limit first solves a
+*relaxation*: A at f_max, the smallest it takes on the feasible set (the model at the
+anchor f_n = f_max, m_n = 0). Its optimum bounds every force's true margin from above; an
+answer whose true margin meets the bound within the noise is optimal — globally — and is
+returned after that one solve. The linear surface's kink at m_n = 0 often leaves only the
+torsion-loaded contacts with m_n ≠ 0, and those at f_max, where A(f_max) is exact: on the
+Allegro ball example the bound is met for every grasp tried. Otherwise the refinement
+above follows from the conservative start, as without this solve.
+
+The refined answer is safe because every candidate is judged by the verifier below with
+each contact's own A(f_n) and the model's own curve, and the best verified iterate, the
+conservative start included, is returned. It is not proven globally optimal (but for the
+relaxation's answer): the limit is a stationary point of the non-convex problem, and
+from other starts another one may be found. A very-soft contact or an explicit A is
+constant (``soft_method`` ``constant``).
 
 Every answer is verified, not trusted: each solve's forces are re-evaluated
 independently of the solver (:class:`~grasp_planner.optimize.checks.Verifier`, one
 vectorised pass: G f + w_ext, the normal-force and joint-torque bounds, and α with each
 contact's own A(f_n) and the model's own curve); iterates that break a constraint
 (equilibrium, bounds, α ≤ α_target for min_force) are discarded and the best remaining
-one by that evaluation is returned; ``soft_method`` says how far refinement got:
-``refine`` (it ended with a proof that its anchor is stationary: the model's certificate
-or a majorisation fixed point), ``refine-fallback`` (the start, without such a proof)
-or ``refine-unproven`` (a refined iterate, the loop having ended at its round limit or
-on a solver failure). If none remains the status is ``failed``.
+one by that evaluation is returned (the proven iterate, where it is within the noise of
+the best); ``soft_method`` says how far refinement got: ``refine`` (the returned forces
+are the iterate proven stationary, or the relaxation's optimal answer),
+``refine-fallback`` (the conservative start, without such a proof) or
+``refine-unproven`` (another refined iterate: the verifier rated it better than the
+proven one, or the loop ended at its round limit or on a solver failure before a proof).
+If none remains the status is ``failed``.
 
 Backends: ``clarabel`` builds the standard form min qᵀx s.t. Ax + s = b, s ∈ K directly
 (:func:`build_force_problem`, :class:`ForceProblem`; no cvxpy import) and keeps the solver

@@ -22,9 +22,13 @@ only those columns touch, per linearised contact:
   f_n ≥ f_min, f_n ≤ f_max.
 
 The repaired z must still lie in K* (the changed nonnegative duals ≥ 0; the second-order
-cone duals are untouched, and checked), and its residual is recomputed from the matrix
-and must meet the solver's own tolerance. Anything else (a program with power cones or
-disturbance scenarios, a residual elsewhere) gives no bound, and the caller solves P(f̄).
+cone duals are untouched, and checked), and its residual r = Aᵀz + q is recomputed from
+the matrix. It is not exactly 0 (floating point, and the last solve's own dual residual),
+so what holds is qᵀx ≥ −bᵀz + rᵀx: the bound is proven up to rᵀx, with ‖r‖∞ required to
+be at most tol · max(1, ‖q‖∞, max_j Σ_i |A_ij z_i|) — a dual residual of the size a
+Clarabel solve declared solved leaves in its own optimum (the tests compare the bounds
+with the optimum cvxpy finds). Anything else (a program with power cones or disturbance
+scenarios, a residual elsewhere) gives no bound, and the caller solves P(f̄).
 """
 
 from __future__ import annotations

@@ -95,8 +95,9 @@ class ClarabelStep:
         if self._solved is None:
             return None
         if params is not self.problem.params:
-            self.problem.set_parameters(params)
-            self._stale = self._solver is not None
+            pos, rows = self.problem.set_parameters(params)
+            if len(pos) or len(rows):
+                self._stale = self._solver is not None
         if self._repair is None:
             self._repair = DualRepair(self.problem)
         return self._repair.bound(self._solved.z, self.settings.tol_feas)

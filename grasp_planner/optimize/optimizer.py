@@ -350,8 +350,7 @@ class ForceOptimizer:
         return self._lin_step
 
     def _refine(self, start: _Iterate, w) -> list[_Iterate]:
-        """Soft-contact refinement from the answer ``start`` (the conservative one, or for
-        max_margin the optimistic one: :func:`_optimistic_parameters`); the candidates.
+        """Soft-contact refinement from the conservative answer ``start``; the candidates.
 
         The start itself is first offered to the dual certificate (:meth:`_dual_certified`):
         stationary already, it is the answer after one round. Each round solves the
@@ -365,8 +364,10 @@ class ForceOptimizer:
         of the promised gain, the next round is a majorisation round
         (:meth:`_majorized_round`, whose answer is never worse than the anchor), which keeps
         the model steps from crawling. A promise that does not hold up at all, or a negative
-        promise (an inaccurate solve), also gets a majorisation round; the loop ends when such
-        a round gains no more than the noise (a fixed point). Values here are the program's
+        promise (an inaccurate solve), also gets a majorisation round. A round that gains no
+        more than the noise is a fixed point of the bound: with model steps, the next
+        round's model step then proves it (or moves on); a gain promised there and not
+        delivered ends the loop unproven. Values here are the program's
         own criterion with each contact's own A(f_n) (:meth:`_program_value`): the one the
         model and the bound are exact for. min_force (whose answers must keep α ≤ target,
         which a model step need not) uses majorisation rounds only.

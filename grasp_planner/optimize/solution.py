@@ -48,10 +48,10 @@ class ForceSolution:
             convex solves (Dinkelbach steps and soft-contact refinements; ``outer_iterations``
             is the old name); refine_iterations: soft-contact refinement rounds.
         solve_time: wall-clock time [s]; soft_method: ``constant`` | ``conservative`` |
-            ``refine`` (a proven stationary point) | ``refine-fallback`` (the refinement's
-            start, unproven) | ``refine-unproven`` (a refined iterate; the refinement
-            ended at its round limit or on a solver failure); see
-            :mod:`grasp_planner.optimize`.
+            ``refine`` (a proven stationary point, or the relaxation's optimal answer) |
+            ``refine-fallback`` (the conservative start, unproven) | ``refine-unproven``
+            (another refined iterate than the proven one, or the refinement ended at its
+            round limit or on a solver failure); see :mod:`grasp_planner.optimize`.
     """
 
     grasp: Grasp = field(repr=False)
