@@ -1,9 +1,11 @@
 """Force-optimiser speed: one-shot calls on fresh grasps, warm re-solves, and their baselines.
 
-Usage: ``python benchmarks/solver_speed.py [--repeats N] [--cvxpy-repeats N] [--quick]``
+Usage: ``python benchmarks/solver_speed.py [--repeats N] [--cvxpy-repeats N] [--quick]
+[--example robots/NAME.yaml] [--model linear|ellipse|exact|box]``
 
 On the Allegro example (robots/allegro_sphere.yaml: 4 soft Hertz contacts, m = 16, joint
-torque limits; a synthetic 4-contact sphere grasp if it cannot be loaded), every call gets
+torque limits; a synthetic 4-contact sphere grasp if it cannot be loaded; or the object
+file of ``--example``), under the linear model (or ``--model``), every call gets
 a *fresh grasp*: the example with its contacts moved by a few millimetres, its normals
 tilted, its Jacobian and load perturbed — same contact layout, new G, J and w_ext. Rows,
 each the median CPU time of one call (``time.process_time``; the machine is shared, so
@@ -44,9 +46,10 @@ from grasp_planner.optimize import ForceOptimizer, optimize_forces  # noqa: E402
 from grasp_planner.problems import sphere_grasp  # noqa: E402
 
 
-def load_example() -> tuple[Grasp, str]:
-    """The Allegro sphere grasp, or a synthetic stand-in if it cannot be built."""
-    path = ROOT / "robots" / "allegro_sphere.yaml"
+def load_example(path: Path = ROOT / "robots" / "allegro_sphere.yaml") -> tuple[Grasp, str]:
+    """The grasp of an object file (the Allegro ball), or a synthetic stand-in if it cannot
+    be built."""
+    path = path.resolve()
     try:
         from grasp_planner.kinematics import build_grasp
 
@@ -74,7 +77,7 @@ def fresh_grasps(grasp: Grasp, n: int, seed: int = 0) -> list[Grasp]:
     return out
 
 
-def bare_clarabel(grasp: Grasp, objective: str):
+def bare_clarabel(grasp: Grasp, objective: str, model: str = "linear"):
     """A call doing only the Clarabel work of the conservative program(s) of ``grasp``.
 
     max_margin: construct the solver, solve once. min_alpha: the normalised Dinkelbach
@@ -88,7 +91,7 @@ def bare_clarabel(grasp: Grasp, objective: str):
     from grasp_planner.optimize.problem import assemble
     from grasp_planner.optimize.spec import initial_parameters, make_spec
 
-    spec = make_spec(grasp, "linear", objective)
+    spec = make_spec(grasp, model, objective)
     first = initial_parameters(spec)
     problem = assemble(spec, first, grasp.w_ext)
     P, A = problem.P, problem.A.copy()
@@ -155,25 +158,26 @@ def measure(variants: dict, n: int) -> dict[str, tuple[float, float, float]]:
                 statistics.median(iters[k])) for k in variants if times[k]}
 
 
-def compare(grasp: Grasp, objective: str, soft: str, repeats: int, cvxpy_repeats: int):
+def compare(grasp: Grasp, objective: str, soft: str, repeats: int, cvxpy_repeats: int,
+            model: str = "linear"):
     grasps = fresh_grasps(grasp, repeats, seed=hash((objective, soft)) % 1000)
     loads = [g.w_ext for g in grasps]
-    optimize_forces(grasp, "linear", objective, soft=soft)  # the layout is now "seen"
-    opt = ForceOptimizer(grasp, "linear", objective, soft=soft)
+    optimize_forces(grasp, model, objective, soft=soft)  # the layout is now "seen"
+    opt = ForceOptimizer(grasp, model, objective, soft=soft)
     opt.solve()
     variants = {
         "one-shot, layout seen": (
-            lambda k: optimize_forces(grasps[k], "linear", objective, soft=soft), repeats),
+            lambda k: optimize_forces(grasps[k], model, objective, soft=soft), repeats),
         "one-shot, new layout": (
-            lambda k: optimize_forces(grasps[k], "linear", objective, soft=soft, cache=False),
+            lambda k: optimize_forces(grasps[k], model, objective, soft=soft, cache=False),
             repeats),
         "warm, same grasp": (lambda k: opt.solve(loads[k]), repeats),
         "cvxpy rebuild": (
-            lambda k: optimize_forces(grasps[k], "linear", objective, "cvxpy", soft=soft,
+            lambda k: optimize_forces(grasps[k], model, objective, "cvxpy", soft=soft,
                                       parametrize=False), cvxpy_repeats),
     }
     if soft == "conservative":
-        bare = [bare_clarabel(g, objective) for g in grasps]
+        bare = [bare_clarabel(g, objective, model) for g in grasps]
         variants["bare Clarabel"] = (lambda k: bare[k](), repeats)
     return measure(variants, repeats)
 
@@ -190,9 +194,13 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=60, help="calls per clarabel figure")
     parser.add_argument("--cvxpy-repeats", type=int, default=15, help="calls per cvxpy figure")
     parser.add_argument("--quick", action="store_true", help="fewer calls and contact counts")
+    parser.add_argument("--example", type=Path, default=ROOT / "robots" / "allegro_sphere.yaml",
+                        help="object file of the grasp (default: the Allegro ball)")
+    parser.add_argument("--model", default="linear", help="limit-surface model (default linear)")
     args = parser.parse_args(argv)
     repeats, cvxpy_repeats = (12, 4) if args.quick else (args.repeats, args.cvxpy_repeats)
-    grasp, label = load_example()
+    grasp, label = load_example(args.example)
+    model = args.model
     load = os.getloadavg()
     print(f"grasp: {label}: {len(grasp.contacts)} contacts "
           f"({', '.join(sorted({c.model.name for c in grasp.contacts}))}), m = {grasp.m}, "
@@ -203,9 +211,9 @@ def main(argv=None) -> int:
     results = {}
     for soft in ("conservative", "refine"):
         for objective in ("max_margin", "min_alpha"):
-            rows = compare(grasp, objective, soft, repeats, cvxpy_repeats)
+            rows = compare(grasp, objective, soft, repeats, cvxpy_repeats, model)
             results[objective, soft] = rows
-            print_rows(f"{objective}, soft={soft}, linear model, a fresh grasp per call", rows)
+            print_rows(f"{objective}, soft={soft}, {model} model, a fresh grasp per call", rows)
 
     mm_c, ma_c = results["max_margin", "conservative"], results["min_alpha", "conservative"]
     mm_r, ma_r = results["max_margin", "refine"], results["min_alpha", "refine"]
