@@ -275,3 +275,22 @@ def test_an_optimistic_answer_short_of_optimal_is_not_returned():
     first = optimistic._run(optimistic._linear_step(optimistic._optimistic, grasp.w_ext),
                             optimistic._optimistic)[0]
     assert -optimistic.verifier.evaluate(first, grasp.w_ext).value < out[True].objective_value - 1
+
+
+def test_a_slipping_optimal_answer_is_diagnosed_with_its_own_A(monkeypatch):
+    """The ball under 8× its load slips; the relaxation's answer is optimal (one solve) and
+    its reason is found with the answer's own A, as from the conservative start."""
+    base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
+    heavy = Grasp.from_contacts(np.array([c.position for c in base.contacts]),
+                                np.array([c.normal for c in base.contacts]), base.models,
+                                base.com, 8.0 * base.w_ext, J=base.J, limits=base.limits,
+                                frames=[c.frame for c in base.contacts])
+    out = {}
+    for flag in (True, False):
+        monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", flag)
+        out[flag] = optimizer_module.ForceOptimizer(heavy, "linear", "max_margin").solve()
+    assert out[True].status == out[False].status == "slips"
+    assert out[True].cone_solves == 1 and out[True].soft_method == "refine"
+    assert out[True].reason == out[False].reason
+    assert out[True].objective_value >= out[False].objective_value - 1e-8 * abs(
+        out[False].objective_value)
