@@ -48,10 +48,11 @@ RHO = 0.25
 #: (:mod:`~grasp_planner.optimize.certificate`), before the model program there is solved
 #: (False: always solved, what the tests compare with)
 DUAL_CERTIFICATE = True
-#: max_margin refinement with a normal-force limit first solves the model program at the
-#: anchor f_n = f_max, m_n = 0 (A at its smallest on the feasible set: a relaxation), whose
-#: answer is returned if it is optimal for the true criterion; otherwise the conservative
-#: start follows (False: the conservative start only, what the tests compare with)
+#: max_margin refinement (linear model, a normal-force limit) first solves the model
+#: program at the anchor f_n = f_max, m_n = 0 (A at its smallest on the feasible set: a
+#: relaxation), whose answer is returned if it is optimal for the true criterion; otherwise
+#: the conservative start follows (False: the conservative start only, what the tests
+#: compare with)
 OPTIMISTIC_START = True
 #: θ's lower bound relative to the capacity in the majorisation (it sets curvature only)
 THETA_MIN = 0.1
