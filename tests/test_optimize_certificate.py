@@ -249,7 +249,7 @@ def test_a_failed_optimistic_solve_falls_back_to_the_conservative_start(monkeypa
     assert got.cone_solves == want.cone_solves + 1
 
 
-def test_an_optimistic_answer_short_of_optimal_is_not_returned():
+def test_an_optimistic_answer_short_of_optimal_is_not_returned(monkeypatch):
     """A slipping grasp (a point and a soft contact) whose optimistic answer is stationary
     but below the relaxation's bound: the call is the conservative start's, bit for bit, one
     solve more (that answer's margin, −3743 N, is far below the −634 N found from there)."""
@@ -262,11 +262,8 @@ def test_an_optimistic_answer_short_of_optimal_is_not_returned():
         limits=ForceLimits(0.05, 20.0))
     out = {}
     for flag in (False, True):
-        optimizer_module.OPTIMISTIC_START = flag
-        try:
-            out[flag] = optimizer_module.ForceOptimizer(grasp, "linear", "max_margin").solve()
-        finally:
-            optimizer_module.OPTIMISTIC_START = True
+        monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", flag)
+        out[flag] = optimizer_module.ForceOptimizer(grasp, "linear", "max_margin").solve()
     assert out[True].status == "slips"
     assert np.array_equal(out[True].forces, out[False].forces)
     assert out[True].cone_solves == out[False].cone_solves + 1

@@ -9,13 +9,17 @@ refinements that end on a majorisation round.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from grasp_planner.contact import PointContact, SoftContact
 from grasp_planner.friction import Coulomb
 from grasp_planner.grasp import ForceLimits, Grasp
+from grasp_planner.kinematics import build_grasp
 from grasp_planner.optimize import optimize_forces
+from grasp_planner.optimize import optimizer as optimizer_module
 from grasp_planner.optimize.cvxpy_backend import CvxpyStep
 from grasp_planner.optimize.spec import make_spec
 from grasp_planner.problems import sphere_grasp
@@ -115,11 +119,6 @@ def test_a_stalled_majorisation_round_is_not_taken_for_a_proof(monkeypatch):
     with every model step failing the ratio test (RHO = 2) such a round follows each one:
     the stall must not end the loop as proven while the model still gains; the answer
     labelled ``refine`` is stationary (cvxpy) and as good as the unhindered refinement's."""
-    from pathlib import Path
-
-    from grasp_planner.kinematics import build_grasp
-    from grasp_planner.optimize import optimizer as optimizer_module
-
     grasp = build_grasp(None, Path(__file__).resolve().parents[1] / "robots"
                         / "allegro_sphere.yaml")
     monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", False)

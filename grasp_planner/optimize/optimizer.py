@@ -9,6 +9,7 @@ them for new loads (only b changes) and new parameters (only their entries chang
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections import OrderedDict
@@ -131,7 +132,8 @@ class ForceOptimizer:
         # identity: no solver update needed)
         self._base = initial_parameters(spec)
         self._first = initial_parameters(spec, self._base.A)
-        self._optimistic = _optimistic_parameters(spec)
+        # (only refinement solves it: a conservative optimiser needs no relaxation)
+        self._optimistic = _optimistic_parameters(spec) if self.refine else None
         self._load = spec.grasp.w_ext
         # the fixed-A program, built on first use: soft-contact refinement (but for
         # min_force) solves everything on the model program instead
@@ -549,12 +551,12 @@ class ForceOptimizer:
         for it in valid[:-1]:
             value = it.check(ver, w).value
             # (a last iterate judged inf loses to any finite one: inf − noise·inf is nan)
-            slack = self._noise * max(1.0, abs(best_value)) if np.isfinite(best_value) else 0.0
+            slack = self._noise * max(1.0, abs(best_value)) if math.isfinite(best_value) else 0.0
             if value < best_value - slack:
                 best, best_value = it, value
         proven = self._proven
         if proven is not None and proven is not best and any(it is proven for it in valid) \
-                and np.isfinite(best_value):
+                and math.isfinite(best_value):
             if proven.check(ver, w).value <= best_value + self._noise * max(1.0, abs(best_value)):
                 return proven
         return best
