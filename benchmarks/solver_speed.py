@@ -1,7 +1,7 @@
 """Force-optimiser speed: one-shot calls on fresh grasps, warm re-solves, and their baselines.
 
-Usage: ``python benchmarks/solver_speed.py [--repeats N] [--cvxpy-repeats N] [--quick]
-[--example robots/NAME.yaml] [--model linear|ellipse|exact|box]``
+Usage: ``python benchmarks/solver_speed.py [--repeats N] [--cvxpy-repeats N] [--block N]
+[--quick] [--example robots/NAME.yaml] [--model linear|ellipse|exact|box]``
 
 On the Allegro example (robots/allegro_sphere.yaml: 4 soft Hertz contacts, m = 16, joint
 torque limits; a synthetic 4-contact sphere grasp if it cannot be loaded; or the object
@@ -9,7 +9,10 @@ file of ``--example``), under the linear model (or ``--model``), every call gets
 a *fresh grasp*: the example with its contacts moved by a few millimetres, its normals
 tilted, its Jacobian and load perturbed — same contact layout, new G, J and w_ext. Rows,
 each the median CPU time of one call (``time.process_time``; the machine is shared, so
-CPU time, medians, and the variants interleaved call by call):
+CPU time, medians, and the variants interleaved: ``--block`` calls of each in turn, 5 by
+default, on consecutive fresh grasps as a planner's loop makes them; ``--block 1``
+alternates call by call, which charges each call with the caches the previous variant
+left, a 15 ms cvxpy build's among them):
 
 - one-shot, layout seen:  ``optimize_forces(grasp)`` (the program kept for the layout; only
   the new grasp's numbers are written into it, Clarabel set up from it);
@@ -17,9 +20,10 @@ CPU time, medians, and the variants interleaved call by call):
   built from nothing, as for a layout never seen);
 - warm, same grasp:       ``ForceOptimizer.solve(w_ext)`` (a new load only);
 - cvxpy rebuild:          the cvxpy backend building its problem on every call;
-- bare Clarabel:          the Clarabel calls alone on the prebuilt matrices of the same
-  program (solver construction, data updates and solves; no checks, no Python between
-  solves beyond the Dinkelbach λ and D): the floor any wrapper can reach;
+- bare Clarabel:          the Clarabel calls alone on the prebuilt matrices of the
+  conservative program of the same grasp (solver construction, data updates and solves;
+  no checks, no Python between solves beyond the Dinkelbach λ and D): the floor any
+  wrapper can reach, measured in every section;
 
 for max_margin and min_alpha, soft="conservative" (A frozen at f_min: constant-A
 programs) and the default soft="refine". The targets (not asserted anywhere) are printed
@@ -86,6 +90,7 @@ def bare_clarabel(grasp: Grasp, objective: str, model: str = "linear"):
     """
     import clarabel
 
+    from grasp_planner.conic import CscMatrix
     from grasp_planner.optimize.clarabel_backend import clarabel_cones, clarabel_settings
     from grasp_planner.optimize.entries import KINDS
     from grasp_planner.optimize.problem import assemble
@@ -94,8 +99,11 @@ def bare_clarabel(grasp: Grasp, objective: str, model: str = "linear"):
     spec = make_spec(grasp, model, objective)
     first = initial_parameters(spec)
     problem = assemble(spec, first, grasp.w_ext)
-    P, A = problem.P, problem.A.copy()
-    q, b, cones = problem.q, problem.b.copy(), clarabel_cones(problem.cones)
+    # as lists, as the optimiser hands them over (Clarabel reads arrays element by element)
+    n, csc = problem.layout.n, problem.csc
+    P = CscMatrix([], [], [0] * (n + 1), (n, n))
+    A = CscMatrix(csc.data.tolist(), csc.indices.tolist(), csc.indptr.tolist(), csc.shape)
+    q, b, cones = problem.q.tolist(), problem.b.tolist(), clarabel_cones(problem.cones)
     settings = clarabel_settings(1e-9, iterative_refinement=False)
     # a Dinkelbach step rewrites the entries that hold a or b, and the b rows with a term
     # in a or b (each row's constant part plus all its terms), from the program's slots
@@ -112,6 +120,7 @@ def bare_clarabel(grasp: Grasp, objective: str, model: str = "linear"):
     bkind, bj, bi, bcoef = (x[in_rows] for x in (s.term_kind, s.term_j, s.term_i,
                                                  s.term_coef))
     const = s.b_const[rows]
+    pos_list, rows_list = pos.tolist(), rows.tolist()
     fslice, tau = problem.layout.forces, problem.layout.tau
 
     def call():
@@ -124,9 +133,9 @@ def bare_clarabel(grasp: Grasp, objective: str, model: str = "linear"):
         lam = float(np.max(spec.model_alpha(f, first)))
         for _ in range(50):
             stack[KINDS["a"]], stack[KINDS["b"]] = lam, spec.capacity(f)
-            solver.update(A=(pos, coef * stack[kind, j, i]),
-                          b=(rows, const + np.bincount(local, bcoef * stack[bkind, bj, bi],
-                                                       minlength=len(rows))))
+            solver.update(A=(pos_list, (coef * stack[kind, j, i]).tolist()),
+                          b=(rows_list, (const + np.bincount(local, bcoef * stack[bkind, bj, bi],
+                                                             minlength=len(rows))).tolist()))
             sol = solver.solve()
             solves += 1
             f_new, t = np.asarray(sol.x)[fslice], float(sol.x[tau])
@@ -140,26 +149,26 @@ def bare_clarabel(grasp: Grasp, objective: str, model: str = "linear"):
     return call
 
 
-def measure(variants: dict, n: int) -> dict[str, tuple[float, float, float]]:
-    """Interleaved: call k of every variant, then call k + 1 ... (median ms, solves, IPM it.)."""
+def measure(variants: dict, n: int, block: int = 5) -> dict[str, tuple[float, float, float]]:
+    """Interleaved in blocks: calls k .. k + block − 1 of every variant in turn, then the next
+    block (median ms, solves, IPM iterations per variant)."""
     times: dict[str, list] = {k: [] for k in variants}
     solves: dict[str, list] = {k: [] for k in variants}
     iters: dict[str, list] = {k: [] for k in variants}
-    for k in range(n):
+    for first in range(0, n, block):
         for name, (calls, limit) in variants.items():
-            if k >= limit:
-                continue
-            start = time.process_time()
-            out = calls(k)
-            times[name].append(time.process_time() - start)
-            solves[name].append(out if isinstance(out, int) else out.cone_solves)
-            iters[name].append(0 if isinstance(out, int) else out.iterations)
+            for k in range(first, min(first + block, limit, n)):
+                start = time.process_time()
+                out = calls(k)
+                times[name].append(time.process_time() - start)
+                solves[name].append(out if isinstance(out, int) else out.cone_solves)
+                iters[name].append(0 if isinstance(out, int) else out.iterations)
     return {k: (statistics.median(times[k]) * 1e3, statistics.median(solves[k]),
                 statistics.median(iters[k])) for k in variants if times[k]}
 
 
 def compare(grasp: Grasp, objective: str, soft: str, repeats: int, cvxpy_repeats: int,
-            model: str = "linear"):
+            model: str = "linear", block: int = 5):
     grasps = fresh_grasps(grasp, repeats, seed=hash((objective, soft)) % 1000)
     loads = [g.w_ext for g in grasps]
     optimize_forces(grasp, model, objective, soft=soft)  # the layout is now "seen"
@@ -176,10 +185,11 @@ def compare(grasp: Grasp, objective: str, soft: str, repeats: int, cvxpy_repeats
             lambda k: optimize_forces(grasps[k], model, objective, "cvxpy", soft=soft,
                                       parametrize=False), cvxpy_repeats),
     }
-    if soft == "conservative":
-        bare = [bare_clarabel(g, objective, model) for g in grasps]
-        variants["bare Clarabel"] = (lambda k: bare[k](), repeats)
-    return measure(variants, repeats)
+    # the conservative program's Clarabel work, in every section: a target's ratio is then
+    # of two figures measured in the same loop
+    bare = [bare_clarabel(g, objective, model) for g in grasps]
+    variants["bare Clarabel"] = (lambda k: bare[k](), repeats)
+    return measure(variants, repeats, block)
 
 
 def print_rows(title: str, rows: dict) -> None:
@@ -193,12 +203,16 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=60, help="calls per clarabel figure")
     parser.add_argument("--cvxpy-repeats", type=int, default=15, help="calls per cvxpy figure")
+    parser.add_argument("--block", type=int, default=5,
+                        help="calls of each variant in turn (1: alternate call by call)")
     parser.add_argument("--quick", action="store_true", help="fewer calls and contact counts")
     parser.add_argument("--example", type=Path, default=ROOT / "robots" / "allegro_sphere.yaml",
                         help="object file of the grasp (default: the Allegro ball)")
     parser.add_argument("--model", default="linear", help="limit-surface model (default linear)")
     args = parser.parse_args(argv)
     repeats, cvxpy_repeats = (12, 4) if args.quick else (args.repeats, args.cvxpy_repeats)
+    if args.block < 1:
+        parser.error("--block: must be >= 1")
     grasp, label = load_example(args.example)
     model = args.model
     load = os.getloadavg()
@@ -211,20 +225,21 @@ def main(argv=None) -> int:
     results = {}
     for soft in ("conservative", "refine"):
         for objective in ("max_margin", "min_alpha"):
-            rows = compare(grasp, objective, soft, repeats, cvxpy_repeats, model)
+            rows = compare(grasp, objective, soft, repeats, cvxpy_repeats, model, args.block)
             results[objective, soft] = rows
             print_rows(f"{objective}, soft={soft}, {model} model, a fresh grasp per call", rows)
 
-    mm_c, ma_c = results["max_margin", "conservative"], results["min_alpha", "conservative"]
+    mm_c = results["max_margin", "conservative"]
     mm_r, ma_r = results["max_margin", "refine"], results["min_alpha", "refine"]
     rebuild = mm_c["cvxpy rebuild"][0]  # the constant-A max_margin program, rebuilt by cvxpy
-    print("\ntargets (measured in this run; not asserted):")
+    print(f"\ntargets (measured in this run, variants in blocks of {args.block} calls; "
+          "not asserted):")
     print(f"  max_margin constant-A, layout seen: cvxpy rebuild / one-shot = "
           f"{rebuild / mm_c['one-shot, layout seen'][0]:6.1f}x   (target >= 50x)")
     print(f"  max_margin default (refine), layout seen: cvxpy rebuild (constant-A) / one-shot = "
           f"{rebuild / mm_r['one-shot, layout seen'][0]:6.1f}x   (target >= 20x)")
     print(f"  min_alpha default (refine), layout seen: one-shot / bare Clarabel conservative "
-          f"Dinkelbach = {ma_r['one-shot, layout seen'][0] / ma_c['bare Clarabel'][0]:5.2f}x"
+          f"Dinkelbach = {ma_r['one-shot, layout seen'][0] / ma_r['bare Clarabel'][0]:5.2f}x"
           f"   (target <= 2x)")
     print(f"  max_margin constant-A, new layout: cvxpy rebuild / one-shot = "
           f"{rebuild / mm_c['one-shot, new layout'][0]:6.1f}x   (target >= 15x; bare Clarabel "
@@ -249,7 +264,7 @@ def main(argv=None) -> int:
                 "new": (lambda k, o=objective, gs=grasps: optimize_forces(gs[k], "linear", o,
                                                                           cache=False), 99),
                 "warm": (lambda k, opt=opt, gs=grasps: opt.solve(gs[k].w_ext), 99)},
-                len(grasps))
+                len(grasps), args.block)
             print(f"  {n:2d}  {base.m:2d}  {objective:10s} {rows['seen'][0]:12.3f} "
                   f"{rows['new'][0]:13.3f} {rows['warm'][0]:6.3f}  {rows['seen'][1]:5.0f}")
     return 0

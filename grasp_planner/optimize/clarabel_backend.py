@@ -7,6 +7,10 @@ keeps the factorisation's symbolic analysis. Presolve is off because Clarabel
 refuses data updates after presolve has removed rows; structural zeros are kept
 (``input_sparse_dropzeros`` off, the default) so that a parameter that is 0 now
 keeps its slot in the pattern.
+
+Everything handed to Clarabel goes as Python lists: its bindings read a numpy array
+element by element (updating the 276 entries of the Allegro example's A took 16 µs from
+an array, 4 µs from a list plus 3 µs for ``tolist``); the doubles are the same.
 """
 
 from __future__ import annotations
@@ -58,7 +62,7 @@ class ClarabelStep:
         self.settings = clarabel_settings(tol, iterative_refinement=not fixed,
                                           equilibrate=not (fixed and FIXED_UNEQUILIBRATED))
         self._solver: clarabel.DefaultSolver | None = None
-        self._load_rows = np.arange(6)
+        self._load_rows = list(range(6))
         self.extra_iterations = 0  # iterations of the last solve's retry, if any
         self._fixed: tuple | None = None
         self._stale = False  # the solver lacks the arrays' numbers (one full update pending)
@@ -81,9 +85,9 @@ class ClarabelStep:
         if self._solver is not None and not self._stale:
             update = {}
             if len(pos):
-                update["A"] = (pos, self.problem.csc.data[pos])
+                update["A"] = (pos.tolist(), self.problem.csc.data[pos].tolist())
             if len(rows):
-                update["b"] = (rows, self.problem.b[rows])
+                update["b"] = (rows.tolist(), self.problem.b[rows].tolist())
             if update:
                 self._solver.update(**update)
 
@@ -106,7 +110,7 @@ class ClarabelStep:
         """New external wrench (6,) [N, N·m]: only the equilibrium rows of b change."""
         self.problem.set_load(w_ext)
         if self._solver is not None and not self._stale:
-            self._solver.update(b=(self._load_rows, self.problem.b[:6]))
+            self._solver.update(b=(self._load_rows, self.problem.b[:6].tolist()))
 
     def set_grasp(self, spec) -> None:
         """Another grasp of the same layout: its G and Jᵀ numbers go into the arrays.
@@ -128,13 +132,13 @@ class ClarabelStep:
 
     def _new_solver(self, settings) -> clarabel.DefaultSolver:
         p = self.problem
-        if self._fixed is None:  # P (zero) and the cone objects: the same for every grasp
-            n = p.layout.n
-            self._fixed = (CscMatrix(np.zeros(0), np.zeros(0, dtype=int),
-                                     np.zeros(n + 1, dtype=int), (n, n)),
-                           clarabel_cones(p.cones))
-        P, cones = self._fixed
-        return clarabel.DefaultSolver(P, p.q, p.csc, p.b, cones, settings)
+        if self._fixed is None:  # P (zero), q, A's pattern and the cones: the same per layout
+            n, A = p.layout.n, p.csc
+            self._fixed = (CscMatrix([], [], [0] * (n + 1), (n, n)), p.q.tolist(),
+                           A.indices.tolist(), A.indptr.tolist(), clarabel_cones(p.cones))
+        P, q, indices, indptr, cones = self._fixed
+        A = CscMatrix(p.csc.data.tolist(), indices, indptr, p.csc.shape)
+        return clarabel.DefaultSolver(P, q, A, p.b.tolist(), cones, settings)
 
     def _scaled(self, sol):
         """Re-solve a failed program with its columns rescaled, x = D x'.
@@ -170,7 +174,7 @@ class ClarabelStep:
             if self._solver is None:
                 self._solver = self._new_solver(self.settings)
             elif self._stale:
-                self._solver.update(A=p.csc.data, b=p.b)
+                self._solver.update(A=p.csc.data.tolist(), b=p.b.tolist())
             self._stale = False
             sol = self._solver.solve()
             first = int(sol.iterations)

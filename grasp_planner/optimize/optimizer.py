@@ -241,13 +241,14 @@ class ForceOptimizer:
         """min_f max_i N_i/D_i for fixed ``base``; see the package docstring."""
         spec, n = self.spec, self.spec.n_contacts
         lam, F = (1.0, np.ones(n)) if start is None else start
-        f, _ = self._run(step, base.with_scales(lam, F[None, :]))
+        f, _ = self._run(step, base.with_scales(lam, _tau_column(F)[0]))
         lam = float(np.max(spec.model_alpha(f, base)))
         eps = 10.0 * self.tol
         for _ in range(MAX_DINKELBACH):
             # F(λ) = min_f max_i (N_i(f) − λ D_i(f)) / D_i(f_k) ≤ 0, = 0 only at the optimum
-            D = np.maximum(spec.capacity(f), 1e-12)
-            f_new, t = self._run(step, base.with_scales(lam, D[None, :]))
+            b, unit = _tau_column(np.maximum(spec.capacity(f), 1e-12))
+            f_new, t = self._run(step, base.with_scales(lam, b))
+            t /= unit
             lam_new = float(np.max(spec.model_alpha(f_new, base)))
             progress = lam - lam_new
             if lam_new < lam:
@@ -501,9 +502,9 @@ class ForceOptimizer:
         """
         spec = self.spec
         if spec.objective == "min_alpha":
-            step = self._dinkelbach_scales(anchor, params, value)
+            step, unit = self._dinkelbach_scales(anchor, params, value)
             f, t = self._run(self._linear_step(step, w), step)
-            return -t, _Iterate(f, step)
+            return -t / unit, _Iterate(f, step)
         f, t = self._run(self._linear_step(params, w), params)
         tau = spec.model_tau(anchor, params) if value is None else value
         return tau - t, _Iterate(f, params)
@@ -516,18 +517,19 @@ class ForceOptimizer:
         base = spec.majorization(anchor, THETA_MIN)
         step = self._majorized_step(base, w)
         if spec.objective == "min_alpha":
-            f, _ = self._run(step, self._dinkelbach_scales(anchor, base))
+            f, _ = self._run(step, self._dinkelbach_scales(anchor, base)[0])
             return _Iterate(f, base)
         return self._solve_fixed(step, base, self._start(anchor, base))
 
     def _dinkelbach_scales(self, anchor, params: Parameters, lam: float | None = None
-                           ) -> Parameters:
-        """``params`` with the normalised Dinkelbach step's scales at ``anchor``: a = λ, its
-        max α under ``params`` (if not given), and b = D̄, its capacities (N ≤ λ D + D̄ t)."""
+                           ) -> tuple[Parameters, float]:
+        """``params`` with the normalised Dinkelbach step's scales at ``anchor``, and the unit
+        of its τ: a = λ, its max α under ``params`` (if not given), and b = D̄/s, its
+        capacities in the unit s of :func:`_tau_column` (N ≤ λ D + D̄ t, τ = s t)."""
         if lam is None:
             lam = float(np.max(self.spec.model_alpha(anchor, params)))
-        D = np.maximum(self.spec.capacity(anchor), 1e-12)
-        return params.with_scales(lam, D[None, :])
+        b, unit = _tau_column(np.maximum(self.spec.capacity(anchor), 1e-12))
+        return params.with_scales(lam, b), unit
 
     def _select(self, iterates: list[_Iterate], w) -> _Iterate | None:
         """The valid iterate with the best objective judged by slip (own A).
@@ -607,6 +609,20 @@ class ForceOptimizer:
         if solution.feasible:
             self.last = solution
         return solution
+
+
+def _tau_column(D: np.ndarray) -> tuple[np.ndarray, float]:
+    """A Dinkelbach step's τ coefficients b (1, n) for capacities D̄ (n,) [N], and τ's unit s.
+
+    The step N ≤ λ D + D̄ t has a dimensionless t; it is solved as N ≤ λ D + (D̄/s) τ with
+    τ = s t and s = max(1, max D̄) [N], so that τ's column is at most 1, as in the
+    max-margin program (τ in newtons). With D̄ as the column, kN loads put coefficients of
+    ~1e4 beside a t of ~1e-2, and Clarabel returned "Solved" with t > 0 (impossible: the
+    anchor gives t = 0) and α up to 35× too large at 10⁴ times the examples' forces; below
+    1 N the column is left as it is (the solver's tolerances are absolute there).
+    """
+    unit = max(1.0, float(D.max()))
+    return D[None, :] / unit, unit
 
 
 def _optimistic_parameters(spec: ProblemSpec) -> Parameters | None:
