@@ -13,6 +13,8 @@ generic solver such as :mod:`~grasp_planner.sqp` needs nothing of the force opti
 
 from __future__ import annotations
 
+from typing import Any
+
 import clarabel
 import numpy as np
 
@@ -25,14 +27,15 @@ class CscMatrix:
     """A compressed-sparse-column matrix as Clarabel reads it (``data``, ``indices``, ``indptr``).
 
     Kept free of scipy so that the solve path does not import it; :meth:`to_scipy` gives a
-    ``scipy.sparse.csc_matrix`` sharing the arrays.
+    ``scipy.sparse.csc_matrix`` sharing the arrays. The three are numpy arrays or, in a
+    matrix made only to be handed to Clarabel, Python lists (its bindings read a list
+    faster than an array).
     """
 
     format = "csc"
     has_canonical_format = True
 
-    def __init__(self, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray,
-                 shape: tuple[int, int]):
+    def __init__(self, data: Any, indices: Any, indptr: Any, shape: tuple[int, int]):
         self.data, self.indices, self.indptr, self.shape = data, indices, indptr, shape
 
     @property
