@@ -19,7 +19,8 @@ left, a 15 ms cvxpy build's among them):
 - one-shot, new layout:   ``optimize_forces(grasp, cache=False)`` (matrices and solver
   built from nothing, as for a layout never seen);
 - warm, same grasp:       ``ForceOptimizer.solve(w_ext)`` (a new load only);
-- cvxpy rebuild:          the cvxpy backend building its problem on every call;
+- cvxpy rebuild:          the cvxpy backend building its problem on every call (and, in the
+  default max_margin section, the constant-A program's rebuild, that target's baseline);
 - bare Clarabel:          the Clarabel calls alone on the prebuilt matrices of the
   conservative program of the same grasp (solver construction, data updates and solves;
   no checks, no Python between solves beyond the Dinkelbach λ and D): the floor any
@@ -38,7 +39,9 @@ import os
 import statistics
 import sys
 import time
+import zlib
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -86,13 +89,16 @@ def bare_clarabel(grasp: Grasp, objective: str, model: str = "linear"):
 
     max_margin: construct the solver, solve once. min_alpha: the normalised Dinkelbach
     loop (the optimiser's rule: stop at −t ≤ 10 tol max(1, λ)), each step a partial data
-    update of the a, b entries. The matrices are built beforehand (not timed).
+    update of the a, b entries, its τ column in the optimiser's unit. The optimiser's
+    settings for these programs; the matrices are built beforehand (not timed). A call
+    returns its cone solves and IPM iterations.
     """
     import clarabel
 
     from grasp_planner.conic import CscMatrix
-    from grasp_planner.optimize.clarabel_backend import clarabel_cones, clarabel_settings
+    from grasp_planner.optimize.clarabel_backend import ClarabelStep, clarabel_cones
     from grasp_planner.optimize.entries import KINDS
+    from grasp_planner.optimize.optimizer import _tau_column  # the optimiser's τ unit
     from grasp_planner.optimize.problem import assemble
     from grasp_planner.optimize.spec import initial_parameters, make_spec
 
@@ -104,7 +110,7 @@ def bare_clarabel(grasp: Grasp, objective: str, model: str = "linear"):
     P = CscMatrix([], [], [0] * (n + 1), (n, n))
     A = CscMatrix(csc.data.tolist(), csc.indices.tolist(), csc.indptr.tolist(), csc.shape)
     q, b, cones = problem.q.tolist(), problem.b.tolist(), clarabel_cones(problem.cones)
-    settings = clarabel_settings(1e-9, iterative_refinement=False)
+    settings = ClarabelStep(problem).settings
     # a Dinkelbach step rewrites the entries that hold a or b, and the b rows with a term
     # in a or b (each row's constant part plus all its terms), from the program's slots
     s = problem.slots
@@ -126,26 +132,27 @@ def bare_clarabel(grasp: Grasp, objective: str, model: str = "linear"):
     def call():
         solver = clarabel.DefaultSolver(P, q, A, b, cones, settings)
         sol = solver.solve()
+        solves, iterations = 1, sol.iterations
         if objective == "max_margin":
-            return 1
-        solves = 1
+            return SimpleNamespace(cone_solves=solves, iterations=iterations)
         f = np.asarray(sol.x)[fslice]
         lam = float(np.max(spec.model_alpha(f, first)))
         for _ in range(50):
-            stack[KINDS["a"]], stack[KINDS["b"]] = lam, spec.capacity(f)
+            column, unit = _tau_column(np.maximum(spec.capacity(f), 1e-12))
+            stack[KINDS["a"]], stack[KINDS["b"]] = lam, column
             solver.update(A=(pos_list, (coef * stack[kind, j, i]).tolist()),
                           b=(rows_list, (const + np.bincount(local, bcoef * stack[bkind, bj, bi],
                                                              minlength=len(rows))).tolist()))
             sol = solver.solve()
-            solves += 1
-            f_new, t = np.asarray(sol.x)[fslice], float(sol.x[tau])
+            solves, iterations = solves + 1, iterations + sol.iterations
+            f_new, t = np.asarray(sol.x)[fslice], float(sol.x[tau]) / unit
             lam_new = float(np.max(spec.model_alpha(f_new, first)))
             progress = lam - lam_new
             if lam_new < lam:
                 f, lam = f_new, lam_new
             if -t <= 1e-8 * max(1.0, lam) or progress <= 1e-8 * max(1.0, lam):
                 break
-        return solves
+        return SimpleNamespace(cone_solves=solves, iterations=iterations)
     return call
 
 
@@ -161,15 +168,16 @@ def measure(variants: dict, n: int, block: int = 5) -> dict[str, tuple[float, fl
                 start = time.process_time()
                 out = calls(k)
                 times[name].append(time.process_time() - start)
-                solves[name].append(out if isinstance(out, int) else out.cone_solves)
-                iters[name].append(0 if isinstance(out, int) else out.iterations)
+                solves[name].append(out.cone_solves)
+                iters[name].append(out.iterations)
     return {k: (statistics.median(times[k]) * 1e3, statistics.median(solves[k]),
                 statistics.median(iters[k])) for k in variants if times[k]}
 
 
 def compare(grasp: Grasp, objective: str, soft: str, repeats: int, cvxpy_repeats: int,
             model: str = "linear", block: int = 5):
-    grasps = fresh_grasps(grasp, repeats, seed=hash((objective, soft)) % 1000)
+    # (a seed that is the same in every run: str hashes are salted per process)
+    grasps = fresh_grasps(grasp, repeats, seed=zlib.crc32(f"{objective}/{soft}".encode()) % 1000)
     loads = [g.w_ext for g in grasps]
     optimize_forces(grasp, model, objective, soft=soft)  # the layout is now "seen"
     opt = ForceOptimizer(grasp, model, objective, soft=soft)
@@ -185,6 +193,10 @@ def compare(grasp: Grasp, objective: str, soft: str, repeats: int, cvxpy_repeats
             lambda k: optimize_forces(grasps[k], model, objective, "cvxpy", soft=soft,
                                       parametrize=False), cvxpy_repeats),
     }
+    if soft == "refine" and objective == "max_margin":  # the default call's target baseline
+        variants["cvxpy rebuild, const A"] = (
+            lambda k: optimize_forces(grasps[k], model, objective, "cvxpy",
+                                      soft="conservative", parametrize=False), cvxpy_repeats)
     # the conservative program's Clarabel work, in every section: a target's ratio is then
     # of two figures measured in the same loop
     bare = [bare_clarabel(g, objective, model) for g in grasps]
@@ -196,7 +208,7 @@ def print_rows(title: str, rows: dict) -> None:
     print(f"\n{title} (median CPU time per call)")
     for name, (ms, solves, iters) in rows.items():
         extra = f"  {iters:5.0f} IPM iterations" if iters else ""
-        print(f"  {name:22s} {ms:8.3f} ms  {solves:4.0f} solves{extra}")
+        print(f"  {name:23s} {ms:8.3f} ms  {solves:4.0f} solves{extra}")
 
 
 def main(argv=None) -> int:
@@ -237,7 +249,8 @@ def main(argv=None) -> int:
     print(f"  max_margin constant-A, layout seen: cvxpy rebuild / one-shot = "
           f"{rebuild / mm_c['one-shot, layout seen'][0]:6.1f}x   (target >= 50x)")
     print(f"  max_margin default (refine), layout seen: cvxpy rebuild (constant-A) / one-shot = "
-          f"{rebuild / mm_r['one-shot, layout seen'][0]:6.1f}x   (target >= 20x)")
+          f"{mm_r['cvxpy rebuild, const A'][0] / mm_r['one-shot, layout seen'][0]:6.1f}x   "
+          f"(target >= 20x)")
     print(f"  min_alpha default (refine), layout seen: one-shot / bare Clarabel conservative "
           f"Dinkelbach = {ma_r['one-shot, layout seen'][0] / ma_r['bare Clarabel'][0]:5.2f}x"
           f"   (target <= 2x)")

@@ -13,6 +13,9 @@ closed form, all from the same definitions.
   random points), mixed contact types, any load.
 - :func:`random_grasp`: random contacts on a sphere or a box with random types,
   friction and load, for randomised cross-checks.
+- :func:`force_scaled`: a grasp with every force quantity multiplied by s, whose optimal
+  forces are s times the original's and whose α are the same: the scale-invariance
+  reference.
 - :func:`tetra_grasp`: four fingers at the vertices of a regular tetrahedron on a sphere,
   each moved by its own joints through a random (seeded) Jacobian, optionally a palm
   joint shared by two fingers; with :func:`squeeze_forces`, balanced forces that press
@@ -21,9 +24,12 @@ closed form, all from the same definitions.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from .contact import ContactModel, PointContact, SoftContact, VerySoftContact
+from .errors import InputError
 from .friction import Coulomb, PowerLaw
 from .grasp import ForceLimits, Grasp, PadStiffness
 
@@ -134,6 +140,30 @@ def random_grasp(rng: np.random.Generator, n: int | None = None, shape: str | No
                                limits=limits, name=f"random_{shape}_{n}")
 
 
+def force_scaled(grasp: Grasp, s: float) -> Grasp:
+    """``grasp`` with its load, normal-force limits and joint-torque limits multiplied by s,
+    and every Hertz pad's modulus too (which keeps its patch radius a = (3 f_n R*/4 E*)^⅓,
+    so A(f_n), at s times the forces).
+
+    With Coulomb friction (capacity μ f_n) every constraint of the force problem is then
+    homogeneous in force: f is feasible for ``grasp`` exactly when s f is for the result,
+    with the same α. So the optimum forces and margins scale by s and α does not change.
+    Power-law friction (capacity ∝ f_n^γ, γ ≠ 1) is not homogeneous: refused.
+    """
+    if any(not isinstance(m.friction, Coulomb) for m in grasp.models):
+        raise InputError("force_scaled: needs Coulomb friction at every contact "
+                         "(a power-law capacity does not scale with the force)")
+    contacts = [dataclasses.replace(c, model=dataclasses.replace(c.model,
+                                                                 modulus=c.model.modulus * s))
+                if isinstance(c.model, SoftContact) else c for c in grasp.contacts]
+    lim = grasp.limits
+    limits = dataclasses.replace(
+        lim, min_normal=lim.min_normal * s, max_normal=lim.max_normal * s,
+        joint_torque=None if lim.joint_torque is None else np.asarray(lim.joint_torque) * s)
+    return Grasp(contacts, grasp.com, grasp.w_ext * s, J=grasp.J, limits=limits,
+                 joint_stiffness=grasp.joint_stiffness, name=f"{grasp.name}_x{s:g}")
+
+
 def tetra_grasp(models=None, *, radius: float = 0.035, mass: float = 0.1,
                 joints_per_finger: int = 3, palm: bool = False, joint_stiffness=None,
                 pads: list[PadStiffness] | None = None, seed: int = 0) -> Grasp:
@@ -177,5 +207,5 @@ def squeeze_forces(grasp: Grasp, squeeze: float = 3.0, torsion: float = 1e-3) ->
     return f0 - np.linalg.pinv(grasp.G) @ grasp.equilibrium_residual(f0)
 
 
-__all__ = ["GRAVITY", "TETRA", "fibonacci_sphere", "pinch", "random_grasp", "random_model",
-           "sphere_grasp", "squeeze_forces", "tetra_grasp"]
+__all__ = ["GRAVITY", "TETRA", "fibonacci_sphere", "force_scaled", "pinch", "random_grasp",
+           "random_model", "sphere_grasp", "squeeze_forces", "tetra_grasp"]

@@ -2,8 +2,9 @@
 
 Independent truth: multiplying every force quantity of a grasp by s — the load, the
 normal-force and joint-torque limits, and for a Hertz pad its modulus, which keeps the
-patch radius a = (3 f_n R* / 4 E*)^⅓ and so A(f_n) at the scaled forces — multiplies the
-optimal forces by s and leaves every α unchanged (Coulomb friction: capacity μ f_n).
+patch radius a = (3 f_n R* / 4 E*)^⅓ and so A(f_n) at the scaled forces
+(:func:`grasp_planner.problems.force_scaled`) — multiplies the optimal forces by s and
+leaves every α unchanged (Coulomb friction: capacity μ f_n).
 So min_alpha's optimum must be the same number at every s, max_margin's margin and
 min_force's Σ f_n must scale by s. The solver's tolerances are absolute, so this is
 checked upwards from the examples' newtons, where grasps of heavy objects live.
@@ -11,28 +12,16 @@ checked upwards from the examples' newtons, where grasps of heavy objects live.
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
-from grasp_planner.contact import SoftContact
-from grasp_planner.grasp import ForceLimits, Grasp
+from grasp_planner import slip
+from grasp_planner.errors import InputError
+from grasp_planner.grasp import Grasp
 from grasp_planner.optimize import optimize_forces
-from grasp_planner.problems import random_grasp
+from grasp_planner.problems import force_scaled, random_grasp
 
 SCALES = (1e3, 1e4)
-
-
-def _scaled(g: Grasp, s: float) -> Grasp:
-    models = [dataclasses.replace(m, modulus=m.modulus * s) if isinstance(m, SoftContact)
-              else m for m in g.models]
-    lim = g.limits
-    limits = ForceLimits(lim.min_normal * s, lim.max_normal * s,
-                         None if lim.joint_torque is None else lim.joint_torque * s)
-    return Grasp.from_contacts(np.array([c.position for c in g.contacts]),
-                               np.array([c.rotation[:, 2] for c in g.contacts]), models, g.com,
-                               g.w_ext * s, J=g.J, limits=limits)
 
 
 def _grasps(kinds: list[str], seeds) -> list[Grasp]:
@@ -51,8 +40,10 @@ def _compare(grasps, model: str, objective: str) -> None:
         ref = optimize_forces(g, model, objective, cache=False)
         assert ref.status == "optimal"
         for s in SCALES:
-            sol = optimize_forces(_scaled(g, s), model, objective, cache=False)
+            sol = optimize_forces(force_scaled(g, s), model, objective, cache=False)
             assert sol.status == "optimal", (s, sol.reason)
+            if objective == "min_alpha":  # the refinement's proof holds at every scale too
+                assert sol.soft_method == ref.soft_method, s
             expected = ref.objective_value * s**power
             # (only the optimum is unique: the forces of the contacts that do not bind it
             # are not)
@@ -70,3 +61,22 @@ def test_constant_A_contacts_scale(model, objective):
 def test_hertz_contacts_scale_with_their_modulus(objective):
     # the default soft="refine" path (A(f_n) linearised, Dinkelbach model steps)
     _compare(_grasps(["soft", "soft", "point"], range(4)), "linear", objective)
+
+
+def test_force_scaled_grasp_is_the_same_problem_in_other_units():
+    g = _grasps(["soft", "very_soft", "point"], [3])[0]
+    big = force_scaled(g, 1e3)
+    f = optimize_forces(g, "linear", "max_margin").forces
+    # s f balances s w_ext with the same α under every model (Hertz A at s f_n, s E equals
+    # A at f_n, E)
+    np.testing.assert_allclose(big.G @ (1e3 * f) + big.w_ext, 0.0, atol=1e-9)
+    for model in ("linear", "ellipse", "exact"):
+        np.testing.assert_allclose(slip.alpha(1e3 * f, big.contacts, model),
+                                   slip.alpha(f, g.contacts, model), rtol=1e-12)
+    assert big.limits.max_normal == 1e3 * g.limits.max_normal
+
+
+def test_force_scaled_refuses_power_law_friction():
+    g = random_grasp(np.random.default_rng(0), kinds=["soft", "soft", "soft"], power_law=True)
+    with pytest.raises(InputError, match="Coulomb"):
+        force_scaled(g, 10.0)

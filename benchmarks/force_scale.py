@@ -1,0 +1,65 @@
+"""Accuracy over force scales: the optimum of a grasp with every force quantity × s.
+
+Usage: ``python benchmarks/force_scale.py [--grasps N] [--backend clarabel|cvxpy]``
+
+Random grasps of point contacts and very soft pads (``grasp_planner.problems.random_grasp``:
+loads 0.3–3 N, f_max 8–20 N, a third with joint-torque limits), each optimised under the
+linear, ellipse and box models for min_alpha, max_margin and min_force, and again after
+:func:`grasp_planner.problems.force_scaled` (load and limits × s). The optimum must be the
+same α (min_alpha) or s times the margin / Σ f_n; printed per s: the cases with an
+optimum at s = 1, the worst relative error over them, and how many were not ``optimal``
+at s. The docs' "Force range" paragraph (docs/conventions.md) quotes this script.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from grasp_planner.optimize import optimize_forces  # noqa: E402
+from grasp_planner.problems import force_scaled, random_grasp  # noqa: E402
+
+SCALES = (1e-3, 1e-2, 1e-1, 1e3, 1e4, 1e5)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--grasps", type=int, default=15, help="random grasps (seeds 0..N-1)")
+    parser.add_argument("--backend", default="clarabel", help="clarabel (default) or cvxpy")
+    args = parser.parse_args(argv)
+    worst = dict.fromkeys(SCALES, 0.0)
+    failed = dict.fromkeys(SCALES, 0)
+    cases = 0
+    for seed in range(args.grasps):
+        rng = np.random.default_rng(seed)
+        kinds = [str(k) for k in rng.choice(["point", "very_soft"], int(rng.integers(3, 7)))]
+        g = random_grasp(rng, kinds=kinds, torque_limits=seed % 3 == 0)
+        for model in ("linear", "ellipse", "box"):
+            for objective in ("min_alpha", "max_margin", "min_force"):
+                ref = optimize_forces(g, model, objective, args.backend, cache=False)
+                if ref.status != "optimal":
+                    continue
+                cases += 1
+                for s in SCALES:
+                    sol = optimize_forces(force_scaled(g, s), model, objective, args.backend,
+                                          cache=False)
+                    if sol.status != "optimal":
+                        failed[s] += 1
+                        continue
+                    expected = ref.objective_value * (1.0 if objective == "min_alpha" else s)
+                    error = abs(sol.objective_value - expected) / abs(expected)
+                    worst[s] = max(worst[s], error)
+    print(f"{args.grasps} grasps, {cases} cases with an optimum at s = 1 ({args.backend})")
+    print("       s   worst relative error   not optimal")
+    for s in SCALES:
+        print(f"  {s:6.0e}   {worst[s]:20.2e}   {failed[s]:11d}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
