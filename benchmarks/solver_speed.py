@@ -10,9 +10,9 @@ a *fresh grasp*: the example with its contacts moved by a few millimetres, its n
 tilted, its Jacobian and load perturbed — same contact layout, new G, J and w_ext. Rows,
 each the median CPU time of one call (``time.process_time``; the machine is shared, so
 CPU time, medians, and the variants interleaved: ``--block`` calls of each in turn, 5 by
-default, on consecutive fresh grasps as a planner's loop makes them; ``--block 1``
-alternates call by call, which charges each call with the caches the previous variant
-left, a 15 ms cvxpy build's among them):
+default, on consecutive fresh grasps as a planner's loop makes them, the fewer cvxpy calls
+spread evenly over the rounds; ``--block 1`` alternates call by call, which charges each
+call with the caches the previous variant left, a 15 ms cvxpy build's among them):
 
 - one-shot, layout seen:  ``optimize_forces(grasp)`` (the program kept for the layout; only
   the new grasp's numbers are written into it, Clarabel set up from it);
@@ -157,14 +157,18 @@ def bare_clarabel(grasp: Grasp, objective: str, model: str = "linear"):
 
 
 def measure(variants: dict, n: int, block: int = 5) -> dict[str, tuple[float, float, float]]:
-    """Interleaved in blocks: calls k .. k + block − 1 of every variant in turn, then the next
-    block (median ms, solves, IPM iterations per variant)."""
+    """Interleaved in blocks: n calls in ⌈n / block⌉ rounds, in each round a block of calls
+    of every variant in turn; a variant with fewer calls (cvxpy) has them spread evenly over
+    the rounds, so that every figure samples the same stretch of time on a shared machine
+    (median ms, solves, IPM iterations per variant)."""
     times: dict[str, list] = {k: [] for k in variants}
     solves: dict[str, list] = {k: [] for k in variants}
     iters: dict[str, list] = {k: [] for k in variants}
-    for first in range(0, n, block):
+    rounds = -(-n // block)
+    for r in range(rounds):
         for name, (calls, limit) in variants.items():
-            for k in range(first, min(first + block, limit, n)):
+            limit = min(limit, n)
+            for k in range(r * limit // rounds, (r + 1) * limit // rounds):
                 start = time.process_time()
                 out = calls(k)
                 times[name].append(time.process_time() - start)
@@ -214,7 +218,7 @@ def print_rows(title: str, rows: dict) -> None:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=60, help="calls per clarabel figure")
-    parser.add_argument("--cvxpy-repeats", type=int, default=15, help="calls per cvxpy figure")
+    parser.add_argument("--cvxpy-repeats", type=int, default=24, help="calls per cvxpy figure")
     parser.add_argument("--block", type=int, default=5,
                         help="calls of each variant in turn (1: alternate call by call)")
     parser.add_argument("--quick", action="store_true", help="fewer calls and contact counts")
