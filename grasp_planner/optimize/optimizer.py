@@ -618,8 +618,9 @@ def _tau_column(D: np.ndarray) -> tuple[np.ndarray, float]:
     τ = s t and s = max(1, max D̄) [N], so that τ's column is at most 1, as in the
     max-margin program (τ in newtons). With D̄ as the column, kN loads put coefficients of
     ~1e4 beside a t of ~1e-2, and Clarabel returned "Solved" with t > 0 (impossible: the
-    anchor gives t = 0) and α up to 35× too large at 10⁴ times the examples' forces; below
-    1 N the column is left as it is (the solver's tolerances are absolute there).
+    anchor gives t = 0): on the grasps of ``benchmarks/force_scale.py`` at 10⁴ times their
+    forces, α came out up to 104× too large. Below 1 N the column is left as it is (the
+    solver's tolerances are absolute there).
     """
     unit = max(1.0, float(D.max()))
     return D[None, :] / unit, unit
