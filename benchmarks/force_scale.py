@@ -6,9 +6,10 @@ Random grasps of point contacts and very soft pads (``grasp_planner.problems.ran
 loads 0.3–3 N, f_max 8–20 N, a third with joint-torque limits), each optimised under the
 linear, ellipse and box models for min_alpha, max_margin and min_force, and again after
 :func:`grasp_planner.problems.force_scaled` (load and limits × s). The optimum must be the
-same α (min_alpha) or s times the margin / Σ f_n; printed per s: the cases with an
-optimum at s = 1, the worst relative error over them, and how many were not ``optimal``
-at s. The docs' "Force range" paragraph (docs/conventions.md) quotes this script.
+same α (min_alpha) or s times the margin / Σ f_n; printed per s: the worst relative
+error per objective over the cases with an optimum at s = 1, how many were not
+``optimal`` at s, and why. The docs' "Force range" paragraph (docs/conventions.md) quotes
+this script.
 """
 
 from __future__ import annotations
@@ -32,15 +33,16 @@ def main(argv=None) -> int:
     parser.add_argument("--grasps", type=int, default=15, help="random grasps (seeds 0..N-1)")
     parser.add_argument("--backend", default="clarabel", help="clarabel (default) or cvxpy")
     args = parser.parse_args(argv)
-    worst = dict.fromkeys(SCALES, 0.0)
-    failed = dict.fromkeys(SCALES, 0)
+    objectives = ("min_alpha", "max_margin", "min_force")
+    worst = {(s, o): 0.0 for s in SCALES for o in objectives}
+    failed: dict[float, list[str]] = {s: [] for s in SCALES}
     cases = 0
     for seed in range(args.grasps):
         rng = np.random.default_rng(seed)
         kinds = [str(k) for k in rng.choice(["point", "very_soft"], int(rng.integers(3, 7)))]
         g = random_grasp(rng, kinds=kinds, torque_limits=seed % 3 == 0)
         for model in ("linear", "ellipse", "box"):
-            for objective in ("min_alpha", "max_margin", "min_force"):
+            for objective in objectives:
                 ref = optimize_forces(g, model, objective, args.backend, cache=False)
                 if ref.status != "optimal":
                     continue
@@ -49,15 +51,21 @@ def main(argv=None) -> int:
                     sol = optimize_forces(force_scaled(g, s), model, objective, args.backend,
                                           cache=False)
                     if sol.status != "optimal":
-                        failed[s] += 1
+                        failed[s].append(f"grasp {seed}, {model}, {objective}: {sol.status} "
+                                         f"({sol.reason[:70]})")
                         continue
                     expected = ref.objective_value * (1.0 if objective == "min_alpha" else s)
                     error = abs(sol.objective_value - expected) / abs(expected)
-                    worst[s] = max(worst[s], error)
-    print(f"{args.grasps} grasps, {cases} cases with an optimum at s = 1 ({args.backend})")
-    print("       s   worst relative error   not optimal")
+                    worst[s, objective] = max(worst[s, objective], error)
+    print(f"{args.grasps} grasps, {cases} cases with an optimum at s = 1 ({args.backend}); "
+          "worst relative error of the optimum per objective, and the cases not optimal")
+    print(f"       s {''.join(f'{o:>12s}' for o in objectives)}   not optimal")
     for s in SCALES:
-        print(f"  {s:6.0e}   {worst[s]:20.2e}   {failed[s]:11d}")
+        print(f"  {s:6.0e} {''.join(f'{worst[s, o]:12.2e}' for o in objectives)}   "
+              f"{len(failed[s]):11d}")
+    for s in SCALES:
+        for line in failed[s]:
+            print(f"  s = {s:g}: {line}")
     return 0
 
 

@@ -12,10 +12,11 @@ each the median CPU time of one call (``time.process_time``; the machine is shar
 CPU time, medians, and the variants interleaved: ``--block`` calls of each in turn, 5 by
 default, on consecutive fresh grasps as a planner's loop makes them, the fewer cvxpy calls
 spread evenly over the rounds; ``--block 1`` alternates call by call, which charges each
-call with the caches the previous variant left, a 15 ms cvxpy build's among them):
+call with the caches the previous variant left, a cvxpy build's (15–190 ms) among them):
 
 - one-shot, layout seen:  ``optimize_forces(grasp)`` (the program kept for the layout; only
-  the new grasp's numbers are written into it, Clarabel set up from it);
+  the new grasp's numbers are written into it and, as a data update, into its kept
+  Clarabel solver);
 - one-shot, new layout:   ``optimize_forces(grasp, cache=False)`` (matrices and solver
   built from nothing, as for a layout never seen);
 - warm, same grasp:       ``ForceOptimizer.solve(w_ext)`` (a new load only);
@@ -88,10 +89,10 @@ def bare_clarabel(grasp: Grasp, objective: str, model: str = "linear"):
     """A call doing only the Clarabel work of the conservative program(s) of ``grasp``.
 
     max_margin: construct the solver, solve once. min_alpha: the normalised Dinkelbach
-    loop (the optimiser's rule: stop at −t ≤ 10 tol max(1, λ)), each step a partial data
-    update of the a, b entries, its τ column in the optimiser's unit. The optimiser's
-    settings for these programs; the matrices are built beforehand (not timed). A call
-    returns its cone solves and IPM iterations.
+    loop (the optimiser's rule: stop at −t ≤ 10 tol max(1, λ) or when λ improves by less
+    than that), each step a partial data update of the a, b entries, its τ column in the
+    optimiser's unit. The optimiser's settings for these programs; the matrices are built
+    beforehand (not timed). A call returns its cone solves and IPM iterations.
     """
     import clarabel
 
@@ -157,10 +158,11 @@ def bare_clarabel(grasp: Grasp, objective: str, model: str = "linear"):
 
 
 def measure(variants: dict, n: int, block: int = 5) -> dict[str, tuple[float, float, float]]:
-    """Interleaved in blocks: n calls in ⌈n / block⌉ rounds, in each round a block of calls
-    of every variant in turn; a variant with fewer calls (cvxpy) has them spread evenly over
-    the rounds, so that every figure samples the same stretch of time on a shared machine
-    (median ms, solves, IPM iterations per variant)."""
+    """Interleaved in blocks: n calls in ⌈n / block⌉ rounds, in each round every variant's
+    share of its calls in turn (``block`` calls, or about n / rounds when ``block`` does not
+    divide n); a variant with fewer calls (cvxpy) has them spread evenly over the rounds, so
+    that every figure samples the same stretch of time on a shared machine (median ms,
+    solves, IPM iterations per variant)."""
     times: dict[str, list] = {k: [] for k in variants}
     solves: dict[str, list] = {k: [] for k in variants}
     iters: dict[str, list] = {k: [] for k in variants}

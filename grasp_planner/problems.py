@@ -148,7 +148,9 @@ def force_scaled(grasp: Grasp, s: float) -> Grasp:
     With Coulomb friction (capacity μ f_n) every constraint of the force problem is then
     homogeneous in force: f is feasible for ``grasp`` exactly when s f is for the result,
     with the same α. So the optimum forces and margins scale by s and α does not change.
-    Power-law friction (capacity ∝ f_n^γ, γ ≠ 1) is not homogeneous: refused.
+    Power-law friction (capacity ∝ f_n^γ, γ ≠ 1) is not homogeneous: refused. The result
+    keeps the contacts, J and joint stiffness, not the robot, q, hand or scene it was
+    built from (a grasp for the optimiser, not for the CLI's hand-level steps).
     """
     if any(not isinstance(m.friction, Coulomb) for m in grasp.models):
         raise InputError("force_scaled: needs Coulomb friction at every contact "

@@ -8,9 +8,10 @@ refuses data updates after presolve has removed rows; structural zeros are kept
 (``input_sparse_dropzeros`` off, the default) so that a parameter that is 0 now
 keeps its slot in the pattern.
 
-Everything handed to Clarabel goes as Python lists: its bindings read a numpy array
+The kept solvers get their data as Python lists: Clarabel's bindings read a numpy array
 element by element (updating the 276 entries of the Allegro example's A took 16 µs from
-an array, 4 µs from a list plus 3 µs for ``tolist``); the doubles are the same.
+an array, 4 µs from a list plus 3 µs for ``tolist``); the doubles are the same. (The
+rare rescaled retry, :meth:`ClarabelStep._scaled`, hands over scipy matrices.)
 """
 
 from __future__ import annotations
