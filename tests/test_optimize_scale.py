@@ -7,10 +7,13 @@ patch radius a = (3 f_n R* / 4 E*)^⅓ and so A(f_n) at the scaled forces
 leaves every α unchanged (Coulomb friction: capacity μ f_n).
 So min_alpha's optimum must be the same number at every s, max_margin's margin and
 min_force's Σ f_n must scale by s. The solver's tolerances are absolute, so this is
-checked upwards from the examples' newtons, where grasps of heavy objects live.
+checked upwards from the examples' newtons, where grasps of heavy objects live, on random
+grasps and, end to end through the planner, on the Allegro ball at 1000× its forces.
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,6 +25,7 @@ from grasp_planner.optimize import optimize_forces
 from grasp_planner.problems import force_scaled, random_grasp
 
 SCALES = (1e3, 1e4)
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _grasps(kinds: list[str], seeds) -> list[Grasp]:
@@ -80,3 +84,44 @@ def test_force_scaled_refuses_power_law_friction():
     g = random_grasp(np.random.default_rng(0), kinds=["soft", "soft", "soft"], power_law=True)
     with pytest.raises(InputError, match="Coulomb"):
         force_scaled(g, 10.0)
+
+
+def _heavy(data: dict, s: float) -> dict:
+    """An Allegro object file with every force quantity × s: mass, load, force limits,
+    joint-torque limits, the pads' modulus (patch radii kept), every joint's stiffness (so
+    the compliance shares between joints and pads are kept) and the disturbance sizes."""
+    out = {**data, "object": {**data["object"], "mass": data["object"]["mass"] * s},
+           "external_wrench": [s * x for x in data["external_wrench"]],
+           "limits": {"max_normal_force": s * data["limits"]["max_normal_force"],
+                      "min_normal_force": s * data["limits"]["min_normal_force"],
+                      "joint_torque": s * 0.7},
+           "disturbances": {**data["disturbances"], "force": s * data["disturbances"]["force"],
+                            "torque": s * data["disturbances"]["torque"]}}
+    out["contacts"] = [{**c, "patch": {**c["patch"], "modulus": s * c["patch"]["modulus"]}}
+                       for c in data["contacts"]]
+    named = data["stiffness"]["joint"]
+    out["stiffness"] = {"joint": {j: s * named.get(j, 2.0) for j in data["configuration"]}}
+    return out
+
+
+@pytest.mark.parametrize("objective", ["min_alpha", "max_margin"])
+def test_a_heavy_allegro_ball_is_planned_as_the_light_one(objective):
+    # the whole plan — kinematics, forces, disturbances — of the ball at 1000× every force
+    # quantity (a 120 kg "ball") is the 0.12 kg ball's in other units
+    import yaml
+
+    from grasp_planner import planner
+    from grasp_planner.scene import load_scene
+
+    data = yaml.safe_load((ROOT / "robots" / "allegro_sphere.yaml").read_text())
+    light = planner.analyse(None, load_scene(_heavy(data, 1.0)), objective=objective,
+                            redistribute=False, samples=2000).report.to_dict()
+    heavy = planner.analyse(None, load_scene(_heavy(data, 1e3)), objective=objective,
+                            redistribute=False, samples=2000).report.to_dict()
+    assert light["status"] == heavy["status"] == "holds"
+    assert heavy["max_alpha"] == pytest.approx(light["max_alpha"], rel=1e-6)
+    assert heavy["min_margin"] == pytest.approx(1e3 * light["min_margin"], rel=1e-6)
+    assert heavy["solver"]["soft_contacts"] == light["solver"]["soft_contacts"]
+    d_light, d_heavy = light["disturbances"], heavy["disturbances"]
+    assert d_heavy["slip_fraction"] == d_light["slip_fraction"]
+    assert d_heavy["alpha_max"] == pytest.approx(d_light["alpha_max"], rel=1e-5)
