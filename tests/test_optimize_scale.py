@@ -6,9 +6,9 @@ patch radius a = (3 f_n R* / 4 E*)^⅓ and so A(f_n) at the scaled forces
 (:func:`grasp_planner.problems.force_scaled`) — multiplies the optimal forces by s and
 leaves every α unchanged (Coulomb friction: capacity μ f_n).
 So min_alpha's optimum must be the same number at every s, max_margin's margin and
-min_force's Σ f_n must scale by s. The solver's tolerances are absolute, so this is
-checked upwards from the examples' newtons, where grasps of heavy objects live, on random
-grasps and, end to end through the planner, on the Allegro ball at 1000× its forces.
+min_force's Σ f_n must scale by s: checked at mN (s = 10⁻³, solved in the spec's force
+unit) and kN loads on random grasps and, end to end through the planner, on the Allegro
+ball at 1000× its forces.
 """
 
 from __future__ import annotations
@@ -21,10 +21,10 @@ import pytest
 from grasp_planner import slip
 from grasp_planner.errors import InputError
 from grasp_planner.grasp import Grasp
-from grasp_planner.optimize import optimize_forces
+from grasp_planner.optimize import ForceOptimizer, optimize_forces
 from grasp_planner.problems import force_scaled, random_grasp
 
-SCALES = (1e3, 1e4)
+SCALES = (1e-3, 1e3, 1e4)
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -46,12 +46,14 @@ def _compare(grasps, model: str, objective: str) -> None:
         for s in SCALES:
             sol = optimize_forces(force_scaled(g, s), model, objective, cache=False)
             assert sol.status == "optimal", (s, sol.reason)
-            if objective == "min_alpha":  # the refinement's proof holds at every scale too
+            if objective == "min_alpha" and s > 1:  # the refinement's proof holds at kN too
+                # (at mN its model steps are less exact: an answer may be "refine-unproven")
                 assert sol.soft_method == ref.soft_method, s
             expected = ref.objective_value * s**power
             # (only the optimum is unique: the forces of the contacts that do not bind it
-            # are not)
-            assert sol.objective_value == pytest.approx(expected, rel=1e-6, abs=1e-12 * s), s
+            # are not; min_alpha's Dinkelbach loop stops within 1e-8 max(1, λ) of it)
+            slack = 1e-7 if objective == "min_alpha" else 1e-12 * s
+            assert sol.objective_value == pytest.approx(expected, rel=1e-6, abs=slack), s
 
 
 @pytest.mark.parametrize("model", ["linear", "ellipse", "box"])
@@ -125,3 +127,29 @@ def test_a_heavy_allegro_ball_is_planned_as_the_light_one(objective):
     d_light, d_heavy = light["disturbances"], heavy["disturbances"]
     assert d_heavy["slip_fraction"] == d_light["slip_fraction"]
     assert d_heavy["alpha_max"] == pytest.approx(d_light["alpha_max"], rel=1e-5)
+
+
+def test_a_kept_solver_in_another_force_unit_answers_as_a_fresh_one():
+    # the unit S = f_max = 8–20 mN here; a grasp written into the kept program and solver
+    # gets bit for bit a fresh build's answer
+    from grasp_planner.optimize import clear_cache
+
+    clear_cache()
+    g = _grasps(["soft", "very_soft", "point"], [5])[0]
+    small = force_scaled(g, 1e-3)
+    assert small.limits.max_normal < 1.0
+    optimize_forces(small, "linear", "max_margin")  # the layout is now kept
+    for k, scale in enumerate((0.8, 1.3)):
+        other = Grasp(small.contacts, small.com, small.w_ext * scale, J=small.J,
+                      limits=small.limits, name=f"other_{k}")
+        kept = optimize_forces(other, "linear", "max_margin")
+        fresh = optimize_forces(other, "linear", "max_margin", cache=False)
+        assert kept.status == fresh.status == "optimal"
+        np.testing.assert_array_equal(kept.forces, fresh.forces)
+    # a new load for the same grasp goes into the kept solver as a partial update
+    opt = ForceOptimizer(small, "linear", "max_margin")
+    opt.solve()
+    for scale in (0.8, 1.3):
+        w = small.w_ext * scale
+        again = ForceOptimizer(small, "linear", "max_margin").solve(w)
+        np.testing.assert_array_equal(opt.solve(w).forces, again.forces)

@@ -53,7 +53,13 @@ __all__ = ["ClarabelStep", "StepResult", "classify", "clarabel_cones", "clarabel
 
 class ClarabelStep:
     """Solves one :class:`ForceProblem` repeatedly, updating the data in place (a
-    :class:`~grasp_planner.optimize.step.Step`)."""
+    :class:`~grasp_planner.optimize.step.Step`).
+
+    Clarabel sees the program in the spec's force unit S
+    (:attr:`~grasp_planner.optimize.spec.ProblemSpec.force_unit`, 1 N unless f_max is
+    below it): b/S, so that x/S solves it (A and the cones unchanged; the dual z is the
+    same). The problem's arrays and every result stay in newtons.
+    """
 
     name = "clarabel"
 
@@ -63,6 +69,7 @@ class ClarabelStep:
         self.settings = clarabel_settings(tol, iterative_refinement=not fixed,
                                           equilibrate=not (fixed and FIXED_UNEQUILIBRATED))
         self._solver: clarabel.DefaultSolver | None = None
+        self._unit = problem.spec.force_unit  # (f_max is in the layout key: fixed here)
         self._load_rows = list(range(6))
         self.extra_iterations = 0  # iterations of the last solve's retry, if any
         self._fixed: tuple | None = None
@@ -88,7 +95,7 @@ class ClarabelStep:
             if len(pos):
                 update["A"] = (pos.tolist(), self.problem.csc.data[pos].tolist())
             if len(rows):
-                update["b"] = (rows.tolist(), self.problem.b[rows].tolist())
+                update["b"] = (rows.tolist(), self._b(self.problem.b[rows]))
             if update:
                 self._solver.update(**update)
 
@@ -111,7 +118,7 @@ class ClarabelStep:
         """New external wrench (6,) [N, N·m]: only the equilibrium rows of b change."""
         self.problem.set_load(w_ext)
         if self._solver is not None and not self._stale:
-            self._solver.update(b=(self._load_rows, self.problem.b[:6].tolist()))
+            self._solver.update(b=(self._load_rows, self._b(self.problem.b[:6])))
 
     def set_grasp(self, spec) -> None:
         """Another grasp of the same layout: its G and Jᵀ numbers go into the arrays.
@@ -139,7 +146,11 @@ class ClarabelStep:
                            A.indices.tolist(), A.indptr.tolist(), clarabel_cones(p.cones))
         P, q, indices, indptr, cones = self._fixed
         A = CscMatrix(p.csc.data.tolist(), indices, indptr, p.csc.shape)
-        return clarabel.DefaultSolver(P, q, A, p.b.tolist(), cones, settings)
+        return clarabel.DefaultSolver(P, q, A, self._b(p.b), cones, settings)
+
+    def _b(self, b: np.ndarray) -> list:
+        """Right-hand-side values [N] in the solver's force unit, as a list."""
+        return (b if self._unit == 1.0 else b / self._unit).tolist()
 
     def _scaled(self, sol):
         """Re-solve a failed program with its columns rescaled, x = D x'.
@@ -161,7 +172,7 @@ class ClarabelStep:
             D = sparse.diags(d)
             retry = clarabel_settings(self.settings.tol_feas, 400, iterative_refinement=True)
             scaled = clarabel.DefaultSolver(sparse.csc_matrix(D @ p.P @ D), d * p.q,
-                                            sparse.csc_matrix(p.A @ D), p.b,
+                                            sparse.csc_matrix(p.A @ D), p.b / self._unit,
                                             clarabel_cones(p.cones), retry).solve()
             if classify(str(scaled.status)) == "solved":
                 return scaled, d
@@ -175,7 +186,7 @@ class ClarabelStep:
             if self._solver is None:
                 self._solver = self._new_solver(self.settings)
             elif self._stale:
-                self._solver.update(A=p.csc.data.tolist(), b=p.b.tolist())
+                self._solver.update(A=p.csc.data.tolist(), b=self._b(p.b))
             self._stale = False
             sol = self._solver.solve()
             first = int(sol.iterations)
@@ -208,6 +219,8 @@ class ClarabelStep:
         forces, tau = None, float("nan")
         if kind == "solved":
             x = np.asarray(sol.x) if scale is None else scale * np.asarray(sol.x)
+            if self._unit != 1.0:
+                x = self._unit * x
             forces, tau = p.forces_of(x), p.tau_of(x)
         # its dual z is read (a new list on every access) only if a bound is asked for; a
         # rescaled solve has the same rows, so the same dual, but is not kept

@@ -241,12 +241,12 @@ class ForceOptimizer:
         """min_f max_i N_i/D_i for fixed ``base``; see the package docstring."""
         spec, n = self.spec, self.spec.n_contacts
         lam, F = (1.0, np.ones(n)) if start is None else start
-        f, _ = self._run(step, base.with_scales(lam, _tau_column(F)[0]))
+        f, _ = self._run(step, base.with_scales(lam, _tau_column(F, spec.force_unit)[0]))
         lam = float(np.max(spec.model_alpha(f, base)))
         eps = 10.0 * self.tol
         for _ in range(MAX_DINKELBACH):
             # F(λ) = min_f max_i (N_i(f) − λ D_i(f)) / D_i(f_k) ≤ 0, = 0 only at the optimum
-            b, unit = _tau_column(np.maximum(spec.capacity(f), 1e-12))
+            b, unit = _tau_column(np.maximum(spec.capacity(f), 1e-12), spec.force_unit)
             f_new, t = self._run(step, base.with_scales(lam, b))
             t /= unit
             lam_new = float(np.max(spec.model_alpha(f_new, base)))
@@ -528,7 +528,8 @@ class ForceOptimizer:
         capacities in the unit s of :func:`_tau_column` (N ≤ λ D + D̄ t, τ = s t)."""
         if lam is None:
             lam = float(np.max(self.spec.model_alpha(anchor, params)))
-        b, unit = _tau_column(np.maximum(self.spec.capacity(anchor), 1e-12))
+        b, unit = _tau_column(np.maximum(self.spec.capacity(anchor), 1e-12),
+                              self.spec.force_unit)
         return params.with_scales(lam, b), unit
 
     def _select(self, iterates: list[_Iterate], w) -> _Iterate | None:
@@ -611,18 +612,19 @@ class ForceOptimizer:
         return solution
 
 
-def _tau_column(D: np.ndarray) -> tuple[np.ndarray, float]:
+def _tau_column(D: np.ndarray, floor: float = 1.0) -> tuple[np.ndarray, float]:
     """A Dinkelbach step's τ coefficients b (1, n) for capacities D̄ (n,) [N], and τ's unit s.
 
     The step N ≤ λ D + D̄ t has a dimensionless t; it is solved as N ≤ λ D + (D̄/s) τ with
-    τ = s t and s = max(1, max D̄) [N], so that τ's column is at most 1, as in the
-    max-margin program (τ in newtons). With D̄ as the column, kN loads put coefficients of
-    ~1e4 beside a t of ~1e-2, and Clarabel returned "Solved" with t > 0 (impossible: the
-    anchor gives t = 0): on the grasps of ``benchmarks/force_scale.py`` at 10⁴ times their
-    forces, α came out up to 104× too large. Below 1 N the column is left as it is (the
-    solver's tolerances are absolute there).
+    τ = s t and s = max(floor, max D̄) [N] (``floor``: the spec's
+    :attr:`~grasp_planner.optimize.spec.ProblemSpec.force_unit`, the unit the solver sees
+    forces in), so that τ's column is at most 1 in that unit, as in the max-margin program
+    (τ in newtons). With D̄ as the column, kN loads put coefficients of ~1e4 beside a t of
+    ~1e-2, and Clarabel returned "Solved" with t > 0 (impossible: the anchor gives t = 0):
+    on the grasps of ``benchmarks/force_scale.py`` at 10⁴ times their forces, α came out
+    up to 104× too large.
     """
-    unit = max(1.0, float(D.max()))
+    unit = max(floor, float(D.max()))
     return D[None, :] / unit, unit
 
 

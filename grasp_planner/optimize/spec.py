@@ -218,6 +218,17 @@ class ProblemSpec:
         return self.use_max_normal and math.isfinite(self.max_normal)
 
     @property
+    def force_unit(self) -> float:
+        """S = min(1 N, f_max) [N]: the unit the solver sees forces in (1 N without a limit).
+
+        Clarabel's tolerances are relative above 1 and absolute below, so a program whose
+        forces are all far below 1 N is solved as the same program in units of S (all of x
+        and b divided by S: A and the cones unchanged). It depends only on f_max, which the
+        layout key holds, so a kept solver and a fresh one use the same S.
+        """
+        return min(1.0, self.max_normal)
+
+    @property
     def variable_A(self) -> bool:
         """Whether any contact's A depends on its normal force."""
         return any(b.variable_A for b in self.blocks)
