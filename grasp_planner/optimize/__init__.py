@@ -28,7 +28,8 @@ Objectives (``objective=``):
   (phase 1) is the max-margin program (λ = 1, D_i(f_k) replaced by 1 N), whose solution
   is feasible whenever any forces are; each step only rewrites the λ and D_i(f_k)
   entries of the constraint matrix (``DefaultSolver.update``). The program holds
-  D_i(f_k)/s and τ = s t with s = max(1 N, max_i D_i(f_k)), so that τ's column stays at
+  D_i(f_k)/s and τ = s t with s = max(S, max_i D_i(f_k)), S the spec's force unit
+  (``ProblemSpec.force_unit``: 1 N unless f_max is below it), so that τ's column stays at
   most 1 at kN loads (``_tau_column``). Needs f_min > 0 (a slack contact has α = ∞).
 - ``max_margin``: maximise min_i (D_i − g_i) [N], one cone program.
 - ``min_force``: minimise Σ f_n (``norm="sum"``) or max f_n (``norm="max"``) subject to

@@ -109,16 +109,12 @@ class ForceOptimizer:
         self.warm_start = warm_start
         # relative changes of an objective below this are the solver's noise (its tolerances)
         self._noise = max(REFINE_TOL, 10.0 * tol)
-        if problem is None and spec is None:
-            spec = make_spec(grasp, model, objective, alpha_target=alpha_target, norm=norm,
-                             disturbances=disturbances, sensitivity=sensitivity,
-                             n_facets=n_facets)
-            self._setup(spec)
-        elif problem is None:
-            assert spec is not None
-            self._setup(spec)  # a spec the caller built (make_spec): the options are its own
-        else:
+        if problem is not None:
             self._setup(problem.spec, problem)
+        else:  # a spec the caller built (make_spec) carries its own options
+            self._setup(spec if spec is not None else make_spec(
+                grasp, model, objective, alpha_target=alpha_target, norm=norm,
+                disturbances=disturbances, sensitivity=sensitivity, n_facets=n_facets))
 
     def _setup(self, spec: ProblemSpec, problem: ForceProblem | None = None) -> None:
         """Build everything for ``spec`` (a new layout)."""
@@ -246,8 +242,8 @@ class ForceOptimizer:
         eps = 10.0 * self.tol
         for _ in range(MAX_DINKELBACH):
             # F(λ) = min_f max_i (N_i(f) − λ D_i(f)) / D_i(f_k) ≤ 0, = 0 only at the optimum
-            b, unit = _tau_column(np.maximum(spec.capacity(f), 1e-12), spec.force_unit)
-            f_new, t = self._run(step, base.with_scales(lam, b))
+            scaled, unit = self._dinkelbach_scales(f, base, lam)
+            f_new, t = self._run(step, scaled)
             t /= unit
             lam_new = float(np.max(spec.model_alpha(f_new, base)))
             progress = lam - lam_new

@@ -271,10 +271,10 @@ class ProblemSpec:
         """
         _, mn, fn, inv, A = self._at(anchor)
         var = self.is_variable_A  # (whether or not this spec majorises: the same parameters)
-        theta = np.where(var, np.maximum(A * np.abs(mn), theta_min * self.kappa
-                                         * fn**self.gamma), 1.0)
+        y = A * np.abs(mn)
+        theta = np.where(var, np.maximum(y, theta_min * self.kappa * fn**self.gamma), 1.0)
         finv = np.where(var, inv, 1.0)
-        ybar = np.where(var, A * np.abs(mn), 0.0)
+        ybar = np.where(var, y, 0.0)
         mbar = np.where(var, mn, 0.0)
         return Parameters(np.ones_like(A), np.ones_like(A), A, theta, finv, ybar, mbar)
 
@@ -572,10 +572,7 @@ def respec(template: ProblemSpec, grasp, model: str = "linear", objective: str =
     if not (same and template.same_contacts(grasp)):
         return None
     _check_min_normal(grasp, objective)
-    if objective == "robust":
-        deltas, W, S = _scenarios(grasp, disturbances, sensitivity)
-    else:  # (grasp.m is the template's: the same contact models)
-        deltas, W, S = _filled((1, template.m), 0.0), None, None
+    deltas, W, S = _grasp_scenarios(grasp, objective, disturbances, sensitivity)
     rows, lims = _torque_rows(grasp)
     out = template._for_grasp(grasp, rows, lims, deltas, W, S)
     out.use_max_normal = out.use_torque = True  # make_spec's (a diagnosis relaxes them)
