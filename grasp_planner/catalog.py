@@ -1,8 +1,9 @@
 """What ``plan-grasp`` knows without a checkout: bundled examples and the robots that are hands.
 
 Bundled examples: the object files and ``tri_hand.urdf`` of the repository's ``robots/``
-folder, installed as the package data ``grasp_planner/examples/`` (pyproject maps that
-package onto ``robots/``, so there is one copy of each file). A source checkout reads
+folder, with its ``search/`` files (grasps to search for) and their ``meshes/``, installed
+as the package data ``grasp_planner/examples/`` (pyproject maps that package onto
+``robots/``, so there is one copy of each file). A source checkout reads
 ``robots/`` directly. An example's name is its file stem (``allegro_sphere``).
 
 Hands: a robot is listed as a hand when its kinematic tree has at least
@@ -37,12 +38,17 @@ def examples_dir() -> Path | None:
     return None
 
 
+#: The subfolder of the bundled examples that need a grasp search (``configuration: auto``)
+SEARCH_FOLDER = "search"
+
+
 def bundled_examples() -> dict[str, Path]:
-    """Bundled object files by name (file stem), sorted."""
+    """Bundled object files by name (file stem), sorted: the folder's, then its search/'s."""
     folder = examples_dir()
     if folder is None:
         return {}
-    return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
+    return {p.stem: p for p in [*sorted(folder.glob("*.yaml")),
+                                *sorted((folder / SEARCH_FOLDER).glob("*.yaml"))]}
 
 
 def find_example(name: str) -> Path:
@@ -127,7 +133,8 @@ def catalog_text(hands: bool = True, examples: bool = True) -> str:
     if examples:
         folder = examples_dir()
         lines.append(f"bundled examples ({folder}):" if folder else "bundled examples: none")
-        lines += [f"  {name}" for name in bundled_examples()]
+        lines += [f"  {name}" + (" (with --search N)" if path.parent.name == SEARCH_FOLDER
+                                 else "") for name, path in bundled_examples().items()]
     return "\n".join(lines) + "\n"
 
 

@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 
 from .progress import ProgressBar
 
@@ -71,23 +70,27 @@ def build_parser() -> argparse.ArgumentParser:
                              "(e.g. allegro_sphere; see --list-examples)")
     parser.add_argument("--model", choices=MODELS, default="linear",
                         help="limit-surface model (default: linear)")
-    parser.add_argument("--objective", choices=OBJECTIVES, default="min_alpha",
+    # the analysis options default to None so that a search can tell which were given
+    # (they apply to the re-plan of its best grasp); PLAIN_DEFAULTS fills them in
+    parser.add_argument("--objective", choices=OBJECTIVES,
                         help="what to optimise (default: min_alpha)")
-    parser.add_argument("--backend", choices=BACKENDS, default="clarabel",
+    parser.add_argument("--backend", choices=BACKENDS,
                         help="cone-program backend (default: clarabel)")
-    parser.add_argument("--alpha-target", type=float, default=1.0, metavar="A",
+    parser.add_argument("--alpha-target", type=float, metavar="A",
                         help="min_force: the largest alpha allowed per contact (default 1.0; "
                              "1/s keeps a safety factor s)")
-    parser.add_argument("--robust-set", choices=("box", "cross"), default="box",
+    parser.add_argument("--robust-set", choices=("box", "cross"),
                         help="robust: disturbance vertices, the box around the force and torque "
                              "balls (64, safe for every sample) or the cross-polytope (12)")
     parser.add_argument("--json", metavar="PATH",
                         help="write the JSON report to PATH ('-' for standard output)")
     parser.add_argument("--plot", metavar="PATH",
-                        help="write a figure of the contacts on their limit surfaces (PNG/PDF/SVG)")
+                        help="write a figure of the contacts on their limit surfaces "
+                             "(PNG/PDF/SVG; a file, not '-')")
     parser.add_argument("--html", metavar="PATH",
-                        help="write the grasp in 3-D as one self-contained HTML page "
-                             "(needs the viz extra: pip install 'grasp-planner[viz]')")
+                        help="write the grasp in 3-D as one self-contained HTML page, '-' for "
+                             "standard output (needs the viz extra: pip install "
+                             "'grasp-planner[viz]')")
     parser.add_argument("--no-redistribute", action="store_true",
                         help="skip the stiffness redistribution")
     parser.add_argument("--no-disturbances", action="store_true",
@@ -96,7 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="verify the grasp in MuJoCo (hold, then disturbances); needs "
                              "pip install 'grasp-planner[sim]'")
     parser.add_argument("--export-mujoco", metavar="PATH",
-                        help="write the planned grasp as a MuJoCo MJCF scene to PATH")
+                        help="write the planned grasp as a MuJoCo MJCF scene to PATH ('-' for "
+                             "standard output)")
     parser.add_argument("--list-hands", action="store_true",
                         help="list the known robots that are hands, with their fingertip frames")
     parser.add_argument("--list-examples", action="store_true",
@@ -137,6 +141,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_FAILED
 
 
+#: The analysis options' defaults: the parser leaves them None (see build_parser)
+PLAIN_DEFAULTS = {"objective": "min_alpha", "backend": "clarabel", "alpha_target": 1.0,
+                  "robust_set": "box"}
+#: The options of one analysis; with --search they apply to the re-plan of the best grasp
+ANALYSIS_OPTIONS = ("--objective", "--backend", "--alpha-target", "--robust-set",
+                    "--no-disturbances", "--no-redistribute", "--simulate", "--plot", "--html",
+                    "--export-mujoco")
+
+
 def _main(argv: Sequence[str] | None) -> int:
     import warnings
 
@@ -168,18 +181,23 @@ def _main(argv: Sequence[str] | None) -> int:
         args.robot, args.object = None, args.robot
     from rich.console import Console
 
-    to_stdout = args.json == "-"
+    outputs = [("--json", args.json), ("--plot", args.plot), ("--html", args.html),
+               ("--export-mujoco", args.export_mujoco), ("--write-best", args.write_best)]
+    # An output on standard output ('-') gets standard output alone: the table goes to stderr.
+    to_stdout = any(value == "-" for _, value in outputs)
     # Piped output keeps whole frame names instead of rich's 80-column default.
     out = Console(stderr=to_stdout, highlight=False)
     if not out.is_terminal:
         out = Console(stderr=to_stdout, highlight=False, width=120)
     err = Console(stderr=True, highlight=False, width=None if out.is_terminal else 200)
     try:
+        scene = _prepare(args, outputs)
         if args.search is not None:
             from .search_cli import run
 
-            return run(args, out, err)
-        report = _run(args, err)
+            return run(args, scene, out, err, plan_and_write)
+        report = plan_and_write(args, args.robot, scene, err, samples=args.samples,
+                                seed=args.seed)
     except InputError as exc:
         _say(f"plan-grasp: error: {exc}")
         return EXIT_BAD_INPUT
@@ -205,6 +223,64 @@ def _main(argv: Sequence[str] | None) -> int:
     return report.exit_code
 
 
+def _prepare(args, outputs):
+    """Check the options, read the object file and check the outputs, before any work.
+
+    An output may not replace any file the run reads (:func:`~grasp_planner.scene.run_inputs`:
+    the object file, the URDF, the object's mesh, the URDF's meshes) nor another output;
+    ``--plot -`` is refused (the figure is binary), and so are outputs that would be
+    refused after the analysis (a MuJoCo hand-off of an object MuJoCo cannot build, a
+    missing extra). Returns the scene.
+    """
+    import math
+
+    from .catalog import find_example, looks_like_name
+    from .errors import InputError
+    from .files import check_outputs
+    from .planner import check_samples, check_seed
+    from .scene import load_scene, run_inputs
+    from .search_cli import check_arguments, given
+
+    if args.samples is not None:
+        check_samples(args.samples, "--samples")
+    if args.seed is not None:
+        check_seed(args.seed, "--seed")
+    if args.alpha_target is not None:
+        if not (math.isfinite(args.alpha_target) and args.alpha_target > 0):
+            raise InputError(f"--alpha-target: must be a finite number > 0 "
+                             f"(got {args.alpha_target:g})")
+        if args.objective != "min_force":
+            raise InputError("--alpha-target: only with --objective min_force")
+    if args.robust_set is not None and args.objective != "robust":
+        raise InputError("--robust-set: only with --objective robust")
+    args.replan = given(args, ANALYSIS_OPTIONS) if args.search is not None else []
+    check_arguments(args)
+    for name, value in PLAIN_DEFAULTS.items():
+        if getattr(args, name) is None:
+            setattr(args, name, value)
+    if args.plot == "-":
+        raise InputError("--plot: the figure is binary (PNG, PDF); give a file name, not '-'")
+    if looks_like_name(args.object):
+        args.object = str(find_example(args.object))
+    scene = load_scene(args.object)
+    check_outputs(outputs, run_inputs(scene, args.robot))
+    if args.plot:
+        from .plotting import plot_format
+
+        plot_format(args.plot)
+    if args.simulate or args.export_mujoco:
+        from .sim import require_mujoco
+        from .sim.handoff import check_handoff
+
+        require_mujoco()
+        check_handoff(scene, "--simulate" if args.simulate else "--export-mujoco")
+    if args.html:
+        from .html_view import require_viz
+
+        require_viz()
+    return scene
+
+
 def _silence_stdout() -> None:
     """Point fd 1 at /dev/null so that the interpreter's last flush cannot fail again."""
     import os
@@ -217,50 +293,19 @@ def _silence_stdout() -> None:
         pass
 
 
-def _run(args, err):
-    import math
+def plan_and_write(args, robot, scene, err, *, samples=None, seed=None):
+    """The analysis of ``scene`` with ``args``' options, then ``--plot``, ``--html``,
+    ``--simulate`` and ``--export-mujoco``; returns the report (``robot`` None: the file's).
 
-    from .catalog import find_example, looks_like_name
-    from .errors import InputError
-    from .files import check_outputs
-    from .planner import analyse, check_samples, check_seed
-    from .scene import load_scene
+    ``samples`` and ``seed`` override the file's disturbances (and seed the simulation).
+    """
+    from .planner import analyse
 
-    if args.samples is not None:
-        check_samples(args.samples, "--samples")
-    if args.seed is not None:
-        check_seed(args.seed, "--seed")
-    if not (math.isfinite(args.alpha_target) and args.alpha_target > 0):
-        raise InputError(f"--alpha-target: must be a finite number > 0 "
-                         f"(got {args.alpha_target:g})")
-    if looks_like_name(args.object):
-        args.object = str(find_example(args.object))
-    scene = load_scene(args.object)
-    robot = args.robot if args.robot is not None else scene.robot
-    # Output paths are checked before the analysis, so a typo does not cost a whole run,
-    # and an output may not overwrite an input or the other output.
-    inputs = [args.object, scene.path]
-    if robot is not None and Path(str(robot)).is_file():
-        inputs.append(str(robot))
-    check_outputs([("--json", args.json), ("--plot", args.plot), ("--html", args.html),
-                   ("--export-mujoco", args.export_mujoco)], inputs)
-    if args.plot:
-        from .plotting import plot_format
-
-        plot_format(args.plot)
-    if args.simulate or args.export_mujoco:
-        from .sim import require_mujoco
-
-        require_mujoco()
-    if args.html:
-        from .html_view import require_viz
-
-        require_viz()
     with ProgressBar(err, "disturbances", min_total=100_000) as progress:
         result = analyse(robot, scene, model=args.model, objective=args.objective,
                          backend=args.backend, disturbances=not args.no_disturbances,
-                         redistribute=not args.no_redistribute, samples=args.samples,
-                         seed=args.seed, progress=progress, robust_set=args.robust_set,
+                         redistribute=not args.no_redistribute, samples=samples,
+                         seed=seed, progress=progress, robust_set=args.robust_set,
                          **({"alpha_target": args.alpha_target} if args.objective == "min_force"
                             else {}))
     report = result.report
@@ -275,8 +320,8 @@ def _run(args, err):
     if args.simulate or args.export_mujoco:
         from .sim.handoff import hand_off
 
-        hand_off(report, args.robot, args.object, simulate=args.simulate,
-                 export=args.export_mujoco, seed=args.seed)
+        hand_off(report, robot, scene, simulate=args.simulate,
+                 export=args.export_mujoco, seed=seed)
     return report
 
 

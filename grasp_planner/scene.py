@@ -418,5 +418,63 @@ def load_scene(source: str | os.PathLike | Mapping | Scene) -> Scene:
                            path=path.resolve())
 
 
+#: URDF mesh references read by :func:`run_inputs` (a hand has a few dozen)
+MAX_URDF_MESHES = 1000
+
+
+def run_inputs(scene: Scene, robot: Any = None) -> list[Path]:
+    """Every file a run of ``scene`` with ``robot`` reads, so that no output replaces one.
+
+    They are: the object file; the URDF of ``robot`` (a path taken from the working
+    directory, a robot name, or a loaded hand; None: the file's ``robot``, resolved
+    against the file's folder); the mesh of ``object.shape.mesh``; and the URDF's
+    ``<mesh filename=...>`` files that exist (relative to the URDF, ``file://``, or
+    ``package://pkg/rest`` looked up as ``pkg/rest`` under each folder above the URDF, as
+    the hand's 3-D view does). What cannot be resolved is left out: loading it later says
+    what is wrong. The paths are not resolved: an output is compared with them by device
+    and inode (:func:`grasp_planner.files.check_outputs`), which catches links as well.
+    """
+    out: list[Path] = [] if scene.path is None else [scene.path]
+    shape = scene.object.shape
+    if shape is not None and shape.kind == "mesh":
+        out.append(Path(shape.path))  # type: ignore[attr-defined]
+    urdf: Path | None = None
+    robot = scene.robot if robot is None else robot
+    try:
+        if hasattr(robot, "urdf_path"):  # a loaded Hand
+            urdf = Path(robot.urdf_path)
+        elif robot is not None:
+            urdf = resolve_robot(robot)[1]
+    except GraspPlannerError:
+        urdf = None
+    if urdf is not None:
+        out.append(urdf)
+        out += _urdf_meshes(urdf)
+    return out
+
+
+def _urdf_meshes(urdf: Path) -> list[Path]:
+    """The existing files of the ``<mesh filename=...>`` references of ``urdf``."""
+    import re
+
+    from .files import MAX_URDF_FILE
+
+    try:
+        text = read_input(urdf, "URDF file", MAX_URDF_FILE)
+    except InputError:
+        return []
+    names = re.findall(r"""<mesh\s[^>]*filename\s*=\s*["']([^"']+)["']""", text)
+    out = []
+    for name in dict.fromkeys(names[:MAX_URDF_MESHES]):
+        if name.startswith("package://"):
+            rest = name.removeprefix("package://")
+            candidates = [folder / rest for folder in urdf.parents]
+        else:
+            path = Path(name.removeprefix("file://"))
+            candidates = [path if path.is_absolute() else urdf.parent / path]
+        out += [p for p in candidates if p.is_file()][:1]
+    return out
+
+
 __all__ = ["ContactInput", "Pose", "Scene", "SceneObject", "SceneSpec", "load_scene",
-           "schema_defaults"]
+           "run_inputs", "schema_defaults"]

@@ -3,16 +3,22 @@
 Prints a progress bar (on a terminal), the count of candidates per fate and a table of
 the best ``--top`` grasps; ``--json`` writes every candidate with its fate and
 ``--write-best`` the best grasp as an object file that plain ``plan-grasp`` re-plans.
-Exit code 0 when some candidate holds, 1 when none does.
+The options of one analysis (:data:`grasp_planner.cli.ANALYSIS_OPTIONS`: ``--objective``,
+``--plot``, ``--simulate``, ...) apply to the best grasp: it is re-planned as plain
+``plan-grasp`` plans the file ``--write-best`` writes, and its report is printed (and is
+``best_replan`` of the JSON). Exit code 0 when some candidate holds, 1 when none does.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
 
 from .progress import ProgressBar
+
+#: The search options (only with --search) and their defaults; --workers: the cores
+SEARCH_OPTIONS = ("--top", "--write-best", "--workers", "--rank", "--safety")
+TOP = 5
 
 
 def add_arguments(parser) -> None:
@@ -22,59 +28,139 @@ def add_arguments(parser) -> None:
     group = parser.add_argument_group("grasp search (object files with configuration: auto)")
     group.add_argument("--search", type=int, metavar="N",
                        help="search N candidate grasps and rank those that hold")
-    group.add_argument("--top", type=int, default=5, metavar="K",
-                       help="rows of the table of best grasps (default 5)")
+    # defaults None: without --search these options are refused, not ignored
+    group.add_argument("--top", type=int, metavar="K",
+                       help=f"rows of the table of best grasps (default {TOP})")
     group.add_argument("--write-best", metavar="PATH",
-                       help="write the best grasp as an object file to PATH")
-    group.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="W",
-                       help="processes (default: the number of cores)")
-    group.add_argument("--rank", choices=RANKS, default="margin",
+                       help="write the best grasp as an object file to PATH ('-' for standard "
+                            "output)")
+    group.add_argument("--workers", type=int, metavar="W",
+                       help="processes (default: the number of cores; at most the cores and "
+                            "what the memory holds)")
+    group.add_argument("--rank", choices=RANKS,
                        help="margin: largest worst-case slip margin at the force limits "
                             "(default); squeeze: least total normal force that holds with "
                             "safety factor --safety")
-    group.add_argument("--safety", type=float, default=DEFAULT_SAFETY, metavar="S",
+    group.add_argument("--safety", type=float, metavar="S",
                        help=f"safety factor of --rank squeeze (default {DEFAULT_SAFETY:g})")
 
 
-def run(args, out, err) -> int:
-    """Run the search of ``args``; returns the exit code (raises GraspPlannerError on bad input)."""
-    from .errors import InputError
-    from .files import check_outputs
-    from .kinematics import resolve
-    from .synthesis import search_grasps, write_document
+def check_arguments(args) -> None:
+    """Check the search options before any work and fill in their defaults.
 
-    check_outputs([("--json", args.json), ("--write-best", args.write_best)],
-                  inputs=[args.object])
+    Without ``--search`` they are refused (InputError), not ignored. ``args.workers``
+    becomes the processes to start (:func:`grasp_planner.resources.cap_workers`) and
+    ``args.workers_note`` the line that says it was capped, or None.
+    """
+    from .errors import InputError
+    from .resources import SEARCH_WORKER_BYTES, cap_workers, cores
+    from .synthesis import DEFAULT_SAFETY
+
+    if args.search is None:
+        for flag in given(args, SEARCH_OPTIONS):
+            raise InputError(f"{flag}: only with --search N")
+        return
+    if args.search < 1:
+        raise InputError(f"--search: the number of candidates must be >= 1 (got {args.search})")
+    if args.top is None:
+        args.top = TOP
     if args.top < 0:
         raise InputError(f"--top: must be >= 0 (got {args.top})")
-    if args.workers < 1:
-        raise InputError(f"--workers: must be >= 1 (got {args.workers})")
-    hand, scene = resolve(args.robot, args.object)
-    with ProgressBar(err, "candidates") as progress:
+    if args.safety is None:
+        args.safety = DEFAULT_SAFETY
+    if not (math.isfinite(args.safety) and args.safety >= 1):
+        raise InputError(f"--safety: must be a finite number >= 1 (got {args.safety:g})")
+    if args.rank is None:
+        args.rank = "margin"
+    requested = cores() if args.workers is None else args.workers
+    if requested < 1:
+        raise InputError(f"--workers: must be >= 1 (got {requested})")
+    n, reason = cap_workers(requested, SEARCH_WORKER_BYTES)
+    args.workers_note = (f"plan-grasp: --workers {requested} capped at {n} ({reason})"
+                         if reason and args.workers is not None else None)
+    args.workers = min(n, args.search)  # no idle processes
+
+
+def given(args, flags) -> list[str]:
+    """The options of ``flags`` set on the command line (not None, not False)."""
+    return [f for f in flags if getattr(args, f[2:].replace("-", "_")) not in (None, False)]
+
+
+def run(args, scene, out, err, plan) -> int:
+    """Run the search of ``args`` on ``scene`` (checked by :func:`check_arguments` and the
+    CLI); returns the exit code (raises GraspPlannerError on bad input).
+
+    ``args.replan``: the analysis options given; with any, the best grasp is re-planned by
+    ``plan(args, hand, scene, err)`` (plain ``plan-grasp``'s analysis and outputs).
+    """
+    from .kinematics import resolve
+    from .synthesis import search_grasps
+
+    hand, scene = resolve(args.robot, scene)
+    note = args.workers_note
+
+    def progress(done: int, total: int) -> None:
+        # said once the search runs, so that a bad object file still gets one line only
+        nonlocal note
+        if note:
+            err.print(note, markup=False)
+            note = None
+        bar(done, total)
+
+    with ProgressBar(err, "candidates") as bar:
         result = search_grasps(hand, scene, args.search,
                                seed=args.seed if args.seed is not None else 0,
                                rank=args.rank, safety=args.safety, workers=args.workers,
                                samples=args.samples if args.samples is not None else 1000,
                                model=args.model, progress=progress)
     _print(result, out, args.top)
+    best = result.best
+    doc = best.document if best is not None else None  # a holding candidate has one
+    replan = None
+    if best is not None and doc is not None and args.replan:
+        from .scene import Scene
+
+        replan = plan(args, hand, Scene.from_dict(doc, source=f"candidate {best.index}"), err)
     if args.json:
-        text = json.dumps(result.to_dict(), indent=2, allow_nan=False)
+        data = result.to_dict()
+        if replan is not None:
+            data["best_replan"] = replan.to_dict()
+        text = json.dumps(data, indent=2, allow_nan=False)
         from .files import write_output
 
         write_output(args.json, text + "\n", "--json")
-    best = result.best
-    if args.write_best:
-        if best is None or best.document is None:
-            err.print("plan-grasp: --write-best: no candidate holds; nothing written",
-                      markup=False)
-        else:
-            header = (f"# Best of {args.search} candidates (seed {result.seed}, rank "
-                      f"{result.rank}): candidate {best.index}, max alpha "
-                      f"{best.max_alpha:.6g}.\n# Written by plan-grasp --search; "
-                      "re-plan it with plain plan-grasp.\n")
-            write_document(best.document, args.write_best, header)
-            out.print(f"best grasp written to {args.write_best}", markup=False)
+    for flag in [*args.replan, *(["--write-best"] if args.write_best else [])]:
+        if doc is None and flag in ("--plot", "--html", "--export-mujoco", "--write-best"):
+            err.print(f"plan-grasp: {flag}: no candidate holds; nothing written", markup=False)
+    if args.write_best and best is not None and doc is not None:
+        from .synthesis import write_document
+
+        write_document(doc, args.write_best, best_header(args, result))
+        out.print(f"best grasp written to {args.write_best}", markup=False)
+    if replan is not None and best is not None:
+        from .tables import print_report
+
+        options = [flag if value is True else f"{flag} {value}" for flag, value in
+                   ((f, getattr(args, f[2:].replace("-", "_"))) for f in args.replan)]
+        out.print(f"best grasp (candidate {best.index}) re-planned with "
+                  f"{' '.join(options)}:", markup=False)
+        print_report(replan, out)
     return 0 if best is not None else 1
+
+
+def best_header(args, result) -> str:
+    """The comment lines of the ``--write-best`` file: where it comes from, its max α, the
+    model that gave it, and the command that re-plans the file to that max α (plain
+    ``plan-grasp`` uses the ``linear`` model unless told otherwise; the file cannot say)."""
+    import shlex
+
+    best = result.best
+    name = "FILE" if args.write_best == "-" else shlex.quote(args.write_best)
+    model = "" if args.model == "linear" else f" --model {args.model}"
+    return (f"# Best of {args.search} candidates (seed {result.seed}, rank {result.rank}): "
+            f"candidate {best.index}, max alpha {best.max_alpha:.6g} with the {args.model} "
+            f"model.\n# Written by plan-grasp --search; re-plan it with: plan-grasp "
+            f"{name}{model}\n")
 
 
 def _print(result, out, top: int) -> None:
@@ -83,7 +169,7 @@ def _print(result, out, top: int) -> None:
     counts = result.counts()
     n = len(result.candidates)
     rate = n / result.elapsed if result.elapsed > 0 else math.inf
-    out.print(f"{n} candidates in {result.elapsed:.1f} s ({rate:.1f}/s): "
+    out.print(f"{n} candidates in {_figures(result.elapsed)} s ({_figures(rate)}/s): "
               + ", ".join(f"{fate} {k}" for fate, k in counts.items()), markup=False)
     ranked = result.ranked[:top]
     if not ranked:
@@ -101,9 +187,14 @@ def _print(result, out, top: int) -> None:
     out.print(table)
 
 
+def _figures(x: float) -> str:
+    """``x`` >= 0 with two significant figures and no exponent: 0.036, 4.1, 27, 1234."""
+    if not math.isfinite(x) or x <= 0:
+        return "inf" if x == math.inf else "0"
+    return f"{x:.{max(0, 1 - math.floor(math.log10(x)))}f}"
+
+
 def _fmt(x, digits: int = 3) -> str:
     if x is None or not math.isfinite(x):
         return "-"
     return f"{x:.{digits}g}"
-
-

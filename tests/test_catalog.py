@@ -18,22 +18,34 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_bundled_examples_are_the_object_files_of_robots():
     found = catalog.bundled_examples()
-    assert set(found) == {p.stem for p in (ROOT / "robots").glob("*.yaml")}
+    assert set(found) == {p.stem for p in [*(ROOT / "robots").glob("*.yaml"),
+                                           *(ROOT / "robots" / "search").glob("*.yaml")]}
+    assert found["allegro_hex_prism"] == ROOT / "robots" / "search" / "allegro_hex_prism.yaml"
     assert catalog.find_example("allegro_sphere") == found["allegro_sphere"]
     with pytest.raises(UnknownNameError, match="did you mean 'allegro_sphere'"):
         catalog.find_example("allegro_sphre")
 
 
 def test_the_package_ships_every_example_file():
-    """pyproject maps grasp_planner.examples onto robots/ and ships each YAML and URDF there."""
+    """pyproject maps grasp_planner.examples onto robots/ and ships each YAML and URDF there,
+    the search examples of robots/search/ and the meshes they read."""
     import fnmatch
 
     tool = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
     assert tool["package-dir"]["grasp_planner.examples"] == "robots"
     assert "grasp_planner.examples" in tool["packages"]
     patterns = tool["package-data"]["grasp_planner.examples"]
-    for f in [*(ROOT / "robots").glob("*.yaml"), *(ROOT / "robots").glob("*.urdf")]:
-        assert any(fnmatch.fnmatch(f.name, p) for p in patterns), f
+    robots = ROOT / "robots"
+    shipped = [*robots.glob("*.yaml"), *robots.glob("*.urdf"), *robots.glob("search/*.yaml")]
+    for example in robots.glob("search/*.yaml"):
+        shape = yaml.safe_load(example.read_text())["object"]["shape"]
+        if "mesh" in shape:
+            shipped.append((example.parent / shape["mesh"]["path"]).resolve())
+    assert len(shipped) >= 7
+    for f in shipped:
+        name = f.relative_to(robots).as_posix()
+        assert any(fnmatch.fnmatch(name, p) and name.count("/") == p.count("/")
+                   for p in patterns), f
     assert "report.schema.json" in tool["package-data"]["grasp_planner"]
 
 

@@ -13,6 +13,21 @@ def planned_forces(report) -> np.ndarray:
     return np.concatenate([np.asarray(c.force, dtype=float) for c in report.contacts])
 
 
+def check_handoff(scene, flag: str) -> None:
+    """InputError, before any work, if MuJoCo cannot build ``scene``'s object (no shape, or
+    a shape without a MuJoCo geom: :data:`~grasp_planner.sim.scene.GEOM_SHAPES`)."""
+    from ..errors import InputError
+    from .scene import GEOM_SHAPES
+
+    shape = scene.object.shape
+    if shape is None:
+        raise InputError(f"{flag}: {scene.source}: object.shape: the simulation needs the "
+                         "object's shape")
+    if shape.kind not in GEOM_SHAPES:
+        raise InputError(f"{flag}: {scene.source}: object.shape: a {shape.kind} has no MuJoCo "
+                         f"geom here (only {', '.join(GEOM_SHAPES)})")
+
+
 def hand_off(report, robot, scene, *, simulate: bool = True, export=None,
              samples: int | None = None, seed: int | None = None, options=None) -> None:
     """Export and/or simulate the grasp of ``report``; adds the report's ``simulation`` section.

@@ -124,6 +124,10 @@ def _quat_wxyz(R: np.ndarray) -> np.ndarray:
     return q
 
 
+#: The object shapes with a MuJoCo geom (:func:`_shape_geom`); a mesh has none yet
+GEOM_SHAPES = ("sphere", "box", "cylinder")
+
+
 def _shape_geom(body, shape, mass: float, com: np.ndarray) -> None:
     """Add the object's geom and set its explicit inertial (uniform solid about the COM)."""
     import mujoco
