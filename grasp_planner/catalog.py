@@ -43,17 +43,25 @@ SEARCH_FOLDER = "search"
 
 
 def bundled_examples() -> dict[str, Path]:
-    """Bundled object files by name (file stem), sorted: the folder's, then its search/'s."""
+    """Bundled object files that give a grasp, by name (file stem), sorted."""
     folder = examples_dir()
     if folder is None:
         return {}
-    return {p.stem: p for p in [*sorted(folder.glob("*.yaml")),
-                                *sorted((folder / SEARCH_FOLDER).glob("*.yaml"))]}
+    return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
+
+
+def search_examples() -> dict[str, Path]:
+    """Bundled object files of grasps to search for (the search/ folder), by name, sorted."""
+    folder = examples_dir()
+    if folder is None:
+        return {}
+    return {p.stem: p for p in sorted((folder / SEARCH_FOLDER).glob("*.yaml"))}
 
 
 def find_example(name: str) -> Path:
-    """The bundled object file called ``name``; UnknownNameError with the closest names."""
-    found = bundled_examples()
+    """The bundled object file called ``name`` (either kind); UnknownNameError with the
+    closest names."""
+    found = {**bundled_examples(), **search_examples()}
     if name not in found:
         err = UnknownNameError("example", name, list(found))
         err.args = (f"{name}: no such file, and {err}",)
@@ -133,8 +141,8 @@ def catalog_text(hands: bool = True, examples: bool = True) -> str:
     if examples:
         folder = examples_dir()
         lines.append(f"bundled examples ({folder}):" if folder else "bundled examples: none")
-        lines += [f"  {name}" + (" (with --search N)" if path.parent.name == SEARCH_FOLDER
-                                 else "") for name, path in bundled_examples().items()]
+        lines += [f"  {name}" for name in bundled_examples()]
+        lines += [f"  {name} (with --search N)" for name in search_examples()]
     return "\n".join(lines) + "\n"
 
 
@@ -155,4 +163,4 @@ def _quiet_stderr():
 
 
 __all__ = ["MAX_SPAN", "MIN_FINGERS", "bundled_examples", "catalog_text", "examples_dir",
-           "find_example", "finger_tips", "known_hands", "looks_like_name"]
+           "find_example", "finger_tips", "known_hands", "looks_like_name", "search_examples"]

@@ -18,9 +18,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_bundled_examples_are_the_object_files_of_robots():
     found = catalog.bundled_examples()
-    assert set(found) == {p.stem for p in [*(ROOT / "robots").glob("*.yaml"),
-                                           *(ROOT / "robots" / "search").glob("*.yaml")]}
-    assert found["allegro_hex_prism"] == ROOT / "robots" / "search" / "allegro_hex_prism.yaml"
+    assert set(found) == {p.stem for p in (ROOT / "robots").glob("*.yaml")}
+    searched = catalog.search_examples()
+    assert set(searched) == {p.stem for p in (ROOT / "robots" / "search").glob("*.yaml")}
+    assert catalog.find_example("allegro_hex_prism") == (ROOT / "robots" / "search"
+                                                         / "allegro_hex_prism.yaml")
     assert catalog.find_example("allegro_sphere") == found["allegro_sphere"]
     with pytest.raises(UnknownNameError, match="did you mean 'allegro_sphere'"):
         catalog.find_example("allegro_sphre")
@@ -50,7 +52,7 @@ def test_the_package_ships_every_example_file():
 
 
 def test_fingertips_are_the_frames_the_examples_grasp_with():
-    for path in catalog.bundled_examples().values():
+    for path in [*catalog.bundled_examples().values(), *catalog.search_examples().values()]:
         data = yaml.safe_load(path.read_text())
         robot = data["robot"]
         hand = load_hand(path.with_name(robot) if robot.endswith(".urdf") else robot)
@@ -75,6 +77,7 @@ def test_list_hands_and_examples(capsys):
     out = capsys.readouterr().out
     assert "allegro_right_hand: link_3.0_tip, link_15.0_tip, link_7.0_tip, link_11.0_tip" in out
     assert "  allegro_sphere\n" in out and "panda" not in out
+    assert "  allegro_hex_prism (with --search N)\n" in out
 
 
 def test_version(capsys):

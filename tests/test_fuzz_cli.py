@@ -10,8 +10,10 @@ own process under a memory limit, asserting the contract for every one of them:
   :data:`MEMORY_LIMIT` bytes (``resource.setrlimit(RLIMIT_AS)`` in the child).
 
 The corpus is generated: fixed cases for each class of failure found before (devices,
-FIFOs, folders, alias bombs, huge values and counts, output paths that are inputs, bad
-URDFs, solver-breaking coefficients, bad options) plus seeded random mutations of the
+FIFOs, folders, alias bombs, huge values and counts, output paths that are inputs — the
+object file, the URDF, the object's mesh or a link to one, in plain and search mode —,
+outputs on standard output, bad URDFs, solver-breaking coefficients, bad options, search
+options) plus seeded random mutations of the
 tri_hand object file (values swapped for hostile ones, keys deleted or invented,
 contacts duplicated). Run it alone for the corpus statistics::
 
@@ -202,9 +204,42 @@ def fixed_cases() -> list[Case]:
         Case("json-link-to-dev-null", [err, "--no-disturbances", "--json", "null"], {0},
              setup=lambda f: (f / "null").symlink_to(os.devnull)),
     ]
+    # every file a run reads is an input, in both modes; '-' outputs; search-mode options
+    mesh, fast = _setups(_ball_mesh, _writer("mesh.yaml", variant(
+        lambda d: d["object"].update(shape={"mesh": {"path": "ball.stl"}})))), \
+        ["--search", "2", "--workers", "1", "--samples", "20"]
+    cases += [
+        Case("search-json-is-urdf", [err, "--search", "3", "--json", "tri_hand.urdf"], bad),
+        Case("search-write-best-is-urdf", [err, *fast, "--write-best", "tri_hand.urdf"], bad),
+        Case("search-json-is-mesh", ["mesh.yaml", *fast, "--json", "ball.stl"], bad,
+             setup=mesh),
+        Case("json-is-mesh", ["mesh.yaml", "--json", "ball.stl"], bad, setup=mesh),
+        Case("html-is-mesh-link", ["mesh.yaml", "--html", "view.html"], bad, setup=_setups(
+            mesh, lambda f: (f / "view.html").symlink_to("ball.stl"))),
+        Case("export-mujoco-mesh", ["mesh.yaml", "--export-mujoco", "scene.xml"], bad,
+             setup=mesh),
+        Case("plot-dash", [err, "--plot", "-"], bad),
+        Case("two-dashes", [err, *fast, "--json", "-", "--write-best", "-"], bad),
+        Case("export-mujoco-dash", [err, "--no-disturbances", "--export-mujoco", "-"], {0}),
+        Case("write-best-dash", [err, *fast, "--write-best", "-"], {0, 1}),
+        Case("search-plot-best", [err, *fast, "--objective", "max_margin", "--no-disturbances",
+                                  "--plot", "best.png"], {0, 1}, ("best.png",)),
+        Case("search-seed-negative", [err, "--search", "3", "--seed", "-1"], bad),
+        Case("search-safety-inf", [err, "--search", "3", "--safety", "inf"], bad),
+        Case("search-alpha-target-0", [err, "--search", "3", "--objective", "min_force",
+                                       "--alpha-target", "0"], bad),
+        Case("write-best-without-search", [err, "--write-best", "best.yaml"], bad),
+    ]
     for c in cases:
         c.setup = _setups(_writer(err, good), c.setup) if c.setup else _writer(err, good)
     return cases
+
+
+def _ball_mesh(folder: Path) -> None:
+    """ball.stl: the tri_hand ball (30 mm) as a triangle mesh."""
+    import trimesh
+
+    trimesh.creation.icosphere(subdivisions=2, radius=0.03).export(folder / "ball.stl")
 
 
 def _leaves(data, path=()):
