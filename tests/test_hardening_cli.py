@@ -169,6 +169,7 @@ def test_at_most_one_output_on_standard_output(capsys, folder, no_analysis, args
 
 
 def test_an_output_on_standard_output_moves_the_table_to_stderr(folder):
+    pytest.importorskip("mujoco")
     mjcf = run("tri.yaml", "--no-disturbances", "--export-mujoco", "-", cwd=folder)
     assert mjcf.returncode == 0, mjcf.stderr
     assert mjcf.stdout.lstrip().startswith("<mujoco") and mjcf.stdout.rstrip().endswith(
@@ -186,6 +187,8 @@ def test_an_output_on_standard_output_moves_the_table_to_stderr(folder):
 
 
 def test_search_applies_the_analysis_options_to_the_best_grasp(capsys, folder):
+    pytest.importorskip("mujoco")
+    pytest.importorskip("plotly")
     code, out, err = plan_grasp(capsys, "tri.yaml", "--search", 3, "--workers", 1,
                                 "--samples", 50, "--objective", "max_margin",
                                 "--no-disturbances", "--plot", "best.png", "--html", "best.html",
