@@ -1,8 +1,9 @@
 """What ``plan-grasp`` knows without a checkout: bundled examples and the robots that are hands.
 
 Bundled examples: the object files and ``tri_hand.urdf`` of the repository's ``robots/``
-folder, installed as the package data ``grasp_planner/examples/`` (pyproject maps that
-package onto ``robots/``, so there is one copy of each file). A source checkout reads
+folder, with its ``search/`` files (grasps to search for) and their ``meshes/``, installed
+as the package data ``grasp_planner/examples/`` (pyproject maps that package onto
+``robots/``, so there is one copy of each file). A source checkout reads
 ``robots/`` directly. An example's name is its file stem (``allegro_sphere``).
 
 Hands: a robot is listed as a hand when its kinematic tree has at least
@@ -37,17 +38,30 @@ def examples_dir() -> Path | None:
     return None
 
 
+#: The subfolder of the bundled examples that need a grasp search (``configuration: auto``)
+SEARCH_FOLDER = "search"
+
+
 def bundled_examples() -> dict[str, Path]:
-    """Bundled object files by name (file stem), sorted."""
+    """Bundled object files that give a grasp, by name (file stem), sorted."""
     folder = examples_dir()
     if folder is None:
         return {}
     return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
 
 
+def search_examples() -> dict[str, Path]:
+    """Bundled object files of grasps to search for (the search/ folder), by name, sorted."""
+    folder = examples_dir()
+    if folder is None:
+        return {}
+    return {p.stem: p for p in sorted((folder / SEARCH_FOLDER).glob("*.yaml"))}
+
+
 def find_example(name: str) -> Path:
-    """The bundled object file called ``name``; UnknownNameError with the closest names."""
-    found = bundled_examples()
+    """The bundled object file called ``name`` (either kind); UnknownNameError with the
+    closest names."""
+    found = {**bundled_examples(), **search_examples()}
     if name not in found:
         err = UnknownNameError("example", name, list(found))
         err.args = (f"{name}: no such file, and {err}",)
@@ -128,6 +142,7 @@ def catalog_text(hands: bool = True, examples: bool = True) -> str:
         folder = examples_dir()
         lines.append(f"bundled examples ({folder}):" if folder else "bundled examples: none")
         lines += [f"  {name}" for name in bundled_examples()]
+        lines += [f"  {name} (with --search N)" for name in search_examples()]
     return "\n".join(lines) + "\n"
 
 
@@ -148,4 +163,4 @@ def _quiet_stderr():
 
 
 __all__ = ["MAX_SPAN", "MIN_FINGERS", "bundled_examples", "catalog_text", "examples_dir",
-           "find_example", "finger_tips", "known_hands", "looks_like_name"]
+           "find_example", "finger_tips", "known_hands", "looks_like_name", "search_examples"]

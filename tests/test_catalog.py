@@ -19,26 +19,40 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_bundled_examples_are_the_object_files_of_robots():
     found = catalog.bundled_examples()
     assert set(found) == {p.stem for p in (ROOT / "robots").glob("*.yaml")}
+    searched = catalog.search_examples()
+    assert set(searched) == {p.stem for p in (ROOT / "robots" / "search").glob("*.yaml")}
+    assert catalog.find_example("allegro_hex_prism") == (ROOT / "robots" / "search"
+                                                         / "allegro_hex_prism.yaml")
     assert catalog.find_example("allegro_sphere") == found["allegro_sphere"]
     with pytest.raises(UnknownNameError, match="did you mean 'allegro_sphere'"):
         catalog.find_example("allegro_sphre")
 
 
 def test_the_package_ships_every_example_file():
-    """pyproject maps grasp_planner.examples onto robots/ and ships each YAML and URDF there."""
+    """pyproject maps grasp_planner.examples onto robots/ and ships each YAML and URDF there,
+    the search examples of robots/search/ and the meshes they read."""
     import fnmatch
 
     tool = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
     assert tool["package-dir"]["grasp_planner.examples"] == "robots"
     assert "grasp_planner.examples" in tool["packages"]
     patterns = tool["package-data"]["grasp_planner.examples"]
-    for f in [*(ROOT / "robots").glob("*.yaml"), *(ROOT / "robots").glob("*.urdf")]:
-        assert any(fnmatch.fnmatch(f.name, p) for p in patterns), f
+    robots = ROOT / "robots"
+    shipped = [*robots.glob("*.yaml"), *robots.glob("*.urdf"), *robots.glob("search/*.yaml")]
+    for example in robots.glob("search/*.yaml"):
+        shape = yaml.safe_load(example.read_text())["object"]["shape"]
+        if "mesh" in shape:
+            shipped.append((example.parent / shape["mesh"]["path"]).resolve())
+    assert len(shipped) >= 7
+    for f in shipped:
+        name = f.relative_to(robots).as_posix()
+        assert any(fnmatch.fnmatch(name, p) and name.count("/") == p.count("/")
+                   for p in patterns), f
     assert "report.schema.json" in tool["package-data"]["grasp_planner"]
 
 
 def test_fingertips_are_the_frames_the_examples_grasp_with():
-    for path in catalog.bundled_examples().values():
+    for path in [*catalog.bundled_examples().values(), *catalog.search_examples().values()]:
         data = yaml.safe_load(path.read_text())
         robot = data["robot"]
         hand = load_hand(path.with_name(robot) if robot.endswith(".urdf") else robot)
@@ -63,6 +77,7 @@ def test_list_hands_and_examples(capsys):
     out = capsys.readouterr().out
     assert "allegro_right_hand: link_3.0_tip, link_15.0_tip, link_7.0_tip, link_11.0_tip" in out
     assert "  allegro_sphere\n" in out and "panda" not in out
+    assert "  allegro_hex_prism (with --search N)\n" in out
 
 
 def test_version(capsys):
