@@ -20,6 +20,7 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import (
+    AfterValidator,
     BaseModel,
     BeforeValidator,
     ConfigDict,
@@ -89,18 +90,40 @@ def _defaults(model: type[BaseModel]) -> Any:
     return lambda: model.model_validate({})
 
 
+def _unit(values: Any) -> list[float] | None:
+    """values / ‖values‖ (finite numbers), or None if all are 0.
+
+    Divided by the largest |value| first, so that 1e200 (whose square overflows) and 1e-200
+    (whose square underflows) have a direction as well as 1.
+    """
+    v = np.asarray(values, dtype=float)
+    top = float(np.abs(v).max())
+    if not top > 0.0:
+        return None
+    v = v / top
+    return (v / np.linalg.norm(v)).tolist()
+
+
+def _unit_quaternion(value: list[float] | None) -> list[float] | None:
+    if value is None:
+        return None
+    unit = _unit(value)
+    if unit is None:
+        raise ValueError(f"must be non-zero (got {quote(value)}); a quaternion [x, y, z, w] of "
+                         "any length is normalised, [0, 0, 0, 1] is no rotation")
+    return unit
+
+
 class PoseSpec(_Strict):
     position: Vec3 = Field(description="object origin in the hand frame [m] (required)")
     rpy: Vec3 | None = Field(None, description="roll, pitch, yaw [rad] (URDF convention)")
-    quaternion: Vec4 | None = Field(None, description="[x, y, z, w], normalised")
+    quaternion: Annotated[Vec4 | None, AfterValidator(_unit_quaternion)] = Field(
+        None, description="[x, y, z, w], normalised")
 
     @model_validator(mode="after")
     def _one_rotation(self) -> PoseSpec:
         if self.rpy is not None and self.quaternion is not None:
             raise ValueError("give rpy or quaternion, not both")
-        if self.quaternion is not None and not (np.isfinite(np.linalg.norm(self.quaternion))
-                                                 and np.linalg.norm(self.quaternion) > 1e-9):
-            raise _FieldError("quaternion", f"must be non-zero (got {self.quaternion})")
         return self
 
 
@@ -239,9 +262,7 @@ def _normal(value: Any) -> Any:
         return value
     if (isinstance(value, list | tuple) and len(value) == 3 and all(map(_is_number, value))
             and np.linalg.norm(np.asarray(value, dtype=float)) > 1e-12):
-        v = np.asarray(value, dtype=float)
-        v /= np.abs(v).max()  # a unit direction whatever the scale (1e308 would overflow)
-        return (v / np.linalg.norm(v)).tolist()
+        return _unit(value)  # a unit direction whatever the scale (1e308 would overflow)
     raise ValueError(f"must be auto or a non-zero vector [x, y, z] (got {quote(value)})")
 
 

@@ -259,7 +259,7 @@ class Scene:
 
 def _rotation(pose: PoseSpec) -> np.ndarray:
     if pose.quaternion is not None:
-        x, y, z, w = np.asarray(pose.quaternion) / np.linalg.norm(pose.quaternion)
+        x, y, z, w = pose.quaternion  # unit: the schema normalises it (_schema._unit)
         return np.array([
             [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
             [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],

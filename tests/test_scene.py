@@ -200,6 +200,38 @@ def test_rpy_convention_and_quaternion_agree():
     np.testing.assert_allclose(by_quat.object.pose.rotation, rz @ ry @ rx, atol=1e-14)
 
 
+@pytest.mark.parametrize("size", [1e200, 1e-300, 5e-324])
+def test_a_quaternion_of_any_length_is_normalised(size):
+    """[x, y, z, w] = size (0, 0, 1, 1): 90° about z, Rz = [[0, −1, 0], [1, 0, 0],
+    [0, 0, 1]], whether its square overflows (1e200), underflows (1e-300) or it is the
+    smallest float; the pose guess of a search is read alike."""
+    turn = size > 1e-320  # the smallest float as w alone: the identity
+    quaternion = [0.0, 0.0, size, size] if turn else [0.0, 0.0, 0.0, size]
+    unit = [0.0, 0.0, math.sqrt(0.5), math.sqrt(0.5)] if turn else [0.0, 0.0, 0.0, 1.0]
+    want = [[0, -1, 0], [1, 0, 0], [0, 0, 1]] if turn else np.eye(3)
+    pose = {"position": [0.0, 0.0, 0.1], "quaternion": quaternion}
+    scene = Scene.from_dict(mutate(["object", "pose"], pose))
+    np.testing.assert_allclose(scene.object.pose.rotation, want, atol=1e-15)
+    data = mutate(["search"], {"pose_guess": pose})
+    data["configuration"] = "auto"
+    del data["object"]["pose"]
+    guess = Scene.from_dict(data)
+    np.testing.assert_allclose(guess.object.pose.rotation, want, atol=1e-15)
+    assert guess.spec.search.pose_guess.quaternion == pytest.approx(unit, abs=1e-15)
+
+
+@pytest.mark.parametrize("where", [["object", "pose"], ["search", "pose_guess"]])
+def test_a_zero_quaternion_is_refused(where):
+    pose = {"position": [0, 0, 0.1], "quaternion": [0.0, -0.0, 0.0, 0.0]}
+    data = mutate(["object", "pose"], pose)
+    if where[0] == "search":
+        data.update(configuration="auto", search={"pose_guess": pose})
+        del data["object"]["pose"]
+    with pytest.raises(InputError, match=rf"{'.'.join(where)}\.quaternion: must be non-zero "
+                                         r"\(got \[0\.0, -0\.0, 0\.0, 0\.0\]\); a quaternion"):
+        Scene.from_dict(data, source="obj.yaml")
+
+
 def test_pose_maps_object_to_hand_and_com():
     data = mutate(["object", "pose"], {"position": [0.1, 0.2, 0.3], "rpy": [0, 0, math.pi / 2]})
     data["object"]["com"] = [0.01, 0.0, 0.0]
