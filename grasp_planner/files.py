@@ -1,9 +1,9 @@
 """Reading inputs and writing outputs without surprises.
 
-Inputs (:func:`read_input`): only regular files are read, after their size has been
-checked against a cap — a device (``/dev/zero``), a FIFO or a folder is refused with a
-one-line :class:`~grasp_planner.errors.InputError` before a single byte is read, so
-nothing hangs and nothing fills the memory.
+Inputs (:func:`read_input` for text, :func:`read_bytes`): only regular files are read,
+after their size has been checked against a cap — a device (``/dev/zero``), a FIFO or a
+folder is refused with a one-line :class:`~grasp_planner.errors.InputError` before a
+single byte is read, so nothing hangs and nothing fills the memory.
 
 Outputs (:func:`check_outputs`, :func:`write_output`): an output path must not be
 empty, a folder (with or without a trailing slash), one of the inputs or another
@@ -55,8 +55,8 @@ def check_regular(path: str | os.PathLike, kind: str, cap: int) -> os.stat_resul
     return info
 
 
-def read_input(path: str | os.PathLike, kind: str, cap: int) -> str:
-    """The UTF-8 text of a regular file of at most ``cap`` bytes (see the module docstring)."""
+def read_bytes(path: str | os.PathLike, kind: str, cap: int) -> bytes:
+    """The bytes of a regular file of at most ``cap`` bytes (see the module docstring)."""
     check_regular(path, kind, cap)
     name = _show(path)
     try:
@@ -70,10 +70,16 @@ def read_input(path: str | os.PathLike, kind: str, cap: int) -> str:
         raise InputError(f"{name}: cannot read {kind} ({exc.strerror})") from None
     if len(data) > cap:
         raise InputError(f"{name}: {kind} too large (more than {cap} bytes)")
+    return data
+
+
+def read_input(path: str | os.PathLike, kind: str, cap: int) -> str:
+    """The UTF-8 text of a regular file of at most ``cap`` bytes (see the module docstring)."""
+    data = read_bytes(path, kind, cap)
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise InputError(f"{name}: not UTF-8 text (byte {exc.start})") from None
+        raise InputError(f"{_show(path)}: not UTF-8 text (byte {exc.start})") from None
 
 
 def _identity(path: Path) -> tuple[int, int] | None:
@@ -187,5 +193,5 @@ def _replace(target: Path, raw: bytes, info: os.stat_result | None) -> None:
         raise
 
 
-__all__ = ["MAX_OBJECT_FILE", "MAX_URDF_FILE", "check_outputs", "check_regular", "read_input",
-           "write_output"]
+__all__ = ["MAX_OBJECT_FILE", "MAX_URDF_FILE", "check_outputs", "check_regular", "read_bytes",
+           "read_input", "write_output"]
