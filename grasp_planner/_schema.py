@@ -45,11 +45,14 @@ DEFAULT_JOINT_STIFFNESS = 2.0
 
 
 class _FieldError(ValueError):
-    """A validation error below the validated node: ``subpath`` is appended to its location."""
+    """A validation error below the validated node: ``subpath`` is appended to its location;
+    ``kind`` is the error raised for it (a :class:`~grasp_planner.errors.ResourceError` for a
+    mesh too large)."""
 
-    def __init__(self, subpath: str, message: str):
+    def __init__(self, subpath: str, message: str, kind: type[InputError] = InputError):
         super().__init__(message)
         self.subpath = subpath
+        self.kind = kind
 
 
 def _not_bool(value: Any) -> Any:
@@ -153,7 +156,7 @@ def _mesh(params: Any, info: ValidationInfo) -> Shape:
         return Mesh(str(full), size)  # type: ignore[arg-type]
     except InputError as exc:
         field_name, _, message = str(exc).partition(": ")
-        raise _FieldError(f"mesh.{field_name}", message) from None
+        raise _FieldError(f"mesh.{field_name}", message, type(exc)) from None
 
 
 def _shape(value: Any, info: ValidationInfo) -> Shape | None:
@@ -565,8 +568,8 @@ def one_line(source: str, exc: ValidationError) -> InputError:
     where = _location(error["loc"], extra)
     n_more = len(errors) - 1
     more = f" (and {n_more} more problem{'s' if n_more > 1 else ''})" if n_more else ""
-    return InputError(f"{source}: {where}: {problem}{more}" if where
-                      else f"{source}: {problem}{more}")
+    kind = getattr((error.get("ctx") or {}).get("error"), "kind", InputError)
+    return kind(f"{source}: {where}: {problem}{more}" if where else f"{source}: {problem}{more}")
 
 
 __all__ = ["SceneSpec", "one_line", "schema_defaults"]

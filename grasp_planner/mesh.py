@@ -1,4 +1,4 @@
-"""Triangle-mesh objects (OBJ, STL, ... read by trimesh): ``object.shape: {mesh: {path, scale}}``.
+"""Triangle-mesh objects (STL, OBJ, PLY, OFF, GLB via trimesh): ``object.shape: {mesh: ...}``.
 
 The mesh must be closed (watertight) so that it has an inside. In the object frame
 (the mesh file's coordinates times ``scale``):
@@ -13,37 +13,194 @@ The mesh must be closed (watertight) so that it has an inside. In the object fra
 - collisions: a ``coal.Convex`` (exact signed distance) when the mesh is convex,
   otherwise a ``coal.BVHModelOBBRSS`` surface (see :mod:`grasp_planner.collision`).
 
+Reading is bounded (docs/object-file.md): only a regular file of at most
+:data:`MAX_MESH_FILE` bytes, in one of :data:`MESH_FORMATS` (by its extension), is read;
+a mesh of more than :data:`MAX_MESH_FACES` triangles is refused — from the header
+before the parse where the format gives the count (binary STL, PLY), else from the
+text (OBJ ``f`` lines, ASCII STL ``endfacet``: a lower bound) or after the parse.
+Its vertices must be finite. Vertices that share a position are merged whatever their
+texture coordinates or normals (an exported OBJ splits them at texture seams, which
+would open the surface); then the mesh must be closed, its scaled size between
+:data:`MIN_MESH_DIAMETER` and :data:`MAX_MESH_DIAMETER` and not flat
+(:data:`MIN_MESH_VOLUME_RATIO`), its triangles wound consistently (then it is made to face
+outward).
+
 Needs the ``mesh`` extra (``pip install 'grasp-planner[mesh]'``: trimesh and rtree).
 """
 
 from __future__ import annotations
 
+import io
+import re
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, ResourceError, printable, quote, with_context
+from .files import check_regular, read_bytes
 from .shapes import Shape
 
+#: The largest mesh file read [bytes]: an ASCII STL of :data:`MAX_MESH_FACES` triangles
+#: is about 155 MB, a binary one 25 MB; parsing text of this size peaks at about 1.2 GB.
+MAX_MESH_FILE = 256 * 2**20
+#: The most triangles a mesh may have. Scanned objects (YCB's 16k meshes) have 16k–50k;
+#: 490k triangles take about 9 s and 0.65 GB to read and prepare, 6 s more for the first
+#: distance query (which builds the search trees), 0.9 GB with the collision model.
+MAX_MESH_FACES = 500_000
+#: The most vertices a mesh file may have: three per triangle (each its own).
+MAX_MESH_VERTICES = 3 * MAX_MESH_FACES
+#: The smallest and largest diameter of the scaled mesh (its bounding box's diagonal)
+#: [m]: outside, ``scale`` is most likely not the file's unit in metres.
+MIN_MESH_DIAMETER, MAX_MESH_DIAMETER = 1e-3, 10.0
+#: The smallest volume of the scaled mesh, as a fraction of its diameter cubed: a 1 mm by
+#: 1 mm rod 10 m long has 1e-8; less is a flat mesh (or a scale of 0 along an axis).
+MIN_MESH_VOLUME_RATIO = 1e-9
+#: The file formats read, by file-name extension (no archives: a zip could hold anything).
+MESH_FORMATS = ("stl", "obj", "ply", "off", "glb")
 
-def _load(path: Path, scale) -> Any:
+_SIMPLIFY = "simplify it first (e.g. trimesh's simplify_quadric_decimation)"
+_STL_HEADER, _STL_FACE = 84, 50  # binary STL: 80-byte header + uint32 count; 50 per triangle
+_PLY_COUNT = re.compile(rb"^element[ \t]+(vertex|face)[ \t]+(\d+)", re.MULTILINE)
+
+
+def _check_count(name: str, faces: int, vertices: int, at_least: bool = False) -> None:
+    """ResourceError if ``faces`` or ``vertices`` is over its cap (lower bounds: ``at_least``)."""
+    some = "at least " if at_least else ""
+    if faces > MAX_MESH_FACES:
+        raise ResourceError(f"path: {name} has {some}{faces} faces (at most {MAX_MESH_FACES}); "
+                            f"{_SIMPLIFY}")
+    if vertices > MAX_MESH_VERTICES:
+        raise ResourceError(f"path: {name} has {some}{vertices} vertices (at most "
+                            f"{MAX_MESH_VERTICES}, three per triangle); {_SIMPLIFY}")
+
+
+def _check_header(data: bytes, kind: str, name: str) -> None:
+    """Refuse a mesh too large, or an STL that is neither binary nor ASCII, before the parse.
+
+    Binary STL: 80 header bytes, the triangle count n (uint32), 50 bytes per triangle, so
+    the file is 84 + 50 n bytes; a file of another size is ASCII (it starts with
+    ``solid``) or not an STL. PLY: the header's ``element face N`` and ``element vertex N``.
+    OBJ and ASCII STL: the ``f`` and ``v`` lines, the ``endfacet`` keywords: lower bounds
+    (a polygon is several triangles).
+    """
+    if kind == "stl":
+        n = int(np.frombuffer(data, "<u4", 1, 80)[0]) if len(data) >= _STL_HEADER else -1
+        if len(data) == _STL_HEADER + _STL_FACE * n:
+            _check_count(name, n, 0)
+        elif data.lstrip()[:5].lower() == b"solid":
+            _check_count(name, data.count(b"endfacet"), 0, at_least=True)
+        else:
+            binary = (f"its header's {n} triangles would make {_STL_HEADER + _STL_FACE * n} "
+                      f"bytes, not {len(data)}" if n >= 0
+                      else f"shorter than the {_STL_HEADER}-byte header")
+            raise InputError(f"path: {name}: not a readable STL file: not binary ({binary}) "
+                             "nor ASCII (which starts with 'solid')")
+    elif kind == "ply":
+        end = data.find(b"end_header", 0, 2**16)
+        counts = dict(_PLY_COUNT.findall(data[:end])) if end >= 0 else {}
+        _check_count(name, int(counts.get(b"face", 0)), int(counts.get(b"vertex", 0)))
+    elif kind == "obj":
+        _check_count(name, data.count(b"\nf "), data.count(b"\nv "), at_least=True)
+
+
+def _parse(data: bytes, kind: str, name: str) -> Any:
+    """trimesh's mesh of ``data`` (no processing); one InputError line if it is not one."""
+    import trimesh
+
+    what = f"path: {name}: not a readable {kind.upper()} file"
     try:
-        import trimesh
+        # garbage makes numpy warn (overflow, invalid casts); the checks below judge it
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            mesh = trimesh.load(io.BytesIO(data), file_type=kind, force="mesh", process=False)
+    except MemoryError:
+        raise ResourceError(f"path: {name}: not enough memory to read it ({len(data)} bytes); "
+                            f"{_SIMPLIFY}") from None
+    except ImportError as exc:
+        # trimesh guesses the encoding of a text that is not UTF-8 with charset_normalizer
+        reason = ("not UTF-8 text" if exc.name == "charset_normalizer"
+                  else f"reading it needs the Python package {exc.name}, not installed")
+        raise InputError(f"{what} ({reason})") from None
+    except Exception as exc:  # trimesh's parsers raise many kinds  # noqa: BLE001
+        raise InputError(f"{what} ({quote(str(exc) or type(exc).__name__, 100)})") from None
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise InputError(f"{what} (no triangles)")
+    return mesh
+
+
+def _open_edges(mesh: Any) -> str:
+    """How the surface is open: edges in one triangle, edges in more than two."""
+    _, count = np.unique(mesh.edges_sorted, axis=0, return_counts=True)
+    parts = [f"{n} {what}" for n, what in ((int(np.sum(count == 1)), "open edges"),
+                                           (int(np.sum(count > 2)), "edges shared by more "
+                                                                   "than two triangles")) if n]
+    return ", ".join(parts) or "inconsistent edges"
+
+
+def _check_volume(mesh: Any, what: str) -> None:
+    """InputError ``what encloses no volume`` if V ≤ MIN_MESH_VOLUME_RATIO d³ (d: diameter)."""
+    with np.errstate(all="ignore"):  # no volume: trimesh divides by it for the centroid
+        volume, across = abs(float(mesh.volume)), float(np.linalg.norm(mesh.extents))
+    if not volume > MIN_MESH_VOLUME_RATIO * across**3:
+        raise InputError(f"{what} encloses no volume ({volume:.3g} for a diameter of "
+                         f"{across:.3g}): it is flat")
+
+
+def _load(path: Path, scale: np.ndarray) -> Any:
+    """The closed mesh of ``path`` scaled by ``scale``, outward (see the module docstring)."""
+    try:
+        import rtree  # noqa: F401  (trimesh's distance queries need it)
+        import trimesh  # noqa: F401
     except ImportError:  # pragma: no cover - the extra is installed in CI
-        raise InputError("mesh objects need trimesh: pip install 'grasp-planner[mesh]'") from None
-    if not path.is_file():
-        raise InputError(f"path: mesh file not found: {path}")
+        raise InputError("mesh objects need trimesh and rtree: pip install "
+                         "'grasp-planner[mesh]'") from None
+    name = printable(str(path))
     try:
-        mesh: Any = trimesh.load(str(path), force="mesh")
-    except Exception as exc:  # trimesh raises many kinds  # noqa: BLE001
-        raise InputError(f"path: cannot read {path} as a mesh ({exc})") from None
-    if len(mesh.faces) == 0:
-        raise InputError(f"path: {path} has no triangles")
-    mesh.apply_scale(scale)
+        check_regular(path, "mesh file", MAX_MESH_FILE)  # a device or a folder has no suffix
+        kind = path.suffix.lower().lstrip(".")
+        if kind not in MESH_FORMATS:
+            raise InputError(f"{name}: unknown mesh format {quote(path.suffix or '(none)')}; "
+                             f"known: {', '.join('.' + k for k in MESH_FORMATS)}")
+        data = read_bytes(path, "mesh file", MAX_MESH_FILE)
+    except InputError as exc:
+        raise with_context("path: ", exc) from None
+    _check_header(data, kind, name)
+    mesh = _parse(data, kind, name)
+    del data
+    _check_count(name, len(mesh.faces), len(mesh.vertices))
+    vertices, faces = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    bad = int(np.sum(~np.all(np.isfinite(vertices), axis=1)))
+    if bad:
+        raise InputError(f"path: {name}: vertices that are not finite numbers (NaN or "
+                         f"infinity): {bad} of {len(vertices)}")
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        index = int(faces.min() if faces.min() < 0 else faces.max())
+        raise InputError(f"path: {name}: a triangle refers to vertex {index}, which does not "
+                         f"exist ({len(vertices)} vertices)")
+    # merge by position only: texture seams and per-face normals split vertices
+    mesh.merge_vertices(merge_tex=True, merge_norm=True)
     if not mesh.is_watertight:
-        raise InputError(f"path: {path} is not closed (watertight), so it has no inside")
+        raise InputError(f"path: {name} is not closed (watertight) even after merging "
+                         f"duplicate vertices ({_open_edges(mesh)}), so it has no inside")
+    with np.errstate(over="ignore"):
+        size = np.asarray(mesh.extents, dtype=float) * scale
+    top = float(size.max())  # ‖size‖ = top ‖size / top‖ does not overflow for 1e300
+    diameter = top * float(np.linalg.norm(size / top)) if 0.0 < top < np.inf else top
+    if not MIN_MESH_DIAMETER <= diameter <= MAX_MESH_DIAMETER:
+        raise InputError(f"scale: {name} scaled by {quote(scale.tolist())} is {diameter:.3g} m "
+                         f"across (its bounding box's diagonal), not {MIN_MESH_DIAMETER:g} to "
+                         f"{MAX_MESH_DIAMETER:g} m; scale converts the file's unit to metres "
+                         "(0.001 for millimetres)")
+    if not mesh.is_winding_consistent:  # the normals of some triangles would point inward
+        raise InputError(f"path: {name}: its triangles are not wound consistently (some are "
+                         "turned over against their neighbours); fix it first (e.g. trimesh's "
+                         "repair.fix_winding)")
+    _check_volume(mesh, f"path: {name}")
+    mesh.apply_scale(scale)
+    _check_volume(mesh, f"scale: {name} scaled by {quote(scale.tolist())}")
     if mesh.volume < 0:
         mesh.invert()  # type: ignore[attr-defined]
     return mesh
@@ -65,8 +222,9 @@ class Mesh(Shape):
 
     def __post_init__(self) -> None:
         scale = np.asarray(self.scale, dtype=float)
-        if scale.shape not in ((), (3,)) or not np.all(scale > 0):
-            raise InputError(f"scale: must be a number > 0 or 3 of them (got {self.scale})")
+        if scale.shape not in ((), (3,)) or not np.all(np.isfinite(scale) & (scale > 0)):
+            raise InputError(f"scale: must be a finite number > 0 or 3 of them "
+                             f"(got {quote(self.scale)})")
         mesh = _load(Path(self.path), scale)
         object.__setattr__(self, "mesh", mesh)
         object.__setattr__(self, "convex", bool(mesh.is_convex))
@@ -158,4 +316,5 @@ class Mesh(Shape):
         return bvh, False
 
 
-__all__ = ["Mesh"]
+__all__ = ["MAX_MESH_DIAMETER", "MAX_MESH_FACES", "MAX_MESH_FILE", "MAX_MESH_VERTICES",
+           "MESH_FORMATS", "MIN_MESH_DIAMETER", "MIN_MESH_VOLUME_RATIO", "Mesh"]

@@ -60,6 +60,7 @@ class Case:
     allowed: set[int] = field(default_factory=lambda: set(DOCUMENTED))
     outputs: tuple[str, ...] = ()
     setup: object = None  # callable(folder) creating extra files
+    says: str = ""  # words the error line must hold
 
 
 @dataclass
@@ -85,6 +86,8 @@ class Outcome:
             lines = self.stderr.strip().splitlines()
             if len(lines) != 1 or not lines[0].startswith("plan-grasp: error: "):
                 out.append(f"{len(lines)} stderr lines: {self.stderr[:300]!r}")
+            elif self.case.says not in lines[0]:
+                out.append(f"the error does not say {self.case.says!r}")
         if self.code == 3 and "status: failed" not in self.stdout:
             out.append("exit 3 without status: failed")
         if self.changed:
@@ -121,10 +124,31 @@ def _setups(*fns):
     return setup
 
 
+def _sparse_stl(name: str, faces: int):
+    """A binary STL header for ``faces`` triangles and a hole of 50 bytes each (no disk)."""
+    def setup(folder: Path) -> None:
+        with open(folder / name, "wb") as f:
+            f.write(bytes(80) + faces.to_bytes(4, "little"))
+            f.truncate(84 + 50 * faces)
+    return setup
+
+
 def _bomb(levels: int) -> str:
     lines = ["a0: &a0 [x, x, x, x, x, x, x, x, x, x]"]
     lines += [f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 10) + "]" for i in range(1, levels)]
     return "\n".join(lines) + "\n"
+
+
+def _split_ball(name: str):
+    """Write the tri_hand's 30 mm ball as an icosphere OBJ whose every triangle has its own
+    vertices and texture coordinates (open until merged by position)."""
+    def setup(folder: Path) -> None:
+        import trimesh
+        from test_mesh_hardening import split_obj
+
+        ball = trimesh.creation.icosphere(3, _base()["object"]["shape"]["sphere"]["radius"])
+        (folder / name).write_text(split_obj(ball, normals=False))
+    return setup
 
 
 def fixed_cases() -> list[Case]:
@@ -136,6 +160,10 @@ def fixed_cases() -> list[Case]:
         data = copy.deepcopy(base)
         edit(data)
         return _dump(data)
+
+    def mesh(path: str, **params):  # the tri_hand file with a mesh for its ball
+        return _writer("mesh.yaml", variant(lambda d: d["object"].update(
+            shape={"mesh": {"path": path, **params}})))
 
     def dup(d):
         d["contacts"].append(dict(d["contacts"][0]))
@@ -201,6 +229,27 @@ def fixed_cases() -> list[Case]:
         # system's /dev/null (the link's replacement is caught as a changed file instead)
         Case("json-link-to-dev-null", [err, "--no-disturbances", "--json", "null"], {0},
              setup=lambda f: (f / "null").symlink_to(os.devnull)),
+        Case("huge-quaternion", ["q.yaml", "--no-disturbances"], {0}, setup=_writer(
+            "q.yaml", variant(lambda d: d["object"].update(pose={
+                "position": d["object"]["pose"]["position"], "quaternion": [0, 0, 0, 1e200]})))),
+        Case("mesh-dev-zero", ["mesh.yaml"], bad, setup=mesh("/dev/zero"),
+             says="/dev/zero: not a regular file"),
+        Case("mesh-fifo", ["mesh.yaml"], bad, says="m.stl: not a regular file",
+             setup=_setups(mesh("m.stl"), lambda f: os.mkfifo(f / "m.stl"))),
+        Case("mesh-folder", ["mesh.yaml"], bad, says="m.stl: is a folder",
+             setup=_setups(mesh("m.stl"), lambda f: (f / "m.stl").mkdir())),
+        Case("mesh-junk-stl", ["mesh.yaml"], bad, says="m.stl: not a readable STL file",
+             setup=_setups(mesh("m.stl"),
+                           _writer("m.stl", np.random.default_rng(0).bytes(5000)))),
+        Case("mesh-stl-header-1e8-faces", ["mesh.yaml"], bad, says="not a readable STL file",
+             setup=_setups(mesh("m.stl"),
+                           _writer("m.stl", bytes(80) + (10**8).to_bytes(4, "little")))),
+        Case("mesh-stl-600k-faces-sparse", ["mesh.yaml"], bad, says="600000 faces (at most",
+             setup=_setups(mesh("m.stl"), _sparse_stl("m.stl", 600_000))),
+        Case("mesh-huge-scale", ["mesh.yaml"], bad, says="mesh.scale:",
+             setup=_setups(mesh("ball.obj", scale=1e300), _split_ball("ball.obj"))),
+        Case("mesh-split-obj-loads", ["mesh.yaml", "--no-disturbances"], {0},
+             setup=_setups(mesh("ball.obj"), _split_ball("ball.obj"))),
     ]
     for c in cases:
         c.setup = _setups(_writer(err, good), c.setup) if c.setup else _writer(err, good)

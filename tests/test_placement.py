@@ -189,7 +189,8 @@ def test_mesh_box_matches_the_primitive(tmp_path):
     where = np.array([0.06, 0.0, -0.05])
     assert a.check(hand.neutral(), where, np.eye(3)).object_distance == pytest.approx(
         b.check(hand.neutral(), where, np.eye(3)).object_distance, abs=1e-6)
-    with pytest.raises(InputError, match=r"object\.shape\.mesh\.path: mesh file not found"):
+    with pytest.raises(InputError, match=r"object\.shape\.mesh\.path: \S*none\.stl: mesh file "
+                       "not found"):
         Scene.from_dict({"configuration": "auto",
                          "object": {"mass": 0.1, "shape": {"mesh": {"path": "none.stl"}}},
                          "contacts": [{"frame": "link_3.0_tip"}]}, base_dir=tmp_path)
