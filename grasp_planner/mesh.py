@@ -3,11 +3,15 @@
 The mesh must be closed (watertight) so that it has an inside. In the object frame
 (the mesh file's coordinates times ``scale``):
 
-- φ(p): trimesh's signed distance, negated (trimesh counts inside as positive; here
-  φ < 0 inside, as for every :class:`~grasp_planner.shapes.Shape`);
+- φ(p): ± the distance to the nearest surface point (``trimesh.proximity.closest_point``),
+  negative inside (a ray's crossings are odd), as for every
+  :class:`~grasp_planner.shapes.Shape`;
 - ν(p): the normal of the nearest triangle (``trimesh.proximity.closest_point``); on an
   edge or a vertex, that of one adjacent triangle, as for a box's edges;
 - ∇φ(p) off the surface: the unit direction from the nearest surface point;
+- edges (kept a margin from contacts): where the surface turns by more than
+  :data:`SHARP_EDGE` — the triangles between them form smooth regions, so neither the
+  diagonal of a box's face nor the seams of a finely tessellated curve are edges;
 - curvature: the faces are flat, so R_object = ∞ in the Hertz contact (a mesh that
   approximates a curved surface should be fine enough that this does not matter);
 - collisions: a ``coal.Convex`` (exact signed distance) when the mesh is convex,
@@ -58,9 +62,16 @@ MIN_MESH_DIAMETER, MAX_MESH_DIAMETER = 1e-3, 10.0
 #: The smallest volume of the scaled mesh, as a fraction of its diameter cubed: a 1 mm by
 #: 1 mm rod 10 m long has 1e-8; less is a flat mesh (or a scale of 0 along an axis).
 MIN_MESH_VOLUME_RATIO = 1e-9
+#: A mesh's edge (kept :data:`~grasp_planner.placement.FACE_MARGIN` from contacts, as a
+#: box's) is where its surface turns by more than this [rad]: a box's 90°, a hexagonal
+#: prism's 60°; a finely tessellated curve (a 32-sided cylinder turns 11°) has none.
+SHARP_EDGE = np.radians(20.0)
 #: The file formats read, by file-name extension (no archives: a zip could hold anything).
 MESH_FORMATS = ("stl", "obj", "ply", "off", "glb")
 
+#: The direction of the inside test's rays: generic (no edge of a box mesh along it) and
+#: nearly axial (see Mesh._inside).
+_RAY = np.array([0.0123, 0.0321, 1.0]) / np.linalg.norm([0.0123, 0.0321, 1.0])
 _SIMPLIFY = "simplify it first (e.g. trimesh's simplify_quadric_decimation)"
 _STL_HEADER, _STL_FACE = 84, 50  # binary STL: 80-byte header + uint32 count; 50 per triangle
 _PLY_COUNT = re.compile(rb"^element[ \t]+(vertex|face)[ \t]+(\d+)", re.MULTILINE)
@@ -218,7 +229,11 @@ class Mesh(Shape):
     step: ClassVar[float] = 1e-4
     mesh: Any = field(init=False, repr=False)
     convex: bool = field(init=False, repr=False)
-    _edges: dict = field(init=False, repr=False)
+    #: the faces' regions (F,), the sharp edges (S, 2, 3) grouped by region, where each
+    #: region's start (R + 1,): region k's edges are _segments[_start[k]:_start[k + 1]]
+    _region: np.ndarray = field(init=False, repr=False)
+    _segments: np.ndarray = field(init=False, repr=False)
+    _start: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         scale = np.asarray(self.scale, dtype=float)
@@ -228,14 +243,32 @@ class Mesh(Shape):
         mesh = _load(Path(self.path), scale)
         object.__setattr__(self, "mesh", mesh)
         object.__setattr__(self, "convex", bool(mesh.is_convex))
-        # the edges around each face: a flat facet's boundary (coplanar triangles merged)
-        edges = {f: np.asarray(mesh.vertices[mesh.faces[f][[0, 1, 1, 2, 2, 0]]]).reshape(3, 2, 3)
-                 for f in range(len(mesh.faces))}
-        for facet, boundary in zip(mesh.facets, mesh.facets_boundary, strict=True):
-            segments = np.asarray(mesh.vertices[boundary])
-            for f in facet:
-                edges[int(f)] = segments
-        object.__setattr__(self, "_edges", edges)
+        self._find_edges()
+
+    def _find_edges(self) -> None:
+        """The sharp edges (turn > :data:`SHARP_EDGE`) and the smooth regions they bound.
+
+        Two triangles sharing an edge are in one region when the surface turns by less than
+        SHARP_EDGE there (coplanar triangles of a flat face, or the facets of a finely
+        tessellated curve); a region's edges are the sharp edges of its triangles.
+        """
+        import trimesh
+
+        mesh = self.mesh
+        pairs = np.asarray(mesh.face_adjacency)  # (E, 2): the two triangles of each edge
+        sharp = np.asarray(mesh.face_adjacency_angles) > SHARP_EDGE
+        region = trimesh.graph.connected_component_labels(pairs[~sharp],
+                                                          node_count=len(mesh.faces))
+        segments = np.asarray(mesh.vertices)[np.asarray(mesh.face_adjacency_edges)[sharp]]
+        a, b = region[pairs[sharp]].T
+        apart = a != b  # an edge between two regions is an edge of both
+        owner = np.concatenate([a, b[apart]])
+        order = np.argsort(owner, kind="stable")
+        which = np.concatenate([np.arange(len(a)), np.flatnonzero(apart)])[order]
+        object.__setattr__(self, "_region", region)
+        object.__setattr__(self, "_segments", segments[which])
+        object.__setattr__(self, "_start", np.searchsorted(owner[order],
+                                                           np.arange(region.max() + 2)))
 
     def __reduce__(self):  # workers re-read the file rather than pickling trimesh caches
         return (Mesh, (self.path, self.scale))
@@ -253,12 +286,20 @@ class Mesh(Shape):
         closest, distance, triangle = trimesh.proximity.closest_point(self.mesh, flat)
         return p, flat, closest, distance, triangle
 
-    def signed_distance(self, points) -> np.ndarray:
-        import trimesh
+    def _inside(self, flat: np.ndarray) -> np.ndarray:
+        """Whether points (n, 3) are inside: the parity of a ray's crossings (trimesh).
 
-        p = np.asarray(points, dtype=float)
-        return -trimesh.proximity.signed_distance(self.mesh, p.reshape(-1, 3)).reshape(
-            p.shape[:-1])
+        The ray is nearly along z (:data:`_RAY`) rather than trimesh's diagonal default: the
+        triangles tested are those whose boxes meet the ray's box, a thin column rather
+        than an eighth of the mesh, so a query costs far less time and memory.
+        """
+        from trimesh.ray.ray_util import contains_points
+
+        return contains_points(self.mesh.ray, flat, check_direction=_RAY)
+
+    def signed_distance(self, points) -> np.ndarray:
+        p, flat, _, distance, _ = self._closest(points)
+        return np.where(self._inside(flat), -distance, distance).reshape(p.shape[:-1])
 
     def outward_normal(self, points) -> np.ndarray:
         p, _, _, _, triangle = self._closest(points)
@@ -267,7 +308,7 @@ class Mesh(Shape):
     def gradient(self, points) -> np.ndarray:
         p, flat, closest, distance, triangle = self._closest(points)
         normal = np.asarray(self.mesh.face_normals[triangle])
-        inside = self.mesh.contains(flat)
+        inside = self._inside(flat)
         away = flat - closest
         far = distance > 1e-9
         direction = np.where(far[:, None], away / np.where(far, distance, 1.0)[:, None], normal)
@@ -275,11 +316,19 @@ class Mesh(Shape):
         return direction.reshape(p.shape)
 
     def edge_violation(self, points, margin: float) -> np.ndarray:
-        """(margin − distance to the nearest edge of the point's flat facet)₊ (...,) [m]."""
+        """(margin − distance to the nearest sharp edge of the point's region)₊ (...,) [m].
+
+        A region is smooth (see :meth:`_find_edges`): a triangle's own edges count only
+        where the surface turns sharply there; a region without sharp edges (a sphere) has
+        no violation.
+        """
         p, flat, closest, _, triangle = self._closest(points)
-        out = np.empty(len(flat))
+        out = np.zeros(len(flat))
         for i, (x, f) in enumerate(zip(closest, triangle, strict=True)):
-            seg = self._edges[int(f)]
+            k = self._region[f]
+            seg = self._segments[self._start[k]:self._start[k + 1]]
+            if len(seg) == 0:
+                continue
             a, d = seg[:, 0], seg[:, 1] - seg[:, 0]
             s = np.clip(np.einsum("ij,ij->i", x - a, d) / np.einsum("ij,ij->i", d, d), 0, 1)
             out[i] = max(0.0, margin - float(np.min(np.linalg.norm(a + s[:, None] * d - x,
@@ -317,4 +366,4 @@ class Mesh(Shape):
 
 
 __all__ = ["MAX_MESH_DIAMETER", "MAX_MESH_FACES", "MAX_MESH_FILE", "MAX_MESH_VERTICES",
-           "MESH_FORMATS", "MIN_MESH_DIAMETER", "MIN_MESH_VOLUME_RATIO", "Mesh"]
+           "MESH_FORMATS", "MIN_MESH_DIAMETER", "MIN_MESH_VOLUME_RATIO", "SHARP_EDGE", "Mesh"]

@@ -17,6 +17,7 @@ import pytest
 from grasp_planner.errors import InputError, ResourceError
 from grasp_planner.mesh import MAX_MESH_FACES, MAX_MESH_FILE, Mesh
 from grasp_planner.scene import Scene
+from grasp_planner.shapes import Box
 
 trimesh = pytest.importorskip("trimesh")
 pytest.importorskip("rtree")
@@ -252,6 +253,40 @@ def test_a_flat_closed_mesh_is_refused(tmp_path):
         load(tmp_path, "flat.obj")
 
 
+# ------------------------------------------------------------------ edges
+
+
+def test_edges_are_where_the_surface_turns_sharply(tmp_path):
+    """A box mesh: a face's edges are the box's (its two triangles' shared diagonal is not
+    one), so on a face, away from its corners, the edge violation is the Box's,
+    (|p_b| − (h_b − margin))₊; a fine sphere (every turn below SHARP_EDGE) has no edges at
+    all, although its triangles are smaller than the margin."""
+    size, margin = (0.05, 0.08, 0.03), 0.005
+    (tmp_path / "box.stl").write_bytes(trimesh.exchange.stl.export_stl(
+        trimesh.creation.box(extents=size)))
+    ball = trimesh.creation.icosphere(3, 0.03)
+    assert np.max(ball.edges_unique_length) < margin
+    (tmp_path / "ball.stl").write_bytes(trimesh.exchange.stl.export_stl(ball))
+    box, primitive = load(tmp_path, "box.stl"), Box(size)
+    rng = np.random.default_rng(4)
+    half, n = np.array(size) / 2, 300
+    a = rng.integers(3, size=n)  # the face's axis; b may be near an edge, c is not
+    b, c, rows = (a + 1) % 3, (a + 2) % 3, np.arange(n)
+    points = np.zeros((n, 3))
+    points[rows, a] = half[a] * rng.choice([-1.0, 1.0], size=n)
+    points[rows, b] = half[b] * rng.uniform(-1, 1, size=n)
+    points[rows, c] = (half[c] - margin) * rng.uniform(-1, 1, size=n)
+    want = primitive.edge_violation(points, margin)
+    assert np.sum(want > 0) > 20  # some near an edge
+    np.testing.assert_allclose(box.edge_violation(points, margin), want, atol=1e-8)  # float32
+    sphere = load(tmp_path, "ball.stl")
+    on = rng.normal(size=(50, 3))
+    on *= 0.03 / np.linalg.norm(on, axis=1, keepdims=True)
+    assert np.all(sphere.edge_violation(on, margin) == 0.0)
+    assert len(sphere._segments) == 0
+    assert len(box._segments) == 24  # 12 edges, each in the lists of its two faces
+
+
 def test_the_documented_bounds_are_the_code_s():
     """docs/object-file.md's Mesh objects table: each row gives its constants' values."""
     from grasp_planner import mesh
@@ -271,3 +306,4 @@ def test_the_documented_bounds_are_the_code_s():
     for name, wanted in values.items():
         for value in wanted:
             assert value in rows[name], (name, value)
+    assert f"more than {math.degrees(mesh.SHARP_EDGE):g}° (`SHARP_EDGE`)" in section
