@@ -561,7 +561,8 @@ def _problem(error: Any) -> tuple[str, str]:
 
 
 def one_line(source: str, exc: ValidationError) -> InputError:
-    """The first problem of a validation error as one InputError line naming file and field."""
+    """The first problem of a validation error as one InputError line naming file and field
+    (of the kind its _FieldError gives: a ResourceError for a mesh too large)."""
     errors = exc.errors()
     error = errors[0]
     extra, problem = _problem(error)
