@@ -20,6 +20,7 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import (
+    AfterValidator,
     BaseModel,
     BeforeValidator,
     ConfigDict,
@@ -44,11 +45,14 @@ DEFAULT_JOINT_STIFFNESS = 2.0
 
 
 class _FieldError(ValueError):
-    """A validation error below the validated node: ``subpath`` is appended to its location."""
+    """A validation error below the validated node: ``subpath`` is appended to its location;
+    ``kind`` is the error raised for it (a :class:`~grasp_planner.errors.ResourceError` for a
+    mesh too large)."""
 
-    def __init__(self, subpath: str, message: str):
+    def __init__(self, subpath: str, message: str, kind: type[InputError] = InputError):
         super().__init__(message)
         self.subpath = subpath
+        self.kind = kind
 
 
 def _not_bool(value: Any) -> Any:
@@ -89,18 +93,40 @@ def _defaults(model: type[BaseModel]) -> Any:
     return lambda: model.model_validate({})
 
 
+def _unit(values: Any) -> list[float] | None:
+    """values / ‖values‖ (finite numbers), or None if all are 0.
+
+    Divided by the largest |value| first, so that 1e200 (whose square overflows) and 1e-200
+    (whose square underflows) have a direction as well as 1.
+    """
+    v = np.asarray(values, dtype=float)
+    top = float(np.abs(v).max())
+    if not top > 0.0:
+        return None
+    v = v / top
+    return (v / np.linalg.norm(v)).tolist()
+
+
+def _unit_quaternion(value: list[float] | None) -> list[float] | None:
+    if value is None:
+        return None
+    unit = _unit(value)
+    if unit is None:
+        raise ValueError(f"must be non-zero (got {quote(value)}); a quaternion [x, y, z, w] of "
+                         "any length is normalised, [0, 0, 0, 1] is no rotation")
+    return unit
+
+
 class PoseSpec(_Strict):
     position: Vec3 = Field(description="object origin in the hand frame [m] (required)")
     rpy: Vec3 | None = Field(None, description="roll, pitch, yaw [rad] (URDF convention)")
-    quaternion: Vec4 | None = Field(None, description="[x, y, z, w], normalised")
+    quaternion: Annotated[Vec4 | None, AfterValidator(_unit_quaternion)] = Field(
+        None, description="[x, y, z, w], normalised")
 
     @model_validator(mode="after")
     def _one_rotation(self) -> PoseSpec:
         if self.rpy is not None and self.quaternion is not None:
             raise ValueError("give rpy or quaternion, not both")
-        if self.quaternion is not None and not (np.isfinite(np.linalg.norm(self.quaternion))
-                                                 and np.linalg.norm(self.quaternion) > 1e-9):
-            raise _FieldError("quaternion", f"must be non-zero (got {self.quaternion})")
         return self
 
 
@@ -130,7 +156,7 @@ def _mesh(params: Any, info: ValidationInfo) -> Shape:
         return Mesh(str(full), size)  # type: ignore[arg-type]
     except InputError as exc:
         field_name, _, message = str(exc).partition(": ")
-        raise _FieldError(f"mesh.{field_name}", message) from None
+        raise _FieldError(f"mesh.{field_name}", message, type(exc)) from None
 
 
 def _shape(value: Any, info: ValidationInfo) -> Shape | None:
@@ -239,9 +265,7 @@ def _normal(value: Any) -> Any:
         return value
     if (isinstance(value, list | tuple) and len(value) == 3 and all(map(_is_number, value))
             and np.linalg.norm(np.asarray(value, dtype=float)) > 1e-12):
-        v = np.asarray(value, dtype=float)
-        v /= np.abs(v).max()  # a unit direction whatever the scale (1e308 would overflow)
-        return (v / np.linalg.norm(v)).tolist()
+        return _unit(value)  # a unit direction whatever the scale (1e308 would overflow)
     raise ValueError(f"must be auto or a non-zero vector [x, y, z] (got {quote(value)})")
 
 
@@ -537,15 +561,16 @@ def _problem(error: Any) -> tuple[str, str]:
 
 
 def one_line(source: str, exc: ValidationError) -> InputError:
-    """The first problem of a validation error as one InputError line naming file and field."""
+    """The first problem of a validation error as one InputError line naming file and field
+    (of the kind its _FieldError gives: a ResourceError for a mesh too large)."""
     errors = exc.errors()
     error = errors[0]
     extra, problem = _problem(error)
     where = _location(error["loc"], extra)
     n_more = len(errors) - 1
     more = f" (and {n_more} more problem{'s' if n_more > 1 else ''})" if n_more else ""
-    return InputError(f"{source}: {where}: {problem}{more}" if where
-                      else f"{source}: {problem}{more}")
+    kind = getattr((error.get("ctx") or {}).get("error"), "kind", InputError)
+    return kind(f"{source}: {where}: {problem}{more}" if where else f"{source}: {problem}{more}")
 
 
 __all__ = ["SceneSpec", "one_line", "schema_defaults"]
