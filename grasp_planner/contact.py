@@ -31,11 +31,11 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, UnknownNameError, check_array, check_choice, check_real, quote
 from .friction import Coulomb, FrictionLaw
 from .limit_surface import max_torsion_ratio
 from .pressure import PressureProfile, PressureSpec, as_profile
@@ -95,6 +95,7 @@ class PointContact(ContactModel):
     dim: int = field(default=3, init=False)
 
     def __post_init__(self) -> None:
+        _check_friction(self.friction)
         if not isinstance(self.friction, Coulomb):
             raise InputError("friction: a point contact has no patch; "
                              "use Coulomb friction {mu: ...}")
@@ -108,23 +109,42 @@ class _PatchContact(ContactModel):
 
     pressure: PressureProfile
     A: float | None
+    modulus: float
+    poisson: float
 
     @property
     def zeta(self) -> float:
         """ζ = m_max / (f_max a) of the patch's shear-limit profile."""
         return max_torsion_ratio(self.pressure, friction=self.friction)
 
-    def _check_A(self) -> None:
-        if self.A is not None and not (self.A > 0 and math.isfinite(self.A)):
-            raise InputError(f"A: must be > 0 (got {self.A})")
+    def _check(self, *lengths: str) -> None:
+        """Validate the fields shared by the patch contacts and the named lengths [m] (> 0;
+        an optional one may be None), each stored as a float (else InputError)."""
+        _check_friction(self.friction)
+        for name in lengths:
+            value = getattr(self, name)
+            if value is not None or name not in _OPTIONAL:
+                _set(self, name, check_real(f"patch.{name}", value, 0, lo_open=True))
+        # a pad's modulus E > 0 [Pa] and Poisson ratio ν ∈ [0, 0.5]
+        _set(self, "modulus", check_real("patch.modulus", self.modulus, 0, lo_open=True))
+        _set(self, "poisson", check_real("patch.poisson", self.poisson, 0.0, 0.5))
+        _set(self, "pressure", as_profile(self.pressure))
+        if self.A is not None:
+            _set(self, "A", check_real("A", self.A, 0, lo_open=True))
 
 
-def _check_elastic(modulus: float, poisson: float) -> None:
-    """A pad's modulus E > 0 [Pa] and Poisson ratio ν ∈ [0, 0.5] (else InputError)."""
-    if not modulus > 0:
-        raise InputError(f"patch.modulus: must be > 0 (got {modulus})")
-    if not 0.0 <= poisson <= 0.5:
-        raise InputError(f"patch.poisson: must be in [0, 0.5] (got {poisson})")
+#: the lengths of a patch contact that may be None (absent)
+_OPTIONAL = ("thickness",)
+
+
+def _set(model: ContactModel, name: str, value) -> None:
+    object.__setattr__(model, name, value)  # (the models are frozen dataclasses)
+
+
+def _check_friction(friction) -> None:
+    if not isinstance(friction, FrictionLaw):
+        raise InputError(f"friction: must be a friction law, Coulomb(mu) or "
+                         f"PowerLaw(coefficient, exponent) (got {quote(friction)})")
 
 
 @dataclass(frozen=True)
@@ -142,15 +162,12 @@ class SoftContact(_PatchContact):
     dim: int = field(default=4, init=False)
 
     def __post_init__(self) -> None:
-        if not self.fingertip_radius > 0:
-            raise InputError(f"patch.fingertip_radius: must be > 0 (got {self.fingertip_radius})")
-        _check_elastic(self.modulus, self.poisson)
-        object.__setattr__(self, "pressure", as_profile(self.pressure))
-        k1, k2 = (float(k) for k in self.object_curvatures)
-        if not (k1 >= 0.0 and k2 >= 0.0 and math.isfinite(k1 + k2)):
-            raise InputError(f"object curvatures must be >= 0 (convex) (got {k1}, {k2})")
-        object.__setattr__(self, "object_curvatures", (k1, k2))
-        self._check_A()
+        self._check("fingertip_radius")
+        curvatures = self.object_curvatures
+        k1, k2 = (float(k) for k in check_array("object_curvatures", curvatures, (2,)))
+        if not (k1 >= 0.0 and k2 >= 0.0):
+            raise InputError(f"object_curvatures: must be >= 0 (convex) (got {k1}, {k2})")
+        _set(self, "object_curvatures", (k1, k2))
 
     @property
     def effective_radius(self) -> float:
@@ -220,13 +237,7 @@ class VerySoftContact(_PatchContact):
     dim: int = field(default=4, init=False)
 
     def __post_init__(self) -> None:
-        if not self.radius > 0:
-            raise InputError(f"patch.radius: must be > 0 (got {self.radius})")
-        _check_elastic(self.modulus, self.poisson)
-        if self.thickness is not None and not self.thickness > 0:
-            raise InputError(f"patch.thickness: must be > 0 (got {self.thickness})")
-        object.__setattr__(self, "pressure", as_profile(self.pressure))
-        self._check_A()
+        self._check("radius", "thickness")
 
     def patch_radius(self, f_n) -> np.ndarray:
         return np.full_like(np.asarray(f_n, dtype=float), self.radius)
@@ -251,12 +262,12 @@ CONTACT_TYPES: dict[str, type[ContactModel]] = {
 
 def make_contact(kind: str, **params) -> ContactModel:
     """Build a contact model by name: ``point``, ``soft`` or ``very_soft``."""
-    from .errors import UnknownNameError
-
-    try:
-        cls = CONTACT_TYPES[kind]
-    except KeyError:
-        raise UnknownNameError("contact model", kind, CONTACT_TYPES) from None
+    check_choice("contact model", kind, CONTACT_TYPES)
+    cls = CONTACT_TYPES[kind]
+    known = [f.name for f in fields(cls) if f.init]  # type: ignore[arg-type]
+    for name in params:
+        if name not in known:
+            raise UnknownNameError(f"{kind} contact parameter", name, known)
     if "pressure" in params and params["pressure"] is not None:
         params["pressure"] = as_profile(params["pressure"])
     return cls(**params)

@@ -27,7 +27,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .errors import InputError
+from .errors import check_real
 from .pressure import PressureProfile
 
 
@@ -77,8 +77,7 @@ class Coulomb(FrictionLaw):
     mu: float
 
     def __post_init__(self) -> None:
-        if not (self.mu > 0 and math.isfinite(self.mu)):
-            raise InputError(f"friction.mu: must be > 0 (got {self.mu})")
+        object.__setattr__(self, "mu", check_real("friction.mu", self.mu, 0, lo_open=True))
 
     @property
     def coefficient(self) -> float:  # type: ignore[override]
@@ -100,10 +99,10 @@ class PowerLaw(FrictionLaw):
     exponent: float = 2.0 / 3.0
 
     def __post_init__(self) -> None:
-        if not (self.coefficient > 0 and math.isfinite(self.coefficient)):
-            raise InputError(f"friction.coefficient: must be > 0 (got {self.coefficient})")
-        if not 0.0 <= self.exponent <= 1.0:
-            raise InputError(f"friction.exponent: must be in [0, 1] (got {self.exponent})")
+        object.__setattr__(self, "coefficient", check_real("friction.coefficient",
+                                                           self.coefficient, 0, lo_open=True))
+        object.__setattr__(self, "exponent", check_real("friction.exponent", self.exponent,
+                                                        0.0, 1.0))
 
     def describe(self) -> str:
         return f"c={self.coefficient:g}, beta={self.exponent:g}"

@@ -15,8 +15,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .contact import ContactModel
-from .errors import GraspPlannerError, InputError, check_shape
+from .errors import GraspPlannerError, InputError, check_array, check_int, check_real, quote
 from .frames import block_slices, grasp_matrix, tangent_basis
+
+#: how far RᵀR of a contact frame may be from the identity (tangent_basis gives ~1e-16)
+ORTHONORMAL_TOL = 1e-6
+_EYE3 = np.eye(3)
 
 
 @dataclass(frozen=True)
@@ -33,6 +37,13 @@ class PadStiffness:
     tangential: float | None = 1000.0
     torsional: float | None = 0.05
     source: str = "default"
+
+    def __post_init__(self) -> None:
+        for name in ("normal", "tangential", "torsional"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, check_real(f"pad_stiffness.{name}", value, 0,
+                                                          lo_open=True))
 
     @property
     def is_complete(self) -> bool:
@@ -56,6 +67,10 @@ class PadStiffness:
                 "torsional": self.torsional, "source": self.source}
 
 
+#: the constant pad of a contact given none (frozen: one object serves every contact)
+_DEFAULT_PAD = PadStiffness()
+
+
 @dataclass(frozen=True)
 class Contact:
     """One contact: a finger frame touching the object.
@@ -68,6 +83,34 @@ class Contact:
     rotation: np.ndarray
     model: ContactModel
     pad: PadStiffness = field(default_factory=PadStiffness)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.frame, str):
+            raise InputError(f"frame: must be a frame name (got {quote(self.frame)})")
+        object.__setattr__(self, "position", check_array("position", self.position, (3,)))
+        R = check_array("rotation", self.rotation, (3, 3), finite=False)
+        # G maps the contact-frame forces through R: it must be a rotation, RᵀR = I (which
+        # also refuses inf and nan entries: the comparison is then false)
+        if not float(np.abs(R.T @ R - _EYE3).max()) <= ORTHONORMAL_TOL:
+            raise InputError(f"rotation: the columns (t1, t2, n) must be orthonormal "
+                             f"(got {R.round(6).tolist()})")
+        object.__setattr__(self, "rotation", R)
+        if not isinstance(self.model, ContactModel):
+            raise InputError(f"model: must be a ContactModel (got {quote(self.model)})")
+        if not isinstance(self.pad, PadStiffness):
+            raise InputError(f"pad: must be a PadStiffness (got {quote(self.pad)})")
+
+    @classmethod
+    def _checked(cls, frame: str, position: np.ndarray, rotation: np.ndarray,
+                 model: ContactModel, pad: PadStiffness) -> Contact:
+        """A contact of parts its builder has validated (float arrays, a ``tangent_basis``
+        rotation, a model and a pad), without checking them again: the grasp builders make
+        one per contact of every candidate grasp."""
+        contact = object.__new__(cls)
+        for name, value in (("frame", frame), ("position", position), ("rotation", rotation),
+                            ("model", model), ("pad", pad)):
+            object.__setattr__(contact, name, value)
+        return contact
 
     @property
     def normal(self) -> np.ndarray:
@@ -98,6 +141,24 @@ class ForceLimits:
     shared_normal: tuple[tuple[int, ...], ...] = ()
 
     def __post_init__(self) -> None:
+        set_ = object.__setattr__  # (a frozen dataclass)
+        set_(self, "min_normal", check_real("limits.min_normal", self.min_normal))
+        # (max_normal = inf: no upper limit)
+        set_(self, "max_normal", check_real("limits.max_normal", self.max_normal, finite=False))
+        if self.joint_torque is not None:
+            tau = check_array("limits.joint_torque", self.joint_torque, (None,), finite=False)
+            if not (tau >= 0).all():  # (inf: an unlimited joint; nan fails too)
+                bad = int(np.flatnonzero(~(tau >= 0))[0])
+                raise InputError(f"limits.joint_torque[{bad}]: must be >= 0 N·m "
+                                 f"(got {float(tau[bad])!r})")
+            set_(self, "joint_torque", tau)
+        try:
+            groups = tuple(tuple(check_int(f"limits.shared_normal[{g}]", i, 0) for i in group)
+                           for g, group in enumerate(self.shared_normal))
+        except TypeError:  # not groups of indices
+            raise InputError(f"limits.shared_normal: must be groups of contact indices, e.g. "
+                             f"((0, 1),) (got {quote(self.shared_normal)})") from None
+        set_(self, "shared_normal", groups)
         if not 0.0 <= self.min_normal < self.max_normal:
             raise InputError(f"limits: need 0 <= min_normal_force < max_normal_force "
                              f"(got {self.min_normal}, {self.max_normal})")
@@ -131,27 +192,38 @@ class Grasp:
     def __init__(self, contacts, com=None, w_ext=None, *, J=None,
                  limits: ForceLimits | None = None, joint_stiffness=None, name: str = "object",
                  robot: str = "", q=None, joint_names=None, hand=None, scene=None):
-        if not _is_contact_sequence(contacts):
+        if not _is_sequence(contacts):
             # the deprecated Grasp(hand, scene, q): the positional slots hold hand, scene, q
             built = _deprecated_build(contacts, com, w_ext if w_ext is not None else q)
             self.__dict__.update(built.__dict__)
             return
+        for i, c in enumerate(contacts):
+            if not isinstance(c, Contact):
+                raise InputError(f"contacts[{i}]: must be a Contact (got {quote(c)})")
+        if not contacts:
+            raise InputError("contacts: a grasp needs at least one contact (got none)")
         if com is None:
             raise InputError("com: the object's centre of mass (3,) [m] is required")
         self.contacts: tuple[Contact, ...] = tuple(contacts)
-        self.com = np.asarray(com, dtype=float)
-        check_shape("com", self.com, (3,))
+        self.com = check_array("com", com, (3,))
         self.G = grasp_matrix([c.position for c in self.contacts],
                               [c.rotation for c in self.contacts],
                               [c.dim for c in self.contacts], self.com)
-        self.w_ext = np.zeros(6) if w_ext is None else np.asarray(w_ext, dtype=float)
-        check_shape("w_ext", self.w_ext, (6,))
-        self.J = None if J is None else np.asarray(J, dtype=float)
-        if self.J is not None:
-            check_shape("J", self.J, (self.m, None))
+        self.w_ext = np.zeros(6) if w_ext is None else check_array("w_ext", w_ext, (6,))
+        self.J = None if J is None else check_array("J", J, (self.m, None))
+        if limits is not None and not isinstance(limits, ForceLimits):
+            raise InputError(f"limits: must be a ForceLimits (got {quote(limits)})")
         self.limits = limits or ForceLimits()
-        self.joint_stiffness = (None if joint_stiffness is None
-                                else np.asarray(joint_stiffness, dtype=float))
+        for group in self.limits.shared_normal:
+            for i in group:
+                if i >= len(self.contacts):
+                    raise InputError(f"limits.shared_normal: contact index {i} out of range "
+                                     f"(the grasp has {len(self.contacts)} contacts)")
+        # (joint stiffness +inf is a rigid joint; the values are checked where they are used,
+        # grasp_planner.stiffness)
+        self.joint_stiffness = (None if joint_stiffness is None else check_array(
+            "joint_stiffness", joint_stiffness,
+            (None,) if self.J is None else (self.J.shape[1],), finite=False))
         self.name = name
         self.robot = robot
         self.q = q
@@ -171,18 +243,35 @@ class Grasp:
         (a component None comes from the contact model at the planned force,
         :func:`grasp_planner.pad.at_forces`).
         """
-        positions = np.asarray(positions, dtype=float)
-        normals = np.asarray(normals, dtype=float)
+        if not _is_sequence(models):
+            raise InputError(f"models: must be a list of ContactModel, one per contact "
+                             f"(got {quote(models)})")
+        for i, model in enumerate(models):
+            if not isinstance(model, ContactModel):
+                raise InputError(f"models[{i}]: must be a ContactModel (got {quote(model)})")
         n = len(models)
-        check_shape("positions", positions, (n, 3))
-        check_shape("normals", normals, (n, 3))
+        positions = check_array("positions", positions, (n, 3))
+        normals = check_array("normals", normals, (n, 3))
+        for name, per in (("frames", frames), ("pads", pads)):
+            if per is not None and (not _is_sequence(per) or len(per) != n):
+                raise InputError(f"{name}: must be a list of {n}, one per contact "
+                                 f"(got {quote(per)})")
+        zero = np.flatnonzero(~(np.einsum("ij,ij->i", normals, normals) > 1e-24))
+        if zero.size:
+            raise InputError(f"normals[{zero[0]}]: must be a non-zero vector "
+                             f"(got {normals[zero[0]].tolist()})")
+        for i in range(n):  # (what Contact checks, but for the arrays checked above)
+            if frames is not None and not isinstance(frames[i], str):
+                raise InputError(f"frames[{i}]: must be a frame name (got {quote(frames[i])})")
+            if pads is not None and not isinstance(pads[i], PadStiffness):
+                raise InputError(f"pads[{i}]: must be a PadStiffness (got {quote(pads[i])})")
         contacts = [
-            Contact(
+            Contact._checked(
                 frame=frames[i] if frames else f"contact_{i}",
                 position=positions[i].copy(),
                 rotation=tangent_basis(normals[i]),
                 model=models[i],
-                pad=pads[i] if pads else PadStiffness(),
+                pad=pads[i] if pads else _DEFAULT_PAD,
             )
             for i in range(n)
         ]
@@ -229,9 +318,17 @@ class Grasp:
         return f"<Grasp {self.name!r}: {len(self.contacts)} contacts ({frames}), m={self.m}>"
 
 
-def _is_contact_sequence(value) -> bool:
-    return (isinstance(value, Sequence) and not isinstance(value, str)
-            and all(isinstance(c, Contact) for c in value))
+def check_grasp(value, name: str = "grasp") -> Grasp:
+    """``value`` if it is a :class:`Grasp`, else :class:`InputError` (not an AttributeError
+    from deep inside the function it was given to)."""
+    if not isinstance(value, Grasp):
+        raise InputError(f"{name}: must be a Grasp (got {quote(value)})")
+    return value
+
+
+def _is_sequence(value) -> bool:
+    """A list or tuple (of contacts, models, ...), not a string (nor a hand or a path)."""
+    return isinstance(value, Sequence) and not isinstance(value, str | bytes)
 
 
 #: hand + scene → Grasp for the deprecated ``Grasp(hand, scene, q)``. Installed by

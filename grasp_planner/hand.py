@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .errors import InputError, UnknownNameError, printable
+from .errors import InputError, UnknownNameError, check_array, check_real, printable, quote
 from .files import MAX_URDF_FILE, read_input
 
 _ROBOTS_DIR = ("cmeel.prefix", "share", "example-robot-data", "robots")
@@ -236,15 +236,15 @@ class Hand:
         Raises :class:`UnknownNameError` for a joint name the hand does not have and
         :class:`InputError` for a value outside the joint's position limits.
         """
+        if angles is not None and not isinstance(angles, Mapping):
+            raise InputError(f"angles: must be a mapping joint name: value (got {quote(angles)})")
         angles = dict(angles or {})
         v = np.zeros(self.nv)
         direct: dict[int, float] = {}
         for jname, value in angles.items():
             if jname not in self._joint_v:
                 raise UnknownNameError("joint", jname, list(self._joint_v))
-            value = float(value)
-            if not np.isfinite(value):
-                raise InputError(f"configuration.{jname}: must be finite (got {value})")
+            value = check_real(f"configuration.{jname}", value)
             if jname in self._joint_q:
                 iq = self._joint_q[jname]
                 lo, hi = self.lower[iq], self.upper[iq]
@@ -261,7 +261,7 @@ class Hand:
 
     def check_configuration(self, q) -> np.ndarray:
         """q as a float array (nq,); InputError if the shape is wrong or q is not finite."""
-        q = np.asarray(q, dtype=float)
+        q = check_array("q", q, finite=False)
         if q.shape != (self.nq,):
             raise InputError(f"q: expected shape ({self.nq},) for {self.name}, got {q.shape}")
         if not np.all(np.isfinite(q)):
@@ -290,6 +290,9 @@ def load_hand(robot: str | os.PathLike, *, cache: bool = True) -> Hand:
     """
     if isinstance(robot, Hand):
         return robot
+    if not isinstance(robot, str | os.PathLike):
+        raise InputError(f"robot: must be a URDF path, a robot name or a Hand "
+                         f"(got {quote(robot)})")
     name, path = resolve_robot(robot)
     try:
         stat = path.stat()

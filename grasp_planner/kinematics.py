@@ -34,7 +34,7 @@ import pinocchio as pin
 
 from . import grasp as _grasp
 from .contact import on_surface
-from .errors import GraspPlannerError, InputError, UnknownNameError, with_context
+from .errors import GraspPlannerError, InputError, UnknownNameError, check_real, with_context
 from .frames import skew, tangent_basis
 from .grasp import Contact, ForceLimits, Grasp
 from .hand import Hand, load_hand
@@ -56,7 +56,7 @@ def resolve(robot, scene) -> tuple[Hand, Scene]:
         InputError: no object file, no robot anywhere, or one that cannot be loaded.
     """
     if scene is None:
-        raise InputError("no object file given")
+        raise InputError("scene: no object file given")
     scene = load_scene(scene)
     if robot is None:
         if scene.robot is None:
@@ -188,8 +188,7 @@ def build_grasp(hand, scene, q=None, *,
     """
     hand, scene = resolve(hand, scene)
     q = scene.configuration_for(hand) if q is None else hand.check_configuration(q)
-    if not surface_tolerance >= 0:
-        raise InputError(f"surface_tolerance: must be >= 0 m (got {surface_tolerance})")
+    surface_tolerance = check_real("surface_tolerance", surface_tolerance, 0, finite=False)
     frames = [c.frame for c in scene.contacts]
     for c in scene.contacts:
         try:
@@ -209,8 +208,9 @@ def build_grasp(hand, scene, q=None, *,
                   if shape is not None else np.zeros((len(positions), 2)))
     for i, c in enumerate(scene.contacts):
         rotation = tangent_basis(normals[i])
-        contacts.append(Contact(frame=c.frame, position=positions[i], rotation=rotation,
-                                model=on_surface(c.model, curvatures[i]), pad=c.pad))
+        # (the scene's contacts are validated, the points and frames computed here)
+        contacts.append(Contact._checked(frame=c.frame, position=positions[i], rotation=rotation,
+                                         model=on_surface(c.model, curvatures[i]), pad=c.pad))
         rows.append(rotation.T @ linear[i])
         if c.model.dim == 4:
             rows.append((rotation[:, 2] @ angular[i])[None, :])

@@ -408,6 +408,9 @@ def load_scene(source: str | os.PathLike | Mapping | Scene) -> Scene:
         return source
     if isinstance(source, Mapping):
         return Scene.from_dict(source)
+    if not isinstance(source, str | os.PathLike):
+        raise InputError(f"scene: must be an object-file path, a mapping of its fields or a "
+                         f"Scene (got {quote(source)})")
     name = printable(os.fspath(source))
     path = Path(os.fspath(source)).expanduser()
     text = read_input(path, "object file", MAX_OBJECT_FILE)

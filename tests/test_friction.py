@@ -49,7 +49,7 @@ def test_power_law_shape_and_edge_cases():
 
 @pytest.mark.parametrize("make, message", [
     (lambda: Coulomb(0.0), r"friction\.mu: must be > 0"),
-    (lambda: Coulomb(math.inf), r"friction\.mu: must be > 0"),
+    (lambda: Coulomb(math.inf), r"friction\.mu: must be a finite number > 0 \(got inf\)"),
     (lambda: PowerLaw(-1.0), r"friction\.coefficient: must be > 0"),
     (lambda: PowerLaw(1.0, 1.5), r"friction\.exponent: must be in \[0, 1\]"),
 ])
