@@ -35,7 +35,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .errors import InputError, UnknownNameError
+from .errors import InputError, check_array, check_choice, check_int
 from .friction import Coulomb, FrictionLaw
 from .pressure import PressureProfile, PressureSpec, as_profile
 
@@ -62,12 +62,13 @@ def _zeta(stress: PressureProfile) -> float:
 
 def paper_A(radius) -> np.ndarray:
     """Howe–Kao–Cutkosky's approximation A ≈ 2 / r [1/m] for a patch of radius r [m]."""
-    return 2.0 / np.asarray(radius, dtype=float)
+    return 2.0 / check_array("radius", radius, finite=False)
 
 
 def linear_A(pressure: PressureSpec, radius, friction: FrictionLaw | None = None) -> np.ndarray:
     """A = f_max / m_max = 1 / (ζ a) [1/m]: the line through both intercepts of the exact curve."""
-    return 1.0 / (max_torsion_ratio(pressure, friction) * np.asarray(radius, dtype=float))
+    return 1.0 / (max_torsion_ratio(pressure, friction) * check_array("radius", radius,
+                                                                      finite=False))
 
 
 class LimitSurface(ABC):
@@ -230,7 +231,7 @@ def exact_curve(pressure: PressureSpec, cor_distance, friction: FrictionLaw | No
     ``cor_distance``: d ≥ 0, any shape (np.inf allowed); returns x, y of that shape
     (relative accuracy ~1e-13; 200 points take a few ms).
     """
-    d = np.asarray(cor_distance, dtype=float)
+    d = check_array("cor_distance", cor_distance, finite=False)
     bad = d[~(d >= 0)]
     if bad.size:
         raise InputError(f"cor_distance: must be >= 0 (in patch radii), got {bad[0]}")
@@ -321,12 +322,9 @@ class ExactSurface(LimitSurface):
 
     def __init__(self, pressure: PressureSpec = "uniform", friction: FrictionLaw | None = None,
                  n_facets: int = 16):
-        if isinstance(n_facets, bool) or not isinstance(n_facets, int | np.integer) \
-                or n_facets < 1:
-            raise InputError(f"n_facets: must be an integer >= 1 (got {n_facets!r})")
+        self.n_facets = check_int("n_facets", n_facets, 1, MAX_FACETS)
         self.pressure = as_profile(pressure)
         self.friction = friction or _COULOMB
-        self.n_facets = int(n_facets)
         self._stress = self.friction.stress_shape(self.pressure)
         self.zeta = _zeta(self._stress)
         self._table = _curve_table(self._stress)
@@ -438,17 +436,20 @@ def linear_gap(pressure: PressureSpec = "uniform",
 
 
 MODELS = ("linear", "ellipse", "exact", "box")
+#: the most facets of the ``exact`` surface's inner polygon: its gap to the curve shrinks as
+#: 1/n² (16 facets: ~1e-3), and each facet is a row per contact of every force program
+MAX_FACETS = 1024
 _SIMPLE = {"box": BoxSurface(), "linear": LinearSurface(), "ellipse": EllipseSurface()}
 
 
 def get_surface(name: str, pressure: PressureSpec = "uniform",
                 friction: FrictionLaw | None = None, n_facets: int = 16) -> LimitSurface:
     """The limit surface ``name`` (one of :data:`MODELS`) for a patch's pressure and friction."""
+    check_choice("limit-surface model", name, MODELS)
     if name in _SIMPLE:
         return _SIMPLE[name]
-    if name == "exact":
-        return _exact_surface(as_profile(pressure), friction or _COULOMB, n_facets)
-    raise UnknownNameError("limit-surface model", name, MODELS)
+    return _exact_surface(as_profile(pressure), friction or _COULOMB,
+                          check_int("n_facets", n_facets, 1, MAX_FACETS))
 
 
 @lru_cache(maxsize=64)

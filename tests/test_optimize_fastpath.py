@@ -146,10 +146,12 @@ def test_respec_falls_back_on_any_difference():
     slack = moved(base, rng, limits=ForceLimits(0.0, L.max_normal, L.joint_torque))
     with pytest.raises(InputError, match="min_normal"):
         respec(template, slack, "linear", "min_alpha")
-    negative = moved(base, rng, limits=ForceLimits(L.min_normal, L.max_normal,
-                                                   -np.ones(base.J.shape[1])))
+    with pytest.raises(InputError, match="joint_torque"):  # refused when the limits are made
+        ForceLimits(L.min_normal, L.max_normal, -np.ones(base.J.shape[1]))
+    limits = ForceLimits(L.min_normal, L.max_normal, np.ones(base.J.shape[1]))
+    object.__setattr__(limits, "joint_torque", -np.ones(base.J.shape[1]))  # (bypassing that)
     with pytest.raises(InputError, match="joint_torque"):
-        respec(template, negative, "linear", "min_alpha")
+        respec(template, moved(base, rng, limits=limits), "linear", "min_alpha")
 
 
 def test_layout_key_recomputes_the_blocks_of_a_changed_list():

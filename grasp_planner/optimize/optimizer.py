@@ -18,7 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import check_choice, check_shape
+from ..errors import InputError, check_array, check_bool, check_choice, check_real, quote
+from ..grasp import check_grasp
 from . import checks
 from .clarabel_backend import ClarabelStep
 from .problem import ForceProblem, assemble
@@ -105,6 +106,7 @@ class ForceOptimizer:
                  problem: ForceProblem | None = None, spec: ProblemSpec | None = None):
         check_choice("backend", backend, BACKENDS)
         check_choice("soft-contact method", soft, SOFT_METHODS)
+        tol = _check_tol(tol)
         self.backend, self.soft, self.tol, self.parametrize = backend, soft, tol, parametrize
         self.warm_start = warm_start
         # relative changes of an objective below this are the solver's noise (its tolerances)
@@ -161,6 +163,7 @@ class ForceOptimizer:
         """
         if grasp is self.grasp:
             return True
+        check_grasp(grasp)
         s = self.spec
         options: dict[str, Any] = dict(
             alpha_target=s.alpha_target, norm=s.norm, disturbances=s.disturbances,
@@ -272,8 +275,8 @@ class ForceOptimizer:
         """
         if grasp is not None:
             self.set_grasp(grasp)
-        w = self.grasp.w_ext if w_ext is None else np.asarray(w_ext, dtype=float)
-        check_shape("w_ext", w, (6,))
+        w = self.grasp.w_ext if w_ext is None else check_array("w_ext", w_ext, (6,))
+        _check_warm(warm)
         if warm is None and self.warm_start and self.last is not None:
             warm = self.last
         warm_f = warm.forces if warm is not None else None
@@ -608,6 +611,17 @@ class ForceOptimizer:
         return solution
 
 
+def _check_tol(tol) -> float:
+    """Clarabel's tolerances: a number in (0, 1)."""
+    return check_real("tol", tol, 0.0, 1.0, lo_open=True, hi_open=True)
+
+
+def _check_warm(warm) -> None:
+    if warm is not None and not isinstance(warm, ForceSolution):
+        raise InputError(f"warm: must be a ForceSolution of an earlier solve or None "
+                         f"(got {quote(warm)})")
+
+
 def _tau_column(D: np.ndarray, floor: float = 1.0) -> tuple[np.ndarray, float]:
     """A Dinkelbach step's τ coefficients b (1, n) for capacities D̄ (n,) [N], and τ's unit s.
 
@@ -683,7 +697,11 @@ def optimize_forces(grasp, model: str = "linear", objective: str = "min_alpha",
     Returns:
         a :class:`~grasp_planner.optimize.solution.ForceSolution`.
     """
-    if backend != "clarabel" or not cache:
+    # the arguments make_spec does not see when respec reuses a spec, checked before use
+    check_grasp(grasp)
+    tol = _check_tol(tol)
+    _check_warm(warm)
+    if not check_bool("cache", cache) or backend != "clarabel":
         opt = ForceOptimizer(grasp, model, objective, backend, soft=soft,
                              alpha_target=alpha_target, norm=norm, disturbances=disturbances,
                              sensitivity=sensitivity, n_facets=n_facets, tol=tol,
@@ -758,6 +776,9 @@ def solve_force_problem(problem: ForceProblem, backend: str = "clarabel", *,
                         warm: ForceSolution | None = None,
                         parametrize: bool = True) -> ForceSolution:
     """Solve a problem from :func:`~grasp_planner.optimize.problem.build_force_problem`."""
+    if not isinstance(problem, ForceProblem):
+        raise InputError(f"problem: must be a ForceProblem of build_force_problem "
+                         f"(got {quote(problem)})")
     opt = ForceOptimizer(problem.spec.grasp, backend=backend, soft=soft, tol=tol,
                          parametrize=parametrize, problem=problem)
     return opt.solve(problem.w_ext, warm=warm)

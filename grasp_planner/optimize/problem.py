@@ -37,6 +37,7 @@ from functools import cached_property
 import numpy as np
 
 from ..conic import CscMatrix
+from ..errors import check_array
 from .entries import KINDS as _KINDS
 from .rows import Columns, build, columns
 from .spec import Parameters, ProblemSpec, initial_parameters, make_spec
@@ -340,4 +341,5 @@ def build_force_problem(grasp, model: str = "linear", objective: str = "min_alph
     """
     spec = make_spec(grasp, model, objective, alpha_target=alpha_target, norm=norm,
                      disturbances=disturbances, sensitivity=sensitivity, n_facets=n_facets)
-    return assemble(spec, initial_parameters(spec), grasp.w_ext if w_ext is None else w_ext)
+    return assemble(spec, initial_parameters(spec),
+                    grasp.w_ext if w_ext is None else check_array("w_ext", w_ext, (6,)))

@@ -58,9 +58,9 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..errors import InputError, check_choice, check_shape
-from ..grasp import Grasp
-from ..limit_surface import MODELS
+from ..errors import InputError, check_array, check_choice, check_int, check_real, check_shape
+from ..grasp import Grasp, check_grasp
+from ..limit_surface import MAX_FACETS, MODELS
 from .blocks import ContactBlock, Parameters, contact_block
 
 OBJECTIVES = ("min_alpha", "max_margin", "min_force", "robust")
@@ -435,12 +435,9 @@ def _shared_normal_rows(grasp) -> tuple[np.ndarray, np.ndarray]:
 def _scenarios(grasp, disturbances, sensitivity) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if disturbances is None or sensitivity is None:
         raise InputError("objective 'robust': needs disturbances (k, 6) and sensitivity (m, 6)")
-    W = np.atleast_2d(np.asarray(disturbances, dtype=float))
-    S = np.asarray(sensitivity, dtype=float)
+    W = np.atleast_2d(check_array("disturbances", disturbances))
     check_shape("disturbances", W, (None, 6))
-    check_shape("sensitivity", S, (grasp.m, 6))
-    if not (np.all(np.isfinite(W)) and np.all(np.isfinite(S))):
-        raise InputError("disturbances, sensitivity: must be finite")
+    S = check_array("sensitivity", sensitivity, (grasp.m, 6))
     return np.vstack([np.zeros(grasp.m), W @ S.T]), W, S
 
 
@@ -518,11 +515,12 @@ def make_spec(grasp, model: str = "linear", objective: str = "min_alpha", *,
               alpha_target: float = 1.0, norm: str = "sum", disturbances=None,
               sensitivity=None, n_facets: int = 16) -> ProblemSpec:
     """Validate the options and build the :class:`ProblemSpec` of ``grasp``."""
+    check_grasp(grasp)
     check_choice("limit-surface model", model, MODELS)
     check_choice("objective", objective, OBJECTIVES)
     check_choice("norm", norm, NORMS)
-    if not (alpha_target > 0 and math.isfinite(alpha_target)):
-        raise InputError(f"alpha_target: must be a finite number > 0 (got {alpha_target})")
+    alpha_target = check_real("alpha_target", alpha_target, 0, lo_open=True)
+    n_facets = check_int("n_facets", n_facets, 1, MAX_FACETS)
     _check_min_normal(grasp, objective)
     blocks = [_block(i, sl, c.model, model, n_facets)
               for i, (c, sl) in enumerate(zip(grasp.contacts, grasp.slices, strict=True))]
@@ -564,6 +562,7 @@ def respec(template: ProblemSpec, grasp, model: str = "linear", objective: str =
         same = (model == template.model and objective == template.objective
                 and norm in NORMS and template.norm == (norm if objective == "min_force"
                                                         else "sum")
+                and not isinstance(alpha_target, bool)
                 and float(alpha_target) == template.alpha_target
                 and type(n_facets) is type(template.n_facets)
                 and n_facets == template.n_facets)
