@@ -26,16 +26,29 @@ from typing import NamedTuple
 import numpy as np
 
 from . import slip
-from .errors import InputError, check_choice, check_shape
+from .errors import (
+    InputError,
+    check_array,
+    check_callable,
+    check_choice,
+    check_count,
+    check_int,
+    check_real,
+    make_rng,
+)
+from .grasp import check_grasp
+from .limit_surface import MAX_FACETS, MODELS
 from .sections import DisturbanceSection, WorstPush, WorstSample
 from .stiffness import check_resisted
 
+#: bytes one sampled wrench costs at its peak in :func:`sample_wrenches` (the (6,) row, the
+#: (3,) Gaussian direction and the radius of one ball at a time)
+BYTES_PER_WRENCH = 8 * (6 + 3 + 1)
+
 
 def _radii(force_radius, torque_radius) -> np.ndarray:
-    F, T = float(force_radius), float(torque_radius)
-    if not (F >= 0 and T >= 0 and np.isfinite(F) and np.isfinite(T)):
-        raise InputError(f"disturbances: force and torque radii must be finite and >= 0 "
-                         f"(got force {F}, torque {T})")
+    F = check_real("force_radius", force_radius, 0)
+    T = check_real("torque_radius", torque_radius, 0)
     return np.array([F, F, F, T, T, T])
 
 
@@ -61,10 +74,8 @@ def sample_wrenches(force_radius, torque_radius, n: int, seed=0) -> np.ndarray:
     ``seed``: an int or a :class:`numpy.random.Generator`.
     """
     D = _radii(force_radius, torque_radius)
-    if int(n) != n or n < 1:
-        raise InputError(f"disturbances.samples: must be a positive integer (got {n})")
-    rng = np.random.default_rng(seed)
-    n = int(n)
+    n = check_count("n", n, BYTES_PER_WRENCH, what="wrenches")
+    rng = make_rng("seed", seed)
     out = np.empty((n, 6))
     _uniform_ball(rng, n, D[0], out[:, :3])
     _uniform_ball(rng, n, D[3], out[:, 3:])
@@ -88,6 +99,7 @@ def vertex_wrenches(force_radius, torque_radius, kind: str = "cross") -> np.ndar
 
 def rigid_sensitivity(grasp) -> np.ndarray:
     """S = −G⁺ = −Gᵀ (G Gᵀ)⁻¹ (m × 6): the minimum-norm force change balancing δw (rigid grasp)."""
+    check_grasp(grasp)
     GGt = grasp.G @ grasp.G.T
     check_resisted(grasp, GGt, "G Gᵀ")
     return -np.linalg.solve(GGt, grasp.G).T
@@ -141,15 +153,16 @@ class DisturbanceStats:
         return data
 
 
-def _check_inputs(grasp, forces, S, wrenches=None):
-    forces = np.asarray(forces, dtype=float)
-    check_shape("forces", forces, (grasp.m,))
-    S = np.asarray(S, dtype=float)
-    check_shape("S", S, (grasp.m, 6))
+def _check_inputs(grasp, forces, S, wrenches=None, model: str = "linear", n_facets: int = 16):
+    """The arrays as finite float arrays of their shapes, and the model and facets checked."""
+    check_grasp(grasp)
+    check_choice("limit-surface model", model, MODELS)
+    check_int("n_facets", n_facets, 1, MAX_FACETS)
+    forces = check_array("forces", forces, (grasp.m,))
+    S = check_array("S", S, (grasp.m, 6))
     if wrenches is None:
         return forces, S
-    wrenches = np.asarray(wrenches, dtype=float)
-    check_shape("wrenches", wrenches, (None, 6))
+    wrenches = check_array("wrenches", wrenches, (None, 6))
     if len(wrenches) == 0:
         raise InputError("wrenches: need at least one disturbance wrench (got shape (0, 6))")
     return forces, S, wrenches
@@ -157,7 +170,7 @@ def _check_inputs(grasp, forces, S, wrenches=None):
 
 def disturbed_alpha(grasp, forces, S, wrenches, model: str = "linear", n_facets: int = 16):
     """α_i(f + S δw) for each wrench, shape (k, n_contacts), wrenches (k × 6); no chunking."""
-    forces, S, wrenches = _check_inputs(grasp, forces, S, wrenches)
+    forces, S, wrenches = _check_inputs(grasp, forces, S, wrenches, model, n_facets)
     return _alpha_rows(grasp, forces, S, wrenches, model, n_facets).T
 
 
@@ -187,15 +200,15 @@ def evaluate_disturbances(grasp, forces, S, wrenches, model: str = "linear",
     temporaries (chunk × 4 doubles) small enough to stay in cache and below the allocator's
     mmap threshold; 32768 was 4–5× slower on the reference machine.
     """
-    forces, S, wrenches = _check_inputs(grasp, forces, S, wrenches)
-    if int(chunk) != chunk or chunk < 1:
-        raise InputError(f"chunk: must be a positive integer (got {chunk})")
+    forces, S, wrenches = _check_inputs(grasp, forces, S, wrenches, model, n_facets)
+    chunk = check_int("chunk", chunk, 1)
+    check_callable("progress", progress)
     n, nc = len(wrenches), len(grasp.contacts)
     worst = np.empty(n)
     first = np.zeros(nc, dtype=np.int64)
     per_contact = np.zeros(nc, dtype=np.int64)
-    for start in range(0, n, int(chunk)):
-        a = _alpha_rows(grasp, forces, S, wrenches[start:start + int(chunk)], model, n_facets)
+    for start in range(0, n, chunk):
+        a = _alpha_rows(grasp, forces, S, wrenches[start:start + chunk], model, n_facets)
         w = np.max(a, axis=0)
         worst[start:start + a.shape[1]] = w
         per_contact += np.count_nonzero(a >= 1.0, axis=1)  # α = inf where a contact separates
@@ -234,7 +247,7 @@ class WorstDirections(NamedTuple):
 def worst_directions(grasp, forces, S, model: str = "linear", force_radius: float = 1.0,
                      torque_radius: float = 0.05, n_facets: int = 16) -> WorstDirections:
     """u*_i = D S_iᵀ∇V_i / ‖D S_iᵀ∇V_i‖ for each contact (see the module docstring)."""
-    forces, S = _check_inputs(grasp, forces, S)
+    forces, S = _check_inputs(grasp, forces, S, model=model, n_facets=n_facets)
     D = _radii(force_radius, torque_radius)
     grad = slip.potential_gradient(forces, grasp.contacts, model, n_facets)
     sls = grasp.slices

@@ -55,8 +55,8 @@ import math
 import numpy as np
 
 from .contact import ContactModel, SoftContact, VerySoftContact
-from .errors import InputError, check_shape
-from .grasp import PadStiffness
+from .errors import InputError, check_array, check_real
+from .grasp import PadStiffness, check_grasp
 
 #: normal force [N] below which the pad stiffness at MIN_FORCE is used
 MIN_FORCE = 1e-3
@@ -110,7 +110,8 @@ def model_pad_stiffness(model: ContactModel, f_n: float,
     radius a(f_n). Returns a complete :class:`PadStiffness` whose ``source`` is ``hertz``,
     ``flat_punch``, ``layer`` or (a point contact) ``default``.
     """
-    f = max(float(f_n), MIN_FORCE) if math.isfinite(f_n) else MIN_FORCE
+    f_n = check_real("f_n", f_n, finite=False)
+    f = max(f_n, MIN_FORCE) if math.isfinite(f_n) else MIN_FORCE
     if isinstance(model, SoftContact):
         e_star, g_t, g_theta = contact_moduli(model.modulus, model.poisson)
         a = (hertz_radius(f, radius, e_star) if radius is not None
@@ -162,11 +163,12 @@ def at_forces(grasp, forces, radii=None):
     ``radii``: optional effective Hertz radius [m] per contact (None entries: the model's).
     Contacts whose pad the file gives in full are unchanged; G, J and the load are shared.
     """
-    forces = np.asarray(forces, dtype=float)
-    check_shape("forces", forces, (grasp.m,))
-    if not np.all(np.isfinite(forces)):
-        raise InputError("forces: pad stiffness needs finite planned forces")
+    check_grasp(grasp)
+    forces = check_array("forces", forces, (grasp.m,))
     radii = [None] * len(grasp.contacts) if radii is None else list(radii)
+    if len(radii) != len(grasp.contacts):
+        raise InputError(f"radii: must be {len(grasp.contacts)}, one per contact "
+                         f"(got {len(radii)})")
     fn = forces[grasp.normal_index]
     contacts = tuple(
         c if c.pad.is_complete else dataclasses.replace(c, pad=resolve(c.pad, c.model, f, r))

@@ -28,20 +28,46 @@ import dataclasses
 
 import numpy as np
 
-from .contact import ContactModel, PointContact, SoftContact, VerySoftContact
-from .errors import InputError
+from .contact import CONTACT_TYPES, ContactModel, PointContact, SoftContact, VerySoftContact
+from .errors import (
+    InputError,
+    check_array,
+    check_bool,
+    check_choice,
+    check_count,
+    check_int,
+    check_real,
+    quote,
+)
 from .friction import Coulomb, PowerLaw
-from .grasp import ForceLimits, Grasp, PadStiffness
+from .grasp import ForceLimits, Grasp, PadStiffness, check_grasp
 
 GRAVITY = 9.81  # [m/s²]
+#: bytes a point of :func:`fibonacci_sphere` costs at its peak (the (3,) row and 4 temporaries)
+BYTES_PER_POINT = 8 * (3 + 4)
+#: bytes a contact of a reference grasp costs: its Contact and model objects, G's column block
+BYTES_PER_CONTACT = 4096
+#: the joints a finger of :func:`tetra_grasp` may have
+MAX_JOINTS_PER_FINGER = 64
 
 #: unit vectors to the vertices of a regular tetrahedron (4, 3)
 TETRA = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], float) / np.sqrt(3)
 
 
+def _check_rng(rng) -> None:
+    if not isinstance(rng, np.random.Generator):
+        raise InputError(f"rng: must be a numpy Generator, e.g. numpy.random.default_rng(0) "
+                         f"(got {quote(rng)})")
+
+
 def pinch(models: list[ContactModel], radius: float = 0.03, mass: float = 0.2,
           torque: float = 0.0, limits: ForceLimits | None = None) -> Grasp:
     """Two-finger pinch of a sphere (see the module docstring); ``models`` has 2 entries."""
+    if not isinstance(models, list | tuple) or len(models) != 2:
+        raise InputError(f"models: a pinch has 2 contacts, one model each (got {quote(models)})")
+    radius = check_real("radius", radius, 0.0, lo_open=True)
+    mass = check_real("mass", mass, 0.0)
+    torque = check_real("torque", torque)
     positions = np.array([[radius, 0.0, 0.0], [-radius, 0.0, 0.0]])
     normals = np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
     w_ext = np.array([0.0, 0.0, -mass * GRAVITY, torque, 0.0, 0.0])
@@ -51,6 +77,7 @@ def pinch(models: list[ContactModel], radius: float = 0.03, mass: float = 0.2,
 
 def fibonacci_sphere(n: int) -> np.ndarray:
     """n well-spread unit vectors (n, 3) (golden-angle spiral)."""
+    n = check_count("n", n, BYTES_PER_POINT, what="points")
     k = np.arange(n) + 0.5
     z = 1.0 - 2.0 * k / n
     phi = np.pi * (1.0 + 5.0**0.5) * k
@@ -61,6 +88,9 @@ def fibonacci_sphere(n: int) -> np.ndarray:
 def random_model(rng: np.random.Generator, kind: str | None = None,
                  power_law: bool = False) -> ContactModel:
     """A contact model of ``kind`` (random if None) with random friction and patch."""
+    _check_rng(rng)
+    if kind is not None:
+        check_choice("contact model", kind, CONTACT_TYPES)
     kind = kind or str(rng.choice(["point", "soft", "very_soft"]))
     if kind == "point":
         return PointContact(Coulomb(float(rng.uniform(0.4, 1.2))))
@@ -82,12 +112,19 @@ def sphere_grasp(n: int, radius: float = 0.04, mass: float = 0.1, models=None,
     ``models``: one model for all, a list, or None (soft Hertz contacts, μ = 0.8);
     ``w_ext`` defaults to gravity −z on ``mass`` [kg].
     """
-    dirs = fibonacci_sphere(n) if directions is None else np.asarray(directions, dtype=float)
+    n = check_count("n", n, BYTES_PER_CONTACT, what="contacts")
+    radius = check_real("radius", radius, 0.0, lo_open=True)
+    mass = check_real("mass", mass, 0.0)
+    dirs = fibonacci_sphere(n) if directions is None else check_array("directions", directions,
+                                                                      (n, 3))
     dirs = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
     if models is None:
         models = SoftContact(Coulomb(0.8))
     if isinstance(models, ContactModel):
         models = [models] * n
+    if not isinstance(models, list | tuple) or len(models) != n:
+        got = f"{len(models)}" if isinstance(models, list | tuple) else quote(models)
+        raise InputError(f"models: must be one model or {n}, one per contact (got {got})")
     if w_ext is None:
         w_ext = np.array([0.0, 0.0, -mass * GRAVITY, 0.0, 0.0, 0.0])
     return Grasp.from_contacts(radius * dirs, -dirs, list(models), com=np.zeros(3), w_ext=w_ext,
@@ -116,6 +153,11 @@ def random_grasp(rng: np.random.Generator, n: int | None = None, shape: str | No
     friction on the patch contacts; ``torque_limits`` adds a random 8-joint Jacobian
     with limits loose enough to be active only sometimes.
     """
+    _check_rng(rng)
+    if n is not None:
+        n = check_count("n", n, BYTES_PER_CONTACT, what="contacts")
+    if shape is not None:
+        check_choice("shape", shape, ("sphere", "box"))
     n = n or (len(kinds) if kinds else int(rng.integers(3, 6)))
     shape = shape or str(rng.choice(["sphere", "box"]))
     if shape == "sphere":
@@ -152,6 +194,8 @@ def force_scaled(grasp: Grasp, s: float) -> Grasp:
     keeps the contacts, J and joint stiffness, not the robot, q, hand or scene it was
     built from (a grasp for the optimiser, not for the CLI's hand-level steps).
     """
+    check_grasp(grasp)
+    s = check_real("s", s, 0.0, lo_open=True)
     if any(not isinstance(m.friction, Coulomb) for m in grasp.models):
         raise InputError("force_scaled: needs Coulomb friction at every contact "
                          "(a power-law capacity does not scale with the force)")
@@ -177,12 +221,20 @@ def tetra_grasp(models=None, *, radius: float = 0.035, mass: float = 0.1,
     joint moving fingers 0 and 1 (4 cm). ``joint_stiffness``: (nv,) [N·m/rad], default
     uniform in [1, 3]. Load: gravity −z on ``mass`` [kg] (0 for none).
     """
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(check_int("seed", seed, 0))
+    radius = check_real("radius", radius, 0.0, lo_open=True)
+    mass = check_real("mass", mass, 0.0)
     if models is None:
         models = [SoftContact(Coulomb(0.8))] * 4
+    if not isinstance(models, list | tuple) or len(models) != 4:
+        raise InputError(f"models: a tetra grasp has 4 contacts, one model each "
+                         f"(got {quote(models)})")
+    for i, model in enumerate(models):
+        if not isinstance(model, ContactModel):
+            raise InputError(f"models[{i}]: must be a ContactModel (got {quote(model)})")
     dims = [mdl.dim for mdl in models]
-    nj = joints_per_finger
-    nv = nj * len(models) + int(palm)
+    nj = check_int("joints_per_finger", joints_per_finger, 1, MAX_JOINTS_PER_FINGER)
+    nv = nj * len(models) + int(check_bool("palm", palm))
     J = np.zeros((sum(dims), nv))
     row = 0
     for i, d in enumerate(dims):
@@ -201,7 +253,9 @@ def squeeze_forces(grasp: Grasp, squeeze: float = 3.0, torsion: float = 1e-3) ->
     """Balanced forces (m,): f_n = ``squeeze`` [N] and m_n = ±``torsion`` [N·m] (alternating,
     so that no contact sits on the kink at m_n = 0), minus the least-squares correction
     G⁺ (G f + w_ext) that makes G f + w_ext = 0."""
-    f0 = np.zeros(grasp.m)
+    f0 = np.zeros(check_grasp(grasp).m)
+    squeeze = check_real("squeeze", squeeze)
+    torsion = check_real("torsion", torsion)
     f0[grasp.normal_index] = squeeze
     for i, (c, sl) in enumerate(zip(grasp.contacts, grasp.slices, strict=True)):
         if c.dim == 4:

@@ -49,7 +49,18 @@ import numpy as np
 
 from . import slip
 from .disturbances import DisturbanceStats, evaluate_disturbances
-from .errors import InputError, SingularGraspError, check_choice, check_shape
+from .errors import (
+    InputError,
+    SingularGraspError,
+    check_array,
+    check_choice,
+    check_int,
+    check_real,
+    make_rng,
+    quote,
+)
+from .grasp import check_grasp
+from .limit_surface import MAX_FACETS, MODELS
 from .linalg import cho_solve, cholesky, generalized_eigh
 from .sections import GraspStiffnessChange, StiffnessSection, StiffnessSide
 from .sqp import minimize_sqp
@@ -436,26 +447,30 @@ def redistribute(grasp, forces, wrenches, model: str = "linear", bounds=(0.25, 4
     ``slsqp`` (scipy's, a cross-check: it imports scipy.optimize). See the module
     docstring for the method.
     """
+    check_grasp(grasp)
     if grasp.J is None:
         raise InputError("redistribute: the grasp has no hand Jacobian, so no joint stiffness "
                          "to redistribute")
-    forces = np.asarray(forces, dtype=float)
-    check_shape("forces", forces, (grasp.m,))
-    wrenches = np.asarray(wrenches, dtype=float)
-    check_shape("wrenches", wrenches, (None, 6))
+    forces = check_array("forces", forces, (grasp.m,))
+    wrenches = check_array("wrenches", wrenches, (None, 6))
     if len(wrenches) == 0:
         raise InputError("wrenches: need at least one disturbance wrench (got shape (0, 6))")
-    lo, hi = (float(b) for b in bounds)
+    lo, hi = (float(b) for b in check_array("bounds", bounds, (2,), finite=False))
     if not (0 < lo <= 1 <= hi < np.inf):
-        raise InputError(f"bounds: need 0 < lo <= 1 <= hi < inf (got {bounds})")
-    if not 0 <= stiffness_tolerance < 1:
-        raise InputError(f"stiffness_tolerance: must be in [0, 1) (got {stiffness_tolerance})")
+        raise InputError(f"bounds: need 0 < lo <= 1 <= hi < inf (got {quote(bounds)})")
+    stiffness_tolerance = check_real("stiffness_tolerance", stiffness_tolerance, 0.0, 1.0,
+                                     hi_open=True)
+    check_choice("limit-surface model", model, MODELS)
     check_choice("per", per, PER)
     check_choice("constraint", constraint, CONSTRAINTS)
     check_choice("objective", objective, OBJECTIVES)
     check_choice("method", method, METHODS)
+    n_opt = check_int("n_opt", n_opt, 1)
+    temperature = check_real("temperature", temperature, 0.0, lo_open=True)
+    n_facets = check_int("n_facets", n_facets, 1, MAX_FACETS)
+    maxiter = check_int("maxiter", maxiter, 0)
 
-    rng = np.random.default_rng(seed)
+    rng = make_rng("seed", seed)
     sub = wrenches if len(wrenches) <= n_opt else \
         wrenches[np.sort(rng.choice(len(wrenches), n_opt, replace=False))]
 

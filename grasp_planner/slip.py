@@ -27,14 +27,18 @@ from typing import NamedTuple
 import numpy as np
 
 from .contact import ContactModel
-from .errors import InputError
+from .errors import InputError, check_array, check_choice, quote
 from .frames import block_slices
-from .limit_surface import LimitSurface, get_surface
+from .limit_surface import MODELS, LimitSurface, get_surface
 
 
 def contact_models(contacts: Sequence) -> list[ContactModel]:
     """The contact models of ``contacts`` (models themselves or objects with ``.model``)."""
-    models = [getattr(c, "model", c) for c in contacts]
+    try:
+        models = [getattr(c, "model", c) for c in contacts]
+    except TypeError:  # not a sequence
+        raise InputError(f"contacts: must be a list of contacts or contact models "
+                         f"(got {quote(contacts)})") from None
     for i, m in enumerate(models):
         if not isinstance(m, ContactModel):
             raise InputError(f"contacts[{i}]: expected a ContactModel, got {type(m).__name__}")
@@ -89,7 +93,9 @@ class _Block(NamedTuple):
 
 
 def _per_contact(forces, contacts, model: str, n_facets: int, with_gradient: bool = True):
-    forces = np.asarray(forces, dtype=float)
+    # (forces may hold inf: a separated contact's α is inf; no finiteness pass on this hot path)
+    forces = check_array("forces", forces, finite=False)
+    check_choice("limit-surface model", model, MODELS)  # (also for point contacts only)
     models = contact_models(contacts)
     for sl, m in zip(_slices(models, forces), models, strict=True):
         ft, fn, mn = _parts(m, forces[..., sl])
@@ -144,7 +150,7 @@ def potential_gradient(forces, contacts, model: str = "linear", n_facets: int = 
     Where f_t = 0 the (sub)gradient with respect to f_t is taken as 0; where f_n ≤ 0 the
     block is 0 (V is infinite there).
     """
-    forces = np.asarray(forces, dtype=float)
+    forces = check_array("forces", forces, finite=False)
     grad = np.zeros_like(forces)
     for b in _per_contact(forces, contacts, model, n_facets):
         m, sl, ft, fn, mn, ft_norm = b.model, b.sl, b.ft, b.fn, b.mn, b.ft_norm
@@ -169,8 +175,13 @@ def potential_change(forces, delta, contacts, model: str = "linear", first_order
     ``first_order=False``: eq. 5, V(f + δf) − V(f) (inf if the change separates the contact,
     nan if it was separated before and after). ``first_order=True``: eq. 6, ∇V(f)·δf.
     """
-    forces = np.asarray(forces, dtype=float)
-    delta = np.asarray(delta, dtype=float)
+    forces = check_array("forces", forces, finite=False)
+    delta = check_array("delta", delta, finite=False)
+    try:
+        np.broadcast_shapes(forces.shape, delta.shape)
+    except ValueError:
+        raise InputError(f"delta: shape {delta.shape} does not broadcast against the forces' "
+                         f"{forces.shape}") from None
     if not first_order:
         with np.errstate(invalid="ignore"):  # separated before and after: inf - inf = nan
             return (potential(forces + delta, contacts, model, n_facets)
@@ -183,7 +194,7 @@ def potential_change(forces, delta, contacts, model: str = "linear", first_order
 
 def worst_contact(alphas) -> np.ndarray:
     """Index of the contact closest to slipping (largest α), shape (...)."""
-    return np.argmax(np.asarray(alphas, dtype=float), axis=-1)
+    return np.argmax(check_array("alphas", alphas, finite=False), axis=-1)
 
 
 __all__ = ["alpha", "alpha_of_parts", "potential", "margin", "potential_gradient",

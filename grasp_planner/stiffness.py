@@ -35,7 +35,15 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from .errors import InputError, SingularGraspError, UnknownNameError, check_shape
+from .errors import (
+    InputError,
+    SingularGraspError,
+    UnknownNameError,
+    check_array,
+    check_real,
+    check_shape,
+)
+from .grasp import check_grasp
 from .linalg import cho_solve, cholesky, generalized_eigh
 
 #: relative eigenvalue below which a (length-scaled) stiffness is treated as singular
@@ -44,6 +52,7 @@ SINGULAR_RTOL = 1e-9
 
 def pad_compliance(grasp) -> np.ndarray:
     """C_pad (m × m): block-diagonal pad compliances [m/N, rad/(N·m)], contact coordinates."""
+    check_grasp(grasp)
     C = np.zeros((grasp.m, grasp.m))
     for c, sl in zip(grasp.contacts, grasp.slices, strict=True):
         C[sl, sl] = c.pad.compliance(c.dim)
@@ -64,7 +73,7 @@ def _joint_stiffness(grasp, joint_scale) -> np.ndarray:
         raise InputError(f"joint_stiffness[{bad}]: must be > 0 N·m/rad (got {k[bad]})")
     if joint_scale is None:
         return k
-    s = np.asarray(joint_scale, dtype=float)
+    s = check_array("joint_scale", joint_scale, finite=False)
     if s.ndim == 0:
         s = np.full(nv, float(s))
     check_shape("joint_scale", s, (nv,))
@@ -100,7 +109,7 @@ def finger_joints(grasp, rtol: float = 1e-12) -> list[np.ndarray]:
     A joint belongs to contact i when its column of J has an entry larger than
     ``rtol · max|J|`` in contact i's rows. Returns a list of int arrays, one per contact.
     """
-    if grasp.J is None:
+    if check_grasp(grasp).J is None:
         raise InputError("this grasp has no hand Jacobian (built from contacts only): no joints")
     J = np.abs(grasp.J)
     tol = rtol * max(float(J.max(initial=0.0)), np.finfo(float).tiny)
@@ -123,14 +132,13 @@ def finger_scale_to_joint_scale(grasp, finger_scale) -> np.ndarray:
     moves (a palm or wrist joint shared by several fingers), so that opposite requests
     (×2 and ×½) cancel; a joint that moves no contact keeps 1.
     """
-    frames = [c.frame for c in grasp.contacts]
+    frames = [c.frame for c in check_grasp(grasp).contacts]
     if isinstance(finger_scale, Mapping):
         unknown = [k for k in finger_scale if k not in frames]
         if unknown:
             raise UnknownNameError("contact frame", unknown[0], frames)
         finger_scale = [finger_scale.get(f, 1.0) for f in frames]
-    s = np.asarray(finger_scale, dtype=float)
-    check_shape("finger_scale", s, (len(frames),))
+    s = check_array("finger_scale", finger_scale, (len(frames),), finite=False)
     if np.any(~((s > 0) & np.isfinite(s))):
         bad = int(np.flatnonzero(~((s > 0) & np.isfinite(s)))[0])
         raise InputError(f"finger_scale[{bad}] ({frames[bad]}): must be finite and > 0 "
@@ -143,8 +151,7 @@ def finger_scale_to_joint_scale(grasp, finger_scale) -> np.ndarray:
 
 def grasp_stiffness(grasp, K=None) -> np.ndarray:
     """Grasp stiffness K_g = G K Gᵀ (6 × 6) for contact stiffness K (m × m), default nominal."""
-    K = contact_stiffness(grasp) if K is None else np.asarray(K, dtype=float)
-    check_shape("K", K, (grasp.m, grasp.m))
+    K = contact_stiffness(grasp) if K is None else check_array("K", K, (grasp.m, grasp.m))
     Kg = grasp.G @ K @ grasp.G.T
     return 0.5 * (Kg + Kg.T)
 
@@ -155,7 +162,8 @@ def grasp_length(grasp) -> float:
     Used to compare translations [m] and rotations [rad] (a rotation δφ moves the contacts
     by about L·δφ), so eigenvalue thresholds do not depend on the choice of units.
     """
-    r = np.linalg.norm(np.array([c.position for c in grasp.contacts]) - grasp.com, axis=1)
+    r = np.linalg.norm(np.array([c.position for c in check_grasp(grasp).contacts]) - grasp.com,
+                       axis=1)
     return max(float(r.max(initial=0.0)), 1e-3)
 
 
@@ -205,8 +213,9 @@ def force_sensitivity(grasp, K=None, rtol: float = SINGULAR_RTOL) -> np.ndarray:
     stiffness. G S = −I, i.e. the force change balances the disturbance wrench δw.
     Raises :class:`SingularGraspError` if K_g is singular (see :func:`check_resisted`).
     """
-    K = contact_stiffness(grasp) if K is None else np.asarray(K, dtype=float)
-    check_shape("K", K, (grasp.m, grasp.m))
+    m = check_grasp(grasp).m
+    K = contact_stiffness(grasp) if K is None else check_array("K", K, (m, m))
+    rtol = check_real("rtol", rtol, 0.0, lo_open=True)
     GK = grasp.G @ K  # (6, m); K symmetric so (K Gᵀ)ᵀ = G K
     Kg = 0.5 * (GK @ grasp.G.T + (GK @ grasp.G.T).T)
     check_resisted(grasp, Kg, "grasp stiffness K_g = G K Gᵀ", rtol)
@@ -222,7 +231,9 @@ def stiffness_change(Kg_before, Kg_after) -> tuple[float, float, float]:
     Raises :class:`~grasp_planner.errors.InputError` if K_g (before) is not positive
     definite.
     """
-    lam, _ = generalized_eigh(Kg_after, Kg_before, "grasp stiffness K_g (before)")
+    lam, _ = generalized_eigh(check_array("Kg_after", Kg_after, (6, 6)),
+                              check_array("Kg_before", Kg_before, (6, 6)),
+                              "grasp stiffness K_g (before)")
     return float(np.sum(np.log(lam))), float(lam[0]), float(lam[-1])
 
 

@@ -57,9 +57,9 @@ def test_vertex_wrenches():
     np.testing.assert_allclose(np.abs(B), np.tile([2, 2, 2, 0.1, 0.1, 0.1], (64, 1)))
     with pytest.raises(InputError, match="kind"):
         vertex_wrenches(1, 1, "sphere")
-    with pytest.raises(InputError, match="radii"):
+    with pytest.raises(InputError, match=r"^force_radius: must be >= 0 \(got -1.0\)$"):
         sample_wrenches(-1.0, 0.1, 10)
-    with pytest.raises(InputError, match="samples"):
+    with pytest.raises(InputError, match=r"^n: must be >= 1 \(got 0\)$"):
         sample_wrenches(1.0, 0.1, 0)
 
 
