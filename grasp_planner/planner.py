@@ -13,13 +13,23 @@ the steps it does not need.
 
 from __future__ import annotations
 
-import os
+import functools
+import inspect
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from .errors import GraspPlannerError, InputError, check_choice, quote
+from .errors import (
+    GraspPlannerError,
+    UnknownNameError,
+    available_memory,
+    check_bool,
+    check_callable,
+    check_choice,
+    check_count,
+    check_int,
+)
 from .fingertip import contact_check
 from .grasp import Grasp
 from .kinematics import build_grasp, resolve
@@ -72,11 +82,19 @@ def analyse(robot=None, scene=None, *, model: str = "linear", objective: str = "
         progress: called as ``progress(done, total)`` while disturbances are evaluated.
         **optimizer_options: passed to :func:`~grasp_planner.optimize.optimize_forces`.
     """
+    from .disturbances import VERTEX_SETS
     from .optimize import optimize_forces
 
     check_choice("limit-surface model", model, MODELS)
     check_choice("objective", objective, OBJECTIVES)
     check_choice("backend", backend, BACKENDS)
+    check_choice("robust_set", robust_set, VERTEX_SETS)
+    disturbances = check_bool("disturbances", disturbances)
+    redistribute = check_bool("redistribute", redistribute)
+    check_callable("progress", progress)
+    for name in optimizer_options:  # (before any work: optimize_forces would refuse them late)
+        if name not in _optimizer_options():
+            raise UnknownNameError("optimizer option", name, _optimizer_options())
     hand, scene = resolve(robot, scene)
     if objective == "min_alpha" and not scene.min_normal_force > 0:
         raise scene.error("limits.min_normal_force", f"must be > 0 for objective min_alpha "
@@ -140,6 +158,15 @@ def analyse(robot=None, scene=None, *, model: str = "linear", objective: str = "
     return result
 
 
+@functools.cache
+def _optimizer_options() -> tuple[str, ...]:
+    """The keyword options of optimize_forces that :func:`analyse` passes on."""
+    from .optimize import optimize_forces
+
+    return tuple(name for name, p in inspect.signature(optimize_forces).parameters.items()
+                 if p.kind is p.KEYWORD_ONLY)
+
+
 #: Bytes of memory one disturbance sample costs at its peak: the wrench (6 doubles), its
 #: worst α and the per-chunk temporaries, times a margin for the redistribution's copies.
 BYTES_PER_SAMPLE = 8 * (6 + 1) * 4
@@ -147,53 +174,16 @@ BYTES_PER_SAMPLE = 8 * (6 + 1) * 4
 MAX_SAMPLES = 10**8
 
 
-def available_memory() -> int:
-    """Bytes this process may still allocate: free RAM, and the address-space limit if set."""
-    import resource
-
-    free = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
-    if soft != resource.RLIM_INFINITY:
-        try:
-            with open("/proc/self/statm") as handle:
-                used = int(handle.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
-        except OSError:
-            used = 0
-        free = min(free, soft - used)
-    return max(int(free), 0)
-
-
-def _whole(value, where: str) -> int:
-    """``value`` as an int if it is a whole number (not a bool), else InputError."""
-    try:
-        if isinstance(value, bool) or int(value) != value:
-            raise ValueError
-        return int(value)
-    except (TypeError, ValueError, OverflowError):
-        raise InputError(f"{where}: must be a whole number (got {quote(value)})") from None
-
-
 def check_samples(value, where: str = "samples") -> int:
     """The number of disturbance samples as an int >= 0, refused (ResourceError) when the
     samples would not fit in half the available memory or exceed :data:`MAX_SAMPLES`."""
-    from .errors import ResourceError
-
-    n = _whole(value, where)
-    if n < 0:
-        raise InputError(f"{where}: must be >= 0 (got {n})")
-    limit = min(MAX_SAMPLES, available_memory() // 2 // BYTES_PER_SAMPLE)
-    if n > limit:
-        raise ResourceError(f"{where}: {n} samples need about {n * BYTES_PER_SAMPLE / 2**30:.3g} "
-                            f"GiB; at most {limit} fit in the memory available here")
-    return n
+    return check_count(where, value, BYTES_PER_SAMPLE, lo=0, limit=MAX_SAMPLES,
+                       what="samples", memory=available_memory())
 
 
 def check_seed(value, where: str = "seed") -> int:
     """The disturbance seed as an int >= 0 (numpy's generators refuse negative seeds)."""
-    seed = _whole(value, where)
-    if seed < 0:
-        raise InputError(f"{where}: must be >= 0 (got {seed})")
-    return seed
+    return check_int(where, value, 0)
 
 
 def _at_planned_forces(grasp: Grasp, forces) -> Grasp:
