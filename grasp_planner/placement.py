@@ -25,6 +25,17 @@ a rotation ω of the object about t (H = R (∂ν/∂p_obj) Rᵀ, the shape's no
 derivative, by central differences of the shape's own normal), and dω = J_l(δ) dδ
 (the left Jacobian of SO(3)).
 
+Edges: a contact stays ``FACE_MARGIN`` inside a face of a box or cylinder, or away from
+a mesh's *sharp* edges (:data:`~grasp_planner.mesh.SHARP_ANGLE`), where the normal is
+not defined. A mesh's other edges approximate a smooth surface (a scanned or finely
+tessellated object has triangles of a millimetre or two): a contact may sit on them, and
+there the pad's normal is checked against the edge's or vertex's normal cone (any
+normal between its faces' is a normal of the smooth surface, see ``Placer._normal``).
+On such a mesh ν is a staircase, constant over a triangle and turning across its edges;
+a spherical pad's H is taken over the facets' width (``Mesh.curvature_step``), and its
+cone row uses the matching smooth normal, so the solver sees the curvature the mesh
+approximates.
+
 Why scipy rather than ``pin-pink``: pink solves differential IK for frame *tasks* with
 targets fixed in advance, but here the targets (the surface point under each pad and
 its normal) move with q and with the object pose, which are unknowns too; a bounded
@@ -48,7 +59,8 @@ ANGLE_TOLERANCE = 1.0
 #: Largest angle between a spherical pad's axis and the direction of its contact [rad].
 PAD_CONE = np.radians(50.0)
 CONE_SLACK = np.radians(1.0)  # the solver aims this far inside the cone
-#: Contacts stay this far inside a face of a box or cylinder (a normal is defined there) [m].
+#: Contacts stay this far inside a face of a box or cylinder, or from a mesh's sharp edges
+#: (a normal is defined there) [m].
 FACE_MARGIN = 0.005
 EDGE_WEIGHT = 1.0
 TARGET_TOLERANCE = 1e-3  # [m] pad point to its target contact point
@@ -153,11 +165,18 @@ class Placer:
         self.lower = hand.lower + LIMIT_MARGIN
         self.upper = hand.upper - LIMIT_MARGIN
         self.radii = np.array([tip.radius for tip in tips])
-        # shapes with edges get the face-margin rows (a sphere has none)
+        # shapes with edges get the face-margin rows (a sphere and a smooth mesh have none)
+        from .mesh import Mesh
         from .shapes import Sphere
 
-        self.edges = not isinstance(shape, Sphere)
+        mesh = isinstance(shape, Mesh)
+        self.edges = not isinstance(shape, Sphere) and not (mesh and len(shape.sharp_edges) == 0)
+        self.bent = mesh and shape.facet_width is not None  # a mesh with smooth, curved edges
         self.flat = np.array([tip.flat for tip in tips])
+        # the step [m] of each pad's normal derivative: a spherical pad rolls over a mesh's
+        # triangles, so it sees the curvature they approximate; a flat pad sits on one
+        step = getattr(shape, "step", 1e-6)
+        self.steps = np.where(self.flat, step, getattr(shape, "curvature_step", step))
         self._key: bytes | None = None
         self.avoid = None  # a CollisionChecker while collisions are being pushed apart
         self.clearance = 0.0
@@ -187,8 +206,16 @@ class Placer:
         return p, n, dp, dn
 
     def _surface(self, local):
-        """φ (k,), ν (k, 3) and ∂ν/∂p (k, 3, 3) at object-frame points (k, 3)."""
-        h = getattr(self.shape, "step", 1e-6)
+        """φ (k,), ν (k, 3), ∂ν/∂p (k, 3, 3) and the pad-cone normal (k, 3) at object-frame
+        points (k, 3).
+
+        ∂ν/∂p by central differences of the shape's normal over the pad's step h
+        (:attr:`steps`). The pad-cone normal is ν, except for a spherical pad on a curved
+        mesh: there ν is a staircase (constant over a face, turning fast across an edge)
+        that no derivative models, so the cone row uses the mean of the six normals a step
+        h away, a normal smoothed over the scale the derivative is taken on.
+        """
+        h = self.steps[:, None, None, None]
         k = len(local)
         shifted = local[:, None, None, :] + h * np.array([1.0, -1.0])[None, :, None, None] \
             * np.eye(3)[None, None]
@@ -196,8 +223,13 @@ class Placer:
             k, 6, 3)], axis=1))
         nu = normals[:, 0]
         plus, minus = normals[:, 1:4], normals[:, 4:7]
-        dnu = np.transpose((plus - minus) / (2.0 * h), (0, 2, 1))  # [i, row, column]
-        return self.shape.signed_distance(local), nu, dnu
+        dnu = np.transpose((plus - minus) / (2.0 * h[:, :, 0]), (0, 2, 1))  # [i, row, column]
+        cone = nu
+        if self.bent:
+            mean = normals[:, 1:].mean(axis=1)
+            mean /= np.linalg.norm(mean, axis=1)[:, None]
+            cone = np.where(self.flat[:, None], nu, mean)
+        return self.shape.signed_distance(local), nu, dnu, cone
 
     def _edge_rows(self, local):
         """Edge violation (k,) of each pad's contact and its gradient (k, 3) over ℓ."""
@@ -208,9 +240,29 @@ class Placer:
         contact = pts - radius * grad
         # a contact at an edge (any shape, meshes included): the sphere's normal there is
         # not its face's; ‖∇φ(c) − ν(contact)‖ grows smoothly as c rounds the edge
-        misaligned = np.linalg.norm(grad - self.shape.outward_normal(contact), axis=-1)
+        misaligned = np.linalg.norm(grad - self._normal(contact, grad), axis=-1)
         v = self.shape.edge_violation(contact, FACE_MARGIN) + FACE_MARGIN * misaligned
         return v[:, 0], (v[:, 1:4] - v[:, 4:7]) / (2.0 * h)
+
+    def _normal(self, contact, direction):
+        """The outward normal (..., 3) at object-frame contacts (..., 3) touched along the
+        pad's outward unit ``direction`` (..., 3), the normal the placement is checked against.
+
+        The shape's normal, except on a mesh away from its sharp edges: a smooth edge or
+        vertex approximates a smooth surface, so any normal in its normal cone is the
+        normal there. That is ∇φ a step h outside the contact along ``direction`` (the
+        direction itself when it is in the cone, the face's normal inside a face); within
+        h of a sharp edge the face's normal is kept, so a contact there still fails.
+        """
+        normal = self.shape.outward_normal(contact)
+        if not self.bent:
+            return normal  # (on a flat-faced mesh, the same: smooth edges join coplanar faces)
+        h = self.shape.step
+        seen = self.shape.gradient(contact + h * direction)
+        if not self.edges:
+            return seen
+        sharp = self.shape.edge_violation(contact, h) > 0.0
+        return np.where(sharp[..., None], normal, seen)
 
     # ------------------------------------------------------------ residuals
     def _evaluate(self, x, rotation0, targets):
@@ -222,7 +274,7 @@ class Placer:
         R = pin.exp3(delta) @ rotation0
         p, n, dp, dn = self._pads(q)
         local = (p - t) @ R
-        phi, nu_l, dnu_l = self._surface(local)
+        phi, nu_l, dnu_l, cone_l = self._surface(local)
         nu = nu_l @ R.T
         H = R @ dnu_l @ R.T
         Jl = pin.Jexp3(delta).T  # left Jacobian: dω = J_l(δ) dδ
@@ -246,11 +298,16 @@ class Placer:
             jac_w.append((w * dnu_w)[flat].reshape(-1, 3))
         if (~flat).any():
             w = NORMAL_WEIGHT
-            gap = np.cos(PAD_CONE - CONE_SLACK) + np.einsum("ij,ij->i", nu, n)
+            cone = cone_l @ R.T
+            # on a mesh, ν is within half a facet's angle of the smooth normal the row uses:
+            # the angle the normal turns over the step h (a facet's width), h ‖H‖ / 2
+            slack = CONE_SLACK + (0.5 * self.steps * np.linalg.norm(H, ord=2, axis=(1, 2))
+                                  if self.bent else 0.0)
+            gap = np.cos(PAD_CONE - slack) + np.einsum("ij,ij->i", cone, n)
             on = (gap > 0.0)[:, None]
             rows.append(w * np.clip(gap, 0.0, None)[~flat])
             jac_q.append((w * on * (np.einsum("ij,ijk->ik", n, dnu_q)
-                                    + np.einsum("ij,ijk->ik", nu, dn)))[~flat])
+                                    + np.einsum("ij,ijk->ik", cone, dn)))[~flat])
             jac_t.append((w * on * np.einsum("ij,ijk->ik", n, dnu_t))[~flat])
             jac_w.append((w * on * np.einsum("ij,ijk->ik", n, dnu_w))[~flat])
         if self.edges:
@@ -323,8 +380,8 @@ class Placer:
                                                              targets)
         radius = self.radii[:, None]
         contacts = p - radius * nu
-        inward = -self.shape.outward_normal((contacts - t) @ R) @ R.T
         pad_normal = np.where(self.flat[:, None], n, -nu)  # a sphere's normal at its contact
+        inward = -self._normal((contacts - t) @ R, -pad_normal @ R) @ R.T
         cosine = np.clip(np.einsum("ij,ij->i", pad_normal, inward), -1.0, 1.0)
         cone = np.clip(np.einsum("ij,ij->i", n, -nu), -1.0, 1.0)
         error = None

@@ -1,0 +1,92 @@
+"""Grasp search hardening: fine meshes, the pose guess, bounded n and workers, arguments, fates."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from grasp_planner import load_hand, search_grasps
+from grasp_planner.scene import Scene
+
+ROOT = Path(__file__).resolve().parent.parent
+SPHERE = ROOT / "robots" / "allegro_sphere.yaml"
+
+
+@pytest.fixture(scope="module")
+def hand():
+    return load_hand("allegro_right_hand")
+
+
+def _ball_file(shape: dict, source: Path) -> Scene:
+    """The Allegro ball file with ``shape`` and the grasp to be searched for."""
+    data = yaml.safe_load(SPHERE.read_text())
+    data["configuration"] = "auto"
+    data["object"]["shape"] = shape
+    return Scene.from_dict(copy.deepcopy(data), source=str(source))
+
+
+def _placed(result) -> list[int]:
+    return [c.index for c in result.candidates if c.fate != "unreachable"]
+
+
+def test_a_fine_mesh_ball_is_placed_as_the_analytic_ball(hand, tmp_path):
+    """A 30 mm ball as 5120 triangles of ~2 mm (facets ~3° apart): before, a 5 mm margin
+    from every triangle edge made every candidate unreachable; now only sharp edges count
+    and a contact may sit anywhere on the smooth surface."""
+    trimesh = pytest.importorskip("trimesh")
+    from grasp_planner.mesh import Mesh
+
+    path = tmp_path / "ball.stl"
+    path.write_bytes(trimesh.exchange.stl.export_stl(
+        trimesh.creation.icosphere(subdivisions=4, radius=0.03)))
+    n = 5
+    exact = search_grasps(hand, _ball_file({"sphere": {"radius": 0.03}}, tmp_path / "a.yaml"),
+                          n, seed=0, samples=20)
+    scene = _ball_file({"mesh": {"path": str(path)}}, tmp_path / "m.yaml")
+    assert isinstance(scene.object.shape, Mesh)
+    mesh = search_grasps(hand, scene, n, seed=0, samples=20)
+    assert len(_placed(exact)) == n
+    assert len(_placed(mesh)) >= 0.8 * n, [c.detail for c in mesh.candidates]
+    for c in mesh.candidates:
+        if c.fate == "unreachable":
+            continue
+        assert c.ik_distance <= 1e-4 and c.ik_angle <= 1.0
+        if c.document is None:  # a collision: not analysed
+            continue
+        # every contact lies on the ball the mesh approximates (its sagitta is 0.02 mm)
+        grasp = c.grasp
+        local = grasp.scene.object.pose.transform_hand_to_object(
+            np.array([k.position for k in grasp.contacts]))
+        np.testing.assert_allclose(np.linalg.norm(local, axis=1), 0.03, atol=1e-4)
+
+
+def test_mesh_sharp_edges_are_the_creases_only(tmp_path):
+    """A box mesh keeps its 12 edges (not the faces' diagonals) and the primitive's margin;
+    a fine cylinder's sides are smooth, its rims sharp."""
+    trimesh = pytest.importorskip("trimesh")
+    from grasp_planner.mesh import Mesh
+    from grasp_planner.shapes import Box
+
+    path = tmp_path / "box.stl"
+    path.write_bytes(trimesh.exchange.stl.export_stl(trimesh.creation.box(
+        extents=(0.06, 0.04, 0.02))))
+    mesh, box = Mesh(str(path)), Box((0.06, 0.04, 0.02))
+    assert len(mesh.sharp_edges) == 12 and mesh.facet_width is None
+    points = np.array([[0.0, 0.0, 0.01], [0.028, 0.0, 0.01], [0.01, 0.018, 0.01],
+                       [0.01, 0.02, 0.005], [0.0, 0.001, -0.01]])
+    np.testing.assert_allclose(mesh.edge_violation(points, 0.005),
+                               box.edge_violation(points, 0.005), atol=1e-9)
+    path = tmp_path / "cylinder.stl"
+    path.write_bytes(trimesh.exchange.stl.export_stl(trimesh.creation.cylinder(
+        radius=0.02, height=0.1, sections=64)))
+    cylinder = Mesh(str(path))
+    assert len(cylinder.sharp_edges) == 2 * 64  # the two rims
+    assert cylinder.facet_width == pytest.approx(2 * np.pi * 0.02 / 64 * 2 / 3, rel=0.1)
+    side = np.array([[0.02, 0.0, 0.0], [0.0, -0.02, 0.03]])
+    np.testing.assert_array_equal(cylinder.edge_violation(side, 0.005), 0.0)
+    np.testing.assert_allclose(cylinder.edge_violation(np.array([[0.02, 0.0, 0.047]]), 0.005),
+                               0.002, atol=1e-4)
