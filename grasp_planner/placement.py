@@ -431,8 +431,9 @@ def place_fingertips(hand, scene, targets=None, q0=None, pose0=None) -> Placemen
             raise InputError(f"targets: expected shape ({len(tips)}, 3), got {targets.shape}")
     q0 = 0.5 * (hand.lower + hand.upper) if q0 is None else hand.check_configuration(q0)
     if pose0 is None:
-        pose = scene.object.pose
-        pose0 = (pose.position, pose.rotation)
+        from .sampling import guess_pose
+
+        pose0 = guess_pose(scene)
     result = placer.solve(q0, pose0[0], pose0[1], targets, max_nfev=200)
     if not result.ok:
         worst = int(np.argmax(result.distance / DISTANCE_TOLERANCE

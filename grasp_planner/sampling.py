@@ -11,16 +11,17 @@ A start is (q_s, t_s, R_s):
   lines are near parallel (a singular 3 × 3 system) the mean pad point pushed by the
   object's size along the mean normal. ``POSITION_NOISE`` of Gaussian noise is added
   and t_s is clipped into the workspace box. With ``search.pose_guess`` the centre is
-  the guess's position plus ``GUESS_NOISE``;
+  the guess's position plus ``GUESS_NOISE`` (the guess wins over ``object.pose``);
 - R_s: with a free orientation (``max_angle`` = π), three times in four one of the
   object's principal axes (a box's face normals, a cylinder's axis or a radius; a
   mesh's axes of inertia, :meth:`~grasp_planner.shapes.Shape.principal_axes`), chosen
   at random, is turned onto the pads' opposition direction — the dominant direction of
   the pad normals (the top eigenvector of Σ n_i n_iᵀ) — and spun about it at random,
   so that a box is squeezed between opposite faces; otherwise (and always when
-  ``max_angle`` < π) the guess's orientation (identity without one) turned by a
-  rotation of uniform axis and angle θ ≤ ``max_angle`` with density ∝ sin²(θ/2)
-  (uniform on SO(3) when ``max_angle`` = π, by rejection).
+  ``max_angle`` < π) the guess's orientation (``object.pose``'s when the guess gives
+  none, identity without either) turned by a rotation of uniform axis and angle
+  θ ≤ ``max_angle`` with density ∝ sin²(θ/2) (uniform on SO(3) when ``max_angle`` = π,
+  by rejection).
 """
 
 from __future__ import annotations
@@ -29,6 +30,8 @@ import math
 
 import numpy as np
 import pinocchio as pin
+
+from .scene import _rotation
 
 POSTURE_SPAN = 0.6
 ALIGNED = 0.75  # share of free-orientation starts with a principal axis on the opposition
@@ -55,8 +58,7 @@ class StartSampler:
         self.q_lo = np.where(used, self.q_lo, neutral)
         self.q_hi = np.where(used, self.q_hi, neutral)
         self.guess = search.pose_guess if search is not None else None
-        self.R_guess = scene.object.pose.rotation
-        self.t_guess = scene.object.pose.position
+        self.t_guess, self.R_guess = guess_pose(scene)
         workspace = search.workspace if search is not None else None
         self.max_angle = float(workspace.max_angle) if workspace is not None else math.pi
         box = workspace.position if workspace is not None else None
@@ -123,6 +125,22 @@ class StartSampler:
         return angle <= self.max_angle + 1e-9
 
 
+def guess_pose(scene) -> tuple[np.ndarray, np.ndarray]:
+    """The pose (position (3,) [m], rotation (3, 3)) a placement starts near.
+
+    ``search.pose_guess`` (with ``object.pose``'s rotation when the guess gives none), else
+    ``object.pose`` (the hand frame without one).
+    """
+    search = scene.spec.search
+    guess = search.pose_guess if search is not None else None
+    pose = scene.object.pose
+    if guess is None:
+        return pose.position, pose.rotation
+    rotation = (_rotation(guess) if guess.rpy is not None or guess.quaternion is not None
+                else pose.rotation)
+    return np.array(guess.position, dtype=float), rotation
+
+
 def _perpendicular(a) -> np.ndarray:
     v = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
     return v / np.linalg.norm(v)
@@ -140,4 +158,4 @@ def _size(shape) -> float:
     return float(getattr(shape, "diameter", 0.05))
 
 
-__all__ = ["StartSampler"]
+__all__ = ["StartSampler", "guess_pose"]

@@ -90,3 +90,51 @@ def test_mesh_sharp_edges_are_the_creases_only(tmp_path):
     np.testing.assert_array_equal(cylinder.edge_violation(side, 0.005), 0.0)
     np.testing.assert_allclose(cylinder.edge_violation(np.array([[0.02, 0.0, 0.047]]), 0.005),
                                0.002, atol=1e-4)
+
+
+def _guess_file(guess: dict, **search) -> Scene:
+    """The Allegro ball file (which has an object.pose) with a search.pose_guess."""
+    data = yaml.safe_load(SPHERE.read_text())
+    data["configuration"] = "auto"
+    data["search"] = {"pose_guess": guess, **search}
+    return Scene.from_dict(data, source="guess.yaml")
+
+
+def test_the_pose_guess_wins_over_the_object_pose(hand):
+    """Before, the starts were drawn about object.pose whenever the file had one, so a
+    guess 100 m away gave the very same candidates (the search's starts are these)."""
+    from grasp_planner.placement import Placer, fingertips
+    from grasp_planner.sampling import StartSampler
+
+    far = [100.0, 0.0, 0.0]
+    scene = _guess_file({"position": far, "rpy": [0.0, 0.0, 1.0]},
+                        workspace={"max_angle": 0.2})
+    sampler = StartSampler(hand, scene, Placer(hand, scene.object.shape,
+                                               fingertips(hand, scene)))
+    turn = np.array([[np.cos(1.0), -np.sin(1.0), 0.0], [np.sin(1.0), np.cos(1.0), 0.0],
+                     [0.0, 0.0, 1.0]])
+    for i in range(10):
+        _, t, R = sampler.sample(np.random.default_rng(i))
+        assert np.linalg.norm(t - far) < 0.05  # the guess ± 1 cm of noise
+        assert np.arccos(np.clip((np.trace(R @ turn.T) - 1) / 2, -1, 1)) <= 0.2 + 1e-9
+    assert sampler.within(turn) and not sampler.within(np.eye(3))
+
+
+def test_place_fingertips_starts_from_the_pose_guess(hand, monkeypatch):
+    from grasp_planner import placement
+
+    starts = []
+    solve = placement.Placer.solve
+
+    def spy(self, q0, position0, rotation0, *args, **kwargs):
+        starts.append((np.array(position0), np.array(rotation0)))
+        return solve(self, q0, position0, rotation0, *args, **kwargs)
+
+    monkeypatch.setattr(placement.Placer, "solve", spy)
+    scene = _guess_file({"position": [0.2, 0.0, 0.0], "rpy": [0.0, 0.0, 1.0]})
+    try:
+        placement.place_fingertips(hand, scene)
+    except placement.UnreachableError:
+        pass
+    np.testing.assert_array_equal(starts[0][0], [0.2, 0.0, 0.0])
+    assert starts[0][1][1, 0] == pytest.approx(np.sin(1.0))
