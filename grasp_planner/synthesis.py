@@ -35,19 +35,25 @@ number of workers, nor on n), is:
      hands; grasps that cannot keep the safety factor rank after those that can.
 
 Every candidate keeps its fate; nothing is dropped. Candidates are independent, so
-``workers > 1`` spreads them over a process pool; each worker loads the hand once.
+``workers > 1`` spreads them over a process pool (at most one process per available
+core); each worker loads the hand once, and gets chunks of up to 16 candidates,
+:data:`IN_FLIGHT` chunks per worker at a time, so that what is queued does not grow
+with n (at most :data:`MAX_CANDIDATES`).
 """
 
 from __future__ import annotations
 
+import itertools
+import math
+import os
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any
 
 import numpy as np
 
 from .candidates import FATES, RANKS, Candidate, SearchResult
-from .errors import GraspPlannerError, InputError, check_choice
+from .errors import GraspPlannerError, InputError, ResourceError, check_choice, quote
 from .grasp_file import document, placed_document, robot_field, write_document
 
 DEFAULT_SAFETY = 2.0
@@ -57,6 +63,11 @@ SEARCH_SAMPLES = 1000
 AVOID_CLEARANCE = 0.002
 #: Weight of the pull of q towards the sampled posture in the first solve [m/rad].
 POSTURE_PULL = 0.002
+#: Most candidates one search tries: each takes about a second, so 10⁶ are days of work,
+#: and the result keeps every one of them.
+MAX_CANDIDATES = 10**6
+#: Chunks of candidates submitted per worker at a time (the next when one completes).
+IN_FLIGHT = 3
 
 
 def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "margin",
@@ -70,52 +81,119 @@ def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "margin",
             ``scene.robot``).
         scene: a :class:`~grasp_planner.scene.Scene` or object-file path, with
             ``object.shape`` and the fingertips as ``contacts`` (pad point ``offset``).
-        n: number of candidates (≥ 1).
-        seed: candidate i uses ``numpy.random.SeedSequence([seed, i])``.
+        n: number of candidates, an int from 1 to :data:`MAX_CANDIDATES`.
+        seed: candidate i uses ``numpy.random.SeedSequence([seed, i])`` (a whole number
+            >= 0).
         rank: ``margin`` (default) or ``squeeze`` (see the module docstring).
-        safety: s of ``squeeze``: forces keep α_i ≤ 1/s.
-        workers: processes (1: in this process).
-        samples: disturbance samples per candidate (None: the file's).
+        safety: s of ``squeeze``: forces keep α_i ≤ 1/s (a finite number >= 1).
+        workers: processes (1: in this process); at most the cores this process may run
+            on and the number of chunks of candidates.
+        samples: disturbance samples per candidate, an int >= 0 (0: none; None: the
+            file's).
         model: limit-surface model of the force analysis.
         progress: called as ``progress(done, n)``.
 
     Returns:
         a :class:`SearchResult`; iterate it for the holding candidates, best first.
+
+    Raises:
+        InputError: a bad argument (the message names it), before any work;
+            ResourceError for ``n`` above :data:`MAX_CANDIDATES` or too many samples.
     """
     import time
 
     from .kinematics import resolve
 
-    check_choice("ranking", rank, RANKS)
-    if not isinstance(n, int | np.integer) or n < 1:
-        raise InputError(f"--search: the number of candidates must be >= 1 (got {n})")
-    if not safety >= 1.0:
-        raise InputError(f"--safety: must be >= 1 (got {safety})")
+    options = _check_arguments(n, seed, rank, safety, workers, samples, model, progress)
     hand, scene = resolve(hand, scene)
-    options = {"rank": rank, "safety": float(safety), "samples": samples, "model": model,
-               "seed": int(seed)}
     start = time.perf_counter()
     searcher = _Searcher(hand, scene, options)  # validates the scene before any worker starts
-    workers = max(1, int(workers))
+    workers = min(workers, _cores())
+    chunk = max(1, min(16, n // (4 * workers)))
+    workers = min(workers, -(-n // chunk))  # never more processes than chunks
     results: list[Candidate] = []
-    if workers == 1 or n == 1:
+    if workers == 1:
         for i in range(n):
             results.append(searcher.evaluate(i))
             if progress:
                 progress(i + 1, n)
     else:
-        chunk = max(1, min(16, n // (4 * workers)))
+        # a bounded number of chunks in flight, the next submitted as one completes: the
+        # futures (and the index lists they hold) do not grow with n
+        chunks = (list(range(i, min(n, i + chunk))) for i in range(0, n, chunk))
         with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker,
                                  initargs=(robot_field(hand), scene, options)) as pool:
-            futures = [pool.submit(_evaluate_chunk, list(range(i, min(n, i + chunk))))
-                       for i in range(0, n, chunk)]
-            for future in as_completed(futures):
-                results.extend(future.result())
-                if progress:
-                    progress(len(results), n)
+            pending = {pool.submit(_evaluate_chunk, c)
+                       for c in itertools.islice(chunks, IN_FLIGHT * workers)}
+            try:
+                while pending:
+                    done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for future in done:
+                        results.extend(future.result())
+                        if progress:
+                            progress(len(results), n)
+                    pending |= {pool.submit(_evaluate_chunk, c)
+                                for c in itertools.islice(chunks, len(done))}
+            finally:
+                for future in pending:  # an error or an interrupt: drop what has not run
+                    future.cancel()
     results.sort(key=lambda c: c.index)
-    return SearchResult(results, rank, float(safety), int(seed),
+    return SearchResult(results, options["rank"], options["safety"], options["seed"],
                         elapsed=time.perf_counter() - start)
+
+
+def _check_arguments(n, seed, rank, safety, workers, samples, model, progress) -> dict:
+    """The search's options from its arguments, each checked (InputError naming it)."""
+    from .limit_surface import MODELS
+    from .planner import check_samples, check_seed
+
+    if not _is_int(n):
+        raise InputError(f"--search: the number of candidates must be an integer "
+                         f"(got {quote(n)})")
+    if n < 1:
+        raise InputError(f"--search: the number of candidates must be >= 1 (got {_digits(n)})")
+    if n > MAX_CANDIDATES:
+        raise ResourceError(f"--search: at most {MAX_CANDIDATES} candidates (got {_digits(n)})")
+    seed = check_seed(seed)
+    check_choice("rank", rank, RANKS)
+    if isinstance(safety, bool) or not isinstance(safety, int | float | np.integer
+                                                  | np.floating) \
+            or not (math.isfinite(safety) and safety >= 1.0):
+        raise InputError(f"safety: must be a finite number >= 1 (got {quote(safety)})")
+    if not _is_int(workers) or workers < 1:
+        raise InputError(f"workers: must be an integer >= 1 (got {quote(workers)})")
+    if samples is not None:
+        if not _is_int(samples):
+            raise InputError(f"samples: must be an integer or None (got {quote(samples)})")
+        samples = check_samples(samples)  # >= 0 (0: none, as for a plan), and memory
+    check_choice("limit-surface model", model, MODELS)
+    if progress is not None and not callable(progress):
+        raise InputError(f"progress: must be a function progress(done, n) or None "
+                         f"(got {quote(progress)})")
+    return {"rank": rank, "safety": float(safety), "samples": samples, "model": model,
+            "seed": seed}
+
+
+def _is_int(value) -> bool:
+    """Whether ``value`` is an integer (Python's or numpy's), not a bool nor a float."""
+    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+
+
+def _digits(n) -> str:
+    """An integer for a message: its digits, or its order of magnitude when it is huge (Python
+    refuses to print integers of more than 4300 digits)."""
+    n = int(n)
+    if abs(n).bit_length() <= 64:
+        return str(n)
+    return f"{'-' if n < 0 else ''}about 10**{math.floor(math.log10(abs(n)))}"
+
+
+def _cores() -> int:
+    """The cores this process may run on (its affinity mask; all of them without one)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # not on Linux
+        return max(1, os.cpu_count() or 1)
 
 
 _worker: Any = None
@@ -247,5 +325,5 @@ class _Searcher:
 
 
 
-__all__ = ["FATES", "RANKS", "Candidate", "SearchResult", "document", "placed_document",
-           "search_grasps", "write_document"]
+__all__ = ["FATES", "MAX_CANDIDATES", "RANKS", "Candidate", "SearchResult", "document",
+           "placed_document", "search_grasps", "write_document"]

@@ -138,3 +138,141 @@ def test_place_fingertips_starts_from_the_pose_guess(hand, monkeypatch):
         pass
     np.testing.assert_array_equal(starts[0][0], [0.2, 0.0, 0.0])
     assert starts[0][1][1, 0] == pytest.approx(np.sin(1.0))
+
+
+# ------------------------------------------------------------ arguments, n and the workers
+BAD_ARGUMENTS = [
+    ({"n": True}, r"^--search: the number of candidates must be an integer \(got True\)$"),
+    ({"n": 3.0}, r"^--search: the number of candidates must be an integer \(got 3\.0\)$"),
+    ({"n": "3"}, r"^--search: the number of candidates must be an integer"),
+    ({"n": 0}, r"^--search: the number of candidates must be >= 1 \(got 0\)$"),
+    ({"seed": 1.5}, r"^seed: must be a whole number \(got 1\.5\)$"),
+    ({"seed": -1}, r"^seed: must be >= 0 \(got -1\)$"),
+    ({"seed": True}, r"^seed: must be a whole number \(got True\)$"),
+    ({"workers": 0}, r"^workers: must be an integer >= 1 \(got 0\)$"),
+    ({"workers": "2"}, r"^workers: must be an integer >= 1 \(got '2'\)$"),
+    ({"workers": 2.0}, r"^workers: must be an integer >= 1 \(got 2\.0\)$"),
+    ({"safety": float("inf")}, r"^safety: must be a finite number >= 1 \(got inf\)$"),
+    ({"safety": float("nan")}, r"^safety: must be a finite number >= 1 \(got nan\)$"),
+    ({"safety": 0.5}, r"^safety: must be a finite number >= 1 \(got 0\.5\)$"),
+    ({"safety": "2"}, r"^safety: must be a finite number >= 1 \(got '2'\)$"),
+    ({"safety": True}, r"^safety: must be a finite number >= 1 \(got True\)$"),
+    ({"samples": -1}, r"^samples: must be >= 0 \(got -1\)$"),
+    ({"samples": 1e9}, r"^samples: must be an integer or None \(got 1000000000\.0\)$"),
+    ({"samples": True}, r"^samples: must be an integer or None \(got True\)$"),
+    ({"model": "bogus"}, r"^unknown limit-surface model 'bogus'"),
+    ({"rank": "x"}, r"^unknown rank 'x'; known: 'margin', 'squeeze'$"),
+    ({"progress": 3}, r"^progress: must be a function progress\(done, n\) or None \(got 3\)$"),
+]
+
+
+@pytest.mark.parametrize(("bad", "message"), BAD_ARGUMENTS,
+                         ids=[f"{k}={v!r}" for (b, _) in BAD_ARGUMENTS for k, v in b.items()])
+def test_bad_arguments_are_refused_before_any_work(bad, message):
+    """Before: seed 1.5 was truncated, -1 raised numpy's ValueError, n=3.0 and the rest
+    were taken or failed late. The scene does not exist: the argument is checked first."""
+    from grasp_planner.errors import InputError
+
+    args = {"n": 2, **bad}
+    n = args.pop("n")
+    with pytest.raises(InputError, match=message) as info:
+        search_grasps("allegro_right_hand", "/nonexistent/object.yaml", n, **args)
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("n", [10**6 + 1, 10**20, 10**5000], ids=["max+1", "1e20", "1e5000"])
+def test_more_than_max_candidates_is_refused(n):
+    """Before, n = 10**20 ran forever (and built every future up front with workers)."""
+    from grasp_planner.errors import ResourceError
+    from grasp_planner.synthesis import MAX_CANDIDATES
+
+    assert MAX_CANDIDATES == 10**6
+    with pytest.raises(ResourceError, match=r"^--search: at most 1000000 candidates \(got "
+                       r"(1000001|about 10\*\*20|about 10\*\*5000)\)$"):
+        search_grasps("allegro_right_hand", "/nonexistent/object.yaml", n, workers=2)
+
+
+class _Pool:
+    """A stand-in for ProcessPoolExecutor that runs each chunk at once, in this process, and
+    counts the futures handed out whose result has not been taken yet (the ones held)."""
+
+    made: list[_Pool] = []
+
+    def __init__(self, max_workers, initializer=None, initargs=()):
+        self.max_workers, self.held, self.peak, self.submitted = max_workers, 0, 0, 0
+        _Pool.made.append(self)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def submit(self, fn, *args):
+        from concurrent.futures import Future
+
+        pool = self
+
+        class Held(Future):
+            def result(self, timeout=None):
+                pool.held -= 1
+                return super().result(timeout)
+
+        future = Held()
+        future.set_result(fn(*args))
+        self.held += 1
+        self.submitted += 1
+        self.peak = max(self.peak, self.held)
+        return future
+
+
+@pytest.fixture
+def fake_pool(monkeypatch):
+    from grasp_planner import synthesis
+    from grasp_planner.candidates import Candidate
+
+    _Pool.made.clear()
+    monkeypatch.setattr(synthesis, "ProcessPoolExecutor", _Pool)
+    monkeypatch.setattr(synthesis, "_evaluate_chunk", lambda indices: [
+        Candidate(index=i, fate="unreachable", detail="stand-in") for i in indices])
+    return monkeypatch
+
+
+def test_chunks_stream_through_the_pool(hand, fake_pool):
+    """Before, every chunk was submitted up front (n = 10**12: 2.6 GB of futures in 60 s);
+    now IN_FLIGHT per worker are, the next as one completes."""
+    from grasp_planner import synthesis
+
+    fake_pool.setattr(synthesis, "_cores", lambda: 4)
+    calls = []
+    result = search_grasps(hand, SPHERE, 3000, workers=2, progress=lambda *a: calls.append(a))
+    pool, = _Pool.made
+    assert pool.max_workers == 2 and pool.submitted == 3000 // 16 + 1
+    assert pool.peak <= synthesis.IN_FLIGHT * 2 < pool.submitted
+    assert [c.index for c in result.candidates] == list(range(3000))
+    assert calls[-1] == (3000, 3000) and len(calls) == pool.submitted
+
+
+@pytest.mark.parametrize(("n", "workers", "cores", "expected"),
+                         [(100, 40, 3, 3), (2, 4, 8, 2), (100, 2, 1, None), (1, 4, 4, None)])
+def test_workers_are_capped_at_the_cores_and_the_chunks(hand, fake_pool, n, workers, cores,
+                                                        expected):
+    """Before, workers=40 forked 40 processes whatever the machine or n. None: no pool."""
+    from grasp_planner import synthesis
+
+    fake_pool.setattr(synthesis, "_cores", lambda: cores)
+    if expected is None:  # in this process: the stand-in evaluator is not used, so stop early
+        fake_pool.setattr(synthesis._Searcher, "evaluate", lambda self, i: synthesis.Candidate(
+            index=i, fate="unreachable", detail="here"))
+    result = search_grasps(hand, SPHERE, n, workers=workers)
+    assert len(result.candidates) == n
+    assert [p.max_workers for p in _Pool.made] == ([] if expected is None else [expected])
+
+
+def test_cores_are_those_this_process_may_run_on():
+    import os
+
+    from grasp_planner.synthesis import _cores
+
+    assert _cores() == len(os.sched_getaffinity(0)) >= 1
+
