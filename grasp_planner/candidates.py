@@ -18,7 +18,10 @@ import numpy as np
 
 from .errors import GraspPlannerError
 
-FATES = ("holds", "unreachable", "collision", "no_force_closure", "infeasible", "slips")
+#: What became of a candidate: it holds, or the first check it failed, in the order they are
+#: made (see :mod:`grasp_planner.synthesis`).
+FATES = ("holds", "unreachable", "collision", "off_pad", "no_force_closure", "infeasible",
+         "slips")
 RANKS = ("margin", "squeeze")
 
 

@@ -16,7 +16,10 @@ number of workers, nor on n), is:
    every pad touches the surface with its normal against the surface's — or the
    candidate is *unreachable*;
 3. **collisions** (:mod:`grasp_planner.collision`, coal): a hand link in the object or
-   two fingers in each other beyond 1 mm — *collision*;
+   two fingers in each other beyond 1 mm — *collision*; then the pads
+   (:mod:`grasp_planner.fingertip`): a contact point more than 1 mm off its fingertip's
+   collision geometry, or where that faces more than 30° away from the contact normal
+   (an ``offset`` that is not on the pad) — *off_pad*;
 4. **force closure** (:mod:`grasp_planner.closure`) — else *no_force_closure*;
 5. **forces**: the planner's ``min_alpha`` analysis of the grasp written as an object
    file (:func:`grasp_planner.plan`, with the file's random disturbances): *infeasible*
@@ -254,7 +257,24 @@ class _Searcher:
         if self.collisions.collides(hit):
             cand.fate, cand.detail = "collision", hit.describe()
             return cand
+        problem = self._off_pad(place)
+        if problem:
+            cand.fate, cand.detail = "off_pad", problem
+            return cand
         return self._analyse(cand)
+
+    def _off_pad(self, place) -> str | None:
+        """Why a placed contact is not on its fingertip (None when every one is): the check
+        of :func:`~grasp_planner.fingertip.check_pads` that the grasp's file would fail."""
+        from .fingertip import check_pads, pad_problem
+        from .kinematics import SURFACE_TOLERANCE
+
+        R, t = place.rotation, place.position
+        inward = -self.placer.shape.outward_normal((place.contacts - t) @ R) @ R.T
+        checks = check_pads(self.hand, place.q, [tip.frame for tip in self.tips],
+                            place.contacts, inward)
+        problems = (pad_problem(check, SURFACE_TOLERANCE) for check in checks)
+        return next((problem for problem in problems if problem), None)
 
     def _place(self, q0, t0, R0):
         """Placement: first with a pull towards the start posture and the collision penalty

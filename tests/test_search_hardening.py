@@ -276,3 +276,21 @@ def test_cores_are_those_this_process_may_run_on():
 
     assert _cores() == len(os.sched_getaffinity(0)) >= 1
 
+
+def test_a_contact_off_the_fingertip_has_its_own_fate(hand):
+    """Offsets of 20 mm on 12 mm fingertip spheres: the placement puts a 20 mm sphere on
+    the ball, but the contact point is 8 mm off the real fingertip. Before, such a placed
+    candidate was counted as unreachable."""
+    from grasp_planner.synthesis import FATES
+
+    data = yaml.safe_load(SPHERE.read_text())
+    data["configuration"] = "auto"
+    for c in data["contacts"]:
+        c["offset"] = [0.02, 0.0, 0.0]
+    result = search_grasps(hand, Scene.from_dict(data, source="far.yaml"), 2, seed=0,
+                           samples=20)
+    assert "off_pad" in FATES and result.counts()["off_pad"] == 2
+    for c in result.candidates:
+        assert c.fate == "off_pad" and c.q is not None and c.ik_distance <= 1e-4
+        assert "mm outside the fingertip's surface" in c.detail
+        assert float(c.detail.split(" is ")[1].split(" mm")[0]) > 1.0  # beyond the tolerance
