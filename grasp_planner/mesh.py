@@ -77,6 +77,26 @@ _STL_HEADER, _STL_FACE = 84, 50  # binary STL: 80-byte header + uint32 count; 50
 _PLY_COUNT = re.compile(rb"^element[ \t]+(vertex|face)[ \t]+(\d+)", re.MULTILINE)
 
 
+def _facet_width(mesh) -> float | None:
+    """Median width [m] of the triangles across the bent smooth edges (None: no such edge).
+
+    The width across an edge is the distance between its two triangles' centres, measured
+    perpendicular to it; an edge is bent when the surface turns there by more than 0.1°
+    (above the rounding of a float32 STL's flat faces) and at most :data:`SHARP_EDGE`.
+    """
+    angles = mesh.face_adjacency_angles
+    bent = (angles > np.radians(0.1)) & (angles <= SHARP_EDGE)
+    if not bent.any():
+        return None
+    ends = np.asarray(mesh.vertices[mesh.face_adjacency_edges[bent]])
+    along = ends[:, 1] - ends[:, 0]
+    along /= np.linalg.norm(along, axis=1)[:, None]
+    centres = np.asarray(mesh.triangles_center[mesh.face_adjacency[bent]])
+    apart = centres[:, 1] - centres[:, 0]
+    apart -= np.einsum("ij,ij->i", apart, along)[:, None] * along
+    return float(np.median(np.linalg.norm(apart, axis=1)))
+
+
 def _check_count(name: str, faces: int, vertices: int, at_least: bool = False) -> None:
     """ResourceError if ``faces`` or ``vertices`` is over its cap (lower bounds: ``at_least``)."""
     some = "at least " if at_least else ""
@@ -234,6 +254,10 @@ class Mesh(Shape):
     _region: np.ndarray = field(init=False, repr=False)
     _segments: np.ndarray = field(init=False, repr=False)
     _start: np.ndarray = field(init=False, repr=False)
+    _sharp: np.ndarray = field(init=False, repr=False)  # each sharp edge once (S, 2, 3)
+    #: median width [m] of the triangles across the bent smooth edges (None: flat-faced),
+    #: see :attr:`curvature_step`
+    facet_width: float | None = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         scale = np.asarray(self.scale, dtype=float)
@@ -265,10 +289,27 @@ class Mesh(Shape):
         owner = np.concatenate([a, b[apart]])
         order = np.argsort(owner, kind="stable")
         which = np.concatenate([np.arange(len(a)), np.flatnonzero(apart)])[order]
+        object.__setattr__(self, "_sharp", segments)
+        object.__setattr__(self, "facet_width", _facet_width(mesh))
         object.__setattr__(self, "_region", region)
         object.__setattr__(self, "_segments", segments[which])
         object.__setattr__(self, "_start", np.searchsorted(owner[order],
                                                            np.arange(region.max() + 2)))
+
+    @property
+    def sharp_edges(self) -> np.ndarray:
+        """The sharp edges (S, 2, 3) [m], each once: turn > :data:`SHARP_EDGE` (none on a ball)."""
+        return self._sharp
+
+    @property
+    def curvature_step(self) -> float:
+        """Finite-difference step [m] of the normal's derivative (the curvature) in a placement.
+
+        The facets' width: over it the normal of a faceted surface turns as that of the
+        surface it approximates does (within a triangle it does not turn at all);
+        :attr:`step` on a flat-faced mesh.
+        """
+        return self.step if self.facet_width is None else max(self.step, self.facet_width)
 
     def __reduce__(self):  # workers re-read the file rather than pickling trimesh caches
         return (Mesh, (self.path, self.scale))
