@@ -48,7 +48,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import os
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any
@@ -58,6 +57,7 @@ import numpy as np
 from .candidates import FATES, RANKS, Candidate, SearchResult
 from .errors import GraspPlannerError, InputError, ResourceError, check_choice, quote
 from .grasp_file import document, placed_document, robot_field, write_document
+from .resources import SEARCH_WORKER_BYTES, cap_workers
 
 DEFAULT_SAFETY = 2.0
 #: Disturbance samples per candidate in a search (the file's number is used by plain plans).
@@ -111,7 +111,7 @@ def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "margin",
     hand, scene = resolve(hand, scene)
     start = time.perf_counter()
     searcher = _Searcher(hand, scene, options)  # validates the scene before any worker starts
-    workers = min(workers, _cores())
+    workers = cap_workers(workers, SEARCH_WORKER_BYTES)[0]
     chunk = max(1, min(16, n // (4 * workers)))
     workers = min(workers, -(-n // chunk))  # never more processes than chunks
     results: list[Candidate] = []
@@ -189,14 +189,6 @@ def _digits(n) -> str:
     if abs(n).bit_length() <= 64:
         return str(n)
     return f"{'-' if n < 0 else ''}about 10**{math.floor(math.log10(abs(n)))}"
-
-
-def _cores() -> int:
-    """The cores this process may run on (its affinity mask; all of them without one)."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):  # not on Linux
-        return max(1, os.cpu_count() or 1)
 
 
 _worker: Any = None

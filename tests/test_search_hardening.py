@@ -241,9 +241,9 @@ def fake_pool(monkeypatch):
 def test_chunks_stream_through_the_pool(hand, fake_pool):
     """Before, every chunk was submitted up front (n = 10**12: 2.6 GB of futures in 60 s);
     now IN_FLIGHT per worker are, the next as one completes."""
-    from grasp_planner import synthesis
+    from grasp_planner import resources, synthesis
 
-    fake_pool.setattr(synthesis, "_cores", lambda: 4)
+    fake_pool.setattr(resources, "cores", lambda: 4)
     calls = []
     result = search_grasps(hand, SPHERE, 3000, workers=2, progress=lambda *a: calls.append(a))
     pool, = _Pool.made
@@ -258,23 +258,15 @@ def test_chunks_stream_through_the_pool(hand, fake_pool):
 def test_workers_are_capped_at_the_cores_and_the_chunks(hand, fake_pool, n, workers, cores,
                                                         expected):
     """Before, workers=40 forked 40 processes whatever the machine or n. None: no pool."""
-    from grasp_planner import synthesis
+    from grasp_planner import resources, synthesis
 
-    fake_pool.setattr(synthesis, "_cores", lambda: cores)
+    fake_pool.setattr(resources, "cores", lambda: cores)
     if expected is None:  # in this process: the stand-in evaluator is not used, so stop early
         fake_pool.setattr(synthesis._Searcher, "evaluate", lambda self, i: synthesis.Candidate(
             index=i, fate="unreachable", detail="here"))
     result = search_grasps(hand, SPHERE, n, workers=workers)
     assert len(result.candidates) == n
     assert [p.max_workers for p in _Pool.made] == ([] if expected is None else [expected])
-
-
-def test_cores_are_those_this_process_may_run_on():
-    import os
-
-    from grasp_planner.synthesis import _cores
-
-    assert _cores() == len(os.sched_getaffinity(0)) >= 1
 
 
 def test_a_contact_off_the_fingertip_has_its_own_fate(hand):

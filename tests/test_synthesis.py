@@ -56,10 +56,10 @@ def test_every_candidate_has_a_fate_and_holding_ones_are_checked(hand, result):
 
 
 def test_search_is_deterministic_and_independent_of_the_workers(hand, result, monkeypatch):
-    from grasp_planner import synthesis
+    from grasp_planner import resources, synthesis
 
     # two processes whatever the machine, one chunk each in flight: the others are streamed
-    monkeypatch.setattr(synthesis, "_cores", lambda: 2)
+    monkeypatch.setattr(resources, "cores", lambda: 2)
     monkeypatch.setattr(synthesis, "IN_FLIGHT", 1)
     again = search_grasps(hand, SPHERE, N, seed=7, samples=200, workers=2)
     for a, b in zip(result.candidates, again.candidates, strict=True):
