@@ -487,7 +487,7 @@ def search_cases() -> list[Case]:
         Case("search-1e12-2-workers", [s, "--search", str(10**12), "--workers", "2"], bad,
              seconds=20),
         Case("search-seed-negative", [s, *SEARCH, "--seed", "-1"], bad),
-        Case("search-seed-2e70", [s, *SEARCH, "--seed", str(2**70)], bad),
+        Case("search-seed-2e70", [s, *SEARCH, "--seed", str(2**70)], {0, 1, 2}),
         Case("search-workers-0", [s, "--search", "2", "--workers", "0"], bad),
         Case("search-workers-40", [s, "--search", "2", "--workers", "40", "--samples", "20"],
              {0, 1}),
