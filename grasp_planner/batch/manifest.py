@@ -20,8 +20,8 @@ Job fields: ``id`` (default ``job<i>``, i the job's index; ids are unique), ``ob
 (URDF path or robot name; overrides the object file's ``robot``), ``model``,
 ``objective``, ``samples`` (disturbance samples; 0 skips the disturbances), ``seed``
 (disturbance seed of an object job, search seed of a synthesis job) and ``search`` (the
-number of candidates, which makes the job a synthesis job). ``defaults`` takes the same
-fields but ``id``, ``object`` and ``search``.
+number of candidates, at most :data:`MAX_SEARCH`, which makes the job a synthesis job).
+``defaults`` takes the same fields but ``id``, ``object`` and ``search``.
 
 Unknown keys and bad values are errors of the whole manifest, one line naming the file
 and the field (``batch.yaml: jobs[3].model: unknown model 'elipse'; did you mean
@@ -40,18 +40,28 @@ import glob
 import hashlib
 import json
 import os
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
-from pydantic import BeforeValidator, Field, ValidationError, model_validator
+from pydantic import (
+    BeforeValidator,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from .._schema import _FieldError, _Strict, one_line
 from ..errors import InputError, UnknownNameError, printable, quote
 
 #: The largest manifest read [bytes] (globs keep real ones small: a job per line or two).
 MAX_MANIFEST = 64 * 2**20
+#: The most candidates a synthesis job may search (``search: N``), as
+#: ``grasp_planner.synthesis.MAX_CANDIDATES``: each costs a placement and maybe a plan, so
+#: more would not end in any useful time.
+MAX_SEARCH = 10**6
 
 
 def _choice(kind: str, options_of: str):
@@ -84,6 +94,13 @@ class JobSpec(_Options):
     id: str | None = Field(None, min_length=1, description="job id (default job<i>)")
     object: str = Field(min_length=1, description="object file or glob pattern (required)")
     search: int | None = Field(None, ge=1, description="synthesis: number of candidates")
+
+    @field_validator("search")
+    @classmethod
+    def _search_bounded(cls, value: int | None) -> int | None:
+        if value is not None and value > MAX_SEARCH:
+            raise ValueError(f"at most {MAX_SEARCH} candidates (got {value})")
+        return value
 
     @model_validator(mode="after")
     def _id_chars(self) -> JobSpec:
@@ -243,12 +260,17 @@ def _pick(*values):
     return next((v for v in values if v is not None), None)
 
 
-def expand(manifest: Manifest) -> list[Unit]:
+def expand(manifest: Manifest, exclude: Iterable[str | os.PathLike] = ()) -> list[Unit]:
     """The units of every job, in manifest order; a glob lists its files in sorted order.
 
-    A pattern that matches no file stays one unit (its path the pattern), so the worker
-    reports it as a failed row instead of the job vanishing from the results.
+    A glob lists files only: not folders, nothing in or under a folder of ``exclude`` or a
+    batch results folder (one with a ``.lock`` and ``part-*.parquet`` files, such as the
+    run's own ``--out``), and no file of ``exclude`` (the run's other outputs) — so a
+    ``**/*`` never plans a run's own results. A pattern that matches no file stays one
+    unit (its path the pattern), so the worker reports it as a failed row instead of the
+    job vanishing from the results.
     """
+    skip = _Outputs(exclude)
     units: list[Unit] = []
     for job in manifest.jobs:
         if job.kind == "synthesis":
@@ -256,11 +278,48 @@ def expand(manifest: Manifest) -> list[Unit]:
             continue
         if glob.has_magic(job.object):
             pattern = os.path.expanduser(job.object)
-            matches = sorted(glob.glob(pattern, root_dir=job.base_dir, recursive=True))
+            try:
+                found = glob.glob(pattern, root_dir=job.base_dir, recursive=True)
+            except (OSError, ValueError):  # e.g. a NUL byte: the worker says what is wrong
+                found = []
+            matches = sorted(m for m in found if not skip(os.path.join(job.base_dir, m)))
             units.extend(GraspUnit(job, m) for m in matches or [job.object])
         else:
             units.append(GraspUnit(job, job.object))
     return units
+
+
+class _Outputs:
+    """``outputs(path)``: whether a glob's match is a folder or an output of a run.
+
+    Folders are resolved once each (a million matches share a few folders).
+    """
+
+    def __init__(self, exclude: Iterable[str | os.PathLike]):
+        self.paths = {os.path.realpath(os.path.expanduser(os.fspath(p))) for p in exclude}
+        self._in_output: dict[str, bool] = {}
+
+    def __call__(self, path: str) -> bool:
+        if os.path.isdir(path):
+            return True
+        folder = os.path.realpath(os.path.dirname(path))
+        return (os.path.join(folder, os.path.basename(path)) in self.paths
+                or self._under_output(folder))
+
+    def _under_output(self, folder: str) -> bool:
+        known = self._in_output.get(folder)
+        if known is None:
+            parent = os.path.dirname(folder)
+            known = (folder in self.paths or _is_results_folder(folder)
+                     or (parent != folder and self._under_output(parent)))
+            self._in_output[folder] = known
+        return known
+
+
+def _is_results_folder(folder: str) -> bool:
+    """A folder that ``plan-grasp batch`` writes: its lock file and a part."""
+    return os.path.isfile(os.path.join(folder, ".lock")) \
+        and bool(glob.glob("part-*.parquet", root_dir=folder))
 
 
 __all__ = ["GraspUnit", "Job", "Manifest", "SearchUnit", "Unit", "expand", "load_manifest"]

@@ -24,7 +24,7 @@ from typing import Any
 from ..errors import GraspPlannerError, InputError
 from .hands import hand_for, robot_ref
 from .manifest import SearchUnit
-from .rows import base_row, dump_yaml, one_line_error, report_fields
+from .rows import base_row, dump_yaml, report_fields
 
 
 def search_rows(unit: SearchUnit) -> list[dict[str, Any]]:
@@ -51,10 +51,9 @@ def search_rows(unit: SearchUnit) -> list[dict[str, Any]]:
         result = search_grasps(hand_for(robot), scene, int(job.search or 0), seed=job.seed or 0,
                                **options)
     except Exception as exc:  # noqa: BLE001 (one bad job must not stop the batch)
-        row = base_row(job, unit.grasp_id, source=job.object)
-        row.update(status="error", error=one_line_error(exc),
-                   plan_time_s=time.perf_counter() - start)
-        return [row]
+        from .worker import error_row
+
+        return [error_row(unit, exc, plan_time_s=time.perf_counter() - start)]
     ranked = list(result)
     first = {id(c): k for k, c in enumerate(ranked)}
     every = list(getattr(result, "candidates", ranked))

@@ -13,6 +13,7 @@ manifest or the folder it was run from.
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import os
 import signal
@@ -39,16 +40,38 @@ def dask_setup(worker=None) -> None:
 
 
 def run_task(units: list[Unit]) -> list[dict[str, Any]]:
-    """The rows of a chunk of units, in order (a search unit gives one row per candidate)."""
+    """The rows of a chunk of units, in order (a search unit gives one row per candidate).
+
+    Never raises for a unit: whatever goes wrong in one (even a bug here) is that unit's
+    error row, and the next unit is planned.
+    """
     rows: list[dict[str, Any]] = []
     for unit in units:
-        if isinstance(unit, SearchUnit):
-            from .search import search_rows
+        try:
+            if isinstance(unit, SearchUnit):
+                from .search import search_rows
 
-            rows.extend(search_rows(unit))
-        else:
-            rows.append(plan_unit(unit))
+                rows.extend(search_rows(unit))
+            else:
+                rows.append(plan_unit(unit))
+        except Exception as exc:  # noqa: BLE001 (one bad unit must not stop the task)
+            rows.append(error_row(unit, exc))
     return rows
+
+
+def error_row(unit: Unit, exc: BaseException, **fields: Any) -> dict[str, Any]:
+    """The row of a unit that failed with ``exc``: status ``error``, the error in one line
+    (control characters escaped; an error that is not ours names the unit's file)."""
+    source = unit.path if isinstance(unit, GraspUnit) else unit.job.object
+    error = one_line_error(exc)
+    if not isinstance(exc, GraspPlannerError):
+        error = f"{printable(source)}: {error}"
+    try:
+        row = base_row(unit.job, unit.grasp_id, source=source)
+    except Exception:  # noqa: BLE001 (the row of an error must not fail in turn)
+        row = {"job_id": unit.job.id, "grasp_id": unit.grasp_id, "source": source}
+    row.update(fields, status="error", error=error)
+    return row
 
 
 def plan_unit(unit: GraspUnit) -> dict[str, Any]:
@@ -62,13 +85,13 @@ def plan_unit(unit: GraspUnit) -> dict[str, Any]:
     row = base_row(job, unit.grasp_id, source=unit.path)
     try:
         if glob.has_magic(unit.path) and not path.exists():
-            raise InputError(f"{unit.path}: no file matches this pattern")
+            raise InputError(f"{printable(unit.path)}: no file matches this pattern")
         data = _read_yaml(path)
         scene = Scene.from_dict(data, source=printable(str(path)), base_dir=path.resolve().parent,
                                 path=path.resolve())
         robot = (robot_ref(job) if job.hand is not None else scene.robot)
         if robot is None:
-            raise InputError(f"{unit.path}: robot: not given in the object file "
+            raise InputError(f"{printable(unit.path)}: robot: not given in the object file "
                              "nor by the job's hand")
         hand = hand_for(robot)
         samples = job.samples if job.samples is not None else int(scene.disturbances.samples)
@@ -79,10 +102,48 @@ def plan_unit(unit: GraspUnit) -> dict[str, Any]:
         row["samples"] = samples
         row["object_file"] = _planned_yaml(data, path, robot, job)
     except Exception as exc:  # noqa: BLE001 (one bad grasp must not stop the batch)
-        row.update(status="error", error=one_line_error(exc))
-        row["object_file"] = _text_or_none(path)
+        return error_row(unit, exc, object_file=_text_or_none(path),
+                         plan_time_s=time.perf_counter() - start)
     row["plan_time_s"] = time.perf_counter() - start
     return row
+
+
+def referenced_files(unit: GraspUnit) -> list[Path]:
+    """The files that planning ``unit`` reads: the object file, the URDF (the job's hand or
+    the file's robot) and the mesh it names; those that cannot be told (an unreadable
+    file, an unknown robot) are left out: the plan would fail before reading them.
+    """
+    from ..hand import resolve_robot
+
+    path = Path(unit.job.base_dir, os.path.expanduser(unit.path))
+    files = [path]
+    data = None
+    with contextlib.suppress(Exception):
+        data = _read_yaml(path)
+    if not isinstance(data, Mapping):
+        data = {}
+    robot = unit.job.hand if unit.job.hand is not None else data.get("robot")
+    if isinstance(robot, str):
+        with contextlib.suppress(Exception):
+            # a job's hand is relative to the manifest's folder, a file's robot to its own
+            base = unit.job.base_dir if unit.job.hand is not None else path.resolve().parent
+            files.append(resolve_robot(robot, base)[1])
+    with contextlib.suppress(Exception):
+        mesh = _mesh_path(data, path)
+        if mesh is not None:
+            files.append(mesh)
+    return files
+
+
+def _mesh_path(data: Mapping, path: Path) -> Path | None:
+    """The object's mesh file, absolute, if the object file ``path`` gives one
+    (``object.shape.mesh.path``, relative to the object file's folder)."""
+    obj = data.get("object")
+    shape = obj.get("shape") if isinstance(obj, Mapping) else None
+    mesh = shape.get("mesh") if isinstance(shape, Mapping) else None
+    if not isinstance(mesh, Mapping) or not isinstance(mesh.get("path"), str):
+        return None
+    return (path.resolve().parent / Path(mesh["path"]).expanduser()).resolve()
 
 
 def _read_yaml(path: Path) -> Any:
@@ -101,12 +162,11 @@ def _planned_yaml(data: Any, path: Path, robot: str | Path, job: Job) -> str:
     """The object file as planned: robot (and a mesh path) absolute, overrides written in."""
     data = dict(data)  # the top level is replaced below, the rest copied where edited
     data["robot"] = os.fspath(robot)
-    shape = (data.get("object") or {}).get("shape")
-    if isinstance(shape, dict) and isinstance(shape.get("mesh"), dict) \
-            and "path" in shape["mesh"]:
-        mesh = dict(shape["mesh"], path=str((path.resolve().parent
-                                             / shape["mesh"]["path"]).resolve()))
-        data["object"] = dict(data["object"], shape=dict(shape, mesh=mesh))
+    mesh = _mesh_path(data, path)
+    if mesh is not None:
+        shape = data["object"]["shape"]
+        data["object"] = dict(data["object"], shape=dict(shape, mesh=dict(shape["mesh"],
+                                                                          path=str(mesh))))
     overrides = {k: v for k, v in (("samples", job.samples), ("seed", job.seed))
                  if v is not None and not (k == "samples" and v == 0)}
     if overrides:
@@ -120,7 +180,7 @@ def _text_or_none(path: Path) -> str | None:
 
     try:
         return read_input(path, "object file", MAX_OBJECT_FILE)
-    except GraspPlannerError:
+    except Exception:  # noqa: BLE001 (InputError, or ValueError for a NUL byte in the path)
         return None
 
 
@@ -144,4 +204,5 @@ def replan_row(row: Mapping[str, Any]):
                 disturbances=samples != 0, redistribute=False)
 
 
-__all__ = ["dask_setup", "plan_unit", "replan_row", "run_task"]
+__all__ = ["dask_setup", "error_row", "plan_unit", "referenced_files", "replan_row",
+           "run_task"]
