@@ -313,7 +313,7 @@ def test_a_folder_of_other_settings_is_refused(work, tmp_path):
             pytest.raises(InputError, match="job 'box' planned with other settings"):
         pending_units(load_manifest(other), store)
     (tmp_path / "notes.txt").write_text("mine")
-    with pytest.raises(InputError, match="other files than Parquet parts"):
+    with pytest.raises(InputError, match="holds the file notes.txt, which is not a results part"):
         ResultStore(tmp_path)
 
 

@@ -1,23 +1,27 @@
 """``plan-grasp batch MANIFEST --out RESULTS.parquet``: plan many grasps on Dask.
 
 Exit codes: 0 every grasp of the manifest has its row in the results (failed grasps
-included: they are rows with status ``error``), 2 bad input (one line on standard
-error; nothing planned), 3 the batch could not run (the local cluster did not start,
-or the workers cannot run its tasks), 130 interrupted (Ctrl-C or SIGTERM; what was written stays,
-and the same command resumes).
+included: they are rows with status ``error``, planned again by the next run), 2 bad
+input (one line on standard error; nothing planned: every output is checked first, and
+``--json`` may not be any file the run reads nor in the results folder), 3 the batch
+could not run (the local cluster did not start, the scheduler has no workers, or the
+workers cannot run its tasks), 130 interrupted (Ctrl-C or SIGTERM; what was written
+stays, and the same command resumes).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import signal
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import NoReturn
 
 from ..progress import ProgressBar
 
 EXIT_DONE, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED = 0, 2, 3, 130
+_STOPS = (signal.SIGINT, signal.SIGTERM)
 PROG = "plan-grasp batch"
 INSTALL_HINT = "pip install 'grasp-planner[batch]'"
 
@@ -92,6 +96,7 @@ def _run(args, err) -> dict:
             raise InputError(f"{flag}: must be >= 1 (got {value})")
     from ..files import check_outputs
 
+    _check_json_beside_out(args.json, args.out)
     check_outputs([("--json", args.json)], inputs=[args.manifest])
     if Path(args.out).resolve() == Path(args.manifest).resolve():
         raise InputError(f"--out: {args.out} is the manifest; give a new folder name")
@@ -104,26 +109,85 @@ def _run(args, err) -> dict:
     from .manifest import load_manifest
     from .runner import run_batch
     from .store import ResultStore
-    from .summary import summarize
+    from .summary import COLUMNS, summarize
 
     manifest = load_manifest(args.manifest)
-    previous = signal.signal(signal.SIGTERM, _interrupt)
+    json_file = args.json if args.json not in (None, "-") else None
+    # A summary that an earlier run wrote there is this run's output, not a grasp to plan.
+    ours = [json_file] if json_file is not None and _is_summary(json_file) else []
+    if json_file is not None and Path(json_file).is_file():
+        # Only an existing file can be overwritten: then every file the run reads counts.
+        check_outputs([("--json", json_file)], inputs=_inputs(manifest, args.out, ours))
+    previous = {stop: signal.signal(stop, _interrupt) for stop in _STOPS}
     try:
         with ProgressBar(err, "batch", fields=("{task.fields[rate]:.1f} grasps/s",
                                                "{task.fields[lost]}")) as bar:
             stats = run_batch(manifest, args.out, scheduler=args.scheduler,
                               workers=args.workers, chunk=args.chunk,
+                              exclude=ours,
+                              notify=lambda line: err.print(f"{PROG}: {line}", markup=False,
+                                                            soft_wrap=True),
                               progress=lambda st: bar(
                                   st.skipped + st.units_done, st.units, rate=st.rate,
                                   lost=f"{st.workers_lost} workers lost" if st.workers_lost
                                   else ""))
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        if signal.getsignal(signal.SIGINT) is _interrupt:  # not stopped: as it was
+            for stop, handler in previous.items():
+                signal.signal(stop, handler)
     with ResultStore(args.out) as store:
-        return summarize(store.read(), stats, str(args.out))
+        return summarize(store.read(COLUMNS), stats, str(args.out))
+
+
+def _check_json_beside_out(json_path: str | None, out: str) -> None:
+    """InputError if ``--json`` is the results folder or inside it (a part, or a file that
+    would make the folder not only parts)."""
+    from ..errors import InputError, printable
+
+    if json_path in (None, "-", ""):
+        return
+    target, folder = Path(json_path).resolve(), Path(out).resolve()
+    if target == folder or folder in target.parents:
+        where = "is the --out results folder" if target == folder \
+            else "is inside the --out results folder"
+        raise InputError(f"--json: {printable(json_path)} {where} {printable(out)}; "
+                         "write the summary elsewhere")
+
+
+def _inputs(manifest, out: str, exclude: list[str]) -> Iterator[str | os.PathLike]:
+    """Every file the run reads: the manifest, each job's object files with the URDFs and
+    meshes they name, and the results folder's files."""
+    from .manifest import GraspUnit, expand
+    from .worker import referenced_files
+
+    yield manifest.source
+    for unit in expand(manifest, exclude=(out, *exclude)):
+        yield from referenced_files(unit if isinstance(unit, GraspUnit)
+                                    else GraspUnit(unit.job, unit.job.object))
+    folder = Path(out)
+    if folder.is_dir():
+        yield from folder.iterdir()
+
+
+def _is_summary(path: str) -> bool:
+    """Whether ``path`` is a summary that ``--json`` wrote (a JSON object with its keys)."""
+    import json
+
+    from ..errors import GraspPlannerError
+    from ..files import read_input
+
+    try:
+        data = json.loads(read_input(path, "summary", 2**20))
+    except (GraspPlannerError, ValueError):
+        return False
+    return isinstance(data, dict) and {"results", "grasps", "statuses", "run"} <= data.keys()
 
 
 def _interrupt(signum, frame) -> NoReturn:
+    """The first Ctrl-C or SIGTERM stops the run; the ones after it are ignored while the
+    cluster closes and the summary of what was written is printed."""
+    for stop in _STOPS:
+        signal.signal(stop, signal.SIG_IGN)
     raise KeyboardInterrupt
 
 

@@ -10,7 +10,17 @@ and running it again plans exactly those.
 
 Cluster: an existing ``dask.distributed.Client``, a scheduler address, or (the
 default) a ``LocalCluster`` of worker *processes* with one thread each: planning is
-CPU-bound Python and Pinocchio/Clarabel code, and processes sidestep the GIL.
+CPU-bound Python and Pinocchio/Clarabel code, and processes sidestep the GIL. The local
+workers are at most the cores, the tasks to run and what the free memory holds at
+:data:`WORKER_MEMORY` each (:func:`local_workers`). A scheduler address must be
+``tcp://HOST:PORT`` (:data:`PROTOCOLS`); it is refused unless it answers Dask's handshake
+within :data:`CONNECT_TIMEOUT_S` and has a worker within :data:`WORKERS_TIMEOUT_S`.
+
+Stopping: the first Ctrl-C (SIGINT) stops the run; the workers' and the driver's Dask
+logs are silenced and further Ctrl-C ignored while the cluster closes (each close bounded
+by :data:`CLOSE_TIMEOUT_S`), so a stop prints no traceback. Errors of the local workers
+reach the driver as error rows or lost workers, not as log lines: their log is silenced
+too (at shutdown it would be the heartbeats to a scheduler already gone).
 
 Dying workers: Dask moves the tasks of a worker that dies to the others (a task whose
 workers die more than ``distributed.scheduler.allowed-failures`` times, 3 by default,
@@ -26,17 +36,34 @@ import contextlib
 import logging
 import os
 import secrets
+import signal
+import socket
+import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..errors import GraspPlannerError, InputError
+from ..errors import GraspPlannerError, InputError, printable, quote
 from .manifest import GraspUnit, Manifest, SearchUnit, Unit, expand
 from .rows import base_row, one_line_error
 from .store import ResultStore
 from .worker import __name__ as worker_module
 from .worker import run_task
+
+#: Seconds for a ``--scheduler`` to accept the connection and answer Dask's handshake (a
+#: scheduler answers in milliseconds; a wrong address fails within this time).
+CONNECT_TIMEOUT_S = 5.0
+#: Seconds for a ``--scheduler`` to have at least one worker.
+WORKERS_TIMEOUT_S = 60.0
+#: Seconds for closing the client, and then the local cluster.
+CLOSE_TIMEOUT_S = 10.0
+#: Free memory per local worker process [bytes]: one holding a few hands and a
+#: 10000-sample analysis uses 200-400 MB.
+WORKER_MEMORY = 512 * 2**20
+#: The ``--scheduler`` protocols: Dask's plain TCP (``tls://`` would need certificates,
+#: ``ucx://`` the ucx-py package).
+PROTOCOLS = ("tcp",)
 
 
 @dataclass
@@ -87,70 +114,131 @@ def chunks(units: Sequence[Unit], size: int) -> Iterator[list[Unit]]:
         yield batch
 
 
-def pending_units(manifest: Manifest, store: ResultStore) -> tuple[list[Unit], int]:
-    """(units still to plan, units already written); InputError if the folder is another's."""
-    units = expand(manifest)
-    ids, digests = store.done()
+def pending_units(manifest: Manifest, store: ResultStore,
+                  exclude: Iterable[str | os.PathLike] = ()) -> tuple[list[Unit], int]:
+    """(units still to plan, units already written); InputError if the folder is another's.
+
+    A unit is written when its grasp has a row other than an error (for a synthesis job:
+    when the job has one); error rows are planned again. ``exclude``: paths the manifest's
+    globs must not list (:func:`~grasp_planner.batch.manifest.expand`); the results
+    folder always is one.
+    """
+    units = expand(manifest, exclude=(store.path, *exclude))
+    written = store.done()
     jobs = {j.id: j for j in manifest.jobs}
-    for job_id, digest in digests.items():
+    for job_id in sorted(written.jobs):
         if job_id not in jobs:
-            raise InputError(f"--out: {store.path} holds results of job {job_id!r}, which "
+            raise InputError(f"--out: {store.shown} holds results of job {job_id!r}, which "
                              f"{manifest.source} does not list; use another --out")
+    for job_id, digest in written.digests.items():
         if jobs[job_id].digest != digest:
-            raise InputError(f"--out: {store.path} holds results of job {job_id!r} planned "
+            raise InputError(f"--out: {store.shown} holds results of job {job_id!r} planned "
                              "with other settings; use another --out to plan it again")
     todo = [u for u in units
-            if not (u.job.id in digests if isinstance(u, SearchUnit) else u.grasp_id in ids)]
+            if not (u.job.id in written.digests if isinstance(u, SearchUnit)
+                    else u.grasp_id in written.ids)]
     return todo, len(units) - len(todo)
 
 
 def run_batch(manifest: Manifest, out, *, client=None, scheduler: str | None = None,
               workers: int | None = None, chunk: int | None = None,
-              progress: Callable[[RunStats], None] | None = None) -> RunStats:
+              progress: Callable[[RunStats], None] | None = None,
+              exclude: Iterable[str | os.PathLike] = (),
+              notify: Callable[[str], None] | None = None) -> RunStats:
     """Plan every unit of ``manifest`` not yet in the results folder ``out``.
 
     Args:
         manifest: from :func:`~grasp_planner.batch.manifest.load_manifest`.
-        out: the results folder (created if missing; resumed if it has parts).
+        out: the results folder (created if missing; resumed if it has parts; its error
+            rows are planned again, and the new rows supersede them).
         client: a ``dask.distributed.Client`` to use (left open).
         scheduler: otherwise, the address of a running scheduler (``tcp://host:8786``).
-        workers: otherwise, the number of local worker processes (default: the core count).
+        workers: otherwise, the number of local worker processes (default: the core
+            count; at most :func:`local_workers` allows).
         chunk: grasps per task (default :func:`default_chunk`).
         progress: called with the running :class:`RunStats` after every part written.
+        exclude: files and folders that the manifest's globs must not list (the run's
+            other outputs, e.g. the summary's JSON file).
+        notify: called with a one-line message when the run does otherwise than asked
+            (fewer workers than ``workers``).
 
     Returns the run's :class:`RunStats`; Ctrl-C stops it cleanly (``interrupted``).
     """
     stats = RunStats()
-    with ResultStore(out) as store:
-        todo, stats.skipped = pending_units(manifest, store)
+    with ResultStore(out) as store, _first_interrupt_stops():
+        store.supersede()  # error rows that a run killed mid-way left behind their new rows
+        todo, stats.skipped = pending_units(manifest, store, exclude)
         stats.units = len(todo) + stats.skipped
         if not todo:
             return stats
         owned = False
         try:
-            owned, client = _client(client, scheduler, workers)
+            owned, client = _client(client, scheduler, workers,
+                                    sum(1 for _ in chunks(todo, chunk or 1)), notify)
             _drive(client, todo, chunk, store, stats, progress)
         except KeyboardInterrupt:
             stats.interrupted = True
         finally:
             if owned:
                 _close(client)
+            store.supersede()
     return stats
 
 
-def _client(client, scheduler, workers):
-    """(whether we own it, the client)."""
-    from dask.distributed import Client, LocalCluster
+@contextlib.contextmanager
+def _first_interrupt_stops() -> Iterator[None]:
+    """The first SIGINT raises KeyboardInterrupt; the ones after it (while the run stops and
+    the cluster closes) are ignored. Only where Python's own handler is in place, in the
+    main thread."""
+    if threading.current_thread() is not threading.main_thread() \
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield  # signals are not handled here, or the caller handles them its own way
+        return
 
+    def stop(signum, frame):
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def local_workers(requested: int | None, tasks: int) -> tuple[int, list[str]]:
+    """(local worker processes to start, the limits that made them fewer than requested).
+
+    At most ``requested`` (default: the cores), the cores this process may use, ``tasks``
+    (a worker more than there are tasks would idle) and the free memory over
+    :data:`WORKER_MEMORY`; at least 1.
+    """
+    import psutil
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
+        else (os.cpu_count() or 1)
+    memory = int(psutil.virtual_memory().available // WORKER_MEMORY)
+    limits = {f"{cores} core{'s' * (cores != 1)}": cores,
+              f"{tasks} task{'s' * (tasks != 1)} to run": tasks,
+              f"free memory for {memory} at {WORKER_MEMORY // 2**20} MiB each": memory}
+    n = max(1, min(requested or cores, *limits.values()))
+    why = [text for text, limit in limits.items() if limit <= n] \
+        if requested is not None and n < requested else []
+    return n, why
+
+
+def _client(client, scheduler, workers, tasks: int, notify):
+    """(whether we own it, the client)."""
     if client is not None:
         return False, client
     if scheduler is not None:
-        try:
-            return True, Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise InputError(f"--scheduler: cannot connect to {scheduler} "
-                             f"({one_line_error(exc)})") from None
-    n = workers if workers is not None else (os.cpu_count() or 1)
+        return True, _connect(scheduler)
+    from dask.distributed import Client, LocalCluster
+
+    n, why = local_workers(workers, tasks)
+    if why and notify is not None:
+        notify(f"--workers {workers}: starting {n} worker process{'es' * (n != 1)} "
+               f"({'; '.join(why)})")
     import dask
 
     try:
@@ -160,21 +248,136 @@ def _client(client, scheduler, workers):
         with dask.config.set({"distributed.worker.profile.enabled": False}):
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                    host="127.0.0.1", dashboard_address=":0",
-                                   silence_logs=logging.ERROR, preload=[worker_module])
+                                   silence_logs=logging.CRITICAL, preload=[worker_module])
     except Exception as exc:  # noqa: BLE001 (Dask raises RuntimeError, OSError, ...)
         raise GraspPlannerError(f"cannot start a local Dask cluster of {n} workers "
                                 f"({one_line_error(exc)})") from None
     return True, Client(cluster)
 
 
-def _close(client) -> None:
-    cluster = getattr(client, "cluster", None)
+def _connect(address: str):
+    """A client of the scheduler at ``address``, which has a worker; InputError if it is no
+    reachable Dask scheduler, GraspPlannerError if it has no worker."""
+    from dask.distributed import Client
+
+    shown = printable(address)
+    host, port = _host_port(address)
+    try:  # a plain connection first: a refused or unreachable port fails at once, plainly
+        socket.create_connection((host, port), timeout=CONNECT_TIMEOUT_S).close()
+    except OSError as exc:
+        reason = exc.strerror or str(exc) or type(exc).__name__
+        raise InputError(f"--scheduler: cannot connect to {shown} ({printable(reason)})"
+                         ) from None
+    _handshake(address)
     try:
-        client.close(timeout=10)
-        if cluster is not None:
-            cluster.close(timeout=10)
-    except Exception:  # noqa: BLE001, S110 (closing after the results are safe on disk)
-        pass
+        client = Client(address, timeout=CONNECT_TIMEOUT_S)
+    except Exception as exc:  # noqa: BLE001 (OSError, TimeoutError, a bad reply ...)
+        raise InputError(f"--scheduler: cannot connect to {shown} "
+                         f"({one_line_error(exc)})") from None
+    try:
+        client.wait_for_workers(1, timeout=WORKERS_TIMEOUT_S)
+    except Exception:  # noqa: BLE001 (dask's TimeoutError; a scheduler gone meanwhile)
+        _close(client)
+        raise GraspPlannerError(f"--scheduler: {shown} has no workers after "
+                                f"{WORKERS_TIMEOUT_S:g} s; start some (dask worker "
+                                f"{shown}) and run again") from None
+    return client
+
+
+def _host_port(address: str) -> tuple[str, int]:
+    """(host, port) of a ``tcp://HOST:PORT`` (or ``HOST:PORT``) address; InputError if it is
+    none, or of another protocol."""
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    shown = printable(address)
+    hint = "give tcp://HOST:PORT, e.g. tcp://127.0.0.1:8786"
+    try:
+        protocol, location = parse_address(address)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"--scheduler: {shown}: not an address ({one_line_error(exc)}); "
+                         f"{hint}") from None
+    if protocol not in PROTOCOLS:
+        raise InputError(f"--scheduler: {shown}: protocol {printable(protocol)}:// is not "
+                         f"supported (only {', '.join(p + '://' for p in PROTOCOLS)}); {hint}")
+    try:
+        host, port = parse_host_port(location)
+    except ValueError as exc:
+        raise InputError(f"--scheduler: {shown}: not an address ({one_line_error(exc)}); "
+                         f"{hint}") from None
+    if not host or not 0 < port < 65536:
+        raise InputError(f"--scheduler: {shown}: not an address (host {quote(host)}, port "
+                         f"{port}); {hint}")
+    return host, port
+
+
+def _handshake(address: str) -> None:
+    """Ask ``address`` who it is in Dask's protocol, all within :data:`CONNECT_TIMEOUT_S`;
+    InputError unless a Dask scheduler answers.
+
+    Dask's ``Client(timeout=...)`` bounds the TCP connection but not the handshake that
+    follows, so a listener that never answers would hold it forever; here the whole
+    exchange is bounded, in a thread of its own (whatever event loop the caller runs).
+    """
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def ask() -> dict:
+        comm = await connect(address, timeout=CONNECT_TIMEOUT_S)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    outcome: list = []
+
+    def run() -> None:
+        try:
+            outcome.append(asyncio.run(asyncio.wait_for(ask(), CONNECT_TIMEOUT_S)))
+        except BaseException as exc:  # noqa: BLE001 (reported below, in the caller's thread)
+            outcome.append(exc)
+
+    thread = threading.Thread(target=run, name="plan-grasp-handshake", daemon=True)
+    thread.start()
+    thread.join(CONNECT_TIMEOUT_S + 5)  # the thread's own timeout ends it first
+    shown = printable(address)
+    reply = outcome[0] if outcome else TimeoutError()
+    if isinstance(reply, TimeoutError):  # asyncio's is the builtin one (3.11)
+        raise InputError(f"--scheduler: {shown} accepts connections but did not answer "
+                         f"Dask's handshake within {CONNECT_TIMEOUT_S:g} s; give the "
+                         "address of a Dask scheduler")
+    if isinstance(reply, BaseException):
+        # Another protocol's bytes read as Dask's frame header announce an absurd size:
+        # the MemoryError is no lack of memory here.
+        detail = "" if isinstance(reply, MemoryError) else f": {one_line_error(reply)}"
+        raise InputError(f"--scheduler: {shown} does not speak Dask's protocol (its reply "
+                         f"is not a Dask message{detail}); give the address of a Dask "
+                         "scheduler")
+    kind = reply.get("type") if isinstance(reply, dict) else None
+    if kind != "Scheduler":
+        raise InputError(f"--scheduler: {shown} is a Dask {printable(str(kind))}, not a "
+                         "scheduler; give the scheduler's address")
+
+
+def _close(client) -> None:
+    """Close the client, then the cluster it owns: each within :data:`CLOSE_TIMEOUT_S`, Dask's
+    log lines silenced, SIGINT and SIGTERM ignored (the results are safe on disk by now)."""
+    from distributed.utils import silence_logging_cmgr
+
+    cluster = getattr(client, "cluster", None)
+    stops = (signal.SIGINT, signal.SIGTERM)
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = [signal.signal(s, signal.SIG_IGN) for s in stops] if in_main else []
+    try:
+        with silence_logging_cmgr(logging.CRITICAL):
+            for closing in (client, cluster):
+                if closing is not None:
+                    with contextlib.suppress(Exception):
+                        closing.close(timeout=CLOSE_TIMEOUT_S)
+    finally:
+        for s, handler in zip(stops, previous, strict=False):  # none outside the main thread
+            signal.signal(s, handler)
 
 
 def _drive(client, todo, chunk, store, stats: RunStats, progress) -> None:
@@ -249,7 +452,7 @@ def _rows(future, units: list[Unit], stats: RunStats) -> list[dict[str, Any]]:
     except KilledWorker as exc:
         stats.tasks_given_up += 1
         error = (f"task given up: the workers running it died ({one_line_error(exc)}); "
-                 "re-run to retry these grasps in a new results folder")
+                 "run the same command again to retry these grasps")
     except Exception as exc:
         # run_task turns every grasp's failure into its row, so a task failing as a whole
         # means the workers cannot run it (e.g. grasp_planner not importable there): stop,
@@ -275,4 +478,5 @@ def _count_losses(events: list[dict[str, Any]], run: str, stats: RunStats) -> No
     stats.workers_lost = len(stats.lost_workers)
 
 
-__all__ = ["RunStats", "chunks", "default_chunk", "pending_units", "run_batch"]
+__all__ = ["RunStats", "chunks", "default_chunk", "local_workers", "pending_units",
+           "run_batch"]

@@ -12,11 +12,14 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import printable
 from .runner import RunStats
 
 #: The statuses counted on the summary's first line, in order; others follow them.
 MAIN_STATUSES = ("holds", "slips", "infeasible", "failed", "error")
 PERCENTILES = (5, 50, 95)
+#: The columns of the results that :func:`summarize` reads.
+COLUMNS = ("grasp_id", "status", "max_alpha", "error")
 
 
 def summarize(table, stats: RunStats, out: str, *, max_errors: int = 5) -> dict[str, Any]:
@@ -68,7 +71,7 @@ def print_summary(summary: dict[str, Any], console) -> None:
         head += f"; {run['already_done']} already there)" if run["already_done"] else ")"
     else:
         head += " (all already there: nothing to do)"
-    console.print(head, markup=False, highlight=False)
+    console.print(head, markup=False, highlight=False, soft_wrap=True)
     counts = ", ".join(f"{'errors' if k == 'error' else k} {v}"
                        for k, v in summary["statuses"].items())
     console.print(f"  {counts}", markup=False, highlight=False)
@@ -81,8 +84,8 @@ def print_summary(summary: dict[str, Any], console) -> None:
                       f"tasks rescheduled, {run['tasks_given_up']} given up)",
                       markup=False, highlight=False)
     for e in summary["first_errors"]:
-        console.print(f"  error {e['grasp_id']}: {e['error']}", markup=False, highlight=False,
-                      soft_wrap=True)
+        console.print(f"  error {printable(str(e['grasp_id']))}: {e['error']}", markup=False,
+                      highlight=False, soft_wrap=True)
     if summary["errors"] > len(summary["first_errors"]):
         console.print(f"  ... {summary['errors'] - len(summary['first_errors'])} more errors "
                       "(column 'error' of the results)", markup=False, highlight=False)
@@ -91,4 +94,4 @@ def print_summary(summary: dict[str, Any], console) -> None:
                       markup=False, highlight=False)
 
 
-__all__ = ["print_summary", "summarize"]
+__all__ = ["COLUMNS", "print_summary", "summarize"]
