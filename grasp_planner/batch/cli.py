@@ -113,11 +113,12 @@ def _run(args, err) -> dict:
 
     manifest = load_manifest(args.manifest)
     json_file = args.json if args.json not in (None, "-") else None
-    # A summary that an earlier run wrote there is this run's output, not a grasp to plan.
+    # A summary that an earlier run wrote there is this run's output, not a grasp to plan,
+    # and none of the files a run reads (YAML, URDF, mesh, Parquet) can be one.
     ours = [json_file] if json_file is not None and _is_summary(json_file) else []
-    if json_file is not None and Path(json_file).is_file():
-        # Only an existing file can be overwritten: then every file the run reads counts.
-        check_outputs([("--json", json_file)], inputs=_inputs(manifest, args.out, ours))
+    if json_file is not None and not ours and Path(json_file).is_file():
+        # Another existing file would be overwritten: refused if the run reads it.
+        check_outputs([("--json", json_file)], inputs=_inputs(manifest, args.out))
     previous = {stop: signal.signal(stop, _interrupt) for stop in _STOPS}
     try:
         with ProgressBar(err, "batch", fields=("{task.fields[rate]:.1f} grasps/s",
@@ -154,14 +155,14 @@ def _check_json_beside_out(json_path: str | None, out: str) -> None:
                          "write the summary elsewhere")
 
 
-def _inputs(manifest, out: str, exclude: list[str]) -> Iterator[str | os.PathLike]:
+def _inputs(manifest, out: str) -> Iterator[str | os.PathLike]:
     """Every file the run reads: the manifest, each job's object files with the URDFs and
-    meshes they name, and the results folder's files."""
+    meshes they name (each object file parsed: about 1 ms), and the results folder's files."""
     from .manifest import GraspUnit, expand
     from .worker import referenced_files
 
     yield manifest.source
-    for unit in expand(manifest, exclude=(out, *exclude)):
+    for unit in expand(manifest, exclude=(out,)):
         yield from referenced_files(unit if isinstance(unit, GraspUnit)
                                     else GraspUnit(unit.job, unit.job.object))
     folder = Path(out)
