@@ -148,6 +148,12 @@ def test_an_unusable_out_is_one_line_exit_2(tmp_path, capsys, kind):
     assert not (folder / "missing").exists()
 
 
+def test_an_out_with_a_nul_byte_is_an_input_error(tmp_path):
+    """Through the API (a command line cannot hold one)."""
+    with pytest.raises(InputError, match="cannot create the results folder .*a\\\\x00b"):
+        ResultStore(tmp_path / "a\0b.parquet")
+
+
 # --- 2. one bad job never stops a batch; error rows are retried ---------------------------
 
 

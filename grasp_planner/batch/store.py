@@ -111,10 +111,11 @@ class ResultStore:
         try:
             self.path.mkdir(exist_ok=True)
             self._lock = open(self.path / ".lock", "a")  # noqa: SIM115 (held until close)
-        except OSError as exc:
+        except (OSError, ValueError) as exc:  # ValueError: a NUL byte in the path
             self._remove_if_empty()
+            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
             raise InputError(f"--out: cannot create the results folder {self.shown} "
-                             f"({exc.strerror or exc})") from None
+                             f"({printable(reason)})") from None
         self._run = f"{time.strftime('%Y%m%dT%H%M%S')}-{secrets.token_hex(3)}"
         self._count = 0
         self._index: list[_Part] | None = None
@@ -188,7 +189,11 @@ class ResultStore:
                           "give a new --out")
 
     def _visible(self) -> list[Path]:
-        return [p for p in self.path.iterdir() if not p.name.startswith((".", "_"))]
+        try:
+            return [p for p in self.path.iterdir() if not p.name.startswith((".", "_"))]
+        except OSError as exc:
+            raise InputError(f"--out: cannot read the folder {self.shown} "
+                             f"({exc.strerror or exc})") from None
 
     def parts(self) -> list[Path]:
         """The finished part files, sorted by name (so by run, then by order written)."""
@@ -346,7 +351,7 @@ class ResultStore:
                 (self.path / ".lock").unlink(missing_ok=True)
             if self._made_folder:
                 self.path.rmdir()  # fails (and is left) if anything else is in it
-        except OSError:
+        except (OSError, ValueError):
             pass
 
     def __enter__(self) -> ResultStore:
