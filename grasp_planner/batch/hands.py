@@ -41,6 +41,13 @@ def hand_loads() -> dict[str, int]:
     return dict(HAND_LOADS)
 
 
+def urdf_path(robot: str, base_dir: str | os.PathLike) -> Path:
+    """The URDF file of a robot name or of a URDF path (relative to ``base_dir``)."""
+    from ..hand import resolve_robot
+
+    return resolve_robot(robot, base_dir)[1]
+
+
 def robot_ref(job: Job) -> str | Path:
     """The job's hand: a known robot name as it is, anything else an absolute URDF path."""
     from ..hand import known_robots, resolve_robot
@@ -57,4 +64,4 @@ def robot_ref(job: Job) -> str | Path:
     return path
 
 
-__all__ = ["HAND_LOADS", "hand_for", "hand_loads", "robot_ref"]
+__all__ = ["HAND_LOADS", "hand_for", "hand_loads", "robot_ref", "urdf_path"]

@@ -15,7 +15,7 @@ from typing import Any
 import yaml
 
 from ..errors import GraspPlannerError, printable
-from .manifest import Job
+from .manifest import GraspUnit, Job, Unit
 
 
 def base_row(job: Job, grasp_id: str, *, source: str) -> dict[str, Any]:
@@ -56,10 +56,25 @@ def one_line_error(exc: BaseException) -> str:
     return line if len(line) <= 500 else line[:497] + "..."
 
 
+def error_row(unit: Unit, exc: BaseException, **fields: Any) -> dict[str, Any]:
+    """The row of a unit that failed with ``exc``: status ``error``, the error in one line
+    (control characters escaped; an error that is not ours names the unit's file)."""
+    source = unit.path if isinstance(unit, GraspUnit) else unit.job.object
+    error = one_line_error(exc)
+    if not isinstance(exc, GraspPlannerError):
+        error = f"{printable(source)}: {error}"
+    try:
+        row = base_row(unit.job, unit.grasp_id, source=source)
+    except Exception:  # noqa: BLE001 (the row of an error must not fail in turn)
+        row = {"job_id": unit.job.id, "grasp_id": unit.grasp_id, "source": source}
+    row.update(fields, status="error", error=error)
+    return row
+
+
 def dump_yaml(data: Any) -> str:
     # libyaml's emitter when there is one: the pure-Python one costs a quarter of a plan.
     dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
     return yaml.dump(data, Dumper=dumper, sort_keys=False, allow_unicode=True)
 
 
-__all__ = ["base_row", "dump_yaml", "one_line_error", "report_fields"]
+__all__ = ["base_row", "dump_yaml", "error_row", "one_line_error", "report_fields"]

@@ -24,7 +24,7 @@ from typing import Any
 from ..errors import GraspPlannerError, InputError
 from .hands import hand_for, robot_ref
 from .manifest import SearchUnit
-from .rows import base_row, dump_yaml, report_fields
+from .rows import base_row, dump_yaml, error_row, report_fields
 
 
 def search_rows(unit: SearchUnit) -> list[dict[str, Any]]:
@@ -51,8 +51,6 @@ def search_rows(unit: SearchUnit) -> list[dict[str, Any]]:
         result = search_grasps(hand_for(robot), scene, int(job.search or 0), seed=job.seed or 0,
                                **options)
     except Exception as exc:  # noqa: BLE001 (one bad job must not stop the batch)
-        from .worker import error_row
-
         return [error_row(unit, exc, plan_time_s=time.perf_counter() - start)]
     ranked = list(result)
     first = {id(c): k for k, c in enumerate(ranked)}

@@ -23,10 +23,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from ..errors import GraspPlannerError, InputError, printable
-from .hands import hand_for, robot_ref
+from ..errors import InputError, printable
+from .hands import hand_for, robot_ref, urdf_path
 from .manifest import GraspUnit, Job, SearchUnit, Unit
-from .rows import base_row, dump_yaml, one_line_error, report_fields
+from .rows import base_row, dump_yaml, error_row, report_fields
 
 
 def dask_setup(worker=None) -> None:
@@ -57,21 +57,6 @@ def run_task(units: list[Unit]) -> list[dict[str, Any]]:
         except Exception as exc:  # noqa: BLE001 (one bad unit must not stop the task)
             rows.append(error_row(unit, exc))
     return rows
-
-
-def error_row(unit: Unit, exc: BaseException, **fields: Any) -> dict[str, Any]:
-    """The row of a unit that failed with ``exc``: status ``error``, the error in one line
-    (control characters escaped; an error that is not ours names the unit's file)."""
-    source = unit.path if isinstance(unit, GraspUnit) else unit.job.object
-    error = one_line_error(exc)
-    if not isinstance(exc, GraspPlannerError):
-        error = f"{printable(source)}: {error}"
-    try:
-        row = base_row(unit.job, unit.grasp_id, source=source)
-    except Exception:  # noqa: BLE001 (the row of an error must not fail in turn)
-        row = {"job_id": unit.job.id, "grasp_id": unit.grasp_id, "source": source}
-    row.update(fields, status="error", error=error)
-    return row
 
 
 def plan_unit(unit: GraspUnit) -> dict[str, Any]:
@@ -113,8 +98,6 @@ def referenced_files(unit: GraspUnit) -> list[Path]:
     the file's robot) and the mesh it names; those that cannot be told (an unreadable
     file, an unknown robot) are left out: the plan would fail before reading them.
     """
-    from ..hand import resolve_robot
-
     path = Path(unit.job.base_dir, os.path.expanduser(unit.path))
     files = [path]
     data = None
@@ -127,7 +110,7 @@ def referenced_files(unit: GraspUnit) -> list[Path]:
         with contextlib.suppress(Exception):
             # a job's hand is relative to the manifest's folder, a file's robot to its own
             base = unit.job.base_dir if unit.job.hand is not None else path.resolve().parent
-            files.append(resolve_robot(robot, base)[1])
+            files.append(urdf_path(robot, base))
     with contextlib.suppress(Exception):
         mesh = _mesh_path(data, path)
         if mesh is not None:
@@ -204,5 +187,4 @@ def replan_row(row: Mapping[str, Any]):
                 disturbances=samples != 0, redistribute=False)
 
 
-__all__ = ["dask_setup", "error_row", "plan_unit", "referenced_files", "replan_row",
-           "run_task"]
+__all__ = ["dask_setup", "plan_unit", "referenced_files", "replan_row", "run_task"]
