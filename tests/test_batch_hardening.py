@@ -472,7 +472,9 @@ def test_a_capped_local_cluster_closes_quietly(tmp_path, monkeypatch, capfd):
     summary = json.loads(out)
     assert code == 0 and summary["grasps"] == 1 and summary["run"]["workers"] == 1
     notes = [line for line in err.splitlines() if "--workers 16" in line]
-    assert notes == ["plan-grasp batch: --workers 16: starting 1 worker process (1 task to run)"]
+    assert len(notes) == 1, err
+    assert notes[0].startswith("plan-grasp batch: --workers 16: starting 1 worker process (")
+    assert notes[0].endswith("1 task to run)")  # (and "1 core; " on a machine of one)
     assert "Traceback" not in err and " - ERROR - " not in err, err
 
 
