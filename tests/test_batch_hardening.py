@@ -416,12 +416,11 @@ def test_a_scheduler_without_workers_says_so(tmp_path):
 
 
 def test_local_workers_are_capped(monkeypatch):
-    import psutil
+    from grasp_planner import resources
 
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2, 3}, raising=False)
     free = {"bytes": 64 * batch_runner.WORKER_MEMORY}
-    monkeypatch.setattr(psutil, "virtual_memory",
-                        lambda: type("vm", (), {"available": free["bytes"]})())
+    monkeypatch.setattr(resources, "memory_available", lambda: free["bytes"])
     assert local_workers(16, 2) == (2, ["2 tasks to run"])
     assert local_workers(16, 100) == (4, ["4 cores"])
     assert local_workers(3, 100) == (3, [])
@@ -441,11 +440,6 @@ def test_a_search_job_is_bounded(tmp_path):
         f"{path}: jobs[0].search: at most 1000000 candidates (got 1000000000000)"
     path.write_text(f"jobs: [{{object: a.yaml, search: {MAX_SEARCH}}}]\n")
     assert load_manifest(path).jobs[0].search == MAX_SEARCH
-    try:
-        from grasp_planner import synthesis
-    except ImportError:
-        return
-    assert getattr(synthesis, "MAX_CANDIDATES", MAX_SEARCH) == MAX_SEARCH
 
 
 # --- 6. stopping and closing print no traceback ------------------------------------------

@@ -55,13 +55,12 @@ from pydantic import (
 
 from .._schema import _FieldError, _Strict, one_line
 from ..errors import InputError, UnknownNameError, printable, quote
+from ..synthesis import MAX_CANDIDATES
 
 #: The largest manifest read [bytes] (globs keep real ones small: a job per line or two).
 MAX_MANIFEST = 64 * 2**20
-#: The most candidates a synthesis job may search (``search: N``), as
-#: ``grasp_planner.synthesis.MAX_CANDIDATES``: each costs a placement and maybe a plan, so
-#: more would not end in any useful time.
-MAX_SEARCH = 10**6
+#: The most candidates a synthesis job may search (``search: N``): the search's own cap.
+MAX_SEARCH = MAX_CANDIDATES
 
 
 def _choice(kind: str, options_of: str):

@@ -213,11 +213,12 @@ def local_workers(requested: int | None, tasks: int) -> tuple[int, list[str]]:
     (a worker more than there are tasks would idle) and the free memory over
     :data:`WORKER_MEMORY`; at least 1.
     """
-    import psutil
+    from ..resources import cores as usable_cores
+    from ..resources import memory_available
 
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
-        else (os.cpu_count() or 1)
-    memory = int(psutil.virtual_memory().available // WORKER_MEMORY)
+    cores = usable_cores()
+    free = memory_available()
+    memory = tasks if free is None else int(free // WORKER_MEMORY)
     limits = {f"{cores} core{'s' * (cores != 1)}": cores,
               f"{tasks} task{'s' * (tasks != 1)} to run": tasks,
               f"free memory for {memory} at {WORKER_MEMORY // 2**20} MiB each": memory}
