@@ -92,7 +92,9 @@ class DisturbanceSection(_Section):
 
     ``first_slip``: per contact, the fraction of slipping samples in which it has the
     largest α; ``contact_slip_fraction``: the fraction of all samples in which it slips;
-    ``worst_directions``: per contact, :class:`WorstPush`.
+    ``worst_directions``: per contact, :class:`WorstPush`; ``separated_fraction``: the
+    fraction of samples in which some contact separates (f_n ≤ 0, α = inf: a quantile that
+    falls among them is inf, null in JSON).
     """
 
     samples: int
@@ -105,6 +107,7 @@ class DisturbanceSection(_Section):
     first_slip: dict[str, float]
     contact_slip_fraction: dict[str, float]
     worst_directions: dict[str, WorstPush] = field(default_factory=dict)
+    separated_fraction: float = 0.0
 
 
 @dataclass
@@ -141,6 +144,83 @@ class StiffnessSection(_Section):
     grasp_stiffness: GraspStiffnessChange
     improved: bool
     note: str
+
+
+@dataclass
+class StabilityDriver(_Section):
+    """A contact whose geometric terms drive the least stable mode: zᵀ H_geo,i z < 0 (in
+    the section's ``units``)."""
+
+    contact: str
+    geometric: float
+
+
+@dataclass
+class StabilityContact(_Section):
+    """The contact geometry the stability analysis used: fingertip radius ρ [m] (0: a point),
+    the object's principal curvatures there [1/m] (largest first), and where they come from."""
+
+    fingertip_radius: float
+    object_curvatures: list[float]
+    source: str
+
+
+@dataclass
+class StabilitySection(_Section):
+    """Is the equilibrium stable (``stability``, :mod:`grasp_planner.stability`)?
+
+    The second variation of the hand–object potential with the geometric terms of the
+    contact forces. ``kind`` ``object``: eigenvalues [N/m] of the length-scaled object
+    stiffness (rotations count as L·δφ, L = ``length`` [m]) on the directions the grasp
+    constrains, ``mode`` (6,) the least stable twist [δp (m); δφ (rad)] with
+    ‖[δp; L δφ]‖ = 1; ``finger``: a finger gives way with the object held,
+    ``min_eigenvalue`` [N·m/rad] and ``mode`` its joint deflections (nv,) [rad]. ``units``
+    names which; ``elastic`` + ``geometric`` = ``min_eigenvalue`` along the mode;
+    ``finger_eigenvalue`` [N·m/rad]: the fingers' smallest with the object held (null
+    without joints); ``neutral``: directions neither resisted nor driven by any contact
+    (left out); ``hand_model``: whether the hand's second-order kinematics were used.
+    """
+
+    stable: bool
+    kind: str
+    min_eigenvalue: float
+    units: str
+    mode: list[float]
+    mode_description: str
+    elastic: float
+    geometric: float
+    drivers: list[StabilityDriver]
+    eigenvalues: list[float]
+    length: float
+    finger_eigenvalue: float | None
+    neutral: list[str]
+    hand_model: bool
+    contacts: dict[str, StabilityContact]
+    reason: str
+
+
+@dataclass
+class LevelSection(_Section):
+    """One level of the verdict (``levels.<name>``): ``value`` true/false, or null when it
+    was not evaluated, and ``reason`` in one line."""
+
+    value: bool | None
+    reason: str
+
+
+@dataclass
+class VerdictSection(_Section):
+    """The verdict under a gate (``verdict``): the gate ``require`` (a level; every level up
+    to it must be true), ``passed``, the first level of the gate that is not true
+    (``failed``, null when it passed), the one-line ``reason``, the ``exit_code`` and the
+    ``robust_gate`` (largest disturbance slip fraction of ``robust``)."""
+
+    require: str
+    passed: bool
+    failed: str | None
+    reason: str
+    exit_code: int
+    robust_gate: float
 
 
 @dataclass
@@ -203,6 +283,7 @@ class SimulationSection(_Section):
     disturbed: bool = True
 
 
-__all__ = ["DisturbanceSection", "GraspStiffnessChange", "PadSection", "SimulationHold",
-           "SimulationSection", "SolverSection", "StiffnessSection", "StiffnessSide", "WorstPush",
-           "WorstSample", "to_jsonable"]
+__all__ = ["DisturbanceSection", "GraspStiffnessChange", "LevelSection", "PadSection",
+           "SimulationHold", "SimulationSection", "SolverSection", "StabilityContact",
+           "StabilityDriver", "StabilitySection", "StiffnessSection", "StiffnessSide",
+           "VerdictSection", "WorstPush", "WorstSample", "to_jsonable"]

@@ -50,8 +50,9 @@ def pad_compliance(grasp) -> np.ndarray:
     return C
 
 
-def _joint_stiffness(grasp, joint_scale) -> np.ndarray:
-    """k_θ ⊙ s (nv,) [N·m/rad], validated (+inf is a rigid joint)."""
+def scaled_joint_stiffness(grasp, joint_scale=None) -> np.ndarray:
+    """k_θ ⊙ s (nv,) [N·m/rad], validated (+inf is a rigid joint); s = ``joint_scale``
+    (nv,) or one number, None = 1."""
     nv = grasp.J.shape[1]
     if grasp.joint_stiffness is None:
         raise InputError("joint_stiffness: this grasp has a hand Jacobian but no joint "
@@ -87,7 +88,7 @@ def contact_stiffness(grasp, joint_scale=None) -> np.ndarray:
         if joint_scale is not None:
             raise InputError("joint_scale: this grasp has no hand Jacobian, so no joints to scale")
     else:
-        k = _joint_stiffness(grasp, joint_scale)
+        k = scaled_joint_stiffness(grasp, joint_scale)
         C = C + (grasp.J / k) @ grasp.J.T
     L = cholesky(C, "contact compliance C = J K_θ⁻¹ Jᵀ + C_pad (pad and joint stiffness)")
     K = cho_solve(L, np.eye(grasp.m))
@@ -159,13 +160,22 @@ def grasp_length(grasp) -> float:
     return max(float(r.max(initial=0.0)), 1e-3)
 
 
-def _describe_twist(v: np.ndarray, length: float) -> str:
+def length_scale(grasp) -> np.ndarray:
+    """D = diag(1, 1, 1, 1/L, 1/L, 1/L) as a vector (6,), L = :func:`grasp_length` [m].
+
+    D M D is a 6 × 6 object stiffness M in the coordinates [δp; L δφ], all entries in N/m.
+    """
+    L = grasp_length(grasp)
+    return np.array([1.0, 1.0, 1.0, 1.0 / L, 1.0 / L, 1.0 / L])
+
+
+def describe_twist(v: np.ndarray, length: float) -> str:
     """A readable name for a unit twist in length-scaled coordinates [δp; L δφ]."""
     p, r = v[:3], v[3:]
 
     def fmt(a):
         a = a / np.linalg.norm(a)
-        return "[" + ", ".join(f"{x:+.3f}" for x in a) + "]"
+        return "[" + ", ".join(f"{0.0 if abs(x) < 5e-4 else x:+.3f}" for x in a) + "]"  # no -0.000
 
     if np.linalg.norm(r) > 0.95:
         return f"rotation about axis {fmt(r)} through the COM"
@@ -173,6 +183,9 @@ def _describe_twist(v: np.ndarray, length: float) -> str:
         return f"translation along {fmt(p)}"
     twist = np.concatenate([p, r / length])
     return "twist [δp (m); δφ (rad)] ∝ [" + ", ".join(f"{x:+.3g}" for x in twist) + "]"
+
+
+_describe_twist = describe_twist  # the name it had when it was private
 
 
 def check_resisted(grasp, M, what: str = "grasp stiffness", rtol: float = SINGULAR_RTOL) -> None:
@@ -184,7 +197,7 @@ def check_resisted(grasp, M, what: str = "grasp stiffness", rtol: float = SINGUL
     The message names each unresisted direction.
     """
     L = grasp_length(grasp)
-    D = np.array([1.0, 1.0, 1.0, 1.0 / L, 1.0 / L, 1.0 / L])
+    D = length_scale(grasp)
     M = D[:, None] * np.asarray(M, dtype=float) * D[None, :]
     if not np.all(np.isfinite(M)):
         raise InputError(f"{what}: holds inf or NaN entries")
@@ -192,7 +205,7 @@ def check_resisted(grasp, M, what: str = "grasp stiffness", rtol: float = SINGUL
     top = max(float(lam[-1]), 0.0)
     weak = lam <= rtol * top
     if top == 0.0 or np.any(weak):
-        dirs = "; ".join(_describe_twist(V[:, k], L) for k in np.flatnonzero(weak))
+        dirs = "; ".join(describe_twist(V[:, k], L) for k in np.flatnonzero(weak))
         raise SingularGraspError(f"{what} is singular (relative eigenvalue "
                                  f"{lam[0] / top if top > 0 else 0.0:.1e} <= {rtol:g}): "
                                  f"the object can move without deforming any contact: {dirs}")
@@ -226,6 +239,9 @@ def stiffness_change(Kg_before, Kg_after) -> tuple[float, float, float]:
     return float(np.sum(np.log(lam))), float(lam[0]), float(lam[-1])
 
 
-__all__ = ["pad_compliance", "contact_stiffness", "finger_joints", "finger_incidence",
-           "finger_scale_to_joint_scale", "grasp_stiffness", "grasp_length", "check_resisted",
+_joint_stiffness = scaled_joint_stiffness  # the name it had when it was private
+
+__all__ = ["pad_compliance", "scaled_joint_stiffness", "contact_stiffness", "finger_joints",
+           "finger_incidence", "finger_scale_to_joint_scale", "grasp_stiffness", "grasp_length",
+           "length_scale", "describe_twist", "check_resisted",
            "force_sensitivity", "stiffness_change", "SINGULAR_RTOL"]
