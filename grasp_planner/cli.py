@@ -1,12 +1,14 @@
 """``plan-grasp ROBOT OBJECT``: the command-line front end (parsing and printing only).
 
-Exit codes:
+Exit codes (the gate ``--require LEVEL``, default ``stable``: that level of the verdict and
+every one before it, ``nominal`` < ``stable`` < ``robust`` < ``simulated``; see
+:mod:`grasp_planner.report`):
 
-- 0: the grasp holds (``status: holds``);
-- 1: it cannot hold the object: ``slips`` (the load can be balanced within the force and
-  torque limits, but not inside the friction limits; the best forces and
-  ``best_max_alpha`` are reported) or ``infeasible`` (no forces balance the load within
-  the limits);
+- 0: the grasp passes the gate;
+- 1: it does not: ``slips`` or ``infeasible`` (the ``nominal`` level fails: the load cannot
+  be balanced inside the friction limits, or not within the force and torque limits at
+  all), an unstable equilibrium (``stable``), too many disturbances that make a contact
+  slip (``robust``), or MuJoCo loses the object (``simulated``);
 - 2: bad input or an unusable output: one line on standard error naming the file,
   the field or the option and the problem;
 - 3: the analysis failed (``status: failed``: the solver failed numerically even after
@@ -62,7 +64,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="plan-grasp",
         description="Contact forces with the largest margin against slip for a multi-finger "
                     "grasp with soft fingertips (Howe-Kao-Cutkosky criterion).",
-        epilog="exit codes: 0 holds, 1 slips or infeasible, 2 bad input, 3 the solver failed",
+        epilog="exit codes: 0 passes the --require gate, 1 fails it (slips, infeasible, unstable, "
+               "not robust, dropped in simulation), 2 bad input, 3 the solver failed",
     )
     parser.add_argument("robot", nargs="?", help="URDF path or example-robot-data name "
                         "(e.g. allegro_right_hand); may be omitted if the object file names one")
@@ -92,6 +95,12 @@ def build_parser() -> argparse.ArgumentParser:
                         help="skip the stiffness redistribution")
     parser.add_argument("--no-disturbances", action="store_true",
                         help="skip the random-disturbance analysis (and the redistribution)")
+    from .report import DEFAULT_REQUIRE, LEVELS
+
+    parser.add_argument("--require", choices=LEVELS, metavar="LEVEL",
+                        help="the level the exit code requires (with every level before it): "
+                             f"{', '.join(LEVELS)} (default {DEFAULT_REQUIRE}; robust needs the "
+                             "disturbance analysis, simulated needs --simulate)")
     parser.add_argument("--simulate", action="store_true",
                         help="verify the grasp in MuJoCo (hold, then disturbances); needs "
                              "pip install 'grasp-planner[sim]'")
@@ -178,6 +187,10 @@ def _main(argv: Sequence[str] | None) -> int:
         if args.search is not None:
             from .search_cli import run
 
+            if args.require is not None:
+                raise InputError("--require: applies to one grasp; --search keeps its own "
+                                 "exit code (0 when some candidate holds)")
+
             return run(args, out, err)
         report = _run(args, err)
     except InputError as exc:
@@ -191,6 +204,7 @@ def _main(argv: Sequence[str] | None) -> int:
         return EXIT_FAILS
     from .tables import print_report
 
+    report.judge(args.require)  # the gate of the exit code (report.DEFAULT_REQUIRE if None)
     try:
         print_report(report, out)
         if args.json:
@@ -230,6 +244,11 @@ def _run(args, err):
         check_samples(args.samples, "--samples")
     if args.seed is not None:
         check_seed(args.seed, "--seed")
+    if args.require == "robust" and args.no_disturbances:
+        raise InputError("--require robust: needs the disturbance analysis (drop "
+                         "--no-disturbances)")
+    if args.require == "simulated" and not args.simulate:
+        raise InputError("--require simulated: needs --simulate")
     if not (math.isfinite(args.alpha_target) and args.alpha_target > 0):
         raise InputError(f"--alpha-target: must be a finite number > 0 "
                          f"(got {args.alpha_target:g})")

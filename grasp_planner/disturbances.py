@@ -132,7 +132,8 @@ class DisturbanceStats:
             first_slip=dict(zip(self.frames, self.first_slip.tolist(), strict=True)),
             contact_slip_fraction=dict(zip(self.frames, self.contact_slip_fraction.tolist(),
                                            strict=True)),
-            worst_directions=pushes)
+            worst_directions=pushes,
+            separated_fraction=float(np.mean(np.isinf(self.worst_alpha))))
 
     def to_dict(self) -> dict:
         """JSON data of :meth:`section` without the worst directions (non-finite → None)."""

@@ -2,8 +2,10 @@
 
 ``plan`` chains the library's steps — load the hand (Pinocchio) and the scene, build
 the grasp (G, J, w_ext), optimise the contact forces (Clarabel), evaluate the slip
-ratios α_i and margins, then, when the grasp holds, the compliant force changes
-under random disturbances and the stiffness redistribution. Pad stiffnesses the object
+ratios α_i and margins and the stability of the equilibrium (:mod:`grasp_planner.stability`),
+then, when the grasp holds, the compliant force changes under random disturbances and the
+stiffness redistribution; the report's levels and verdict follow from these
+(:mod:`grasp_planner.report`). Pad stiffnesses the object
 file leaves out depend on the normal force (:mod:`grasp_planner.pad`): the disturbance
 analysis, the redistribution and the report use them at the planned forces, and the
 ``robust`` objective iterates its force change to that fixed point. Each step is a public
@@ -130,6 +132,11 @@ def analyse(robot=None, scene=None, *, model: str = "linear", objective: str = "
     if objective == "min_alpha" and solution.forces is not None:
         best_alpha = solution.max_alpha
     report.best_max_alpha = best_alpha
+    if solution.forces is not None:  # the level "stable" (grasp_planner.stability)
+        from .stability import report_section
+
+        report.stability, stability_note = report_section(grasp, solution.forces)
+        notes.extend([stability_note] if stability_note else [])
     report.contact_check, check_note = contact_check(hand, scene)
     if check_note:
         notes.append(check_note)

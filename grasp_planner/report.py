@@ -2,12 +2,29 @@
 
 ``status`` is the verdict about the grasp under its nominal load:
 
-- ``holds``: forces exist within every limit with max α ≤ 1 (exit code 0);
+- ``holds``: forces exist within every limit with max α ≤ 1;
 - ``slips``: the load can be balanced within the normal-force and joint-torque limits,
   but not inside the friction limits — the report gives the best forces found and
-  ``best_max_alpha`` (> 1), the smallest max α the limits allow (exit code 1);
-- ``infeasible``: no forces balance the load within the limits at all (exit code 1);
+  ``best_max_alpha`` (> 1), the smallest max α the limits allow;
+- ``infeasible``: no forces balance the load within the limits at all;
 - ``failed``: the solver failed numerically; not a verdict about the grasp (exit code 3).
+
+``holds`` alone does not mean that the object stays in the hand. The **levels** of the
+verdict (:data:`LEVELS`, each true, false, or None when it was not evaluated, with a
+one-line reason) say how far the plan has been checked:
+
+- ``nominal``: status ``holds`` (α ≤ 1 at the planned forces);
+- ``stable``: the equilibrium is stable (:mod:`grasp_planner.stability`: the hand–object
+  stiffness with the geometric terms of the contact forces is positive definite);
+- ``robust``: the fraction of the disturbance samples under which some contact slips or
+  separates (``disturbances.slip_fraction``, at the file's stiffness) is at most
+  :data:`ROBUST_SLIP_FRACTION`;
+- ``simulated``: MuJoCo (``--simulate``) held the object through the hold phase and lost
+  it under at most :data:`SIMULATED_LOST_FRACTION` of the simulated disturbances.
+
+A *gate* names a level; it passes when that level and every one before it is true
+(:meth:`Report.judge`). The exit code (:attr:`Report.exit_code`): 0 passes, 1 fails, 3 the
+solver failed (2, bad input, is the CLI's); the default gate is :data:`DEFAULT_REQUIRE`.
 """
 
 from __future__ import annotations
@@ -19,15 +36,32 @@ from typing import Any
 
 from .sections import (
     DisturbanceSection,
+    LevelSection,
     PadSection,
     SimulationSection,
     SolverSection,
+    StabilitySection,
     StiffnessSection,
+    VerdictSection,
     to_jsonable,
 )
 
-#: The CLI's exit codes, by status (2 is bad input).
+#: The exit codes by status under the ``nominal`` gate (2 is bad input); other gates can
+#: turn a ``holds`` into 1 (:meth:`Report.judge`).
 EXIT_CODES = {"holds": 0, "slips": 1, "infeasible": 1, "failed": 3}
+#: The levels of the verdict, weakest first; a gate requires its level and all before it.
+LEVELS = ("nominal", "stable", "robust", "simulated")
+#: The gate of the exit code unless one is chosen (``plan-grasp --require``).
+DEFAULT_REQUIRE = "stable"
+#: ``robust``: the largest disturbance slip fraction that passes. Over 34 shipped and
+#: searched grasps simulated in MuJoCo, every stable grasp with a slip fraction <= 0.471
+#: lost the object under at most 6 % of the simulated disturbances and every one with
+#: >= 0.574 under at least 22 %: the gate sits in that gap (docs/report.md, "Levels of
+#: the verdict", has the table).
+ROBUST_SLIP_FRACTION = 0.5
+#: ``simulated``: the largest fraction of the simulated disturbances under which MuJoCo may
+#: lose the object (after holding it under the nominal load).
+SIMULATED_LOST_FRACTION = 0.1
 
 
 @dataclass
@@ -89,21 +123,153 @@ class Report:
     disturbances: DisturbanceSection | None = None
     stiffness: StiffnessSection | None = None
     simulation: SimulationSection | None = None  # MuJoCo verification (grasp_planner.sim)
+    stability: StabilitySection | None = None
+    levels: dict[str, LevelSection] = field(default_factory=dict)
+    verdict: VerdictSection | None = None
     reason: str | None = None
     notes: list[str] = field(default_factory=list)
 
     @property
     def holds(self) -> bool:
-        """True when the grasp holds the object under the nominal load."""
+        """True when the grasp holds the object under the nominal load (level ``nominal``)."""
         return self.status == "holds"
+
+    def level_values(self, robust_gate: float = ROBUST_SLIP_FRACTION,
+                     simulated_gate: float = SIMULATED_LOST_FRACTION) -> dict[str, LevelSection]:
+        """Every level (:data:`LEVELS`): true, false or None (not evaluated), and why."""
+        return {"nominal": self._nominal(), "stable": self._stable(),
+                "robust": self._robust(robust_gate),
+                "simulated": self._simulated(simulated_gate)}
+
+    def judge(self, require: str | None = None, robust_gate: float | None = None,
+              simulated_gate: float | None = None) -> VerdictSection:
+        """The verdict under the gate ``require`` (a level of :data:`LEVELS`; default the last
+        gate judged, else :data:`DEFAULT_REQUIRE`); stores it and the levels in the report.
+
+        The gate passes when its level and every level before it are true; ``failed`` is
+        the first that is not (false, or None: not evaluated). ``robust_gate``: the largest
+        slip fraction of ``robust`` (default :data:`ROBUST_SLIP_FRACTION`);
+        ``simulated_gate``: the largest fraction of simulated disturbances that may lose the
+        object (default :data:`SIMULATED_LOST_FRACTION`). Each default is the last judged.
+        """
+        from .errors import InputError, check_choice
+
+        last = self.verdict
+        require = require or (last.require if last else DEFAULT_REQUIRE)
+        check_choice("--require level", require, LEVELS)
+        gates = {"robust gate": (robust_gate, last.robust_gate if last else ROBUST_SLIP_FRACTION),
+                 "simulated gate": (simulated_gate, last.simulated_gate if last
+                                    else SIMULATED_LOST_FRACTION)}
+        values = {}
+        for what, (given, default) in gates.items():
+            value = default if given is None else float(given)
+            if not 0.0 <= value <= 1.0:
+                raise InputError(f"{what}: must be a fraction in [0, 1] (got {value:g})")
+            values[what] = value
+        robust, simulated = values["robust gate"], values["simulated gate"]
+        self.levels = self.level_values(robust, simulated)
+        failed = next((name for name in LEVELS[:LEVELS.index(require) + 1]
+                       if self.levels[name].value is not True), None)
+        if self.status == "failed":
+            code = EXIT_CODES["failed"]
+        else:
+            code = 0 if failed is None else 1
+        if failed is None:
+            reason = f"passes {require}: {self.levels[require].reason}"
+        else:
+            lv = self.levels[failed]
+            state = "not evaluated" if lv.value is None else "false"
+            reason = f"fails {require}: {failed} is {state}: {lv.reason}"
+        self.verdict = VerdictSection(require=require, passed=failed is None, failed=failed,
+                                      reason=reason, exit_code=code, robust_gate=robust,
+                                      simulated_gate=simulated)
+        return self.verdict
+
+    def passes(self, require: str | None = None) -> bool:
+        """Whether the gate ``require`` passes (see :meth:`judge`)."""
+        return self.judge(require).passed
+
+    @property
+    def level(self) -> str | None:
+        """The strongest level that holds with every one before it (None: not even nominal)."""
+        v = self.verdict
+        values = self.level_values(v.robust_gate, v.simulated_gate) if v else \
+            self.level_values()
+        best = None
+        for name in LEVELS:
+            if values[name].value is not True:
+                break
+            best = name
+        return best
 
     @property
     def exit_code(self) -> int:
-        """The CLI's exit code: 0 holds, 1 slips or infeasible, 3 solver failure."""
-        return EXIT_CODES[self.status]
+        """The CLI's exit code under the gate (:meth:`judge`): 0 passes, 1 fails, 3 failed."""
+        return self.judge().exit_code
+
+    def _nominal(self) -> LevelSection:
+        if self.status == "holds":
+            return LevelSection(True, f"max alpha {self.max_alpha:.3g} <= 1 at the planned "
+                                      "forces (nominal load)")
+        if self.status == "failed":
+            return LevelSection(None, "the solver failed: no verdict about the grasp")
+        if self.status == "slips":
+            best = f" (best achievable {self.best_max_alpha:.3g})" \
+                if self.best_max_alpha is not None else ""
+            return LevelSection(False, f"slips under the nominal load: max alpha "
+                                       f"{self.max_alpha:.3g} > 1{best}")
+        return LevelSection(False, "infeasible: no forces balance the load within the limits"
+                            + (f" ({self.reason})" if self.reason else ""))
+
+    def _stable(self) -> LevelSection:
+        if self.stability is None:
+            why = next((n for n in self.notes if n.startswith("stability not evaluated")),
+                       "not evaluated: there are no planned forces")
+            return LevelSection(None, why)
+        return LevelSection(bool(self.stability.stable), self.stability.reason)
+
+    def _robust(self, gate: float) -> LevelSection:
+        d = self.disturbances
+        if d is None:
+            why = ("the nominal level fails" if self.status != "holds" else
+                   "no disturbance analysis (--no-disturbances, 0 samples, or a grasp "
+                   "stiffness that is singular: see the notes)")
+            return LevelSection(None, f"not evaluated: {why}")
+        sep = f" (a contact separates under {100 * d.separated_fraction:.3g} %)" \
+            if d.separated_fraction > 0 else ""
+        line = (f"slip fraction {d.slip_fraction:.4g} {'<=' if d.slip_fraction <= gate else '>'} "
+                f"gate {gate:g}: some contact slips or separates under "
+                f"{100 * d.slip_fraction:.3g} % of {d.samples} disturbance samples{sep}")
+        s = self.stiffness
+        if s is not None and s.improved and s.after.slip_fraction < d.slip_fraction:
+            line += f"; {s.after.slip_fraction:.4g} with the redistributed stiffness"
+        return LevelSection(bool(d.slip_fraction <= gate), line)
+
+    def _simulated(self, gate: float) -> LevelSection:
+        sim = self.simulation
+        if sim is None:
+            return LevelSection(None, "not evaluated: not simulated (--simulate)")
+        if not sim.hold.holds:
+            return LevelSection(False, f"MuJoCo drops the object under the nominal load "
+                                       f"(hold {sim.hold.time:g} s, drift "
+                                       f"{sim.hold.drift * 1e3:.3g} mm)")
+        runs = sim.disturbances
+        if not runs:
+            return LevelSection(True, f"MuJoCo holds the object for {sim.hold.time:g} s "
+                                      "(no disturbances simulated)")
+        n_lost = sum(not d["observed"]["held"] for d in runs)
+        lost = n_lost / len(runs)
+        return LevelSection(bool(lost <= gate),
+                            f"MuJoCo holds the object for {sim.hold.time:g} s under the nominal "
+                            f"load and loses it under {n_lost} of {len(runs)} disturbances "
+                            f"({lost:.3g} {'<=' if lost <= gate else '>'} gate {gate:g})")
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON report; non-finite numbers become null; empty optional sections go."""
+        """The JSON report; non-finite numbers become null; empty optional sections go.
+
+        The levels and the verdict are judged afresh (:meth:`judge`, the last gate).
+        """
+        self.judge()
         data = to_jsonable(self)
         for key in ("reason", "notes", "simulation"):
             if not data[key]:
@@ -121,4 +287,5 @@ class Report:
         write_output(path, self.to_json() + "\n", flag="--json")
 
 
-__all__ = ["EXIT_CODES", "ContactReport", "Report"]
+__all__ = ["DEFAULT_REQUIRE", "EXIT_CODES", "LEVELS", "ROBUST_SLIP_FRACTION",
+           "SIMULATED_LOST_FRACTION", "ContactReport", "Report"]

@@ -212,8 +212,9 @@ class LevelSection(_Section):
 class VerdictSection(_Section):
     """The verdict under a gate (``verdict``): the gate ``require`` (a level; every level up
     to it must be true), ``passed``, the first level of the gate that is not true
-    (``failed``, null when it passed), the one-line ``reason``, the ``exit_code`` and the
-    ``robust_gate`` (largest disturbance slip fraction of ``robust``)."""
+    (``failed``, null when it passed), the one-line ``reason``, the ``exit_code``, the
+    ``robust_gate`` (largest disturbance slip fraction of ``robust``) and the
+    ``simulated_gate`` (largest fraction of simulated disturbances that lose the object)."""
 
     require: str
     passed: bool
@@ -221,6 +222,7 @@ class VerdictSection(_Section):
     reason: str
     exit_code: int
     robust_gate: float
+    simulated_gate: float
 
 
 @dataclass

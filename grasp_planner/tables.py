@@ -58,11 +58,23 @@ def pad_table(report: Report) -> Table | None:
     return table
 
 
+#: what an infinite α means wherever one is printed
+SEPARATES = "inf: a finger separates (f_n <= 0)"
+
+
+def _alpha(value, fmt: str = ".3f") -> str:
+    """An α for people: inf says that a finger separates."""
+    text = _num(value, fmt)
+    return "inf (a finger separates)" if text == "inf" else text
+
+
 def stiffness_table(report: Report) -> Table | None:
-    """Before/after the stiffness redistribution: scale per finger, slip fraction, worst α."""
+    """Before/after the stiffness redistribution: scale per finger, slip fraction, worst α,
+    and which stiffness the report recommends (:func:`print_report` prints why under it)."""
     if report.stiffness is None:
         return None
-    before, after = report.stiffness.before, report.stiffness.after
+    st = report.stiffness
+    before, after = st.before, st.after
     table = Table(title="stiffness redistribution")
     table.add_column("", justify="left")
     table.add_column("before", justify="right")
@@ -71,8 +83,44 @@ def stiffness_table(report: Report) -> Table | None:
         table.add_row(f"scale {printable(key)}", _num(before.scale[key]), _num(after.scale[key]))
     table.add_row("slip fraction", _num(before.slip_fraction, ".4f"),
                   _num(after.slip_fraction, ".4f"))
-    table.add_row("worst alpha", _num(before.alpha_max, ".3f"), _num(after.alpha_max, ".3f"))
+    table.add_row("worst alpha", _alpha(before.alpha_max), _alpha(after.alpha_max))
+    table.add_row("stiffness used", "nominal", "redistributed" if st.improved else
+                  "nominal (kept: see below)")
     return table
+
+
+def levels_table(report: Report) -> Table:
+    """The levels of the verdict (:data:`~grasp_planner.report.LEVELS`): true, false or not
+    evaluated, and why; the gate's levels are marked."""
+    verdict = report.verdict or report.judge()
+    from .report import LEVELS
+
+    gate = LEVELS[:LEVELS.index(verdict.require) + 1]
+    table = Table(title=f"levels of the verdict (gate --require {verdict.require})")
+    for name in ("level", "value", "why"):
+        table.add_column(name, justify="left")
+    for name in LEVELS:
+        lv = report.levels[name]
+        value = {True: "[green]yes[/]", False: "[red]no[/]", None: "—"}[lv.value]
+        table.add_row(name + (" *" if name in gate else ""), value, Text(printable(lv.reason)))
+    return table
+
+
+def verdict_line(report: Report) -> str:
+    """The headline: whether the gate passes and, if not, which level failed and why."""
+    v = report.verdict or report.judge()
+    if v.passed or v.failed is None:
+        return f"[green]verdict: passes --require {v.require}[/]"
+    level = report.levels[v.failed]
+    return (f"[red]verdict: FAILS --require {v.require}: {v.failed} "
+            f"{'not evaluated' if level.value is None else 'fails'}[/] — "
+            + _markup_safe(level.reason))
+
+
+def _markup_safe(text: str) -> str:
+    from rich.markup import escape
+
+    return escape(printable(text))
 
 
 def worst_push_table(worst: dict[str, WorstPush]) -> Table:
@@ -98,25 +146,32 @@ def print_report(report: Report, console: Console) -> None:
     if report.status == "slips" and report.best_max_alpha is not None:
         line += f"   best achievable max alpha {_num(report.best_max_alpha, '.4g')}"
     console.print(line)
+    console.print(verdict_line(report), soft_wrap=True)  # one line, however long
     if report.reason:
         console.print(f"reason: {printable(report.reason)}", markup=False)
     s = report.solver
     console.print(f"solver: {s.backend} {s.status}, {s.iterations} iterations, "
                   f"{s.solve_time_s * 1e3:.2f} ms", markup=False)
+    console.print(levels_table(report))
     pads = pad_table(report)
     d = report.disturbances
     if pads is not None and d is not None:
         console.print(pads)
     if d is not None:
-        console.print(f"disturbances: {d.samples} samples, slip fraction "
-                      f"{d.slip_fraction:.4f}, alpha p50 {_num(d.alpha_p50, '.3f')}, "
-                      f"p95 {_num(d.alpha_p95, '.3f')}, max {_num(d.alpha_max, '.3f')}",
-                      markup=False)
+        line = (f"disturbances: {d.samples} samples, slip fraction {d.slip_fraction:.4f}, "
+                f"alpha p50 {_num(d.alpha_p50, '.3f')}, p95 {_num(d.alpha_p95, '.3f')}, "
+                f"max {_num(d.alpha_max, '.3f')}")
+        if "inf" in (_num(d.alpha_p50), _num(d.alpha_p95), _num(d.alpha_max)):
+            line += (f" ({SEPARATES} in {100 * d.separated_fraction:.3g} % of the samples)")
+        console.print(line, markup=False)
         if d.worst_directions:
             console.print(worst_push_table(d.worst_directions))
     table = stiffness_table(report)
     if table is not None:
         console.print(table)
+        if report.stiffness is not None and report.stiffness.note:
+            console.print(f"stiffness redistribution: {printable(report.stiffness.note)}",
+                          markup=False)
     if report.simulation:
         console.print(report.simulation.summary, markup=False)
     for note in report.notes:

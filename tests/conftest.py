@@ -1,4 +1,4 @@
-"""Fixtures and closed forms shared by the MuJoCo hand-off tests."""
+"""Fixtures and closed forms shared by the tests: the MuJoCo hand-off's, an unstable grasp."""
 
 from __future__ import annotations
 
@@ -39,3 +39,39 @@ def planned():
     grasp = gp.build_grasp("allegro_right_hand", scene)
     sol = gp.optimize_forces(grasp, model="linear", objective="min_alpha")
     return grasp, sol.forces
+
+
+#: robots/allegro_box.yaml with the hand and two fingertips moved (candidate 96 of
+#: ``plan-grasp robots/allegro_box.yaml --search 200 --seed 1``): index and thumb squeeze
+#: ~19–20 N on opposite faces at offset points; MuJoCo drops it under gravity alone
+OFFSET_PINCH = {
+    "configuration": {
+        "joint_0.0": -0.21095644325443944, "joint_1.0": 0.859252899844149,
+        "joint_2.0": 0.42773563394017444, "joint_3.0": 0.48263241088281406,
+        "joint_12.0": 0.9749052949009326, "joint_13.0": 0.6483672832282917,
+        "joint_14.0": 0.6559075776535194, "joint_15.0": 0.9538494213986473,
+        "joint_4.0": 0.019024811730304743, "joint_5.0": 0.3863370622824074,
+        "joint_6.0": 0.7430781648108769, "joint_7.0": 1.3157206196945799,
+        "joint_8.0": -0.002160889254647907, "joint_9.0": -0.0017753147542815765,
+        "joint_10.0": 0.0004663777043481741, "joint_11.0": -0.024931155048177084},
+    "pose": {"position": [0.08263087462723828, -0.00038961819911782574, 0.022038811390726665],
+             "quaternion": [0.6988390129139936, -0.3204864020413943, 0.52435153426582,
+                            0.3660163502482332]},
+    "offsets": [[0.011912675776810367, 0.0011238082692106854, -0.0009084165158011748],
+                [0.00968853992572505, 0.0008248511170614484, 0.007032198457177117],
+                [-0.0018615373896291184, -0.0044572959576180075, 0.010984861899827095]],
+}
+
+
+@pytest.fixture()
+def offset_pinch_document() -> dict:
+    """The unstable Allegro box grasp as an object-file mapping (robots/allegro_box.yaml,
+    hand and contacts moved)."""
+    import yaml
+
+    doc = yaml.safe_load((SPHERE.parent / "allegro_box.yaml").read_text())
+    doc["configuration"] = dict(OFFSET_PINCH["configuration"])
+    doc["object"]["pose"] = dict(OFFSET_PINCH["pose"])
+    for contact, offset in zip(doc["contacts"], OFFSET_PINCH["offsets"], strict=True):
+        contact["offset"] = list(offset)
+    return doc

@@ -21,7 +21,9 @@ def _cli_report(tmp_path, *args) -> dict:
     out = tmp_path / "report.json"
     code = cli.main([*map(str, args), "--json", str(out)])
     data = json.loads(out.read_text())
-    assert code == (0 if data["status"] == "holds" else 1)
+    # the exit code is the verdict's under the gate (default stable), not the status alone
+    assert code == data["verdict"]["exit_code"] == (0 if data["verdict"]["passed"] else 1)
+    assert data["verdict"]["passed"] <= (data["status"] == "holds")
     return data
 
 
@@ -71,7 +73,7 @@ def _nodes(s: dict) -> dict:
     from grasp_planner import sections
 
     props = s["properties"]
-    dist, stiff = props["disturbances"], props["stiffness"]
+    dist, stiff, stab = props["disturbances"], props["stiffness"], props["stability"]
     return {Report: s, ContactReport: s["$defs"]["contact"],
             sections.SolverSection: props["solver"], sections.DisturbanceSection: dist,
             sections.WorstSample: dist["properties"]["worst_sample"],
@@ -80,7 +82,11 @@ def _nodes(s: dict) -> dict:
             sections.GraspStiffnessChange: stiff["properties"]["grasp_stiffness"],
             sections.PadSection: s["$defs"]["contact"]["properties"]["pad_stiffness"],
             sections.SimulationSection: props["simulation"],
-            sections.SimulationHold: props["simulation"]["properties"]["hold"]}
+            sections.SimulationHold: props["simulation"]["properties"]["hold"],
+            sections.StabilitySection: stab,
+            sections.StabilityDriver: stab["properties"]["drivers"]["items"],
+            sections.StabilityContact: stab["properties"]["contacts"]["additionalProperties"],
+            sections.LevelSection: s["$defs"]["level"], sections.VerdictSection: props["verdict"]}
 
 
 def test_the_schema_has_exactly_the_fields_of_the_report_types():

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import grasp_planner as gp
 from grasp_planner import stability as st
 from grasp_planner.contact import PointContact, SoftContact, VerySoftContact
 from grasp_planner.frames import tangent_basis
@@ -280,3 +281,38 @@ def test_fingertip_radius_and_curvature_come_from_the_files():
     assert geo[0].principal_curvatures() == pytest.approx([1 / 0.025, 0.0], abs=1e-9)
     axis = cyl.scene.object.pose.rotation[:, 2]
     assert abs(axis @ geo[0].curvature @ axis) < 1e-12  # straight along the axis
+
+
+def test_the_squeezed_offset_allegro_box_pinch_is_unstable_the_shipped_box_stable(
+        offset_pinch_document):
+    """robots/allegro_box.yaml with the hand and two fingertips moved (conftest.py): the
+    index and the thumb squeeze ~20 N on opposite faces at offset points."""
+    scene = gp.Scene.from_dict(offset_pinch_document, source="offset pinch")
+    report = gp.plan(None, scene, disturbances=False)
+    assert report.status == "holds" and report.max_alpha < 0.5  # nominal: it "holds"
+    s = report.stability
+    assert not s.stable and s.kind == "object" and s.min_eigenvalue < -10.0
+    assert max(c.force[2] for c in report.contacts) > 19.0
+    assert s.drivers[0].contact == "link_15.0_tip" and s.hand_model
+    assert not report.passes("stable") and report.passes("nominal")
+    shipped = gp.plan(None, ROBOTS / "allegro_box.yaml", disturbances=False)
+    assert shipped.stability.stable and shipped.passes("stable")
+
+
+def test_a_finger_gives_way_under_its_squeeze_when_its_servos_are_soft():
+    """The shipped box with servos 10× softer (joint_scale 0.1): with the object held, the
+    thumb's joints are no longer stiff enough for the ~20 N it presses with (the hand-side
+    term ∂²(F · x)/∂q² of its kinematics): a finger mode, reported in joint angles."""
+    result = analyse(None, ROBOTS / "allegro_box.yaml", disturbances=False)
+    g, f = result.grasp, result.forces
+    nominal = st.analyse(g, f)
+    soft = st.analyse(g, f, joint_scale=0.1)
+    assert nominal.stable and nominal.finger_eigenvalue > 0
+    assert not soft.stable and soft.kind == "finger" and soft.units == "N·m/rad"
+    assert soft.min_eigenvalue == soft.finger_eigenvalue < 0 and soft.mode.shape == (g.J.shape[1],)
+    assert soft.elastic + soft.geometric == pytest.approx(soft.min_eigenvalue, rel=1e-9)
+    assert soft.elastic > 0 > soft.geometric
+    moved = {c.frame for c, sl in zip(g.contacts, g.slices, strict=True)
+             if np.linalg.norm(g.J[sl] @ soft.mode) > 1e-3}
+    assert soft.drivers[0][0] in moved and "a finger gives way" in soft.reason()
+    assert soft.section().to_dict()["kind"] == "finger"
