@@ -34,11 +34,14 @@ search around its best point — and refines over x by SQP (:mod:`grasp_planner.
 damped-BFGS Hessian, QP steps solved by Clarabel, ℓ1-merit line search; ``method="slsqp"``
 uses scipy's SLSQP instead, as a cross-check). The best feasible candidate (nominal,
 heuristic, best feasible iterate, the refinement's end point pulled back to feasibility)
-on the subsample is re-evaluated on the full disturbance set; if it does not beat the
-nominal stiffness there, the nominal stiffness is kept and :attr:`Redistribution.note`
-says so with numbers; it also says when the refinement stopped short of convergence (an
-iteration limit: status ≠ 0). No scipy on this path: the linear algebra is numpy's
-(:mod:`grasp_planner.linalg`).
+on the subsample is re-evaluated on the full disturbance set, and so is every other
+feasible one: the answer is the best of them on the objective (max α, or the slip
+fraction) among those that do not raise the slip fraction over the nominal stiffness's on
+the same samples (never worse: a stiffness that lowers max α but makes more samples slip is
+refused). When none is better, the nominal stiffness is kept and
+:attr:`Redistribution.note` says so, with the best candidate's figures and why; it also
+says when the refinement stopped short of convergence (an iteration limit: status ≠ 0).
+No scipy on this path: the linear algebra is numpy's (:mod:`grasp_planner.linalg`).
 """
 
 from __future__ import annotations
@@ -413,8 +416,28 @@ def _search(prob: _Problem, lo: float, hi: float, maxiter: int, starts=(), metho
     info = {"worst": worst, "heuristic_factor": c_h, "chosen": best, "method": method,
             "status": status, "message": message, "iterations": nit,
             "subsample_metric": {k: v[0] for k, v in scored.items()},
-            "surrogate": {k: v[2] for k, v in scored.items()}}
+            "surrogate": {k: v[2] for k, v in scored.items()},
+            "candidates": {k: candidates[k] for k in scored}}
     return candidates[best], x_h, info
+
+
+def _kept_note(before: DisturbanceStats, best, objective: str, lo: float, hi: float,
+               constraint: str, tolerance: float) -> str:
+    """Why the nominal stiffness is kept: the best candidate's figures against the nominal's
+    on the same samples (``best``: (x, DisturbanceStats) or None)."""
+    limits = f"bounds {lo:g}..{hi:g}, {constraint} tolerance {tolerance:g}"
+    if best is None:
+        return f"cannot improve: no feasible stiffness other than the nominal one ({limits})"
+    x, after = best
+    figures = (f"slip fraction {before.slip_fraction:.4g} -> {after.slip_fraction:.4g}, "
+               f"max alpha {before.alpha_max:.4g} -> {after.alpha_max:.4g}")
+    if after.slip_fraction > before.slip_fraction and after.alpha_max < before.alpha_max:
+        why = "it would lower max alpha but raise the slip fraction"
+    else:
+        why = f"it is not better on the {objective} objective"
+    return (f"cannot improve, keeping the nominal stiffness: the best scale "
+            f"{np.round(np.exp(x), 3).tolist()} "
+            f"gives {figures} on the same {before.samples} samples: {why} ({limits})")
 
 
 def redistribute(grasp, forces, wrenches, model: str = "linear", bounds=(0.25, 4.0),
@@ -479,21 +502,31 @@ def redistribute(grasp, forces, wrenches, model: str = "linear", bounds=(0.25, 4
 
     before = evaluate_disturbances(grasp, forces, force_sensitivity(grasp), wrenches, model,
                                    n_facets=n_facets)
-    S_best = prob.state(x_best)["S"]
-    after = evaluate_disturbances(grasp, forces, S_best, wrenches, model, n_facets=n_facets)
 
     def key(st: DisturbanceStats):
         return (st.slip_fraction, st.alpha_max) if objective == "slip_fraction" \
             else (st.alpha_max, st.slip_fraction)
 
-    improved = key(after) < key(before)
+    # Never worse: every feasible candidate is judged on the full disturbance set, the same
+    # samples as the nominal stiffness; one that raises the slip fraction is refused even
+    # when it lowers max α, and the nominal stiffness is kept when none is better.
+    judged = {}
+    for name, x in info.pop("candidates").items():
+        if name != "nominal":
+            judged[name] = (x, evaluate_disturbances(grasp, forces, prob.state(x)["S"], wrenches,
+                                                     model, n_facets=n_facets))
+    best_name = min(judged, key=lambda k: key(judged[k][1]), default=None)
+    good = {k: v for k, v in judged.items()
+            if v[1].slip_fraction <= before.slip_fraction and key(v[1]) < key(before)}
+    improved = bool(good)
     note = ""
-    if not improved:
-        note = (f"cannot improve: best scale {np.round(np.exp(x_best), 3).tolist()} gives "
-                f"slip_fraction {after.slip_fraction:.4g}, alpha_max {after.alpha_max:.4g} on the "
-                f"full set vs nominal {before.slip_fraction:.4g}, {before.alpha_max:.4g} "
-                f"(bounds {lo:g}..{hi:g}, {constraint} tolerance {stiffness_tolerance:g}); "
-                f"keeping the nominal stiffness")
+    if improved:
+        info["chosen"] = min(good, key=lambda k: key(good[k][1]))
+        x_best, after = good[info["chosen"]]
+    else:
+        note = _kept_note(before, judged.get(best_name), objective, lo, hi, constraint,
+                          stiffness_tolerance)
+        info["chosen"] = "nominal"
         x_best, after = np.zeros(prob.size), before
     if info["status"] != 0:  # the answer is then the best candidate seen, not a local optimum
         stopped = (f"the {method} refinement stopped before converging after "

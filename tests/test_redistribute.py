@@ -133,18 +133,20 @@ def test_bad_inputs(case):
         rd.redistribute(bare, f, W)
 
 
-def test_the_default_band_is_twenty_percent_and_binds_on_the_box():
+def test_the_default_band_is_twenty_percent_and_binds_on_the_ball():
     """The planner's default path (no tolerance given): every principal grasp-stiffness
-    ratio within [0.8, 1.2], and the band binding at both ends for the box grasp, so a
-    looser default band would move them outside it."""
+    ratio within [0.8, 1.2], and the band binding at its top for the Allegro ball, so a
+    looser default band would move it outside. (The box used to bind at both ends with a
+    stiffness that raised its slip fraction; it now keeps the nominal stiffness.)"""
     from pathlib import Path
 
     import grasp_planner as gp
 
-    box = Path(__file__).resolve().parents[1] / "robots" / "allegro_box.yaml"
-    report = gp.plan(None, box).to_dict()
+    ball = Path(__file__).resolve().parents[1] / "robots" / "allegro_sphere.yaml"
+    report = gp.plan(None, ball).to_dict()
     band = report["stiffness"]["grasp_stiffness"]
+    assert report["stiffness"]["improved"]
     assert band["constraint"] == "band" and band["tolerance"] == 0.2
     assert 0.8 - 1e-9 <= band["min_ratio"] <= band["max_ratio"] <= 1.2 + 1e-9
-    assert band["min_ratio"] == pytest.approx(0.8, abs=1e-6)
+    assert band["min_ratio"] < 0.95
     assert band["max_ratio"] == pytest.approx(1.2, abs=1e-6)
