@@ -125,3 +125,24 @@ def test_the_simulated_level_reads_the_simulators_verdict(holds, held, value):
     assert verdict.exit_code == (0 if value else 1)
     if not holds:
         assert "drops the object" in report.levels["simulated"].reason
+
+
+def test_every_inf_in_the_table_says_that_a_finger_separates():
+    """The cylinder: a finger separates in about a fifth of the samples, so α p95 and max are
+    inf; the disturbance line and the redistribution table say what that means."""
+    from rich.console import Console
+
+    from grasp_planner.tables import print_report
+
+    report = gp.plan(None, ROBOTS / "allegro_cylinder.yaml", samples=2000)
+    d = report.disturbances
+    assert d.alpha_max == float("inf") and 0.05 < d.separated_fraction < 1
+    console = Console(record=True, width=200)
+    print_report(report, console)
+    text = console.export_text()
+    line = next(x for x in text.splitlines() if x.startswith("disturbances:"))
+    assert "max inf (inf: a finger separates (f_n <= 0) in" in line
+    assert f"{100 * d.separated_fraction:.3g} % of the samples" in line
+    assert "worst alpha" in text and "inf (a finger separates)" in text
+    assert all(" inf " not in x or "separates" in x for x in text.splitlines())
+    assert report.to_dict()["disturbances"]["alpha_max"] is None  # JSON: null
