@@ -21,7 +21,7 @@ from .errors import GraspPlannerError
 #: What became of a candidate: it holds, or the first check it failed, in the order they are
 #: made (see :mod:`grasp_planner.synthesis`).
 FATES = ("holds", "unreachable", "collision", "off_pad", "no_force_closure", "infeasible",
-         "slips")
+         "slips", "unstable", "not_robust")
 RANKS = ("margin", "squeeze")
 
 

@@ -62,6 +62,9 @@ def check_arguments(args) -> None:
         return
     if args.search < 1:
         raise InputError(f"--search: the number of candidates must be >= 1 (got {args.search})")
+    if args.require == "simulated":
+        raise InputError("--require simulated: not with --search (no candidate is simulated); "
+                         "use nominal, stable or robust")
     if args.top is None:
         args.top = TOP
     if args.top < 0:
@@ -94,6 +97,7 @@ def run(args, scene, out, err, plan) -> int:
     ``plan(args, hand, scene, err)`` (plain ``plan-grasp``'s analysis and outputs).
     """
     from .kinematics import resolve
+    from .report import DEFAULT_REQUIRE
     from .synthesis import search_grasps
 
     hand, scene = resolve(args.robot, scene)
@@ -112,7 +116,8 @@ def run(args, scene, out, err, plan) -> int:
                                seed=args.seed if args.seed is not None else 0,
                                rank=args.rank, safety=args.safety, workers=args.workers,
                                samples=args.samples if args.samples is not None else 1000,
-                               model=args.model, progress=progress)
+                               model=args.model, require=args.require or DEFAULT_REQUIRE,
+                               progress=progress)
     _print(result, out, args.top)
     best = result.best
     doc = best.document if best is not None else None  # a holding candidate has one
@@ -150,17 +155,22 @@ def run(args, scene, out, err, plan) -> int:
 
 def best_header(args, result) -> str:
     """The comment lines of the ``--write-best`` file: where it comes from, its max α, the
-    model that gave it, and the command that re-plans the file to that max α (plain
-    ``plan-grasp`` uses the ``linear`` model unless told otherwise; the file cannot say)."""
+    model that gave it, and the command that re-plans the file to that max α and verdict
+    (plain ``plan-grasp`` uses the ``linear`` model and the ``stable`` gate unless told
+    otherwise; the file cannot say)."""
     import shlex
+
+    from .report import DEFAULT_REQUIRE
 
     best = result.best
     name = "FILE" if args.write_best == "-" else shlex.quote(args.write_best)
     model = "" if args.model == "linear" else f" --model {args.model}"
-    return (f"# Best of {args.search} candidates (seed {result.seed}, rank {result.rank}): "
-            f"candidate {best.index}, max alpha {best.max_alpha:.6g} with the {args.model} "
-            f"model.\n# Written by plan-grasp --search; re-plan it with: plan-grasp "
-            f"{name}{model}\n")
+    gate = args.require or DEFAULT_REQUIRE
+    require = "" if gate == DEFAULT_REQUIRE else f" --require {gate}"
+    return (f"# Best of {args.search} candidates (seed {result.seed}, rank {result.rank}, "
+            f"reaching {gate}): candidate {best.index}, max alpha {best.max_alpha:.6g} with "
+            f"the {args.model} model.\n# Written by plan-grasp --search; re-plan it with: "
+            f"plan-grasp {name}{model}{require}\n")
 
 
 def _print(result, out, top: int) -> None:

@@ -23,7 +23,10 @@ number of workers, nor on n), is:
 4. **force closure** (:mod:`grasp_planner.closure`) — else *no_force_closure*;
 5. **forces**: the planner's ``min_alpha`` analysis of the grasp written as an object
    file (:func:`grasp_planner.plan`, with the file's random disturbances): *infeasible*
-   forces, the object *slips* (max α > 1), or it *holds*;
+   forces, the object *slips* (max α > 1), or the verdict's levels
+   (:data:`~grasp_planner.report.LEVELS`) up to ``require``: an equilibrium that is not
+   stable — *unstable* — or, with ``require="robust"``, that slips under too many of the
+   disturbances — *not_robust*; else it *holds*;
 6. **ranking** of the holding grasps by one of two criteria (``rank=``):
 
    - ``margin`` (default): the largest worst-case slip margin min_i (f_max,i − g_i) [N]
@@ -57,6 +60,7 @@ import numpy as np
 from .candidates import FATES, RANKS, Candidate, SearchResult
 from .errors import GraspPlannerError, InputError, ResourceError, check_choice, quote
 from .grasp_file import document, placed_document, robot_field, write_document
+from .report import DEFAULT_REQUIRE
 from .resources import SEARCH_WORKER_BYTES, cap_workers
 
 DEFAULT_SAFETY = 2.0
@@ -69,6 +73,9 @@ POSTURE_PULL = 0.002
 #: Most candidates one search tries: each takes about a second, so 10⁶ are days of work,
 #: and the result keeps every one of them.
 MAX_CANDIDATES = 10**6
+#: The levels a candidate can be required to reach (``simulated`` would need a simulation
+#: of every candidate).
+SEARCH_LEVELS = ("nominal", "stable", "robust")
 #: Chunks of candidates submitted per worker at a time (the next when one completes).
 IN_FLIGHT = 3
 
@@ -76,6 +83,7 @@ IN_FLIGHT = 3
 def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "margin",
                   safety: float = DEFAULT_SAFETY, workers: int = 1,
                   samples: int | None = SEARCH_SAMPLES, model: str = "linear",
+                  require: str = DEFAULT_REQUIRE,
                   progress: Callable[[int, int], None] | None = None) -> SearchResult:
     """Search ``n`` candidate grasps of ``scene``'s object by ``hand``; ranked, all kept.
 
@@ -94,6 +102,10 @@ def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "margin",
         samples: disturbance samples per candidate, an int >= 0 (0: none; None: the
             file's).
         model: limit-surface model of the force analysis.
+        require: the level of the verdict (:data:`~grasp_planner.report.LEVELS`) a candidate
+            must reach to hold: ``nominal``, ``stable`` (default) or ``robust`` (needs
+            ``samples`` > 0); one that reaches nominal but not this level is ``unstable``
+            or ``not_robust``. ``simulated`` is refused (no simulation per candidate).
         progress: called as ``progress(done, n)``.
 
     Returns:
@@ -107,7 +119,8 @@ def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "margin",
 
     from .kinematics import resolve
 
-    options = _check_arguments(n, seed, rank, safety, workers, samples, model, progress)
+    options = _check_arguments(n, seed, rank, safety, workers, samples, model, require,
+                               progress)
     hand, scene = resolve(hand, scene)
     start = time.perf_counter()
     searcher = _Searcher(hand, scene, options)  # validates the scene before any worker starts
@@ -145,7 +158,8 @@ def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "margin",
                         elapsed=time.perf_counter() - start)
 
 
-def _check_arguments(n, seed, rank, safety, workers, samples, model, progress) -> dict:
+def _check_arguments(n, seed, rank, safety, workers, samples, model, require,
+                     progress) -> dict:
     """The search's options from its arguments, each checked (InputError naming it)."""
     from .limit_surface import MODELS
     from .planner import check_samples, check_seed
@@ -170,11 +184,14 @@ def _check_arguments(n, seed, rank, safety, workers, samples, model, progress) -
             raise InputError(f"samples: must be an integer or None (got {quote(samples)})")
         samples = check_samples(samples)  # >= 0 (0: none, as for a plan), and memory
     check_choice("limit-surface model", model, MODELS)
+    check_choice("require level", require, SEARCH_LEVELS)
+    if require == "robust" and samples == 0:
+        raise InputError("require: robust needs the disturbance analysis (samples > 0)")
     if progress is not None and not callable(progress):
         raise InputError(f"progress: must be a function progress(done, n) or None "
                          f"(got {quote(progress)})")
     return {"rank": rank, "safety": float(safety), "samples": samples, "model": model,
-            "seed": seed}
+            "seed": seed, "require": require}
 
 
 def _is_int(value) -> bool:
@@ -322,6 +339,11 @@ class _Searcher:
         if report.status != "holds":
             cand.fate = "slips" if report.status == "slips" else "infeasible"
             cand.detail = report.reason or f"max alpha {report.max_alpha:.3g}"
+            return cand
+        verdict = report.judge(opts["require"])
+        if not verdict.passed:
+            cand.fate = "unstable" if verdict.failed == "stable" else "not_robust"
+            cand.detail = verdict.reason
             return cand
         cand.fate = "holds"
         if opts["rank"] == "margin":

@@ -128,9 +128,10 @@ def test_rows_equal_plain_plans_in_this_process(work, reference, client):
     for gid, row in rows.items():
         job, path = gid.split(":", 1)
         model, samples, seed = ("ellipse", 200, 7) if job == "box" else ("linear", 300, None)
-        report = plan(None, folder / path, model=model, samples=samples, seed=seed,
-                      redistribute=False).to_dict()
-        assert row["status"] == report["status"]
+        planned = plan(None, folder / path, model=model, samples=samples, seed=seed,
+                       redistribute=False)
+        report = planned.to_dict()
+        assert row["status"] == report["status"] and row["level"] == planned.level
         assert same(row["max_alpha"], report["max_alpha"])
         assert same(row["min_margin"], report["min_margin"])
         assert row["worst_contact"] == report["worst_contact"]
@@ -138,6 +139,7 @@ def test_rows_equal_plain_plans_in_this_process(work, reference, client):
         assert row["solve_time_s"] > 0 and row["error"] is None
     statuses = {r["status"] for r in rows.values()}
     assert "holds" in statuses and len(statuses) > 1, statuses  # the data set is not trivial
+    assert len({r["level"] for r in rows.values()}) > 1
     loads = client.run(hand_loads)
     assert loads and all(max(v.values()) == 1 for v in loads.values() if v), loads
 
@@ -160,6 +162,10 @@ def test_summary_counts_and_percentiles(work, reference):
     statuses = [r["status"] for r in rows.values()]
     assert summary["holds"] == statuses.count("holds")
     assert sum(summary["statuses"].values()) == len(rows) == summary["grasps"]
+    levels = [r["level"] for r in rows.values()]
+    assert summary["reached"]["nominal"] == sum(lv is not None for lv in levels)
+    assert summary["reached"]["stable"] == sum(lv in ("stable", "robust") for lv in levels)
+    assert summary["reached"]["robust"] == levels.count("robust")
     alphas = sorted(r["max_alpha"] for r in rows.values() if r["max_alpha"] is not None)
     mid = (len(alphas) - 1) / 2  # the median by hand, not by numpy
     median = (alphas[int(np.floor(mid))] + alphas[int(np.ceil(mid))]) / 2

@@ -247,12 +247,13 @@ def test_write_best_header_states_the_model_and_the_command_that_reproduces_it(c
         del c["normal"]
     (folder / "soft.yaml").write_text(yaml.safe_dump(data))
     code, _, err = plan_grasp(capsys, "soft.yaml", "--search", 2, "--workers", 1, "--samples",
-                              20, "--model", "ellipse", "--write-best", "best.yaml")
+                              20, "--model", "ellipse", "--require", "nominal", "--write-best",
+                              "best.yaml")
     assert code == 0, err
     header = (folder / "best.yaml").read_text().split("\n")[:2]
     figure = float(re.search(r"max alpha ([0-9.e+-]+) with the ellipse model", header[0])[1])
     command = re.search(r"re-plan it with: (.*)$", header[1])[1]
-    assert command == "plan-grasp best.yaml --model ellipse"
+    assert command == "plan-grasp best.yaml --model ellipse --require nominal"
     args = shlex.split(command)[1:]
     code, out, _ = plan_grasp(capsys, *args)
     assert code == 0 and f"max alpha {figure:.3f}" in out

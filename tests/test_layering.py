@@ -31,7 +31,7 @@ LAYERS = [
      "fingertip"],  # + search; fingertip: contact points on the collision geometry
     ["slip"],
     ["stiffness", "pad"],  # pad: the pads' stiffness at the planned forces
-    ["disturbances"],
+    ["disturbances", "stability"],  # stability: the stiffness with the geometric terms
     ["redistribute"],
     ["optimize"],  # the subpackage: optimize and optimize.*
     ["planner", "report", "result", "report_schema"],

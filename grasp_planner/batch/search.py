@@ -67,7 +67,8 @@ def _row(unit: SearchUnit, cand, elapsed: float) -> dict[str, Any]:
     if cand.report is not None:
         report = cand.report.to_dict()
         row.update(report_fields(report), objective=report.get("objective"),
-                   samples=(report.get("disturbances") or {}).get("samples", 0))
+                   samples=(report.get("disturbances") or {}).get("samples", 0),
+                   level=cand.report.level)
     else:
         row["status"] = cand.fate
     if cand.fate != row["status"]:

@@ -1,4 +1,5 @@
-"""The batch summary: counts by status and max-α percentiles over the whole results folder.
+"""The batch summary: counts by status, by level of the verdict reached, and max-α
+percentiles over the whole results folder.
 
 The counts cover every row in the folder (this run's and earlier runs'), so a resumed
 batch ends with the summary of the complete dataset; ``run`` says what this run did.
@@ -13,13 +14,14 @@ from typing import Any
 import numpy as np
 
 from ..errors import printable
+from ..report import LEVELS
 from .runner import RunStats
 
 #: The statuses counted on the summary's first line, in order; others follow them.
 MAIN_STATUSES = ("holds", "slips", "infeasible", "failed", "error")
 PERCENTILES = (5, 50, 95)
 #: The columns of the results that :func:`summarize` reads.
-COLUMNS = ("grasp_id", "status", "max_alpha", "error")
+COLUMNS = ("grasp_id", "status", "level", "max_alpha", "error")
 
 
 def summarize(table, stats: RunStats, out: str, *, max_errors: int = 5) -> dict[str, Any]:
@@ -28,6 +30,10 @@ def summarize(table, stats: RunStats, out: str, *, max_errors: int = 5) -> dict[
     counts = {s: 0 for s in MAIN_STATUSES}
     for s in statuses:
         counts[str(s)] = counts.get(str(s), 0) + 1
+    # a row reaches its level and every level before it (report.LEVELS)
+    levels = table.column("level").to_pylist()
+    reached = {name: sum(lv is not None and LEVELS.index(lv) >= k for lv in levels)
+               for k, name in enumerate(LEVELS)}
     alphas = np.array([a for a in table.column("max_alpha").to_pylist() if a is not None],
                       dtype=float)
     alpha: dict[str, float | None] = {f"p{p}": None for p in PERCENTILES}
@@ -48,6 +54,7 @@ def summarize(table, stats: RunStats, out: str, *, max_errors: int = 5) -> dict[
         "holds": counts["holds"], "slips": counts["slips"],
         "infeasible": counts["infeasible"], "failed": counts["failed"],
         "errors": counts["error"],
+        "reached": reached,
         "max_alpha": alpha,
         "first_errors": errors,
         "run": {
@@ -75,6 +82,8 @@ def print_summary(summary: dict[str, Any], console) -> None:
     counts = ", ".join(f"{'errors' if k == 'error' else k} {v}"
                        for k, v in summary["statuses"].items())
     console.print(f"  {counts}", markup=False, highlight=False)
+    reached = ", ".join(f"{k} {v}" for k, v in summary["reached"].items())
+    console.print(f"  levels reached: {reached}", markup=False, highlight=False)
     alpha = summary["max_alpha"]
     if alpha["max"] is not None:
         text = "  ".join(f"{k} {v:.4g}" for k, v in alpha.items())

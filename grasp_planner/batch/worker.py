@@ -83,7 +83,7 @@ def plan_unit(unit: GraspUnit) -> dict[str, Any]:
         report = plan(hand, scene, model=job.model, objective=job.objective,
                       disturbances=samples > 0, redistribute=False, samples=samples,
                       seed=job.seed)
-        row.update(report_fields(report.to_dict()))
+        row.update(report_fields(report.to_dict()), level=report.level)
         row["samples"] = samples
         row["object_file"] = _planned_yaml(data, path, robot, job)
     except Exception as exc:  # noqa: BLE001 (one bad grasp must not stop the batch)
