@@ -494,3 +494,26 @@ def test_ctrl_c_again_and_again_while_closing_prints_no_traceback(tmp_path):
     assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr
     assert "interrupted: run the same command again" in stdout
     assert 1 <= pq.read_table(out).num_rows < 8
+
+
+@pytest.mark.parametrize("field", ["samples", "seed"])
+def test_counts_beyond_the_int64_columns_are_refused(tmp_path, field):
+    """Before, samples: 2**70 passed the manifest and ended in OverflowError, exit 3."""
+    path = tmp_path / "man.yaml"
+    path.write_text(f"jobs: [{{object: a.yaml, {field}: {2**70}}}]\n")
+    with pytest.raises(InputError, match=rf"jobs\[0\]\.{field}: must be at most {2**63 - 1}"):
+        load_manifest(path)
+    path.write_text(f"jobs: [{{object: a.yaml, {field}: {2**63 - 1}}}]\n")
+    assert getattr(load_manifest(path).jobs[0], field) == 2**63 - 1
+
+
+def test_a_refused_results_folder_is_left_as_it_was(tmp_path, capsys):
+    """Before, refusing a folder of a junk part left a new ``.lock`` in it."""
+    folder = grasps(tmp_path)
+    man = manifest(folder / "man.yaml", {"id": "j", "object": "a.yaml"})
+    out = folder / "r.parquet"
+    out.mkdir()
+    (out / "part-000.parquet").write_bytes(b"PAR1junk")
+    code, _, err = run_cli(capsys, man, "--out", out, "--workers", "1")
+    assert code == 2 and "part-000.parquet" in one_line(err)
+    assert sorted(p.name for p in out.iterdir()) == ["part-000.parquet"]

@@ -898,12 +898,17 @@ def _kill_group(pid: int) -> None:
 
 
 def _alive(pgid: int) -> bool:
-    """Whether a process of the group ``pgid`` still runs (the leader is already reaped)."""
-    try:
-        os.killpg(pgid, 0)
-    except OSError:
-        return False
-    return True
+    """Whether a process of the group ``pgid`` still runs (the leader is already reaped); a
+    zombie waiting for init to reap it has ended."""
+    for stat_file in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            # "pid (comm) state ppid pgrp ...": comm may hold spaces, so split after ')'
+            fields = stat_file.read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            return True
+    return False
 
 
 def _is_output(name: str, outputs: tuple[str, ...]) -> bool:

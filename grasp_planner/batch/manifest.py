@@ -59,6 +59,8 @@ from ..synthesis import MAX_CANDIDATES
 
 #: The largest manifest read [bytes] (globs keep real ones small: a job per line or two).
 MAX_MANIFEST = 64 * 2**20
+#: The largest ``samples`` and ``seed``: the results' int64 columns hold them.
+MAX_INT64 = 2**63 - 1
 #: The most candidates a synthesis job may search (``search: N``): the search's own cap.
 MAX_SEARCH = MAX_CANDIDATES
 
@@ -87,6 +89,13 @@ class _Options(_Strict):
     objective: Objective | None = Field(None, description="objective (default min_alpha)")
     samples: int | None = Field(None, ge=0, description="disturbance samples (0: none)")
     seed: int | None = Field(None, ge=0, description="disturbance seed, or search seed")
+
+    @field_validator("samples", "seed")
+    @classmethod
+    def _int64(cls, value: int | None) -> int | None:
+        if value is not None and value > MAX_INT64:  # the results' columns are int64
+            raise ValueError(f"must be at most {MAX_INT64} (got {quote(value)})")
+        return value
 
 
 class JobSpec(_Options):

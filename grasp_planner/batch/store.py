@@ -8,7 +8,8 @@ whole parts only; temporary files (names starting with ``.``) are ignored by Par
 readers and removed when the folder is opened again. Only the driver writes, and an
 exclusive lock (``flock`` on ``.lock``, released by the kernel even on ``kill -9``) keeps
 a second run from writing to the same folder at once. A folder that a failed run created
-and left without parts is removed again (no empty folder nor lone ``.lock``).
+and left without parts is removed again (no empty folder nor lone ``.lock``), and so is
+the ``.lock`` a run made in a folder it wrote nothing to.
 
 The folder holds this tool's parts only: a file that is not a part (a ``foreign.parquet``
 would become part of the table that readers see), a part that cannot be read (empty,
@@ -333,12 +334,12 @@ class ResultStore:
         return pa.concat_tables(tables)
 
     def close(self) -> None:
-        """Release the lock; remove the folder (or the lock file) this store made if no part
-        was ever written there."""
+        """Release the lock; remove the folder (or the lock file) this store made if it wrote
+        no part there (a refused folder keeps only what it held)."""
         if self._lock.closed:
             return
         try:
-            if not self.parts():
+            if self._count == 0 or not self.parts():
                 self._remove_if_empty()
         finally:
             fcntl.flock(self._lock, fcntl.LOCK_UN)

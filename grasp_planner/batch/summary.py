@@ -30,10 +30,10 @@ def summarize(table, stats: RunStats, out: str, *, max_errors: int = 5) -> dict[
     counts = {s: 0 for s in MAIN_STATUSES}
     for s in statuses:
         counts[str(s)] = counts.get(str(s), 0) + 1
-    # a row reaches its level and every level before it (report.LEVELS)
+    # a row reaches its level and every level before it (a batch simulates nothing)
     levels = table.column("level").to_pylist()
     reached = {name: sum(lv is not None and LEVELS.index(lv) >= k for lv in levels)
-               for k, name in enumerate(LEVELS)}
+               for k, name in enumerate(LEVELS) if name != "simulated"}
     alphas = np.array([a for a in table.column("max_alpha").to_pylist() if a is not None],
                       dtype=float)
     alpha: dict[str, float | None] = {f"p{p}": None for p in PERCENTILES}
