@@ -20,21 +20,15 @@ from pathlib import Path
 
 import pytest
 import yaml
+from test_hardening import plan_grasp  # (exit code, stdout, stderr) of plan-grasp in-process
 
-from grasp_planner import cli, resources
+from grasp_planner import resources
 from grasp_planner.candidates import Candidate, SearchResult
 from grasp_planner.scene import load_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 TRI = ROOT / "robots" / "tri_hand_sphere.yaml"
 URDF = ROOT / "robots" / "tri_hand.urdf"
-
-
-def plan_grasp(capsys, *args) -> tuple[int, str, str]:
-    """(exit code, stdout, stderr) of ``plan-grasp args`` run in-process."""
-    code = cli.main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def run(*args, cwd=None) -> subprocess.CompletedProcess:
