@@ -109,7 +109,8 @@ class Outcome:
                 out.append(f"the error does not say {self.case.says!r}")
         if self.code == 3 and not batch and "status: failed" not in self.stdout:
             out.append("exit 3 without status: failed")
-        if self.case.stdout_kind and self.code in (0, 1):
+        # exit 1 may write nothing ("no candidate holds; nothing written")
+        if self.case.stdout_kind and (self.code == 0 or self.code == 1 and self.stdout):
             why = _not_only(self.case.stdout_kind, self.stdout)
             if why:
                 out.append(f"stdout is not only {self.case.stdout_kind}: {why}")
