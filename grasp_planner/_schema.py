@@ -396,6 +396,12 @@ def _configuration(value: Any) -> dict[str, float] | str:
     return {str(k): float(x) for k, x in value.items()}
 
 
+def _locked_joints(value: Any) -> Any:
+    if value == "auto":
+        raise ValueError("must be a mapping joint: position [rad] (auto is for configuration)")
+    return _configuration(value)
+
+
 class RangeSpec(_Strict):
     min: Vec3 = Field(description="lower corner, hand frame [m] (required)")
     max: Vec3 = Field(description="upper corner, hand frame [m] (required)")
@@ -437,6 +443,9 @@ class SceneSpec(_Strict):
     robot: str | None = Field(None, description="URDF path (relative to the file) or robot name")
     configuration: Annotated[Any, BeforeValidator(_configuration)] = Field(
         default_factory=dict, description="joint positions [rad]; joints not named: neutral")
+    locked_joints: Annotated[Any, BeforeValidator(_locked_joints)] = Field(
+        default_factory=dict, description="joints fixed at a position [rad] for analysis "
+                                          "and search (a wrist, a forearm)")
     object: ObjectSpec
     gravity: Vec3 = Field([0.0, 0.0, -9.81], description="gravity in the hand frame [m/s²]")
     external_wrench: Vec6 = Field([0.0] * 6, description="[f; m] at the COM, hand frame")

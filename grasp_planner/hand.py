@@ -11,6 +11,17 @@ example-robot-data (``allegro_right_hand``, ``allegro_left_hand``, ``panda``, ..
 see :func:`known_robots`). Parsed hands are cached: loading the same file again
 returns the same :class:`Hand` object.
 
+Coupled joints: a URDF ``<mimic joint="a" multiplier="k" offset="c"/>`` on joint b
+makes b follow a, q_b = k q_a + c (Pinocchio's ``JointModelMimic``, ``mimic=True``):
+q and v hold the independent joints only, and every Jacobian Pinocchio computes maps
+them (J = J_full · ∂q_full/∂q, with the column of b added k times into a's). a's
+limits are narrowed so that b stays within its own URDF limits. :attr:`Hand.mimic`
+lists the couplings.
+
+Locked joints: :meth:`Hand.locked` fixes joints at values (the object file's
+``locked_joints``; ``pinocchio.buildReducedModel``): the reduced hand has those joints
+as fixed ones, so q, v and J have one coordinate fewer per locked joint.
+
 Thread safety: a Hand is shared read-only (never modify ``hand.model``); every
 thread gets its own ``pinocchio.Data`` from :attr:`Hand.data`, so grasps may be
 built from several threads at once.
@@ -25,6 +36,7 @@ import tempfile
 import threading
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -102,8 +114,67 @@ def resolve_robot(robot: str | os.PathLike,
     return text, index[text]
 
 
-def _parse_urdf(path: Path) -> pin.Model:
-    """The Pinocchio model of a URDF file; InputError (one line) for anything unusable.
+@dataclass(frozen=True)
+class Mimic:
+    """A coupled joint of the URDF: q_joint = multiplier · q_primary + offset [rad or m]."""
+
+    joint: str
+    primary: str
+    multiplier: float
+    offset: float
+
+    def describe(self) -> str:
+        sign = "-" if self.offset < 0 else "+"
+        return f"{self.joint} = {self.multiplier:g}·{self.primary} {sign} {abs(self.offset):g}"
+
+
+def _mimics(root: ET.Element) -> dict[str, tuple[Mimic, float | None, float | None]]:
+    """The URDF's mimic joints: name → (coupling, its own lower, upper limit or None)."""
+    found = {}
+    for joint in root.iter("joint"):
+        mimic = joint.find("mimic")
+        if mimic is None:
+            continue
+        name = joint.get("name", "")
+
+        def number(element, key, default):
+            text = element.get(key) if element is not None else None
+            try:
+                return float(text) if text is not None else default
+            except ValueError:
+                return default
+
+        limit = joint.find("limit") if joint.get("type") in ("revolute", "prismatic") else None
+        found[name] = (Mimic(name, mimic.get("joint", ""), number(mimic, "multiplier", 1.0),
+                             number(mimic, "offset", 0.0)),
+                       number(limit, "lower", None), number(limit, "upper", None))
+    return found
+
+
+def _narrow_to_mimics(model: pin.Model, mimics, name: str) -> None:
+    """Narrow each primary joint's limits so that its mimic joints stay within theirs:
+    q_m = k q_p + c ∈ [l_m, u_m] ⇔ q_p ∈ [(l_m − c)/k, (u_m − c)/k] (swapped for k < 0)."""
+    for mimic, lo, hi in mimics.values():
+        if lo is None or hi is None or mimic.multiplier == 0.0:
+            continue
+        joint = model.joints[model.getJointId(mimic.primary)]
+        if joint.nq != 1:
+            continue
+        a, b = sorted(((lo - mimic.offset) / mimic.multiplier,
+                       (hi - mimic.offset) / mimic.multiplier))
+        i = joint.idx_q
+        low = max(model.lowerPositionLimit[i], a)
+        high = min(model.upperPositionLimit[i], b)
+        if low > high:
+            raise InputError(f"{name}: mimic joint {mimic.describe()}: no position of "
+                             f"{mimic.primary} keeps {mimic.joint} within its limits "
+                             f"[{lo:g}, {hi:g}]")
+        model.lowerPositionLimit[i], model.upperPositionLimit[i] = low, high
+
+
+def _parse_urdf(path: Path) -> tuple[pin.Model, dict[str, Mimic]]:
+    """The Pinocchio model of a URDF file and its mimic joints; InputError (one line) for
+    anything unusable.
 
     urdfdom prints its complaints ("Error: ... at line 607 in joint.cpp") on file
     descriptor 2; they are captured around the parse and folded into the message.
@@ -111,20 +182,24 @@ def _parse_urdf(path: Path) -> pin.Model:
     name = printable(str(path))
     text = read_input(path, "URDF file", MAX_URDF_FILE)
     try:
-        ET.fromstring(text)
+        root = ET.fromstring(text)
     except ET.ParseError as exc:
         raise InputError(f"{name}: not valid XML ({exc})") from None
+    mimics = _mimics(root)
     with _captured_stderr() as captured:
         try:
-            model = pin.buildModelFromXML(text)
+            model = pin.buildModelFromXML(text, mimic=bool(mimics))
         except (ValueError, RuntimeError) as exc:
             model, error = None, exc
     if model is None:
         detail = "; ".join(captured.lines) or printable(str(error))
+        if mimics:  # a coupling Pinocchio cannot model: say which joints are coupled
+            detail += f"; mimic joints: {', '.join(printable(m) for m in mimics)}"
         raise InputError(f"{name}: not a valid URDF model ({detail[:300]})")
     if model.njoints <= 1:
         raise InputError(f"{name}: the URDF has no movable joints (a hand needs at least one)")
-    return model
+    _narrow_to_mimics(model, mimics, name)
+    return model, {n: m for n, (m, _, _) in mimics.items()}
 
 
 class _captured_stderr:
@@ -168,12 +243,21 @@ class Hand:
         lower, upper: position limits (nq,) [rad or m].
         effort: URDF effort limits (nv,) [N·m or N]; inf where the URDF gives none (≤ 0).
         frame_names: names of all Pinocchio frames (links, joints, fixed frames).
+        mimic: the coupled joints that follow an independent one, by name (not in q).
+        locked_joints: joints fixed at a value [rad or m] (not in q; see :meth:`locked`).
     """
 
-    def __init__(self, model: pin.Model, name: str, urdf_path: Path):
+    def __init__(self, model: pin.Model, name: str, urdf_path: Path,
+                 mimic: Mapping[str, Mimic] | None = None,
+                 locked_joints: Mapping[str, float] | None = None):
         self.model = model
         self.name = name
         self.urdf_path = Path(urdf_path)
+        self.mimic: dict[str, Mimic] = {n: m for n, m in (mimic or {}).items()
+                                        if model.existJointName(n)}
+        self.locked_joints: dict[str, float] = dict(locked_joints or {})
+        self._reduced: dict[tuple, Hand] = {}
+        self._unlocked: Hand = self
         self.frame_names: list[str] = [f.name for f in model.frames]
         self._frame_ids = {n: i for i, n in reversed(list(enumerate(self.frame_names)))}
         self.joint_names: list[str] = []
@@ -230,26 +314,35 @@ class Hand:
         q[idx] = np.clip(q[idx], self.lower[idx], self.upper[idx])
         return q
 
-    def configuration(self, angles: Mapping[str, float] | None = None) -> np.ndarray:
+    def configuration(self, angles: Mapping[str, float] | None = None,
+                      field: str = "configuration") -> np.ndarray:
         """q (nq,): the neutral configuration with the named 1-dof joints set [rad or m].
 
         Raises :class:`UnknownNameError` for a joint name the hand does not have and
         :class:`InputError` for a value outside the joint's position limits.
+        ``field`` names the mapping in the messages.
         """
         if angles is not None and not isinstance(angles, Mapping):
-            raise InputError(f"angles: must be a mapping joint name: value (got {quote(angles)})")
+            raise InputError(f"{field}: must be a mapping joint name: value "
+                             f"(got {quote(angles)})")
         angles = dict(angles or {})
         v = np.zeros(self.nv)
         direct: dict[int, float] = {}
         for jname, value in angles.items():
+            if jname in self.mimic:
+                raise InputError(f"{field}.{jname}: a mimic joint ({self.mimic[jname].describe()}"
+                                 f" in the URDF); set {self.mimic[jname].primary} instead")
+            if jname in self.locked_joints:
+                raise InputError(f"{field}.{jname}: locked at {self.locked_joints[jname]:g} "
+                                 "by locked_joints; change it there")
             if jname not in self._joint_v:
                 raise UnknownNameError("joint", jname, list(self._joint_v))
-            value = check_real(f"configuration.{jname}", value)
+            value = check_real(f"{field}.{jname}", value)
             if jname in self._joint_q:
                 iq = self._joint_q[jname]
                 lo, hi = self.lower[iq], self.upper[iq]
                 if not lo - 1e-12 <= value <= hi + 1e-12:
-                    raise InputError(f"configuration.{jname}: {value:g} is outside the joint "
+                    raise InputError(f"{field}.{jname}: {value:g} is outside the joint "
                                      f"limits [{lo:g}, {hi:g}]")
                 direct[iq] = value
             else:
@@ -258,6 +351,51 @@ class Hand:
         for iq, value in direct.items():
             q[iq] = value
         return q
+
+    def locked(self, values: Mapping[str, float] | None,
+               field: str = "locked_joints") -> Hand:
+        """This hand with the named 1-dof joints fixed at values [rad or m]; ``self`` if none.
+
+        The reduced model (``pinocchio.buildReducedModel`` at the neutral configuration
+        with the values set) turns them into fixed joints: q, v and the Jacobian lose
+        their coordinates, the frames and collision geometry stay where they were. A
+        locked primary joint takes its mimic joints with it. Reduced hands are cached per
+        set of values. Raises :class:`UnknownNameError` (closest names) for a joint the
+        hand does not have and :class:`InputError` for a value outside its limits.
+        """
+        values = dict(values or {})
+        base = self._unlocked
+        if values == self.locked_joints:
+            return self
+        if not values:
+            return base
+        key = tuple(sorted(values.items()))
+        with _cache_lock:
+            cached = base._reduced.get(key)
+        if cached is not None:
+            return cached
+        q = base.configuration(values, field=field)
+        ids = [base.model.getJointId(n) for n in values]
+        ids += [base.model.getJointId(m.joint) for m in base.mimic.values()
+                if m.primary in values]  # (Pinocchio cannot keep a mimic of a fixed joint)
+        model = pin.buildReducedModel(base.model, sorted(set(ids)), q)
+        hand = Hand(model, base.name, base.urdf_path, base.mimic, values)
+        hand._unlocked = base
+        with _cache_lock:
+            hand = base._reduced.setdefault(key, hand)
+        return hand
+
+    def effort_problems(self, largest: float = 50.0) -> tuple[list[str], list[str]]:
+        """(joints whose URDF effort limit exceeds ``largest`` [N·m or N], joints with none).
+
+        A hand's joints are rated at a few N·m; a limit of 1000 N·m (the Schunk SVH's
+        URDF) is a placeholder, and with ``joint_torque: urdf`` it never binds.
+        """
+        large = [n for n, e in zip(self.joint_names, self.effort, strict=True)
+                 if np.isfinite(e) and e > largest]
+        missing = [n for n, e in zip(self.joint_names, self.effort, strict=True)
+                   if not np.isfinite(e)]
+        return large, missing
 
     def check_configuration(self, q) -> np.ndarray:
         """q as a float array (nq,); InputError if the shape is wrong or q is not finite."""
@@ -269,7 +407,9 @@ class Hand:
         return q
 
     def __repr__(self) -> str:
-        return f"<Hand {self.name!r}: nq={self.nq}, nv={self.nv}, {len(self.frame_names)} frames>"
+        locked = f", {len(self.locked_joints)} locked" if self.locked_joints else ""
+        return (f"<Hand {self.name!r}: nq={self.nq}, nv={self.nv}, "
+                f"{len(self.frame_names)} frames{locked}>")
 
 
 _cache: dict[tuple[str, str, int, int], Hand] = {}
@@ -304,11 +444,12 @@ def load_hand(robot: str | os.PathLike, *, cache: bool = True) -> Hand:
             hand = _cache.get(key)
         if hand is not None:
             return hand
-    hand = Hand(_parse_urdf(path), name, path)
+    model, mimic = _parse_urdf(path)
+    hand = Hand(model, name, path, mimic)
     if cache:
         with _cache_lock:
             _cache[key] = hand
     return hand
 
 
-__all__ = ["Hand", "known_robots", "load_hand", "resolve_robot"]
+__all__ = ["Hand", "Mimic", "known_robots", "load_hand", "resolve_robot"]

@@ -47,6 +47,9 @@ SURFACE_TOLERANCE = 1e-3
 def resolve(robot, scene) -> tuple[Hand, Scene]:
     """The loaded hand and scene of a robot and an object file.
 
+    The hand has the file's ``locked_joints`` fixed (:meth:`Hand.locked`): every q, J
+    and search of the grasp is over the other joints.
+
     Args:
         robot: a :class:`Hand`, a URDF path, an example-robot-data name, or None for the
             object file's ``robot``.
@@ -63,7 +66,40 @@ def resolve(robot, scene) -> tuple[Hand, Scene]:
             raise InputError(f"{scene.source}: robot: no robot given (argument or command "
                              "line) and the object file names none")
         robot = scene.robot
-    return load_hand(robot), scene
+    hand = load_hand(robot)
+    try:
+        hand = hand.locked(scene.locked_joints)
+    except GraspPlannerError as exc:
+        raise with_context(f"{scene.source}: locked_joints: ", exc) from None
+    return hand, scene
+
+
+def hand_notes(hand: Hand, scene: Scene) -> list[str]:
+    """The report's notes on the hand model: coupled and locked joints, and URDF effort
+    limits that make ``joint_torque: urdf`` meaningless (above 50 N·m, or none)."""
+    notes = []
+    if hand.mimic:
+        notes.append("mimic joints follow their primary (not in q): "
+                     + ", ".join(m.describe() for m in hand.mimic.values()))
+    if hand.locked_joints:
+        notes.append("locked joints (not in q): " + ", ".join(
+            f"{n} = {v:g}" for n, v in hand.locked_joints.items()))
+    if scene.joint_torque == "urdf":
+        large, missing = hand.effort_problems()
+        if large:
+            peak = max(hand.effort[hand.joint_names.index(n)] for n in large)
+            notes.append(f"joint_torque: urdf: the URDF effort limits of {_few(large)} are "
+                         f"implausibly large for a hand joint (up to {peak:g} N·m), so they "
+                         "do not limit the grasp; give joint_torque in N·m")
+        if missing:
+            notes.append(f"joint_torque: urdf: {_few(missing)} have no URDF effort limit "
+                         "(0 or missing): their torque is not limited")
+    return notes
+
+
+def _few(names: list[str], shown: int = 4) -> str:
+    more = f" and {len(names) - shown} more" if len(names) > shown else ""
+    return ", ".join(names[:shown]) + more
 
 
 def contact_kinematics(hand: Hand, q, frames, offsets):
@@ -225,4 +261,4 @@ def build_grasp(hand, scene, q=None, *,
 # __init__ always imports it, so `import grasp_planner` (or any submodule) is enough.
 _grasp._hand_scene_builder = build_grasp
 
-__all__ = ["SURFACE_TOLERANCE", "build_grasp", "contact_kinematics", "resolve"]
+__all__ = ["SURFACE_TOLERANCE", "build_grasp", "contact_kinematics", "hand_notes", "resolve"]

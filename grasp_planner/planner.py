@@ -32,7 +32,7 @@ from .errors import (
 )
 from .fingertip import contact_check
 from .grasp import Grasp
-from .kinematics import build_grasp, resolve
+from .kinematics import build_grasp, hand_notes, resolve
 from .limit_surface import MODELS
 from .optimize import BACKENDS, OBJECTIVES
 from .report import ContactReport, Report
@@ -151,6 +151,7 @@ def analyse(robot=None, scene=None, *, model: str = "linear", objective: str = "
     report.contact_check, check_note = contact_check(hand, scene)
     if check_note:
         notes.append(check_note)
+    notes.extend(hand_notes(hand, scene))
     report.notes.extend(notes)
     result = PlanResult(report, grasp, forces=solution.forces, sensitivity=sensitivity)
     if report.status == "holds" and disturbances and sensitivity is not None and n_samples > 0:

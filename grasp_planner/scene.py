@@ -35,7 +35,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -159,6 +159,8 @@ class Scene:
     #: the validated file; a grasp search reads its ``search`` and pad fields and writes
     #: the grasps it finds from it
     spec: SceneSpec | None = None
+    #: joints fixed at a position [rad or m] (``locked_joints``): not part of q
+    locked_joints: Mapping[str, float] = field(default_factory=dict)
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "<dict>",
@@ -219,6 +221,7 @@ class Scene:
             joint_stiffness=spec.stiffness.joint,
             pad=spec.stiffness.pad.stiffness() if spec.stiffness.pad is not None else None,
             disturbances=spec.disturbances, spec=spec,
+            locked_joints=dict(spec.locked_joints),
         )
 
     @property

@@ -1,0 +1,201 @@
+"""Hand files from the field: each trait on a hand the test writes (robots/tri_hand.urdf changed).
+
+Mimic joints, a wrist to lock, a hand on an arm, meshes in two folders, a fingertip mesh
+of 20k triangles: what the dex-urdf LEAP, Shadow, SVH and Ability hands have.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+
+from grasp_planner import build_grasp, load_hand, load_scene
+from grasp_planner.errors import InputError, UnknownNameError
+from grasp_planner.kinematics import contact_kinematics, hand_notes, resolve
+
+ROBOTS = Path(__file__).resolve().parent.parent / "robots"
+TRI = ROBOTS / "tri_hand.urdf"
+FINGERS = ("f1", "f2", "f3")
+
+
+def _joint(root, name):
+    return next(j for j in root.iter("joint") if j.get("name") == name)
+
+
+def _link(root, name):
+    return next(ln for ln in root.iter("link") if ln.get("name") == name)
+
+
+def write_hand(path: Path, *, mimic=None, arm=(), effort=None) -> Path:
+    """tri_hand, changed: ``mimic`` (multiplier, offset): every f*_pip mimics its f*_mcp;
+    ``arm``: lengths [m] of a serial chain of revolute joints (about x, ±0.5 rad) from a
+    new root link ``arm0`` up to the palm, the last one ``wrist``; ``effort``: every
+    joint's URDF effort limit."""
+    tree = ET.parse(TRI)
+    root = tree.getroot()
+    if mimic is not None:
+        for f in FINGERS:
+            ET.SubElement(_joint(root, f"{f}_pip"), "mimic", joint=f"{f}_mcp",
+                          multiplier=str(mimic[0]), offset=str(mimic[1]))
+    links = [f"arm{k}" for k in range(len(arm))] + ["palm"]
+    for k, length in enumerate(arm):  # arm0 (the root) → arm1 → ... → palm, along z
+        root.insert(0, ET.Element("link", name=links[k]))
+        joint = ET.SubElement(root, "joint", name="wrist" if k == len(arm) - 1
+                              else f"arm_j{k}", type="revolute")
+        ET.SubElement(joint, "parent", link=links[k])
+        ET.SubElement(joint, "child", link=links[k + 1])
+        ET.SubElement(joint, "origin", xyz=f"0 0 {length}", rpy="0 0 0")
+        ET.SubElement(joint, "axis", xyz="1 0 0")
+        ET.SubElement(joint, "limit", lower="-0.5", upper="0.5", effort="5", velocity="5")
+    if effort is not None:
+        for limit in root.iter("limit"):
+            limit.set("effort", str(effort))
+    tree.write(path)
+    return path
+
+
+def sphere_scene(urdf: Path, lift: float = 0.0, **fields) -> dict:
+    """The tri_hand ball grasp of robots/tri_hand_sphere.yaml on another URDF, the ball
+    ``lift`` [m] higher (a palm at the end of an arm of that length)."""
+    doc = yaml.safe_load((ROBOTS / "tri_hand_sphere.yaml").read_text())
+    doc["robot"] = str(urdf)
+    doc["object"]["pose"]["position"][2] += lift
+    doc.update(fields)
+    return doc
+
+
+# --- 1. mimic joints ---------------------------------------------------------------------
+
+def test_mimic_joints_follow_their_primary(tmp_path):
+    """f*_pip = 0.5·f*_mcp + 0.1: q has the 6 independent joints, FK and J honour the coupling."""
+    hand = load_hand(write_hand(tmp_path / "mimic.urdf", mimic=(0.5, 0.1)), cache=False)
+    assert (hand.nq, hand.nv) == (6, 6)
+    assert hand.joint_names == [f"{f}_{j}" for f in FINGERS for j in ("abd", "mcp")]
+    assert set(hand.mimic) == {f"{f}_pip" for f in FINGERS}
+    with pytest.raises(InputError, match=r"configuration\.f1_pip: a mimic joint .*set f1_mcp"):
+        hand.configuration({"f1_pip": 0.2})
+
+    q = hand.configuration({"f1_mcp": 0.6, "f2_mcp": -0.2, "f3_abd": 0.1})
+    data = hand.model.createData()
+    pin.framesForwardKinematics(hand.model, data, q)
+    for f in FINGERS:
+        # the pip angle: the rotation between the proximal and distal links about -y
+        mcp = q[hand.joint_names.index(f"{f}_mcp")]
+        rel = data.oMf[hand.frame_id(f"{f}_proximal")].actInv(
+            data.oMf[hand.frame_id(f"{f}_distal")])
+        angle = pin.log3(rel.rotation) @ np.array([0.0, -1.0, 0.0])
+        assert angle == pytest.approx(0.5 * mcp + 0.1, abs=1e-12)
+
+    # the contact Jacobian over the independent q against finite differences of FK
+    frames, offsets = ["f1_tip", "f2_tip"], np.array([[-0.01, 0.0, 0.0], [-0.01, 0, 0]])
+    p0, linear, _ = contact_kinematics(hand, q, frames, offsets)
+    h = 1e-6
+    for k in range(hand.nv):
+        dq = np.zeros(hand.nv)
+        dq[k] = h
+        plus, _, _ = contact_kinematics(hand, q + dq, frames, offsets)
+        minus, _, _ = contact_kinematics(hand, q - dq, frames, offsets)
+        np.testing.assert_allclose(linear[:, :, k], (plus - minus) / (2 * h), atol=1e-8)
+    # and the coupling moves the tip: the mcp column differs from the uncoupled hand's
+    free = load_hand(write_hand(tmp_path / "free.urdf"), cache=False)
+    qf = free.configuration({"f1_mcp": 0.6, "f1_pip": 0.4})
+    _, lin_free, _ = contact_kinematics(free, qf, ["f1_tip"], offsets[:1])
+    mcp_free = lin_free[0, :, free.joint_names.index("f1_mcp")]
+    pip_free = lin_free[0, :, free.joint_names.index("f1_pip")]
+    np.testing.assert_allclose(linear[0, :, hand.joint_names.index("f1_mcp")],
+                               mcp_free + 0.5 * pip_free, atol=1e-12)
+
+
+def test_mimic_limits_narrow_the_primary(tmp_path):
+    """f*_pip ∈ [0, 1.7] (its URDF limits) and pip = 2·mcp − 0.4: mcp ∈ [0.2, 1.05]."""
+    hand = load_hand(write_hand(tmp_path / "mimic.urdf", mimic=(2.0, -0.4)), cache=False)
+    i = hand.joint_names.index("f1_mcp")
+    assert (hand.lower[i], hand.upper[i]) == pytest.approx((0.2, 1.05))
+
+
+def test_implausible_urdf_efforts_are_noted(tmp_path):
+    """joint_torque: urdf with efforts of 1000 N·m (the SVH URDF): the report says so."""
+    urdf = write_hand(tmp_path / "strong.urdf", effort=1000)
+    scene = load_scene(sphere_scene(urdf, limits={"joint_torque": "urdf"}))
+    hand, scene = resolve(None, scene)
+    notes = hand_notes(hand, scene)
+    assert any("implausibly large" in n and "1000 N·m" in n for n in notes), notes
+    plain = load_scene(sphere_scene(TRI, limits={"joint_torque": "urdf"}))
+    assert not [n for n in hand_notes(*resolve(None, plain)) if "joint_torque" in n]
+
+
+# --- 2. locked joints --------------------------------------------------------------------
+
+def test_locked_wrist_leaves_the_fingers(tmp_path):
+    """A wrist between a forearm and the palm, locked at 0.3 rad: one DoF fewer, the palm
+    where the wrist puts it, and placement moves only the fingers."""
+    from grasp_planner import place_fingertips
+
+    urdf = write_hand(tmp_path / "wrist.urdf", arm=(0.05,))
+    full = load_hand(urdf, cache=False)
+    assert "wrist" in full.joint_names and full.nv == 10
+    scene = load_scene(sphere_scene(urdf, 0.05, locked_joints={"wrist": 0.0}))
+    hand, _ = resolve(None, scene)
+    assert hand.nv == full.nv - 1 and "wrist" not in hand.joint_names
+    grasp = build_grasp(None, scene)
+    assert grasp.J.shape[1] == full.nv - 1
+
+    locked = full.locked({"wrist": 0.3})
+    data = locked.model.createData()
+    q = locked.neutral()
+    pin.framesForwardKinematics(locked.model, data, q)
+    R = data.oMf[locked.frame_id("palm")].rotation
+    np.testing.assert_allclose(R, pin.rpy.rpyToMatrix(0.3, 0, 0), atol=1e-12)
+
+    # placement with the wrist locked at 0.3: the full hand at (wrist 0.3, the placed
+    # finger angles) has every fingertip sphere (r = 10 mm) tangent to the ball (30 mm)
+    bare = build_grasp(TRI, load_scene(sphere_scene(TRI)))
+    targets = bare.scene.object.pose.transform_hand_to_object(
+        [c.position for c in bare.contacts])
+    palm = data.oMf[locked.frame_id("palm")]
+    tilted = load_scene(sphere_scene(urdf, 0.05, locked_joints={"wrist": 0.3}))
+    hand, _ = resolve(None, tilted)
+    assert hand.locked_joints == {"wrist": 0.3}
+    placement = place_fingertips(hand, tilted, targets=targets,
+                                 pose0=(palm.act(bare.scene.object.pose.position), np.eye(3)))
+    assert placement.ok and placement.q.shape == (full.nq - 1,)
+    angles = dict(zip(hand.joint_names, placement.q, strict=True))
+    q_full = full.configuration({**angles, "wrist": 0.3})
+    data = full.model.createData()
+    pin.framesForwardKinematics(full.model, data, q_full)
+    for f in FINGERS:
+        centre = data.oMf[full.frame_id(f"{f}_tip")].translation
+        assert np.linalg.norm(centre - placement.position) == pytest.approx(0.04, abs=2e-4)
+
+
+def test_locked_joints_are_validated(tmp_path):
+    urdf = write_hand(tmp_path / "wrist.urdf", arm=(0.05,))
+    with pytest.raises(UnknownNameError, match=r"locked_joints: unknown joint 'wrst'; "
+                                                r"did you mean 'wrist'"):
+        resolve(None, load_scene(sphere_scene(urdf, locked_joints={"wrst": 0.0})))
+    with pytest.raises(InputError, match=r"locked_joints\.wrist: 0\.9 is outside the joint "
+                                         r"limits \[-0\.5, 0\.5\]"):
+        resolve(None, load_scene(sphere_scene(urdf, locked_joints={"wrist": 0.9})))
+    with pytest.raises(InputError, match=r"locked_joints\.wrist: must be a number"):
+        load_scene(sphere_scene(urdf, locked_joints={"wrist": "up"}))
+    with pytest.raises(InputError, match=r"configuration\.wrist: locked at 0"):
+        scene = sphere_scene(urdf, 0.05, locked_joints={"wrist": 0.0})
+        scene["configuration"] = {**scene["configuration"], "wrist": 0.1}
+        build_grasp(None, load_scene(scene))
+
+
+def test_locking_a_primary_locks_its_mimic_joints(tmp_path):
+    full = load_hand(write_hand(tmp_path / "mimic.urdf", mimic=(0.5, 0.1)), cache=False)
+    locked = full.locked({"f1_mcp": 0.4})
+    assert locked.nv == full.nv - 1 and "f1_pip" not in locked.mimic
+    data = locked.model.createData()
+    pin.framesForwardKinematics(locked.model, data, locked.neutral())
+    rel = data.oMf[locked.frame_id("f1_proximal")].actInv(
+        data.oMf[locked.frame_id("f1_distal")])
+    assert pin.log3(rel.rotation) @ np.array([0.0, -1.0, 0.0]) == pytest.approx(0.3)
+    assert full.locked({"f1_mcp": 0.4}) is locked and locked.locked({}) is full
