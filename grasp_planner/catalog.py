@@ -8,10 +8,13 @@ as the package data ``grasp_planner/examples/`` (pyproject maps that package ont
 
 Hands: a robot is listed as a hand when its kinematic tree has at least
 :data:`MIN_FINGERS` serial branches (fingers) of at least two joints each and every
-branch tip lies within :data:`MAX_SPAN` of the root at the neutral configuration —
+branch tip lies within :data:`MAX_SPAN` of the palm at the neutral configuration —
 that keeps the Allegro hands and drops arms (one branch), grippers (two), quadrupeds
-(legs of about 0.3 m and more) and humanoids. A finger's tip frame is the body frame of
-its last link farthest from that link's joint.
+(legs of about 0.3 m and more) and humanoids. The palm is the body of the deepest
+common ancestor of the branches (:attr:`~grasp_planner.hand.Hand.palm_joint`): the
+root for a bare hand, the wrist for a hand on a forearm or an arm (the Shadow URDF's
+fingertips are 0.41–0.44 m from its forearm root). A finger's tip frame is the body
+frame of its last link farthest from that link's joint.
 """
 
 from __future__ import annotations
@@ -102,7 +105,8 @@ def finger_tips(hand) -> list[str]:
         if not frames:
             return []
         tip = max(frames, key=lambda f: (np.linalg.norm(data.oMf[f].translation - origin), f))
-        if np.linalg.norm(data.oMf[tip].translation - data.oMi[0].translation) > MAX_SPAN:
+        palm = data.oMi[hand.palm_joint].translation
+        if np.linalg.norm(data.oMf[tip].translation - palm) > MAX_SPAN:
             return []
         tips.append(model.frames[tip].name)
     return tips if len(tips) >= MIN_FINGERS else []

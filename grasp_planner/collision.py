@@ -13,12 +13,13 @@ Pairs checked, at a configuration q and an object pose:
   contact fingertips touch the object at distance 0 by construction, so they pass and
   are still checked (a fingertip pressed into the object fails);
 - geometries of two different fingers (a finger is the subtree below a joint whose
-  parent is the hand's root body), and the palm (the root body) against finger
-  links not attached to it directly: penetration at most ``tolerance``. Links of one
-  finger and a finger's first link against the palm touch at their joints in the URDF
-  and are not checked, nor are pairs that already overlap at the hand's neutral
-  configuration (coarse boxes where a finger is mounted: the Allegro thumb's second
-  link and the palm box overlap by 7 mm at rest).
+  parent is the palm, :attr:`~grasp_planner.hand.Hand.palm_joint`: the root body of a
+  bare hand, the wrist of a hand on an arm), and the palm (with the arm or forearm
+  links above it) against finger links not attached to it directly: penetration at
+  most ``tolerance``. Links of one finger and a finger's first link against the palm
+  touch at their joints in the URDF and are not checked, nor are pairs that already
+  overlap at the hand's neutral configuration (coarse boxes where a finger is mounted:
+  the Allegro thumb's second link and the palm box overlap by 7 mm at rest).
 
 For a non-convex mesh the object is a surface (BVH): coal reports the depth of each
 triangle pair, which underestimates how deep a link is inside; such a mesh counts a
@@ -91,7 +92,7 @@ class CollisionChecker:
         geometry, self._convex = shape.coal_geometry()
         self.object_id = self.geom_model.addGeometryObject(
             pin.GeometryObject("object", 0, 0, pin.SE3.Identity(), geometry))
-        finger = self._fingers(hand.model)
+        finger = self._fingers(hand.model, hand.palm_joint)
         self._object_pairs, self._hand_pairs = [], []
         for a in range(self.n_hand):
             self._object_pairs.append(self._add(a, self.object_id))
@@ -129,21 +130,26 @@ class CollisionChecker:
         return len(self.geom_model.collisionPairs) - 1
 
     @staticmethod
-    def _fingers(model) -> dict[int, int]:
-        """Joint id → the id of its finger's first joint (0 for the root body)."""
-        finger = {0: 0}
-        for j in range(1, model.njoints):
-            parent = model.parents[j]
-            finger[j] = j if parent == 0 else finger[parent]
+    def _fingers(model, palm: int = 0) -> dict[int, int]:
+        """Joint id → the id of its finger's first joint (0 for the palm and the joints
+        above it: the wrist and arm of a hand that has them)."""
+        arm, j = {0}, palm
+        while j != 0:
+            arm.add(j)
+            j = int(model.parents[j])
+        finger: dict[int, int] = {}
+        for j in range(model.njoints):
+            parent = int(model.parents[j])
+            finger[j] = 0 if j in arm else j if parent in arm else finger[parent]
         return finger
 
     @staticmethod
     def _checked(model, finger, ja: int, jb: int) -> bool:
-        if ja == jb:
+        if ja == jb or finger[ja] == finger[jb] == 0:
             return False
-        if ja == 0 or jb == 0:  # the palm: only links not attached to it directly
-            other = jb if ja == 0 else ja
-            return model.parents[other] != 0
+        if finger[ja] == 0 or finger[jb] == 0:  # the palm: only links not attached to it
+            other = jb if finger[ja] == 0 else ja
+            return finger[other] != other
         return finger[ja] != finger[jb]
 
     def check(self, q, position, rotation) -> Collisions:

@@ -278,6 +278,32 @@ class Hand:
         self.effort = np.where((effort > 0) & np.isfinite(effort), effort, np.inf)
         self._local = threading.local()
 
+    @functools.cached_property
+    def palm_joint(self) -> int:
+        """Pinocchio id of the joint that carries the palm: the deepest common ancestor of
+        the kinematic tree's leaves (0, the root, for a bare hand; the wrist joint for a
+        hand at the end of a forearm or an arm, as in the Shadow hand's URDF)."""
+        model = self.model
+        has_child = {int(model.parents[j]) for j in range(1, model.njoints)}
+        common: list[int] | None = None
+        for leaf in (j for j in range(1, model.njoints) if j not in has_child):
+            path, j = [], leaf
+            while j != 0:
+                path.append(j)
+                j = int(model.parents[j])
+            path = [0, *reversed(path)]  # root → leaf
+            if common is None:
+                common = path
+            else:
+                n = 0
+                while n < min(len(common), len(path)) and common[n] == path[n]:
+                    n += 1
+                common = common[:n]
+        if not common:
+            return 0
+        # a single chain (an arm) has its leaf as the common ancestor: no palm above it
+        return common[-1] if len(common) > 1 and common[-1] in has_child else 0
+
     @property
     def nq(self) -> int:
         """Number of position coordinates."""

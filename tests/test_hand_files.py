@@ -199,3 +199,27 @@ def test_locking_a_primary_locks_its_mimic_joints(tmp_path):
         data.oMf[locked.frame_id("f1_distal")])
     assert pin.log3(rel.rotation) @ np.array([0.0, -1.0, 0.0]) == pytest.approx(0.3)
     assert full.locked({"f1_mcp": 0.4}) is locked and locked.locked({}) is full
+
+
+# --- 3. a hand at the end of an arm ------------------------------------------------------
+
+def test_hand_on_an_arm_is_found_from_its_palm(tmp_path):
+    """tri_hand on a 0.4 m chain of three arm links: its fingertips are 0.49 m from the
+    root, and the same fingertips as the bare hand's are found (distances from the palm)."""
+    from grasp_planner.catalog import MAX_SPAN, finger_tips
+    from grasp_planner.collision import CollisionChecker
+
+    bare = load_hand(TRI)
+    arm = load_hand(write_hand(tmp_path / "arm.urdf", arm=(0.15, 0.15, 0.1)), cache=False)
+    assert bare.palm_joint == 0 and arm.model.names[arm.palm_joint] == "wrist"
+    tips = finger_tips(bare)
+    assert tips == ["f1_tip", "f2_tip", "f3_tip"]
+    data = arm.model.createData()
+    pin.framesForwardKinematics(arm.model, data, arm.neutral())
+    assert min(np.linalg.norm(data.oMf[arm.frame_id(t)].translation) for t in tips) > MAX_SPAN
+    assert finger_tips(arm) == tips
+    # the fingers are still three fingers for the collision checks (palm = the wrist's body)
+    fingers = CollisionChecker._fingers(arm.model, arm.palm_joint)
+    firsts = {fingers[arm.model.getJointId(f"{f}_pip")] for f in FINGERS}
+    assert firsts == {arm.model.getJointId(f"{f}_abd") for f in FINGERS}
+    assert {fingers[arm.model.getJointId(n)] for n in ("arm_j0", "arm_j1", "wrist")} == {0}
