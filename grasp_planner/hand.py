@@ -278,6 +278,25 @@ class Hand:
         self.effort = np.where((effort > 0) & np.isfinite(effort), effort, np.inf)
         self._local = threading.local()
 
+    @property
+    def unlocked(self) -> Hand:
+        """The hand without locked joints (``self`` when none are locked)."""
+        return self._unlocked
+
+    def fixed_joint_values(self, q) -> dict[str, float]:
+        """Positions [rad or m] at q (nq,) of the URDF joints not in q: the locked joints
+        and every mimic joint (q_m = k q_p + c, its primary in q or locked)."""
+        q = self.check_configuration(q)
+        values = dict(self.locked_joints)
+        for name in self.joint_names:
+            if name in self._joint_q:
+                values[name] = float(q[self._joint_q[name]])
+        fixed = dict(self.locked_joints)
+        for m in self._unlocked.mimic.values():
+            if m.primary in values:
+                fixed[m.joint] = m.multiplier * values[m.primary] + m.offset
+        return fixed
+
     @functools.cached_property
     def palm_joint(self) -> int:
         """Pinocchio id of the joint that carries the palm: the deepest common ancestor of

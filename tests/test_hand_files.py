@@ -223,3 +223,117 @@ def test_hand_on_an_arm_is_found_from_its_palm(tmp_path):
     firsts = {fingers[arm.model.getJointId(f"{f}_pip")] for f in FINGERS}
     assert firsts == {arm.model.getJointId(f"{f}_abd") for f in FINGERS}
     assert {fingers[arm.model.getJointId(n)] for n in ("arm_j0", "arm_j1", "wrist")} == {0}
+
+
+# --- 4. meshes in two folders ------------------------------------------------------------
+
+def _mesh_geometry(link, path: Path, kinds=("collision",)) -> None:
+    """Replace the link's collision geometry by the mesh file ``path`` (and add a visual)."""
+    for kind in kinds:
+        for element in link.findall(kind):
+            link.remove(element)
+        element = ET.SubElement(link, kind)
+        ET.SubElement(element, "origin", xyz="0 0 0", rpy="0 0 0")
+        ET.SubElement(ET.SubElement(element, "geometry"), "mesh", filename=str(path))
+
+
+def write_mesh_hand(folder: Path, tip_subdivisions: int = 3) -> Path:
+    """tri_hand with an STL palm disc in meshes/palm/ and STL fingertip spheres (an
+    icosphere of radius 10 mm) in meshes/tips/, named relative to the URDF."""
+    import trimesh
+
+    (folder / "meshes" / "palm").mkdir(parents=True)
+    (folder / "meshes" / "tips").mkdir(parents=True)
+    disc = trimesh.creation.cylinder(radius=0.045, height=0.01)
+    disc.apply_translation([0, 0, -0.005])
+    disc.export(folder / "meshes" / "palm" / "palm.stl")
+    tip = trimesh.creation.icosphere(subdivisions=tip_subdivisions, radius=0.01)
+    tip.export(folder / "meshes" / "tips" / "tip.stl")
+    tree = ET.parse(TRI)
+    root = tree.getroot()
+    _mesh_geometry(_link(root, "palm"), Path("meshes/palm/palm.stl"), ("collision", "visual"))
+    for f in FINGERS:
+        _mesh_geometry(_link(root, f"{f}_tip"), Path("meshes/tips/tip.stl"),
+                       ("collision", "visual"))
+    tree.write(folder / "mesh_hand.urdf")
+    return folder / "mesh_hand.urdf"
+
+
+def test_meshes_in_two_folders_export_to_mujoco(tmp_path):
+    import mujoco
+
+    from grasp_planner import optimize_forces
+    from grasp_planner.sim.scene import export_mjcf
+
+    urdf = write_mesh_hand(tmp_path / "hand")
+    scene = sphere_scene(urdf)
+    scene["contacts"] = [{**c, "model": "soft", "patch": {"fingertip_radius": 0.01}}
+                         for c in scene["contacts"]]
+    grasp = build_grasp(None, load_scene(scene))
+    forces = optimize_forces(grasp, model="linear", objective="min_alpha").forces
+    out = tmp_path / "export" / "scene.xml"
+    out.parent.mkdir()
+    export_mjcf(grasp, forces, out)
+    model = mujoco.MjModel.from_xml_path(str(out))
+    names = {model.mesh(k).name for k in range(model.nmesh)}
+    assert {"palm", "tip"} <= names
+    # the compiled meshes are the files' (MuJoCo moves a mesh into its inertial frame, so
+    # compare its diameter): the 90 × 10 mm palm disc, the 20 mm tip
+    from scipy.spatial.distance import pdist
+
+    for name, diameter in (("palm", np.hypot(0.09, 0.01)), ("tip", 0.02)):
+        m = model.mesh(name)
+        verts = model.mesh_vert[m.vertadr[0]:m.vertadr[0] + m.vertnum[0]]
+        assert pdist(verts).max() == pytest.approx(diameter, rel=1e-3)
+
+
+def test_mujoco_scene_keeps_mimic_and_locked_joints(tmp_path):
+    """The ball grasp on tri_hand with f*_pip = k·f*_mcp (k from the file's angles) on a
+    locked wrist: MuJoCo's keyframe puts every fingertip where Pinocchio does, the wrist
+    is held by an equality at its locked value and only the free joints are actuated."""
+    import mujoco
+
+    from grasp_planner import optimize_forces
+    from grasp_planner.sim.scene import build_scene
+
+    doc = sphere_scene(TRI, locked_joints={"wrist": 0.2})
+    tilt = pin.rpy.rpyToMatrix(0.2, 0, 0)  # the palm, turned by the wrist, 5 cm up
+    position = doc["object"]["pose"]["position"]
+    doc["object"]["pose"]["position"] = (tilt @ position + [0, 0, 0.05]).tolist()
+    doc["object"]["pose"]["rpy"] = [0.2, 0.0, 0.0]
+    for c in doc["contacts"]:
+        c["normal"] = (tilt @ c["normal"]).tolist()
+    config = doc["configuration"]
+    k = config["f1_pip"] / config["f1_mcp"]
+    urdf = write_hand(tmp_path / "both.urdf", mimic=(k, 0.0), arm=(0.05,))
+    doc["robot"] = str(urdf)
+    doc["configuration"] = {n: v for n, v in config.items() if not n.endswith("_pip")}
+    doc["contacts"] = [{**c, "model": "soft", "patch": {"fingertip_radius": 0.01}}
+                       for c in doc["contacts"]]
+    grasp = build_grasp(None, load_scene(doc))
+    assert grasp.J.shape[1] == 6
+    forces = optimize_forces(grasp, model="linear", objective="min_alpha").forces
+    built = build_scene(grasp, forces)
+    model = built.spec.compile()
+    assert model.nu == 6
+    eq = model.eq("locked_wrist")
+    assert eq.type[0] == mujoco.mjtEq.mjEQ_JOINT and eq.data[0] == pytest.approx(0.2)
+    assert np.all(eq.data[1:5] == 0.0)
+    assert model.qpos0[model.jnt_qposadr[model.joint("wrist").id]] == 0.0  # q_ref
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("planned").id)
+    mujoco.mj_kinematics(model, data)
+    for joint, value in (("f2_pip", config["f2_pip"]), ("wrist", 0.2)):
+        assert data.qpos[model.jnt_qposadr[model.joint(joint).id]] == pytest.approx(value)
+    hand = grasp.hand
+    pdata = hand.model.createData()
+    pin.framesForwardKinematics(hand.model, pdata, grasp.q)
+    for f in FINGERS:
+        np.testing.assert_allclose(data.body(f"{f}_tip").xpos,
+                                   pdata.oMf[hand.frame_id(f"{f}_tip")].translation, atol=1e-9)
+    for _ in range(200):  # 0.2 s: the wrist stays locked, the pip follows its mcp
+        mujoco.mj_step(model, data)
+    wrist = data.qpos[model.jnt_qposadr[model.joint("wrist").id]]
+    mcp, pip = (data.qpos[model.jnt_qposadr[model.joint(n).id]] for n in ("f1_mcp", "f1_pip"))
+    # (MuJoCo's equalities are soft: a few mrad under the grasp's torques)
+    assert wrist == pytest.approx(0.2, abs=1e-3) and pip == pytest.approx(k * mcp, abs=5e-3)

@@ -2,9 +2,15 @@
 
 - The hand comes from its URDF through MuJoCo's own URDF import, with the compiler
   options it needs (``balanceinertia``: the Allegro URDF's inertias violate the triangle
-  inequality; ``strippath`` + ``meshdir``: its ``package://`` mesh paths; ``fusestatic``
-  off so the fingertip links keep their bodies). The hand's own geoms stay as visuals
-  (``contype = conaffinity = 0``).
+  inequality; ``fusestatic`` off so the fingertip links keep their bodies). Every mesh
+  file name (``package://`` in example-robot-data, or relative to the URDF) is resolved
+  to an absolute path before the import, so meshes may sit in any number of folders
+  (dex-urdf's hands keep visual and collision meshes apart). The hand's own geoms stay
+  as visuals (``contype = conaffinity = 0``).
+- Joints not in q: MuJoCo's URDF import turns each ``<mimic>`` into a joint equality
+  q_m = c + k q_p; each locked joint (``locked_joints``) gets one holding it at its
+  value. Both are as stiff as the contacts (``solref``); only the joints of q have
+  actuators.
 - The URDF's joint damping (3–10 N·m·s/rad) and friction loss (5–12 N·m) are far larger
   than the torques of a grasp (≈ 0.1 N·m) and would hold the fingers by themselves;
   they are replaced by a small damping (``joint_damping``) and no friction loss.
@@ -76,27 +82,33 @@ class SimScene:
     options: SimOptions = field(default_factory=SimOptions)
 
 
+#: a URDF ``<mesh filename="...">`` attribute: (prefix, quote, file name)
+_MESH_FILE = re.compile(r"""(<mesh\s[^>]*?filename\s*=\s*)(["'])(.*?)\2""", re.S)
+
+
 def _urdf_with_compiler(urdf: Path) -> str:
-    """The URDF text with a ``<mujoco><compiler .../></mujoco>`` extension element."""
+    """The URDF text with a ``<mujoco><compiler .../></mujoco>`` extension element and
+    every mesh file name resolved to its absolute path (:func:`_resolve_mesh`).
+
+    MuJoCo's URDF import takes one ``meshdir`` for every mesh; dex-urdf's hands keep
+    their visual and collision meshes in two folders, so each file is named in full
+    instead (``strippath`` off).
+    """
     text = urdf.read_text()
-    meshes = re.findall(r'<mesh\s[^>]*filename\s*=\s*"([^"]+)"', text)
-    attrs = 'balanceinertia="true" discardvisual="false" fusestatic="false" strippath="true"'
-    if meshes:
-        attrs += f" meshdir={quoteattr(str(_mesh_dir(urdf, meshes)))}"
+
+    def absolute(match: re.Match) -> str:
+        path = _resolve_mesh(urdf, match.group(3))
+        if not path.is_file():
+            raise InputError(f"{urdf}: mesh {match.group(3)} not found ({path})")
+        return f"{match.group(1)}{quoteattr(str(path))}"
+
+    text = _MESH_FILE.sub(absolute, text)
+    attrs = 'balanceinertia="true" discardvisual="false" fusestatic="false" strippath="false"'
     element = f"<mujoco><compiler {attrs}/></mujoco>"
     text, n = re.subn(r"(<robot\b[^>]*>)", lambda m: m.group(1) + element, text, count=1)
     if n != 1:
         raise InputError(f"{urdf}: no <robot> element")
     return text
-
-
-def _mesh_dir(urdf: Path, meshes: list[str]) -> Path:
-    """The one folder of the URDF's meshes (``package://`` resolved in example-robot-data)."""
-    dirs = {_resolve_mesh(urdf, m).parent for m in meshes}
-    if len(dirs) != 1:
-        raise InputError(f"{urdf}: meshes in {len(dirs)} folders; MuJoCo's URDF import "
-                         "takes one mesh folder")
-    return dirs.pop()
 
 
 def _resolve_mesh(urdf: Path, name: str) -> Path:
@@ -199,6 +211,16 @@ def build_scene(grasp, forces, options: SimOptions | None = None) -> SimScene:
         joint.damping = [opts.joint_damping, 0.0, 0.0] if np.ndim(joint.damping) \
             else opts.joint_damping
         joint.frictionloss = 0.0
+    # joints not in q: a locked joint is held at its value by a joint equality (MuJoCo's
+    # URDF import already turns each <mimic> into one: q_m = c + k q_p)
+    fixed = hand.fixed_joint_values(grasp.q)
+    for name, value in hand.locked_joints.items():
+        eq = spec.add_equality(name=f"locked_{name}", type=mujoco.mjtEq.mjEQ_JOINT,
+                               objtype=mujoco.mjtObj.mjOBJ_JOINT, name1=name)
+        # polycoef: q − q_ref = a0 (no second joint; the URDF import's q_ref is 0)
+        eq.data[:5] = [value, 0.0, 0.0, 0.0, 0.0]
+    for eq in spec.equalities:  # as stiff as the contacts (MuJoCo's default: 20 ms)
+        eq.solref = list(opts.solref)
     for k, name in enumerate(names):
         act = spec.add_actuator(name=f"servo_{name}", target=name,
                                 trntype=mujoco.mjtTrn.mjTRN_JOINT)
@@ -212,10 +234,10 @@ def build_scene(grasp, forces, options: SimOptions | None = None) -> SimScene:
     model0 = spec.compile()
     data0 = mujoco.MjData(model0)
     q = np.asarray(grasp.q, dtype=float)
-    hand_qpos = _hand_qpos(model0, hand, names, q)
+    hand_qpos = _hand_qpos(model0, hand, [*names, *fixed], q)
     data0.qpos[:] = 0.0
     data0.qpos[hand_qpos] = [q[hand.model.joints[hand.model.getJointId(n)].idx_q]
-                             for n in names]
+                             for n in names] + list(fixed.values())
     mujoco.mj_kinematics(model0, data0)
     _refuse_floating_pads(grasp)
     pads = []
@@ -249,7 +271,7 @@ def build_scene(grasp, forces, options: SimOptions | None = None) -> SimScene:
     qpos[hand_qpos] = data0.qpos[hand_qpos]
     qpos[model0.nq:model0.nq + 3] = obj.pose.position
     qpos[model0.nq + 3:] = _quat_wxyz(obj.pose.rotation)
-    ctrl = data0.qpos[hand_qpos]
+    ctrl = data0.qpos[hand_qpos[:len(names)]]
     spec.add_key(name="planned", qpos=qpos, ctrl=ctrl)
     # MJCF has no constant body force: the file's external wrench rides along as data and
     # simulate() applies it through xfrc_applied.
@@ -285,7 +307,9 @@ def _hand_qpos(model, hand, names: list[str], q) -> np.ndarray:
 def export_mjcf(grasp, forces, path, options: SimOptions | None = None) -> SimScene:
     """Write the scene's MJCF to ``path`` (atomically) and return the scene.
 
-    The file loads with ``mujoco.MjModel.from_xml_path(path)``; mesh paths are absolute.
+    The file loads with ``mujoco.MjModel.from_xml_path(path)``; its mesh paths are
+    absolute (the hand's own files), so it can be moved, but not to another machine
+    without the hand's meshes at the same place.
     """
     from ..files import write_output
 
