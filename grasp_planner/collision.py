@@ -21,6 +21,14 @@ Pairs checked, at a configuration q and an object pose:
   overlap at the hand's neutral configuration (coarse boxes where a finger is mounted:
   the Allegro thumb's second link and the palm box overlap by 7 mm at rest).
 
+A hand's collision mesh of more than :data:`MAX_MESH_TRIANGLES` triangles (the LEAP
+hand's fingertips have 12.5k, and its 71 meshes made ``avoidance`` 90 % of a search)
+is replaced, once per hand, by a convex stand-in: the convex hull (``coal.Convex``) of
+at most :data:`CONVEX_VERTICES` of its vertices, spread by farthest-point sampling.
+For a convex fingertip the distances agree up to the facetting (a hull vertex spacing
+of s on a pad of radius r: r − √(r² − s²/4) ≈ 0.1 mm for r = 10 mm); a concave mesh
+loses its hollows. :func:`simplified_meshes` says which meshes were replaced.
+
 For a non-convex mesh the object is a surface (BVH): coal reports the depth of each
 triangle pair, which underestimates how deep a link is inside; such a mesh counts a
 pair as colliding when any triangle pair penetrates more than ``tolerance``.
@@ -41,13 +49,20 @@ from .frames import skew
 COLLISION_TOLERANCE = 1e-3
 
 
+#: A hand collision mesh with more triangles than this gets a convex stand-in.
+MAX_MESH_TRIANGLES = 2000
+#: Vertices kept for a convex stand-in (its hull has at most 2 n − 4 triangles).
+CONVEX_VERTICES = 256
+
 _geometry_lock = threading.Lock()
 _geometry: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_simplified: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def hand_geometry(hand) -> pin.GeometryModel:
     """The hand's URDF collision geometry (one ``GeometryObject`` per ``<collision>``),
-    read once per hand and cached; callers that add objects work on a copy."""
+    read once per hand and cached, heavy meshes replaced by convex stand-ins (see the
+    module docstring); callers that add objects work on a copy."""
     import coal  # noqa: F401  (coal's types must be registered before building)
 
     with _geometry_lock:
@@ -56,8 +71,48 @@ def hand_geometry(hand) -> pin.GeometryModel:
             dirs = [str(p) for p in list(hand.urdf_path.parents)[:4]]
             model = pin.buildGeomFromUrdf(hand.model, str(hand.urdf_path),
                                           pin.GeometryType.COLLISION, package_dirs=dirs)
+            _simplified[hand] = _convexify(model)
             _geometry[hand] = model
     return model
+
+
+def simplified_meshes(hand) -> list[tuple[str, int, int]]:
+    """(geometry name, triangles before, after) of each mesh given a convex stand-in."""
+    hand_geometry(hand)
+    return list(_simplified[hand])
+
+
+def _convexify(model: pin.GeometryModel) -> list[tuple[str, int, int]]:
+    """Replace each mesh of more than MAX_MESH_TRIANGLES triangles by the convex hull of
+    CONVEX_VERTICES of its vertices (farthest-point sampling); returns what was replaced."""
+    import coal
+
+    done = []
+    for g in model.geometryObjects:
+        geometry = g.geometry
+        triangles = int(getattr(geometry, "num_tris", 0) or 0)
+        if not isinstance(geometry, coal.BVHModelBase) or triangles <= MAX_MESH_TRIANGLES:
+            continue
+        points = coal.StdVec_Vec3s()
+        for p in _spread(np.asarray(geometry.vertices(), dtype=float), CONVEX_VERTICES):
+            points.append(p)
+        hull = coal.Convex.convexHull(points, True, "Qt")  # Qt: triangulated facets
+        g.geometry = hull
+        done.append((str(g.name), triangles, int(hull.num_polygons)))
+    return done
+
+
+def _spread(points: np.ndarray, n: int) -> np.ndarray:
+    """n of the points (k, 3), each the farthest from those chosen before it (all if k ≤ n);
+    the first is the farthest from the centroid, so the choice is deterministic."""
+    if len(points) <= n:
+        return points
+    chosen = [int(np.argmax(np.linalg.norm(points - points.mean(axis=0), axis=1)))]
+    gap = np.linalg.norm(points - points[chosen[0]], axis=1)
+    for _ in range(n - 1):
+        chosen.append(int(np.argmax(gap)))
+        gap = np.minimum(gap, np.linalg.norm(points - points[chosen[-1]], axis=1))
+    return points[chosen]
 
 
 @dataclass(frozen=True)
@@ -237,4 +292,5 @@ class CollisionChecker:
         return collisions.penetration > self.tolerance
 
 
-__all__ = ["COLLISION_TOLERANCE", "CollisionChecker", "Collisions", "hand_geometry"]
+__all__ = ["COLLISION_TOLERANCE", "CONVEX_VERTICES", "MAX_MESH_TRIANGLES", "CollisionChecker",
+           "Collisions", "hand_geometry", "simplified_meshes"]

@@ -75,8 +75,11 @@ def resolve(robot, scene) -> tuple[Hand, Scene]:
 
 
 def hand_notes(hand: Hand, scene: Scene) -> list[str]:
-    """The report's notes on the hand model: coupled and locked joints, and URDF effort
-    limits that make ``joint_torque: urdf`` meaningless (above 50 N·m, or none)."""
+    """The report's notes on the hand model: coupled and locked joints, collision meshes
+    given a convex stand-in, and URDF effort limits that make ``joint_torque: urdf``
+    meaningless (above 50 N·m, or none)."""
+    from .collision import CONVEX_VERTICES, simplified_meshes
+
     notes = []
     if hand.mimic:
         notes.append("mimic joints follow their primary (not in q): "
@@ -84,6 +87,11 @@ def hand_notes(hand: Hand, scene: Scene) -> list[str]:
     if hand.locked_joints:
         notes.append("locked joints (not in q): " + ", ".join(
             f"{n} = {v:g}" for n, v in hand.locked_joints.items()))
+    simplified = simplified_meshes(hand)
+    if simplified:
+        notes.append(f"collision meshes of the hand replaced by convex hulls of at most "
+                     f"{CONVEX_VERTICES} vertices: " + _few(
+                         [f"{n} ({a} → {b} triangles)" for n, a, b in simplified]))
     if scene.joint_torque == "urdf":
         large, missing = hand.effort_problems()
         if large:

@@ -337,3 +337,58 @@ def test_mujoco_scene_keeps_mimic_and_locked_joints(tmp_path):
     mcp, pip = (data.qpos[model.jnt_qposadr[model.joint(n).id]] for n in ("f1_mcp", "f1_pip"))
     # (MuJoCo's equalities are soft: a few mrad under the grasp's torques)
     assert wrist == pytest.approx(0.2, abs=1e-3) and pip == pytest.approx(k * mcp, abs=5e-3)
+
+
+# --- 5. heavy fingertip meshes -----------------------------------------------------------
+
+def test_heavy_fingertip_mesh_gets_a_convex_stand_in(tmp_path):
+    """Fingertip icospheres of 20480 triangles (subdivisions 5, r = 10 mm): each becomes a
+    convex hull of far fewer triangles, with the same distances up to the facetting, and
+    the ball grasp (contacts on those fingertips) still builds and is noted."""
+    import coal
+    import trimesh
+
+    from grasp_planner.collision import (
+        CONVEX_VERTICES,
+        MAX_MESH_TRIANGLES,
+        hand_geometry,
+        simplified_meshes,
+    )
+
+    urdf = write_mesh_hand(tmp_path / "hand", tip_subdivisions=5)
+    hand = load_hand(urdf, cache=False)
+    geoms = {g.name: g.geometry for g in hand_geometry(hand).geometryObjects}
+    simplified = simplified_meshes(hand)
+    assert [n for n, _, _ in simplified] == [f"{f}_tip_0" for f in FINGERS]
+    for name, before, after in simplified:
+        assert before == 20480 > MAX_MESH_TRIANGLES and after <= 2 * CONVEX_VERTICES - 4
+        assert isinstance(geoms[name], coal.ConvexBase) and geoms[name].num_polygons == after
+    assert isinstance(geoms["palm_0"], coal.BVHModelBase)  # 128 triangles: kept
+
+    # distances of points 0.5-5 mm outside, and 1 mm inside, against the original mesh
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.01)
+    original = coal.BVHModelOBBRSS()
+    original.beginModel(len(sphere.faces), len(sphere.vertices))
+    original.addVertices(sphere.vertices)
+    original.addTriangles(sphere.faces)
+    original.endModel()
+    rng = np.random.default_rng(3)
+    directions = rng.normal(size=(40, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    convex, at, point = geoms["f1_tip_0"], coal.Transform3s(), coal.Sphere(0.0)
+
+    def distance(geometry, x):
+        return coal.distance(geometry, at, point, coal.Transform3s(np.eye(3), x),
+                             coal.DistanceRequest(), coal.DistanceResult())
+
+    for u, gap in zip(directions, rng.uniform(5e-4, 5e-3, 40), strict=True):
+        x = (0.01 + gap) * u
+        assert distance(convex, x) == pytest.approx(distance(original, x), abs=2e-4)
+    # inside, the convex stand-in gives the depth (the triangle soup only a positive distance)
+    assert distance(convex, 0.009 * directions[0]) == pytest.approx(-1e-3, abs=2e-4)
+
+    scene = sphere_scene(urdf)
+    grasp = build_grasp(None, load_scene(scene))
+    assert len(grasp.contacts) == 3
+    notes = hand_notes(*resolve(None, load_scene(scene)))
+    assert any("convex hulls" in n and "20480 →" in n for n in notes), notes
