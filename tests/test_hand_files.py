@@ -211,13 +211,13 @@ def test_hand_on_an_arm_is_found_from_its_palm(tmp_path):
 
     bare = load_hand(TRI)
     arm = load_hand(write_hand(tmp_path / "arm.urdf", arm=(0.15, 0.15, 0.1)), cache=False)
-    assert bare.palm_joint == 0 and arm.model.names[arm.palm_joint] == "wrist"
     tips = finger_tips(bare)
     assert tips == ["f1_tip", "f2_tip", "f3_tip"]
     data = arm.model.createData()
     pin.framesForwardKinematics(arm.model, data, arm.neutral())
     assert min(np.linalg.norm(data.oMf[arm.frame_id(t)].translation) for t in tips) > MAX_SPAN
     assert finger_tips(arm) == tips
+    assert bare.palm_joint == 0 and arm.model.names[arm.palm_joint] == "wrist"
     # the fingers are still three fingers for the collision checks (palm = the wrist's body)
     fingers = CollisionChecker._fingers(arm.model, arm.palm_joint)
     firsts = {fingers[arm.model.getJointId(f"{f}_pip")] for f in FINGERS}
