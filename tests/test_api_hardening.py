@@ -273,7 +273,7 @@ CASES = [
     ("squeeze-str", lambda e: problems.squeeze_forces(e.tetra, squeeze="x"), "squeeze"),
     # ---- hands
     ("hand-configuration-str", lambda e: e.hand.configuration({"joint_0.0": "x"}), "joint_0.0"),
-    ("hand-configuration-int", lambda e: e.hand.configuration(5), "angles"),
+    ("hand-configuration-int", lambda e: e.hand.configuration(5), "configuration"),
     ("hand-check-configuration-str", lambda e: e.hand.check_configuration("abc"), "q"),
 ]
 

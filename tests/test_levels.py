@@ -72,7 +72,8 @@ def test_the_shipped_examples_under_the_stable_and_robust_gates(capsys, name, re
     (("--require", "simulated"), "--require simulated: needs --simulate"),
     (("--require", "robust", "--no-disturbances"), "--require robust: needs the disturbance"),
     (("--require", "wobbly"), "invalid choice"),
-    (("--require", "stable", "--search", "2"), "--require: applies to one grasp"),
+    (("--require", "simulated", "--simulate", "--search", "2"),
+     "--require simulated: not with --search"),
 ])
 def test_bad_gates_are_one_line_errors(capsys, args, message):
     got, out, err = _run(capsys, "allegro_sphere", *args)
