@@ -56,7 +56,7 @@ DEFAULT_REQUIRE = "stable"
 #: ``robust``: the largest disturbance slip fraction that passes. Over 34 shipped and
 #: searched grasps simulated in MuJoCo, every stable grasp with a slip fraction <= 0.471
 #: lost the object under at most 6 % of the simulated disturbances and every one with
-#: >= 0.574 under at least 22 %: the gate sits in that gap (docs/report.md, "Levels of
+#: >= 0.574 under at least 19 %: the gate sits in that gap (docs/report.md, "Levels of
 #: the verdict", has the table).
 ROBUST_SLIP_FRACTION = 0.5
 #: ``simulated``: the largest fraction of the simulated disturbances under which MuJoCo may
