@@ -966,9 +966,12 @@ def test_hostile_corpus(tmp_path):
 
 
 def test_surfaces_corpus(tmp_path):
-    """The second round's fixed cases (search, meshes, batch, outputs, the API) and a few
-    random ones; the whole corpus runs from the command line (see the module docstring)."""
-    outcomes = run_corpus(surfaces_corpus(random_search=4, random_batch=4, seed=3), tmp_path)
+    """The second round's fixed search and mesh cases and a few random searches; the batch
+    and API cases (their classes are tested in-process by test_batch_hardening.py and
+    test_api_hardening.py) and the whole corpus run from the command line (see the module
+    docstring)."""
+    outcomes = run_corpus(search_cases() + mesh_cases() + random_search_cases(4, seed=3),
+                          tmp_path)
     failures = {o.case.name: (o.problems(), o.stderr[:300]) for o in outcomes if o.problems()}
     assert not failures, failures
 
