@@ -14,7 +14,9 @@ that keeps the Allegro hands and drops arms (one branch), grippers (two), quadru
 common ancestor of the branches (:attr:`~grasp_planner.hand.Hand.palm_joint`): the
 root for a bare hand, the wrist for a hand on a forearm or an arm (the Shadow URDF's
 fingertips are 0.41–0.44 m from its forearm root). A finger's tip frame is the body
-frame of its last link farthest from that link's joint.
+frame of its last link farthest from that link's joint. Distances are measured from the
+palm body the finger's first joint hangs on, so that a hand whose wrist and forearm
+joints are locked (``locked_joints``) is still found.
 """
 
 from __future__ import annotations
@@ -105,7 +107,11 @@ def finger_tips(hand) -> list[str]:
         if not frames:
             return []
         tip = max(frames, key=lambda f: (np.linalg.norm(data.oMf[f].translation - origin), f))
-        palm = data.oMi[hand.palm_joint].translation
+        # the palm: the body the finger's first joint hangs on (a wrist or arm locked by
+        # locked_joints leaves no joint at the palm: the reduced model's root is the forearm)
+        first = model.getFrameId(model.names[j], pin.FrameType.JOINT) if j else None
+        palm = (data.oMf[model.frames[first].parentFrame].translation if first is not None
+                else data.oMi[hand.palm_joint].translation)
         if np.linalg.norm(data.oMf[tip].translation - palm) > MAX_SPAN:
             return []
         tips.append(model.frames[tip].name)

@@ -225,6 +225,18 @@ def test_hand_on_an_arm_is_found_from_its_palm(tmp_path):
     assert {fingers[arm.model.getJointId(n)] for n in ("arm_j0", "arm_j1", "wrist")} == {0}
 
 
+def test_hand_on_a_locked_arm_is_found_from_its_palm(tmp_path):
+    """The same hand with its arm and wrist locked (the Shadow URDF with WRJ1, WRJ2 in
+    locked_joints): the reduced model has no joint at the palm, its fingers hang on the
+    root 0.4 m away, and the fingertips are still found, measured from the palm body."""
+    from grasp_planner.catalog import finger_tips
+
+    arm = load_hand(write_hand(tmp_path / "arm.urdf", arm=(0.15, 0.15, 0.1)), cache=False)
+    locked = arm.locked({"arm_j0": 0.0, "arm_j1": 0.2, "wrist": -0.3})
+    assert locked.palm_joint == 0 and locked.nv == arm.nv - 3
+    assert finger_tips(locked) == ["f1_tip", "f2_tip", "f3_tip"]
+
+
 # --- 4. meshes in two folders ------------------------------------------------------------
 
 def _mesh_geometry(link, path: Path, kinds=("collision",)) -> None:
