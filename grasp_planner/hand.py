@@ -172,6 +172,70 @@ def _narrow_to_mimics(model: pin.Model, mimics, name: str) -> None:
         model.lowerPositionLimit[i], model.upperPositionLimit[i] = low, high
 
 
+def _primaries_first(root: ET.Element, mimics) -> dict[str, str]:
+    """Rename sibling joints in ``root`` (in place) so that every mimic joint's primary
+    comes first in the tree; the renaming {original: temporary}, {} if none helps.
+
+    Pinocchio adds a mimic joint only after its primary, walking the tree depth first with
+    the child joints of each link in urdfdom's order (by name); the Schunk SVH's index
+    spread mimics the finger spread of a later branch. The branches leaving each link are
+    ordered so that a branch holding a primary precedes the branches whose mimic joints
+    follow it (a topological order, ties by name), and a prefix ``_NNN_`` makes urdfdom
+    see that order.
+    """
+    children: dict[str, list[ET.Element]] = {}
+    for joint in root.iter("joint"):
+        parent = joint.find("parent")
+        if parent is not None and parent.get("link") is not None:
+            children.setdefault(parent.get("link", ""), []).append(joint)
+
+    def subtree(joint: ET.Element, seen: set[str]) -> set[str]:  # names of joints below
+        names = {joint.get("name", "")}
+        child = joint.find("child")
+        link = child.get("link", "") if child is not None else ""
+        if link not in seen:
+            seen.add(link)
+            for j in children.get(link, []):
+                names |= subtree(j, seen)
+        return names
+
+    primary = {m.joint: m.primary for m, _, _ in mimics.values()}
+    order: dict[ET.Element, int] = {}
+    for siblings in children.values():
+        if len(siblings) < 2:
+            continue
+        below = {id(j): subtree(j, set()) for j in siblings}
+        needs = {id(j): {primary[n] for n in below[id(j)] if n in primary} - below[id(j)]
+                 for j in siblings}
+        left = sorted(siblings, key=lambda j: j.get("name", ""))
+        ordered: list[ET.Element] = []
+        while left:
+            ready = [j for j in left if not any(needs[id(j)] & below[id(k)]
+                                                 for k in left if k is not j)]
+            if not ready:
+                return {}  # the branches need each other: no order helps
+            ordered.append(ready[0])
+            left.remove(ready[0])
+        if [j.get("name") for j in ordered] != sorted(j.get("name", "") for j in siblings):
+            order.update({j: k for k, j in enumerate(ordered)})
+    if not order:
+        return {}
+    names = {j.get("name", "") for j in root.iter("joint")}
+    renamed = {}
+    for joint, k in order.items():
+        name = joint.get("name", "")
+        temporary = f"_{k:03d}_{name}"
+        while temporary in names:
+            temporary = "_" + temporary
+        renamed[name] = temporary
+        joint.set("name", temporary)
+    for joint in root.iter("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None and mimic.get("joint") in renamed:
+            mimic.set("joint", renamed[mimic.get("joint", "")])
+    return renamed
+
+
 def _parse_urdf(path: Path) -> tuple[pin.Model, dict[str, Mimic]]:
     """The Pinocchio model of a URDF file and its mimic joints; InputError (one line) for
     anything unusable.
@@ -191,6 +255,22 @@ def _parse_urdf(path: Path) -> tuple[pin.Model, dict[str, Mimic]]:
             model = pin.buildModelFromXML(text, mimic=bool(mimics))
         except (ValueError, RuntimeError) as exc:
             model, error = None, exc
+    renamed = _primaries_first(root, mimics) if model is None and mimics else {}
+    if renamed:
+        with _captured_stderr():
+            try:
+                model = pin.buildModelFromXML(ET.tostring(root, encoding="unicode"),
+                                              mimic=True)
+            except (ValueError, RuntimeError):
+                model = None
+        if model is not None:
+            for original, temporary in renamed.items():
+                if model.existJointName(temporary):
+                    model.names[model.getJointId(temporary)] = original
+                for f, frame in enumerate(model.frames):
+                    if frame.name == temporary:
+                        frame.name = original
+                        model.frames[f] = frame
     if model is None:
         detail = "; ".join(captured.lines) or printable(str(error))
         if mimics:  # a coupling Pinocchio cannot model: say which joints are coupled

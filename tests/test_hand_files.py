@@ -129,6 +129,30 @@ def test_implausible_urdf_efforts_are_noted(tmp_path):
     assert not [n for n in hand_notes(*resolve(None, plain)) if "joint_torque" in n]
 
 
+def test_mimic_of_a_later_branch_loads(tmp_path):
+    """f1_abd mimics f3_abd (a spread coupling across fingers, as in the Schunk SVH): the
+    primary's branch comes after the mimic's in urdfdom's order, which Pinocchio's mimic
+    support refuses ("parent joint of the mimic joint is not in the kinematic tree"); the
+    branches are reordered, the names kept, and f1_abd follows f3_abd."""
+    urdf = tmp_path / "spread.urdf"
+    tree = ET.parse(write_hand(urdf))
+    ET.SubElement(_joint(tree.getroot(), "f1_abd"), "mimic", joint="f3_abd",
+                  multiplier="-0.5", offset="0.05")
+    tree.write(urdf)
+    bare, hand = load_hand(TRI), load_hand(urdf, cache=False)
+    assert hand.nv == bare.nv - 1 and sorted(hand.joint_names) == sorted(
+        n for n in bare.joint_names if n != "f1_abd")
+    assert set(hand.model.names) == set(bare.model.names)
+    assert hand.mimic["f1_abd"].primary == "f3_abd"
+    q = hand.configuration({"f3_abd": 0.3, "f1_mcp": 0.4})
+    q0 = bare.configuration({"f3_abd": 0.3, "f1_mcp": 0.4, "f1_abd": -0.5 * 0.3 + 0.05})
+    for h, qq in ((hand, q), (bare, q0)):
+        pin.framesForwardKinematics(h.model, h.data, qq)
+    for tip in ("f1_tip", "f2_tip", "f3_tip"):
+        assert np.allclose(hand.data.oMf[hand.frame_id(tip)].translation,
+                           bare.data.oMf[bare.frame_id(tip)].translation, atol=1e-12)
+
+
 # --- 2. locked joints --------------------------------------------------------------------
 
 def test_locked_wrist_leaves_the_fingers(tmp_path):
