@@ -130,7 +130,7 @@ def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "margin",
     results: list[Candidate] = []
     if workers == 1:
         for i in range(n):
-            results.append(searcher.evaluate(i))
+            results.append(_evaluate_chunk([i], searcher)[0])
             if progress:
                 progress(i + 1, n)
     else:
@@ -218,8 +218,17 @@ def _init_worker(robot: str, scene, options: dict) -> None:
     _worker = _Searcher(resolve(robot, scene)[0], scene, options)
 
 
-def _evaluate_chunk(indices: list[int]) -> list[Candidate]:
-    return [_worker.evaluate(i) for i in indices]
+def _evaluate_chunk(indices: list[int], searcher: _Searcher | None = None) -> list[Candidate]:
+    """The candidates ``indices`` on ``searcher`` (this worker's by default), with one BLAS
+    thread: the placement's least squares takes an SVD of its (pairs × nq + 6) Jacobian at
+    every step — 1 900 rows for the LEAP hand's 71 collision geometries — and OpenBLAS's
+    threads, one per core in every search process, wait on each other: 3.8× slower on
+    this 2-core machine at load 8 (4 LEAP candidates in 53 s, 14 s with one thread)."""
+    from threadpoolctl import threadpool_limits
+
+    searcher = _worker if searcher is None else searcher
+    with threadpool_limits(limits=1, user_api="blas"):
+        return [searcher.evaluate(i) for i in indices]
 
 
 class _Searcher:

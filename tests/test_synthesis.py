@@ -77,6 +77,28 @@ def test_search_is_deterministic_and_independent_of_the_workers(hand, result, mo
     assert other.q is None or not np.array_equal(other.q, result.candidates[0].q)
 
 
+def test_candidates_are_evaluated_with_one_blas_thread(hand, monkeypatch):
+    """Each search process evaluates with one BLAS thread (the placement's SVDs of a
+    1 900-row Jacobian were 3.8x slower with OpenBLAS's threads waiting on each other),
+    whatever the caller's limit, which is restored afterwards."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from grasp_planner import synthesis
+
+    def blas_threads():
+        return {p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"}
+
+    seen = []
+    evaluate = synthesis._Searcher.evaluate
+    monkeypatch.setattr(synthesis._Searcher, "evaluate",
+                        lambda self, i: (seen.append(blas_threads()), evaluate(self, i))[1])
+    with threadpool_limits(limits=2, user_api="blas"):
+        outer = blas_threads()
+        search_grasps(hand, SPHERE, 2, seed=7, samples=200)
+        assert blas_threads() == outer
+    assert seen == [{1}, {1}]
+
+
 def test_candidates_pickle_without_their_grasp(result):
     best = result.best
     _ = best.grasp
