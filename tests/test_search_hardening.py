@@ -233,7 +233,7 @@ def fake_pool(monkeypatch):
 
     _Pool.made.clear()
     monkeypatch.setattr(synthesis, "ProcessPoolExecutor", _Pool)
-    monkeypatch.setattr(synthesis, "_evaluate_chunk", lambda indices: [
+    monkeypatch.setattr(synthesis, "_evaluate_chunk", lambda indices, searcher=None: [
         Candidate(index=i, fate="unreachable", detail="stand-in") for i in indices])
     return monkeypatch
 
