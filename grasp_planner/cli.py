@@ -218,7 +218,6 @@ def _main(argv: Sequence[str] | None) -> int:
         return EXIT_FAILS
     from .tables import print_report
 
-    report.judge(args.require)  # the gate of the exit code (report.DEFAULT_REQUIRE if None)
     try:
         print_report(report, out)
         if args.json:
@@ -278,6 +277,10 @@ def _prepare(args, outputs):
     if looks_like_name(args.object):
         args.object = str(find_example(args.object))
     scene = load_scene(args.object)
+    samples = args.samples if args.samples is not None else scene.disturbances.samples
+    if args.require == "robust" and args.search is None and samples == 0:
+        raise InputError("--require robust: needs the disturbance analysis (the samples are "
+                         "0: set --samples or disturbances.samples)")
     check_outputs(outputs, run_inputs(scene, args.robot))
     if args.plot:
         from .plotting import plot_format
@@ -337,6 +340,7 @@ def plan_and_write(args, robot, scene, err, *, samples=None, seed=None):
 
         hand_off(report, robot, scene, simulate=args.simulate,
                  export=args.export_mujoco, seed=seed)
+    report.judge(args.require)  # the gate of the exit code (report.DEFAULT_REQUIRE if None)
     return report
 
 

@@ -224,10 +224,13 @@ def check_array(name: str, value: Any, shape: tuple[int | None, ...] | None = No
 
 
 def available_memory() -> int:
-    """Bytes this process may still allocate: free RAM, and the address-space limit if set."""
+    """Bytes this process may still allocate: the memory available (MemAvailable, as the
+    worker caps read it), and the address-space limit if set."""
     import resource
 
-    free = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    from .resources import memory_available
+
+    free = memory_available() or 0
     soft, _ = resource.getrlimit(resource.RLIMIT_AS)
     if soft != resource.RLIM_INFINITY:
         try:
@@ -249,6 +252,8 @@ def check_count(name: str, value: Any, item_bytes: int, *, lo: int = 1,
     room = (available_memory() if memory is None else memory) // 2 // item_bytes
     cap = room if limit is None else min(limit, room)
     if n > cap:
+        if limit is not None and limit <= room:
+            raise ResourceError(f"{name}: at most {limit} {what} (got {n})")
         raise ResourceError(f"{name}: {n} {what} need about {n * item_bytes / 2**30:.3g} GiB; "
                             f"at most {cap} fit in the memory available here")
     return n

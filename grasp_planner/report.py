@@ -156,7 +156,7 @@ class Report:
 
         last = self.verdict
         require = require or (last.require if last else DEFAULT_REQUIRE)
-        check_choice("--require level", require, LEVELS)
+        check_choice("verdict level", require, LEVELS)
         gates = {"robust gate": (robust_gate, last.robust_gate if last else ROBUST_SLIP_FRACTION),
                  "simulated gate": (simulated_gate, last.simulated_gate if last
                                     else SIMULATED_LOST_FRACTION)}

@@ -52,9 +52,9 @@ def check_arguments(args) -> None:
     becomes the processes to start (:func:`grasp_planner.resources.cap_workers`) and
     ``args.workers_note`` the line that says it was capped, or None.
     """
-    from .errors import InputError
+    from .errors import InputError, ResourceError
     from .resources import SEARCH_WORKER_BYTES, cap_workers, cores
-    from .synthesis import DEFAULT_SAFETY
+    from .synthesis import DEFAULT_SAFETY, MAX_CANDIDATES, digits
 
     if args.search is None:
         for flag in given(args, SEARCH_OPTIONS):
@@ -62,6 +62,9 @@ def check_arguments(args) -> None:
         return
     if args.search < 1:
         raise InputError(f"--search: the number of candidates must be >= 1 (got {args.search})")
+    if args.search > MAX_CANDIDATES:
+        raise ResourceError(f"--search: at most {MAX_CANDIDATES} candidates (got "
+                            f"{digits(args.search)})")
     if args.require == "simulated":
         raise InputError("--require simulated: not with --search (no candidate is simulated); "
                          "use nominal, stable or robust")
@@ -98,7 +101,7 @@ def run(args, scene, out, err, plan) -> int:
     """
     from .kinematics import resolve
     from .report import DEFAULT_REQUIRE
-    from .synthesis import search_grasps
+    from .synthesis import SEARCH_SAMPLES, search_grasps
 
     hand, scene = resolve(args.robot, scene)
     note = args.workers_note
@@ -115,7 +118,8 @@ def run(args, scene, out, err, plan) -> int:
         result = search_grasps(hand, scene, args.search,
                                seed=args.seed if args.seed is not None else 0,
                                rank=args.rank, safety=args.safety, workers=args.workers,
-                               samples=args.samples if args.samples is not None else 1000,
+                               samples=args.samples if args.samples is not None
+                               else SEARCH_SAMPLES,
                                model=args.model, require=args.require or DEFAULT_REQUIRE,
                                progress=progress)
     _print(result, out, args.top)

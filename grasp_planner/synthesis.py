@@ -168,9 +168,9 @@ def _check_arguments(n, seed, rank, safety, workers, samples, model, require,
         raise InputError(f"--search: the number of candidates must be an integer "
                          f"(got {quote(n)})")
     if n < 1:
-        raise InputError(f"--search: the number of candidates must be >= 1 (got {_digits(n)})")
+        raise InputError(f"--search: the number of candidates must be >= 1 (got {digits(n)})")
     if n > MAX_CANDIDATES:
-        raise ResourceError(f"--search: at most {MAX_CANDIDATES} candidates (got {_digits(n)})")
+        raise ResourceError(f"--search: at most {MAX_CANDIDATES} candidates (got {digits(n)})")
     seed = check_seed(seed)
     check_choice("rank", rank, RANKS)
     if isinstance(safety, bool) or not isinstance(safety, int | float | np.integer
@@ -199,7 +199,7 @@ def _is_int(value) -> bool:
     return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
 
 
-def _digits(n) -> str:
+def digits(n) -> str:
     """An integer for a message: its digits, or its order of magnitude when it is huge (Python
     refuses to print integers of more than 4300 digits)."""
     n = int(n)

@@ -107,8 +107,8 @@ def test_counts_are_refused_against_the_memory_before_allocating():
     with pytest.raises(ResourceError, match=r"^n: 100000 rows need about 0.000745 GiB; at most "
                                             r"65536 fit in the memory available here$"):
         check_count("n", 10**5, 8, what="rows", memory=2**20)
-    with pytest.raises(ResourceError, match="at most 10 fit"):
-        check_count("n", 11, 8, limit=10)
+    with pytest.raises(ResourceError, match=r"^n: at most 10 items \(got 11\)$"):
+        check_count("n", 11, 8, limit=10)  # the limit binds, not the memory
     rng = np.random.default_rng(1)
     assert make_rng("seed", rng) is rng
     assert make_rng("seed", 7).random() == np.random.default_rng(7).random()

@@ -71,6 +71,7 @@ def test_the_shipped_examples_under_the_stable_and_robust_gates(capsys, name, re
 @pytest.mark.parametrize("args, message", [
     (("--require", "simulated"), "--require simulated: needs --simulate"),
     (("--require", "robust", "--no-disturbances"), "--require robust: needs the disturbance"),
+    (("--require", "robust", "--samples", "0"), "--require robust: needs the disturbance"),
     (("--require", "wobbly"), "invalid choice"),
     (("--require", "simulated", "--simulate", "--search", "2"),
      "--require simulated: not with --search"),

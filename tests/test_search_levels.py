@@ -1,13 +1,15 @@
-"""The search and the batch judge a candidate by the verdict's levels, as plain plans do."""
+"""The search judges a candidate by the verdict's levels, as plain plans do (the batch's
+level column: tests/test_batch.py)."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
 import yaml
 
-from grasp_planner import load_hand, plan, search_grasps
+from grasp_planner import cli, load_hand, plan, search_grasps
 from grasp_planner.errors import InputError
 from grasp_planner.scene import Scene
 
@@ -52,3 +54,13 @@ def test_the_search_gate_is_checked():
         search_grasps(hand, TRI, 1, require="simulated")
     with pytest.raises(InputError, match="robust needs the disturbance analysis"):
         search_grasps(hand, TRI, 1, require="robust", samples=0)
+
+
+def test_the_best_grasp_is_replanned_under_the_search_gate(soft_tri, capsys):
+    """Before, the re-plan of the best grasp was judged under the default gate."""
+    code = cli.main([str(soft_tri), "--search", "8", "--workers", "1", "--samples", "20",
+                     "--require", "nominal", "--objective", "min_alpha", "--json", "-"])
+    out = capsys.readouterr().out
+    assert code == 0
+    verdict = json.loads(out)["best_replan"]["verdict"]
+    assert verdict["require"] == "nominal" and verdict["passed"]
