@@ -8,8 +8,9 @@ nothing is dropped: ``grasp_id`` is ``job#i`` with i the candidate's index (fixe
 seed), ``status`` its fate (``holds``, ``slips``, ``infeasible``, ``unstable`` — the
 search's default gate is ``stable`` —, or why it was rejected before the forces:
 ``unreachable``, ``collision``, ``off_pad``, ``no_force_closure``), ``level`` the
-strongest level of its verdict, and ``error`` the rejection's reason. A placed candidate's ``object_file`` is its object file with the
-samples its analysis used, so :func:`~grasp_planner.batch.replan_row` re-plans it.
+strongest level of its verdict, and ``error`` the rejection's reason. A placed
+candidate's ``object_file`` is its object file with the samples its analysis used, so
+:func:`~grasp_planner.batch.replan_row` re-plans it.
 
 Without the synthesis module, the job's one row is an error ``synthesis not available``.
 """
