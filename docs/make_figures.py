@@ -1,4 +1,4 @@
-"""Regenerate every image the README shows (run from anywhere: ``python docs/make_figures.py``).
+"""Regenerate every image the docs show (run from anywhere: ``python docs/make_figures.py``).
 
 - ``docs/report_allegro_sphere.png``, ``docs/report_allegro_box.png``: ``plan-grasp NAME
   --plot`` (the report figure) for the ball and the very-soft box grasp;

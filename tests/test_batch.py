@@ -340,7 +340,7 @@ def test_missing_extra_says_how_to_install(monkeypatch, capsys):
 
 
 def test_readme_example_manifest(client, tmp_path):
-    """examples/batch.yaml (the README's command): the bundled grasps all hold."""
+    """examples/batch.yaml (docs/search-and-batch.md's command): the bundled grasps hold."""
     manifest = load_manifest(ROOT / "examples" / "batch.yaml")
     stats = run_batch(manifest, tmp_path / "results.parquet", client=client)
     rows = {r["job_id"]: r for r in rows_by_id(tmp_path / "results.parquet").values()}

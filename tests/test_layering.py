@@ -183,11 +183,11 @@ def test_default_cli_run_imports_no_scipy(tmp_path):
     assert stiffness["after"]["alpha_max"] < stiffness["before"]["alpha_max"]
 
 
-def test_readme_layout_lists_the_layers_in_order():
-    """The README's layout paragraph names every layer's modules, bottom layer first."""
+def test_docs_layout_lists_the_layers_in_order():
+    """docs/development.md's layout paragraph names every layer's modules, bottom first."""
     import re
 
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs" / "development.md").read_text()
     paragraph = text[text.index("Layout: `grasp_planner/`"):text.index("Also `robots/`")]
     steps = [re.findall(r"`([a-z_0-9]+)/?`", part) for part in paragraph.split("→")]
     steps[0] = [m for m in steps[0] if m != "grasp_planner"]

@@ -67,7 +67,7 @@ def test_planned_grasp_holds_with_the_planned_forces(planned):
     assert np.max(result.force_error()) < 0.10
     fn_sim, fn_plan = result.hold.force[:, 2], forces[grasp.normal_index]
     np.testing.assert_allclose(fn_sim, fn_plan, rtol=0.03)
-    # m_n: MuJoCo's soft torsion carries less than planned (README), within the tolerance
+    # m_n: MuJoCo's soft torsion carries less than planned (docs/mujoco.md), within the tolerance
     from grasp_planner.sim.verify import MOMENT_TOL
 
     assert np.all(result.moment_error() <= MOMENT_TOL)

@@ -158,13 +158,13 @@ def test_auto_file_needs_a_search_and_search_options_are_checked(tmp_path):
     assert proc.returncode == 2 and "must be >= 1" in proc.stderr
 
 
-def test_readme_find_a_grasp_example_runs():
-    """The README's "Find a grasp" snippet runs as written (with 2 candidates, not 50)."""
+def test_find_a_grasp_example_runs():
+    """docs/search-and-batch.md's "Find a grasp" snippet runs as written (2 candidates, not 50)."""
     import ast
     import re
 
     block = re.search(r"### Find a grasp\n.*?```python\n(.*?)```",
-                      (ROOT / "README.md").read_text(), re.S)
+                      (ROOT / "docs" / "search-and-batch.md").read_text(), re.S)
     assert block is not None
     code = block.group(1)
     assert code.count(", 50, seed=0)") == 1
