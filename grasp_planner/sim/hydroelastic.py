@@ -80,7 +80,8 @@ def _paraboloid(r: np.ndarray) -> np.ndarray:
 PARABOLOID = PressureProfile("paraboloid", _paraboloid)
 
 SHAPES = ("sphere", "disc")
-_APPROX = "tamsi"
+#: Drake's discrete contact approximations (see :func:`pad_scene`)
+APPROXIMATIONS = ("tamsi", "sap", "lagged", "similar")
 
 
 def matched_modulus(radius: float, e_star: float, force: float) -> float:
@@ -222,7 +223,7 @@ class PadScene:
         surface = info.contact_surface()
         area = float(surface.total_area())
         force = np.asarray(info.F_Ac_W().translational(), dtype=float)
-        if surface.id_M() != self.plate:  # F_Ac_W is on body A = the geometry M's
+        if surface.id_M() == self.plate:  # F_Ac_W acts on body A, geometry M's
             force = -force
         q = np.asarray(self.plant.GetPositions(ctx), dtype=float)
         # Drake's discrete solvers put one contact point per face, at its centroid, carrying
@@ -238,7 +239,7 @@ class PadScene:
                      int(surface.num_faces()), self.mu * load, self.mu * reach)
 
     def ramp(self, shear: float, torque: float, duration: float = 1.0, limit: float = 1.5,
-             threshold: float = 5e-5, reach: float | None = None) -> Onset | None:
+             threshold: float = 2e-5, reach: float | None = None) -> Onset | None:
         """Load the pressed pad along a ray: (f_t, m_n) = s · (shear [N], torque [N·m]) with s
         rising linearly from 0 to ``limit`` over ``duration`` [s], the normal force and the
         pad's tilt held; stop at slip onset.
@@ -283,8 +284,8 @@ class PadScene:
 
 def pad_scene(shape: str, radius: float, modulus: float, mu: float, *,
               length: float | None = None, resolution: float | None = None,
-              time_step: float = 1e-3, stiction: float = 1e-5, mass: float = 0.01,
-              dissipation: float = 5.0) -> PadScene:
+              time_step: float = 1e-3, stiction: float = 1e-6, mass: float = 0.01,
+              dissipation: float = 5.0, approximation: str = "tamsi") -> PadScene:
     """A Drake scene of one compliant-hydroelastic pad on a rigid plate (module docstring).
 
     ``shape``: ``"sphere"`` (radius R [m]) or ``"disc"`` (a cylinder of radius R and
@@ -293,10 +294,16 @@ def pad_scene(shape: str, radius: float, modulus: float, mu: float, *,
     sphere, R/6 for the disc); ``stiction``: the friction regularisation's slip speed [m/s]
     (below it friction is viscous: the creep before slip); ``mass`` [kg] of the pad;
     ``dissipation``: Hunt–Crossley [s/m]. The plant is discrete (``time_step`` [s]) with
-    the ``lagged`` contact approximation (SAP's near-rigid regularisation made the normal
-    approach of this light pad creep for ~0.5 s).
+    Drake's discrete contact ``approximation`` (one of :data:`APPROXIMATIONS`), by default
+    ``tamsi``: under ``sap`` the pressed pads were still sinking (the disc) or rising (the
+    sphere) towards their depth after 0.2 s, the force already right (neither the
+    near-rigid threshold nor the relaxation time changed it), and under ``lagged`` the disc
+    crept 10 µm at 0.97 of its shear limit whatever the stiction speed; TAMSI settles in a
+    few steps and creeps below 5 µm before slip at ``stiction`` = 1e-6 m/s. (Drake 1.51
+    deprecates TAMSI, to be removed on or after 2026-09-01.)
     """
     check_choice("pad shape", shape, SHAPES)
+    check_choice("contact approximation", approximation, APPROXIMATIONS)
     radius = check_real("radius", radius, 0.0, lo_open=True)
     modulus = check_real("modulus", modulus, 0.0, lo_open=True)
     mu = check_real("mu", mu, 0.0, lo_open=True)
@@ -310,59 +317,46 @@ def pad_scene(shape: str, radius: float, modulus: float, mu: float, *,
     resolution = ((radius / 10.0 if shape == "sphere" else radius / 6.0) if resolution is None
                   else check_real("resolution", resolution, 0.0, lo_open=True))
     require_drake()
-    from pydrake.geometry import (
-        AddCompliantHydroelasticProperties,
-        AddContactMaterial,
-        AddRigidHydroelasticProperties,
-        Cylinder,
-        HalfSpace,
-        ProximityProperties,
-        Sphere,
-    )
-    from pydrake.math import RigidTransform
-    from pydrake.multibody.plant import (
-        AddMultibodyPlant,
-        CoulombFriction,
-        MultibodyPlantConfig,
-    )
-    from pydrake.multibody.tree import (
-        PrismaticJoint,
-        RevoluteJoint,
-        SpatialInertia,
-        UnitInertia,
-    )
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import DiagramBuilder
+    # untyped module objects: pydrake's stubs type vectors as ndarray[float64, ...], which
+    # no numpy array satisfies under mypy
+    from importlib import import_module
 
-    builder = DiagramBuilder()
-    config = MultibodyPlantConfig(time_step=time_step, contact_model="hydroelastic",
-                                  discrete_contact_approximation=_APPROX,
-                                  stiction_tolerance=stiction)
-    plant, _ = AddMultibodyPlant(config, builder)
+    geometry = import_module("pydrake.geometry")
+    RigidTransform = import_module("pydrake.math").RigidTransform
+    mbp = import_module("pydrake.multibody.plant")
+    tree = import_module("pydrake.multibody.tree")
+    Simulator = import_module("pydrake.systems.analysis").Simulator
+
+    builder = import_module("pydrake.systems.framework").DiagramBuilder()
+    config = mbp.MultibodyPlantConfig(time_step=time_step, contact_model="hydroelastic",
+                                      discrete_contact_approximation=approximation,
+                                      stiction_tolerance=stiction)
+    plant, _ = mbp.AddMultibodyPlant(config, builder)
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
-    friction = CoulombFriction(mu, mu)
-    rigid = ProximityProperties()
-    AddRigidHydroelasticProperties(resolution, rigid)
-    AddContactMaterial(properties=rigid, friction=friction)
-    plate = plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(), HalfSpace(),
-                                            "plate", rigid)
+    friction = mbp.CoulombFriction(mu, mu)
+    rigid = geometry.ProximityProperties()
+    geometry.AddRigidHydroelasticProperties(resolution, rigid)
+    geometry.AddContactMaterial(properties=rigid, friction=friction)
+    plate = plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(),
+                                            geometry.HalfSpace(), "plate", rigid)
     # the carriage's two intermediate links: light, so that the pad's own mass dominates
-    small = SpatialInertia(mass * 0.1, np.zeros(3), UnitInertia.SolidSphere(radius))
+    small = tree.SpatialInertia(mass * 0.1, np.zeros(3), tree.UnitInertia.SolidSphere(radius))
     link_z = plant.AddRigidBody("carriage_z", small)
     link_x = plant.AddRigidBody("carriage_x", small)
-    pad = plant.AddRigidBody("pad", SpatialInertia.SolidSphereWithMass(mass, radius))
-    plant.AddJoint(PrismaticJoint("z", plant.world_frame(), link_z.body_frame(), [0, 0, 1]))
-    plant.AddJoint(PrismaticJoint("x", link_z.body_frame(), link_x.body_frame(), [1, 0, 0]))
-    plant.AddJoint(RevoluteJoint("theta", link_x.body_frame(), pad.body_frame(), [0, 0, 1]))
-    soft = ProximityProperties()
-    AddCompliantHydroelasticProperties(resolution, modulus, soft)
-    AddContactMaterial(properties=soft, dissipation=dissipation, friction=friction)
+    pad = plant.AddRigidBody("pad", tree.SpatialInertia.SolidSphereWithMass(mass, radius))
+    plant.AddJoint(tree.PrismaticJoint("z", plant.world_frame(), link_z.body_frame(), [0, 0, 1]))
+    plant.AddJoint(tree.PrismaticJoint("x", link_z.body_frame(), link_x.body_frame(), [1, 0, 0]))
+    plant.AddJoint(tree.RevoluteJoint("theta", link_x.body_frame(), pad.body_frame(), [0, 0, 1]))
+    soft = geometry.ProximityProperties()
+    geometry.AddCompliantHydroelasticProperties(resolution, modulus, soft)
+    geometry.AddContactMaterial(properties=soft, dissipation=dissipation, friction=friction)
     if shape == "sphere":
-        plant.RegisterCollisionGeometry(pad, RigidTransform(), Sphere(radius), "pad", soft)
+        plant.RegisterCollisionGeometry(pad, RigidTransform(), geometry.Sphere(radius), "pad",
+                                        soft)
     else:
         assert length is not None
         plant.RegisterCollisionGeometry(pad, RigidTransform([0.0, 0.0, 0.5 * length]),
-                                        Cylinder(radius, length), "pad", soft)
+                                        geometry.Cylinder(radius, length), "pad", soft)
     plant.Finalize()
     diagram = builder.Build()
     simulator = Simulator(diagram)
@@ -370,6 +364,7 @@ def pad_scene(shape: str, radius: float, modulus: float, mu: float, *,
                     plate)
 
 
-__all__ = ["INSTALL_HINT", "PARABOLOID", "PARABOLOID_ZETA", "SHAPES", "Onset", "Patch",
-           "PadScene", "disc_force", "field_depth", "flat_pad_modulus", "matched_modulus",
-           "pad_scene", "require_drake", "sphere_depth", "sphere_patch_radius"]
+__all__ = ["APPROXIMATIONS", "INSTALL_HINT", "PARABOLOID", "PARABOLOID_ZETA", "SHAPES",
+           "Onset", "Patch", "PadScene", "disc_force", "field_depth", "flat_pad_modulus",
+           "matched_modulus", "pad_scene", "require_drake", "sphere_depth",
+           "sphere_patch_radius"]
