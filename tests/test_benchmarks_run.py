@@ -54,3 +54,20 @@ def test_verdict_agreement_row_is_the_docs_row():
     assert got[:-1] == want[:-1]  # grasp, max α, stable (λ_min), slip fraction, hold
     lost = float(want[-1].rstrip(" |"))
     assert abs(row["sim_lost"] - lost) <= 2 / row["sim_disturbances"] + 0.005
+
+
+def test_hydroelastic_limit_fit_recovers_a_line_and_the_intercepts():
+    """benchmarks/hydroelastic_limit.py's A fit: onsets on f_t + A m_n = f_s give A back, and
+    the two intercepts give f_s / m_s; a ray that held (None) is left out."""
+    bench = _load("hydroelastic_limit")
+    f_s, A = 2.4, 750.0
+    rows = [{"f_t": f_s - A * m, "m_n": m, "f_max": 2.4} for m in (0.0, 1e-3, 2e-3, f_s / A)]
+    rows[-1]["f_t"] = 0.0
+    rows.append({"f_t": None, "m_n": None, "f_max": 2.4})
+    got = bench.fit(rows)
+    assert got["A_fit"] == pytest.approx(A, rel=1e-12)
+    assert got["A_intercepts"] == pytest.approx(A, rel=1e-12)
+    assert got["f_shear"] == f_s
+    # a bulge (the interior onsets outside the line): the fitted A falls
+    bent = [dict(r, f_t=1.1 * r["f_t"]) if r["f_t"] and r["m_n"] else r for r in rows]
+    assert bench.fit(bent)["A_fit"] < A
