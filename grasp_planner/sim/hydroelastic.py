@@ -23,16 +23,22 @@ a_H = (3 f R / (4E*))^(1/3) at one force f gives (:func:`matched_modulus`)
     E_h = 4 R² f / (π a_H⁴),
 
 right at that force only: at f' the patch is a_H(f) (f'/f)^(1/4) instead of a_H(f) (f'/f)^(1/3)
-(2.3 % smaller at twice the force). The torsional friction limit of the paraboloid under
-Coulomb friction τ ≤ μ p is m = μ ∫ p ρ dA = μ 2π p₀ a³ (1/3 − 1/5), against
-f_max = μ f = μ 2π p₀ a² (1/2 − 1/4):
+(2^(−1/12) = 0.944 of Hertz's at twice the force). Measured on Drake's contact surface
+(1 mm mesh, E_h matched at 3 N, R = 12 mm): the patch radius √(area/π) within 0.3 % of
+(4R²f/(πE_h))^(1/4) at 1, 3 and 9 N, the depth 2–5 % above √(f/(πE_h)) (the tessellated
+sphere's piecewise-linear field is below 1 − |x|/R between its vertices).
+
+The torsional friction limit of the paraboloid under Coulomb friction τ ≤ μ p is
+m = μ ∫ p ρ dA = μ 2π p₀ a³ (1/3 − 1/5), against f_max = μ f = μ 2π p₀ a² (1/2 − 1/4):
 
     m_max = (8/15) μ f a = 0.533 μ f a   (:data:`PARABOLOID_ZETA`),
 
 against Hertz's (3π/16) μ f a = 0.589 μ f a for the same patch radius: Drake's sphere
 carries 9.5 % less torsion than the planner's Hertz contact with the same a, because its
 pressure is not √(1 − r²) but 1 − r² (:data:`PARABOLOID`, usable as a ``pressure`` in
-:mod:`grasp_planner.limit_surface`). Shear is μ f for either.
+:mod:`grasp_planner.limit_surface`). Shear is μ f for either. On the bench below, pure
+shear slips at 1.006–1.015 μ f and pure torsion at 1.02–1.05 (8/15) μ f a with Drake's a
+(benchmarks/hydroelastic_limit.py, docs/hydroelastic.md).
 
 **Flat disc** (a very-soft pad: a cylinder of radius R and length L with a flat face on the
 plate): Drake's cylinder field is e = d(x)/H with d the distance to the cylinder's
@@ -273,10 +279,11 @@ class PadScene:
             self._apply(self._force, s * shear, s * torque)
             sim.AdvanceTo(t0 + k * self.time_step)
             dq = np.asarray(self.plant.GetPositions(ctx), dtype=float) - q0
-            slip = abs(dq[1]) + reach * abs(dq[2])
+            slip = float(abs(dq[1]) + reach * abs(dq[2]))
             if slip > threshold:
                 w = (threshold - before[1]) / (slip - before[1])
                 s_on = before[0] + w * (s - before[0])
+                s_on = float(s_on)
                 return Onset(s_on, s_on * shear, s_on * torque, float(dq[1]), float(dq[2]))
             before = (s, slip, float(dq[1]), float(dq[2]))
         return None
