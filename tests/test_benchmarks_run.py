@@ -71,3 +71,31 @@ def test_hydroelastic_limit_fit_recovers_a_line_and_the_intercepts():
     # a bulge (the interior onsets outside the line): the fitted A falls
     bent = [dict(r, f_t=1.1 * r["f_t"]) if r["f_t"] and r["m_n"] else r for r in rows]
     assert bench.fit(bent)["A_fit"] < A
+
+
+def test_hydroelastic_limit_tables_and_figure_from_onsets_on_the_exact_curve(tmp_path):
+    """Onsets placed on the planner's exact Hertz curve (Drake's patch = the planner's): every
+    α exact is 1, α linear ≥ 1, and the tables and the figure are written."""
+    from grasp_planner.limit_surface import get_surface
+
+    bench = _load("hydroelastic_limit")
+    contact = bench.PADS["soft"]
+    f_n = 3.0
+    f_max, m_max = float(contact.max_shear(f_n)), float(contact.max_torsion(f_n))
+    a = float(contact.patch_radius(f_n))
+    x, y = get_surface("exact", "hertz").boundary(6)
+    x[-1], y[0] = 0.0, 0.0
+    rows = [{"pad": "soft", "f_n": f_n, "mu": 0.8, "modulus_h": 2.5e7, "a_planner": a,
+             "a_drake": a, "depth": 2e-4, "faces": 100, "f_max": f_max, "m_max": m_max,
+             "phi_deg": 0.0, "f_t": f_max * xi, "m_n": m_max * yi}
+            for xi, yi in zip(x, y, strict=True)]
+    (summ,) = bench.summary(rows)
+    assert summ["alpha_exact"] == pytest.approx([1.0, 1.0], abs=1e-6)
+    assert summ["alpha_linear"][0] == pytest.approx(1.0, abs=1e-9)
+    assert summ["alpha_linear"][1] > 1.3
+    assert summ["A_intercepts"] == pytest.approx(summ["linear_A"], rel=1e-9)
+    lines = bench.tables(rows, [summ]).splitlines()
+    # one row in the patch table, one per onset, one in the fit table
+    assert sum(line.startswith("| soft | 3 |") for line in lines) == 1 + len(rows) + 1
+    bench.figure(rows, [summ], tmp_path / "fig.png")
+    assert (tmp_path / "fig.png").stat().st_size > 10_000

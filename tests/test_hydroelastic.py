@@ -72,10 +72,14 @@ def sphere():
 
 
 def test_drake_patch_is_the_hertz_patch_at_the_matched_force(sphere):
-    """Drake's contact surface (radius of the disc of its area) within 2 % of a_H."""
-    _, patch = sphere
+    """Drake's contact surface (radius of the disc of its area) within 2 % of a_H; the depth
+    within 12 % of √(f/(πE_h)), above it (the piecewise-linear field is below 1 − |x|/R)."""
+    scene, patch = sphere
     assert patch.force[2] == pytest.approx(F_N, rel=1e-3)
     assert patch.radius == pytest.approx(float(hertz_radius(F_N, R, E_STAR)), rel=0.02)
+    # f = π E_h δ²: the tessellated field sinks the pad a little deeper (2 mm mesh: 9 %)
+    assert patch.depth == pytest.approx(sphere_depth(scene.modulus, F_N), rel=0.12)
+    assert patch.depth > sphere_depth(scene.modulus, F_N)
 
 
 def test_drake_slip_onsets_match_the_paraboloid_closed_forms(sphere):
