@@ -56,6 +56,7 @@ def _say(line: str) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``plan-grasp``."""
+    from .errors import install_hint
     from .limit_surface import MODELS
     from .planner import BACKENDS, OBJECTIVES
 
@@ -92,8 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
                              "(PNG/PDF/SVG; a file, not '-')")
     parser.add_argument("--html", metavar="PATH",
                         help="write the grasp in 3-D as one self-contained HTML page, '-' for "
-                             "standard output (needs the viz extra: pip install "
-                             "'grasp-planner[viz]')")
+                             f"standard output (needs the viz extra: {install_hint('viz')})")
     parser.add_argument("--no-redistribute", action="store_true",
                         help="skip the stiffness redistribution")
     parser.add_argument("--no-disturbances", action="store_true",
@@ -106,7 +106,7 @@ def build_parser() -> argparse.ArgumentParser:
                              "disturbance analysis, simulated needs --simulate)")
     parser.add_argument("--simulate", action="store_true",
                         help="verify the grasp in MuJoCo (hold, then disturbances); needs "
-                             "pip install 'grasp-planner[sim]'")
+                             f"the sim extra: {install_hint('sim')}")
     parser.add_argument("--export-mujoco", metavar="PATH",
                         help="write the planned grasp as a MuJoCo MJCF scene to PATH ('-' for "
                              "standard output)")
@@ -296,6 +296,10 @@ def _prepare(args, outputs):
         from .html_view import require_viz
 
         require_viz()
+    if args.backend == "cvxpy":  # with --search, before the search rather than at the re-plan
+        from .errors import require_modules
+
+        require_modules("--backend cvxpy", "cvxpy", ("cvxpy",))
     return scene
 
 

@@ -78,6 +78,57 @@ class ResourceError(InputError):
     """An input that would need more memory or time than this machine can give (a count)."""
 
 
+class MissingExtraError(InputError, ImportError):
+    """An optional dependency (an extra of pyproject.toml) is not installed.
+
+    An :class:`InputError` (the CLI's exit 2, one line with the install command) and an
+    ``ImportError`` (what a library caller expects of a missing package).
+    """
+
+
+#: The extras of pyproject.toml and the packages (PyPI names) each adds; tests check that
+#: this matches ``[project.optional-dependencies]``.
+EXTRAS: dict[str, tuple[str, ...]] = {
+    "cvxpy": ("cvxpy",),
+    "sim": ("mujoco",),
+    "viz": ("plotly", "trimesh"),
+    "batch": ("dask[distributed]", "pyarrow"),
+    "mesh": ("trimesh", "rtree"),
+    "schema": ("jsonschema",),
+}
+
+
+def install_hint(extra: str) -> str:
+    """The commands that install the extra ``extra``: from a checkout, or its packages.
+
+    The package is not on an index, so its name with an extra (``grasp-planner[viz]``)
+    finds nothing; from a checkout (the folder of pyproject.toml) it is
+    ``pip install '.[viz]'``, and anywhere the packages themselves come from PyPI.
+    """
+    packages = " ".join(f"'{p}'" if "[" in p else p for p in EXTRAS[extra])
+    return f"pip install '.[{extra}]' in the grasp_planner checkout, or pip install {packages}"
+
+
+def require_modules(what: str, extra: str, modules: Iterable[str]) -> None:
+    """Raise :class:`MissingExtraError` (``what needs M: <install_hint>``) unless every
+    module of ``modules`` can be imported (found, not imported: cheap)."""
+    import importlib.util
+
+    missing = []
+    for module in modules:
+        try:
+            found = importlib.util.find_spec(module) is not None
+        except (ImportError, ValueError):  # a parent package missing, or a broken one
+            found = False
+        if not found:
+            missing.append(module)
+    if missing:
+        error = MissingExtraError(f"{what} needs {' and '.join(missing)}, not installed: "
+                                  f"{install_hint(extra)}")
+        error.name = missing[0]  # as ImportError's (its keyword is not inherited here)
+        raise error
+
+
 class SingularGraspError(GraspPlannerError):
     """The grasp stiffness is singular: the object can move without loading any contact."""
 

@@ -7,7 +7,7 @@ frame (t1 red, t2 green, n blue), friction cone and force arrow, with hover text
 giving α, f_n, ‖f_t‖, m_n, A and the margin. A hand without visual geometry is drawn
 as its skeleton (:func:`grasp_planner.geometry3d.hand_skeleton`).
 
-Needs the ``viz`` extra (``pip install 'grasp-planner[viz]'``: plotly, trimesh).
+Needs the ``viz`` extra (plotly, trimesh: :func:`~grasp_planner.errors.install_hint`).
 """
 
 from __future__ import annotations
@@ -20,20 +20,17 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, install_hint, require_modules
 from .geometry3d import Mesh, cone_mesh, force_arrows, hand_skeleton, object_mesh, scene_size
 from .result import PlanResult
 
-INSTALL_HINT = "pip install 'grasp-planner[viz]'  (plotly and trimesh)"
+INSTALL_HINT = install_hint("viz")
 
 
 def require_viz() -> None:
-    """Raise :class:`InputError` naming the extra when plotly or trimesh is missing."""
-    import importlib.util
-
-    missing = [m for m in ("plotly", "trimesh") if importlib.util.find_spec(m) is None]
-    if missing:
-        raise InputError(f"--html needs {' and '.join(missing)}: {INSTALL_HINT}")
+    """Raise :class:`~grasp_planner.errors.MissingExtraError` (an :class:`InputError`) naming
+    the install command when plotly or trimesh is missing."""
+    require_modules("--html", "viz", ("plotly", "trimesh"))
 
 
 @functools.cache

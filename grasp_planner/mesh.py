@@ -29,7 +29,7 @@ would open the surface); then the mesh must be closed, its scaled size between
 (:data:`MIN_MESH_VOLUME_RATIO`), its triangles wound consistently (then it is made to face
 outward).
 
-Needs the ``mesh`` extra (``pip install 'grasp-planner[mesh]'``: trimesh and rtree).
+Needs the ``mesh`` extra (trimesh and rtree: :func:`~grasp_planner.errors.install_hint`).
 """
 
 from __future__ import annotations
@@ -182,12 +182,10 @@ def _check_volume(mesh: Any, what: str) -> None:
 
 def _load(path: Path, scale: np.ndarray) -> Any:
     """The closed mesh of ``path`` scaled by ``scale``, outward (see the module docstring)."""
-    try:
-        import rtree  # noqa: F401  (trimesh's distance queries need it)
-        import trimesh  # noqa: F401
-    except ImportError:  # pragma: no cover - the extra is installed in CI
-        raise InputError("mesh objects need trimesh and rtree: pip install "
-                         "'grasp-planner[mesh]'") from None
+    from .errors import require_modules
+
+    # rtree: trimesh's distance queries need it
+    require_modules("mesh objects", "mesh", ("trimesh", "rtree"))
     name = printable(str(path))
     try:
         check_regular(path, "mesh file", MAX_MESH_FILE)  # a device or a folder has no suffix

@@ -26,7 +26,15 @@ def schema() -> dict[str, Any]:
 
 
 def validate(report: dict[str, Any]) -> None:
-    """Raise ``jsonschema.ValidationError`` unless ``report`` (a report dict) fits the schema."""
+    """Raise ``jsonschema.ValidationError`` unless ``report`` (a report dict) fits the schema.
+
+    Needs jsonschema (the ``schema`` extra): without it, a
+    :class:`~grasp_planner.errors.MissingExtraError` (an ``ImportError``) with the install
+    command. The schema itself (:func:`schema`) needs nothing.
+    """
+    from .errors import require_modules
+
+    require_modules("report_schema.validate", "schema", ("jsonschema",))
     import jsonschema
 
     jsonschema.Draft202012Validator(schema()).validate(report)

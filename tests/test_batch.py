@@ -336,7 +336,7 @@ def test_missing_extra_says_how_to_install(monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "pyarrow", None)
     assert main(["batch", "m.yaml", "--out", "r.parquet"]) == 2
     err = capsys.readouterr().err
-    assert "pip install 'grasp-planner[batch]'" in err and len(err.strip().splitlines()) == 1
+    assert "pip install '.[batch]'" in err and len(err.strip().splitlines()) == 1
 
 
 def test_readme_example_manifest(client, tmp_path):

@@ -125,5 +125,5 @@ def test_html_missing_extra_is_reported_before_the_run(tmp_path, monkeypatch, ca
                         lambda name, *a: None if name == "trimesh" else real(name, *a))
     code = cli.main(["tri_hand_sphere", "--html", str(tmp_path / "x.html")])
     assert code == cli.EXIT_BAD_INPUT
-    assert "pip install 'grasp-planner[viz]'" in capsys.readouterr().err
+    assert "pip install '.[viz]'" in capsys.readouterr().err
     assert not (tmp_path / "x.html").exists()

@@ -190,7 +190,7 @@ def test_html_without_the_extra_says_how_to_install(monkeypatch):
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec",
                         lambda name, *a: None if name == "plotly" else real(name, *a))
-    with pytest.raises(InputError, match=r"pip install 'grasp-planner\[viz\]'"):
+    with pytest.raises(InputError, match=r"pip install '\.\[viz\]'"):
         require_viz()
 
 

@@ -38,7 +38,7 @@ def test_cli_says_how_to_install_mujoco_when_missing(monkeypatch, capsys):
                         lambda name, *a: None if name == "mujoco" else real(name, *a))
     assert cli.main(["allegro_right_hand", str(SPHERE), "--simulate"]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "pip install 'grasp-planner[sim]'" in err
+    assert len(err.splitlines()) == 1 and "pip install '.[sim]'" in err
 
 
 def _phase(n, held=True, cone=0.5):

@@ -18,12 +18,13 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from ..errors import install_hint
 from ..progress import ProgressBar
 
 EXIT_DONE, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED = 0, 2, 3, 130
 _STOPS = (signal.SIGINT, signal.SIGTERM)
 PROG = "plan-grasp batch"
-INSTALL_HINT = "pip install 'grasp-planner[batch]'"
+INSTALL_HINT = install_hint("batch")
 
 
 class _Parser(argparse.ArgumentParser):

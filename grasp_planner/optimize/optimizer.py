@@ -18,7 +18,15 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError, check_array, check_bool, check_choice, check_real, quote
+from ..errors import (
+    InputError,
+    check_array,
+    check_bool,
+    check_choice,
+    check_real,
+    quote,
+    require_modules,
+)
 from ..grasp import check_grasp
 from . import checks
 from .clarabel_backend import ClarabelStep
@@ -105,6 +113,8 @@ class ForceOptimizer:
                  tol: float = 1e-9, parametrize: bool = True, warm_start: bool = True,
                  problem: ForceProblem | None = None, spec: ProblemSpec | None = None):
         check_choice("backend", backend, BACKENDS)
+        if backend == "cvxpy":  # an optional extra: exit 2 with the install command, not 3
+            require_modules("backend 'cvxpy'", "cvxpy", ("cvxpy",))
         check_choice("soft-contact method", soft, SOFT_METHODS)
         tol = _check_tol(tol)
         self.backend, self.soft, self.tol, self.parametrize = backend, soft, tol, parametrize

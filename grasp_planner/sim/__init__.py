@@ -1,7 +1,7 @@
 """MuJoCo hand-off: export a planned grasp as an MJCF scene and verify it in simulation.
 
 ``grasp_planner.sim.params`` (the contact-parameter formulas) needs nothing beyond numpy;
-everything else needs the optional ``mujoco`` package (``pip install 'grasp-planner[sim]'``),
+everything else needs the optional ``mujoco`` package (the ``sim`` extra),
 imported only when a scene is built. ``grasp_planner.mujoco`` is the same API.
 
 - :func:`contact_params`: condim, friction μ μ_spin μ_roll per contact, μ_spin = μ / A(f_n)
@@ -11,22 +11,19 @@ imported only when a scene is built. ``grasp_planner.mujoco`` is the same API.
 - :func:`simulate`: settle, hold, disturb and compare with the planner's predictions.
 """
 
+from ..errors import install_hint, require_modules
 from .params import DEXGRASPBENCH_SPIN, ContactParams, contact_params
 from .run import PhaseResult, Simulation
 from .scene import SimOptions, SimScene, build_scene, export_mjcf
 from .verify import SimulationResult, disturbance_set, held, simulate
 
-INSTALL_HINT = "pip install 'grasp-planner[sim]' (or: pip install mujoco)"
+INSTALL_HINT = install_hint("sim")
 
 
 def require_mujoco() -> None:
-    """Raise :class:`~grasp_planner.errors.InputError` naming the install command if no MuJoCo."""
-    import importlib.util
-
-    from ..errors import InputError
-
-    if importlib.util.find_spec("mujoco") is None:
-        raise InputError(f"MuJoCo is not installed; {INSTALL_HINT}")
+    """Raise :class:`~grasp_planner.errors.MissingExtraError` (an ``InputError``) naming the
+    install command if MuJoCo is not installed."""
+    require_modules("MuJoCo (--simulate, --export-mujoco)", "sim", ("mujoco",))
 
 
 __all__ = ["DEXGRASPBENCH_SPIN", "INSTALL_HINT", "ContactParams", "PhaseResult", "SimOptions",
