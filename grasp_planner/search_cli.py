@@ -179,6 +179,7 @@ def best_header(args, result) -> str:
 
 def _print(result, out, top: int) -> None:
     from rich.table import Table
+    from rich.text import Text
 
     counts = result.counts()
     n = len(result.candidates)
@@ -192,7 +193,8 @@ def _print(result, out, top: int) -> None:
     table = Table(title=f"best {len(ranked)} by {result.rank}")
     for name in ("#", "candidate", score, "max α", "min margin [N]", "slip fraction",
                  "peak f_n [N]", "peak |τ| [N·m]", "IK residual [mm]", "penetration [mm]"):
-        table.add_column(name, justify="right")
+        # Text: rich would read "[mm]" as console markup and drop it
+        table.add_column(Text(name), justify="right")
     for k, c in enumerate(ranked, 1):
         table.add_row(str(k), str(c.index), _fmt(c.score), _fmt(c.max_alpha, 4),
                       _fmt(c.report.min_margin), _fmt(c.slip_fraction),

@@ -174,3 +174,20 @@ def test_find_a_grasp_example_runs():
     counts, placed = out.stdout.strip().splitlines()[-2:]
     assert sum(ast.literal_eval(counts).values()) == 2  # the fates of the 2 candidates
     assert placed.startswith("True pad distance ")
+
+
+def test_the_table_of_best_grasps_keeps_its_units(result):
+    """Every unit of the column heads is printed: rich must not read "[mm]" as markup."""
+    import io
+
+    from rich.console import Console
+
+    from grasp_planner.search_cli import _print
+
+    assert result.ranked  # a table to print
+    buffer = io.StringIO()
+    _print(result, Console(file=buffer, width=400), top=5)
+    head = buffer.getvalue()
+    for unit in ("margin [N]", "min margin [N]", "peak f_n [N]", "peak |τ| [N·m]",
+                 "IK residual [mm]", "penetration [mm]"):
+        assert unit in head, unit
