@@ -281,7 +281,6 @@ def _status(solution, threshold: float) -> str:
 
 
 def _report(grasp: Grasp, solution, model: str, objective: str, threshold: float = 1.0) -> Report:
-    frames = [c.frame for c in grasp.contacts]
     status = _status(solution, threshold)
     has_forces = solution.forces is not None
     contacts = []
@@ -304,7 +303,7 @@ def _report(grasp: Grasp, solution, model: str, objective: str, threshold: float
     if solution.joint_torques is not None and grasp.joint_names is not None:
         torques = dict(zip(grasp.joint_names, map(float, solution.joint_torques), strict=True))
     internal = solution.internal.tolist() if solution.internal is not None else []
-    worst = frames[solution.worst_contact] if has_forces else None
+    worst = solution.worst_frame if has_forces else None
     return Report(
         robot=grasp.robot, object=grasp.name, model=model, objective=objective, status=status,
         max_alpha=float(solution.max_alpha) if has_forces else float("nan"),

@@ -81,3 +81,21 @@ def test_robot_and_scene_are_resolved_once_with_one_message(twisted, tmp_path):
         gp.build_grasp(None, path)
     with pytest.raises(gp.InputError, match="no object file given"):
         gp.plan("allegro_right_hand", None)
+
+
+def test_the_worst_contact_is_an_index_and_a_frame_that_agree():
+    """ForceSolution.worst_contact is the index of the largest α, worst_frame its frame: the
+    report's worst_contact (a frame name) is worst_frame."""
+    grasp = gp.build_grasp(None, gp.load_scene(ROOT / "robots" / "allegro_box.yaml"))
+    sol = gp.optimize_forces(grasp, objective="max_margin")
+    i = int(np.argmax(sol.alpha))
+    assert np.ptp(sol.alpha) > 1e-3  # the contacts differ: the worst one is well defined
+    assert sol.worst_contact == i and sol.worst_frame == grasp.contacts[i].frame
+    data = sol.to_dict()
+    assert data["worst_contact"] == i and data["worst_frame"] == grasp.contacts[i].frame
+    report = gp.plan(None, ROOT / "robots" / "allegro_box.yaml", objective="max_margin",
+                     disturbances=False)
+    assert report.worst_contact == sol.worst_frame
+    empty = gp.ForceSolution(grasp, None, "infeasible", "no forces", "linear", "min_alpha",
+                             "clarabel")
+    assert empty.worst_contact is None and empty.worst_frame is None

@@ -35,9 +35,12 @@ class ForceSolution:
             NaN when there are no forces.
         A (n,): each contact's torsion–shear ratio A(f_n) [1/m] (inf for point contacts);
             patch_radius (n,) [m].
-        max_alpha, worst_contact: max_i α_i and its index (None without forces). For an
-            slipping ``min_alpha`` problem ``best_max_alpha`` is the smallest max α
-            the limits allow (> 1).
+        max_alpha, worst_contact, worst_frame: max_i α_i, its index i and the frame name
+            of contact i (None without forces): the report's ``worst_contact`` is that
+            frame name, ``worst_frame`` here (the index keeps its name, so existing code
+            such as ``alpha[sol.worst_contact]`` stays right). For a slipping
+            ``min_alpha`` problem ``best_max_alpha`` is the smallest max α the limits
+            allow (> 1).
         objective_value: the achieved objective, recomputed from the forces: max α
             (min_alpha), min margin [N] (max_margin), Σ f_n or max f_n [N] (min_force),
             worst-case margin over the disturbances [N] (robust).
@@ -154,6 +157,13 @@ class ForceSolution:
         """Index of the contact closest to slipping (largest α), None without forces."""
         return None if self.forces is None else int(np.argmax(self.alpha))
 
+    @property
+    def worst_frame(self) -> str | None:
+        """Frame of the contact closest to slipping (the report's ``worst_contact``), None
+        without forces."""
+        i = self.worst_contact
+        return None if i is None else self.grasp.contacts[i].frame
+
     def is_optimal(self) -> bool:
         """Whether the optimiser reached its optimum (and the forces passed the checks)."""
         return self.feasible
@@ -192,8 +202,8 @@ class ForceSolution:
     def to_dict(self) -> dict:
         """A JSON-ready dict (inf and NaN become None)."""
         keys = ("status", "feasible", "reason", "model", "objective", "backend", "objective_value",
-                "max_alpha", "worst_contact", "best_max_alpha", "forces", "alpha", "margin", "A",
-                "patch_radius", "w_ext", "particular", "internal", "joint_torques", "solver_status",
+                "max_alpha", "worst_contact", "worst_frame", "best_max_alpha", "forces", "alpha",
+                "margin", "A", "patch_radius", "w_ext", "particular", "internal", "joint_torques", "solver_status",
                 "iterations", "cone_solves", "outer_iterations", "refine_iterations",
                 "solve_time", "soft_method")
         return {k: to_jsonable(getattr(self, k)) for k in keys}
