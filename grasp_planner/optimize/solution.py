@@ -203,9 +203,9 @@ class ForceSolution:
         """A JSON-ready dict (inf and NaN become None)."""
         keys = ("status", "feasible", "reason", "model", "objective", "backend", "objective_value",
                 "max_alpha", "worst_contact", "worst_frame", "best_max_alpha", "forces", "alpha",
-                "margin", "A", "patch_radius", "w_ext", "particular", "internal", "joint_torques", "solver_status",
-                "iterations", "cone_solves", "outer_iterations", "refine_iterations",
-                "solve_time", "soft_method")
+                "margin", "A", "patch_radius", "w_ext", "particular", "internal", "joint_torques",
+                "solver_status", "iterations", "cone_solves", "outer_iterations",
+                "refine_iterations", "solve_time", "soft_method")
         return {k: to_jsonable(getattr(self, k)) for k in keys}
 
     def __repr__(self) -> str:
