@@ -531,6 +531,21 @@ class Hand:
             raise InputError("q: must be finite")
         return q
 
+    def named_configuration(self, q) -> dict[str, float]:
+        """The 1-dof joints of q (nq,) by name [rad or m]: the inverse of
+        :meth:`configuration`, so ``configuration(named_configuration(q))`` is q.
+
+        A joint with one position coordinate gives it; an unbounded revolute joint (cos, sin
+        in q) gives its angle, from ``pin.difference`` to the neutral configuration (the
+        way :meth:`configuration` sets it). Multi-dof joints, mimic and locked joints (not
+        settable by name) are left out.
+        """
+        q = self.check_configuration(q)
+        v = pin.difference(self.model, self.neutral(), q)
+        return {name: float(q[self._joint_q[name]]) if name in self._joint_q
+                else float(v[self._joint_v[name]])
+                for name in self.joint_names if name in self._joint_v}
+
     def __repr__(self) -> str:
         locked = f", {len(self.locked_joints)} locked" if self.locked_joints else ""
         return (f"<Hand {self.name!r}: nq={self.nq}, nv={self.nv}, "

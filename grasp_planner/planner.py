@@ -317,4 +317,6 @@ def _report(grasp: Grasp, solution, model: str, objective: str, threshold: float
             soft_contacts=solution.soft_method, cone_solves=int(solution.cone_solves)),
         com=grasp.com.tolist(), w_ext=solution.w_ext.tolist(),
         reason=solution.reason or None,
+        configuration=grasp.hand.named_configuration(grasp.q)
+        if grasp.hand is not None and grasp.q is not None else {},
     )

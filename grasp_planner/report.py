@@ -64,6 +64,12 @@ ROBUST_SLIP_FRACTION = 0.5
 SIMULATED_LOST_FRACTION = 0.1
 
 
+def _package_version() -> str:
+    from .version import __version__
+
+    return __version__
+
+
 @dataclass
 class ContactReport:
     """One contact: its frame in the hand frame, its force and how close it is to slipping.
@@ -102,6 +108,10 @@ class Report:
     ``contact_check``: how the contact points were checked: ``surface`` (on the object's
     shape and on every fingertip's collision geometry), ``object_only``, ``fingertip_only``
     or ``unchecked`` (see :func:`grasp_planner.fingertip.contact_check`).
+    ``configuration``: the hand's joints by name [rad or m] (:meth:`Hand.named_configuration
+    <grasp_planner.hand.Hand.named_configuration>`: what an object file's ``configuration``
+    sets to give the same q); empty for a grasp without a hand. ``version``: the
+    grasp_planner version that wrote the report.
     """
 
     robot: str
@@ -128,6 +138,8 @@ class Report:
     verdict: VerdictSection | None = None
     reason: str | None = None
     notes: list[str] = field(default_factory=list)
+    configuration: dict[str, float] = field(default_factory=dict)
+    version: str = field(default_factory=_package_version)
 
     @property
     def holds(self) -> bool:

@@ -6,6 +6,7 @@ import dataclasses
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from grasp_planner import cli
@@ -124,3 +125,42 @@ def test_pad_stiffness_is_a_typed_section_with_the_documented_keys():
     assert list(data) == ["normal", "tangential", "torsional", "source"]
     assert data["normal"] == pads[0].normal > 0
     assert tables.pad_table(report) is not None
+
+
+def test_the_report_says_its_version_and_the_configuration_it_planned(tmp_path):
+    """``version`` is the package's; ``configuration`` set in an object file gives the same q."""
+    import yaml
+
+    import grasp_planner as gp
+    from grasp_planner.version import __version__
+
+    data = yaml.safe_load((ROOT / "robots" / "allegro_sphere.yaml").read_text())
+    scene = gp.load_scene(data)
+    report = gp.plan(None, scene, disturbances=False).to_dict()
+    validate(report)
+    assert report["version"] == __version__
+    hand = gp.load_hand("allegro_right_hand")
+    assert set(report["configuration"]) == set(hand.joint_names)
+    assert report["configuration"] == pytest.approx(data["configuration"], abs=0)
+    again = gp.load_scene({**data, "configuration": report["configuration"]})
+    np.testing.assert_array_equal(gp.build_grasp(hand, again).q,
+                                  gp.build_grasp(hand, scene).q)
+
+
+def test_named_configuration_inverts_configuration_for_unbounded_joints(tmp_path):
+    """A continuous joint (cos, sin in q) comes back as its angle."""
+    import grasp_planner as gp
+
+    urdf = (ROOT / "robots" / "tri_hand.urdf").read_text().replace(
+        'type="revolute"', 'type="continuous"', 1)
+    path = tmp_path / "tri_hand_continuous.urdf"
+    path.write_text(urdf)
+    hand = gp.load_hand(path, cache=False)
+    assert hand.nq == hand.nv + 1
+    neutral = hand.named_configuration(hand.neutral())
+    angles = {name: value + 0.01 * (k + 1) for k, (name, value) in enumerate(neutral.items())}
+    angles[hand.joint_names[0]] = 2.5  # the continuous joint: beyond any revolute limit
+    q = hand.configuration(angles)
+    named = hand.named_configuration(q)
+    assert named == pytest.approx(angles, abs=1e-12)
+    np.testing.assert_allclose(hand.configuration(named), q, atol=1e-12)
