@@ -351,6 +351,40 @@ def test_readme_example_manifest(client, tmp_path):
     assert rows["sphere-ellipse"]["min_margin"] > rows["sphere"]["min_margin"]
 
 
+def test_the_progress_bar_counts_grasps_not_jobs(client, tmp_path, monkeypatch):
+    """A synthesis job is its ``search`` candidates on the bar (here a failing search: one
+    error row, its 5 grasps done all the same), an object file one grasp; a resumed run
+    starts at the grasps already written (error rows are planned again)."""
+    from grasp_planner.batch import cli as batch_cli
+    from grasp_planner.cli import main
+
+    calls: list[tuple[int, int]] = []
+
+    class Recorder(batch_cli.ProgressBar):
+        def update(self, done: int, total: int, **values) -> None:
+            calls.append((done, total))
+
+    monkeypatch.setattr(batch_cli, "ProgressBar", Recorder)
+    manifest = tmp_path / "batch.yaml"
+    manifest.write_text(yaml.safe_dump({"defaults": {"samples": 0}, "jobs": [
+        {"id": "tri", "object": str(ROBOTS / "tri_hand_sphere.yaml")},
+        {"id": "box", "object": str(ROBOTS / "allegro_box.yaml")},
+        {"id": "find", "object": "missing.yaml", "hand": "allegro_right_hand", "search": 5},
+    ]}))
+    out = tmp_path / "results.parquet"
+    argv = ["batch", str(manifest), "--out", str(out), "--scheduler", client.scheduler.address]
+    assert main(argv) == 0
+    assert calls[0] == (0, 7) and calls[-1] == (7, 7)
+    assert all(total == 7 for _, total in calls)
+    assert [done for done, _ in calls] == sorted(done for done, _ in calls)
+    assert len(rows_by_id(out)) == 3  # the failed search's one error row
+    calls.clear()  # again: the two object files are done, the error row is planned again
+    stats = run_batch(load_manifest(manifest), out, client=client,
+                      progress=lambda st: calls.append((st.grasps_done, st.grasps)))
+    assert calls[0] == (2, 7) and calls[-1] == (7, 7)
+    assert (stats.grasps, stats.units, stats.skipped) == (7, 3, 2)
+
+
 def _dies_everywhere():
     from types import SimpleNamespace
 

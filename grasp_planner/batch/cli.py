@@ -38,7 +38,13 @@ def build_parser() -> argparse.ArgumentParser:
         prog=PROG,
         description="Plan every grasp of a manifest on a Dask cluster (local by default), "
                     "streaming one row per grasp to a Parquet dataset; re-running the same "
-                    "command resumes where it stopped.")
+                    "command resumes where it stopped.",
+        epilog="manifest (YAML): jobs: a list of {object: FILE or glob pattern, and optionally "
+               "id, hand, model, objective, samples, seed, search: N (a grasp search of N "
+               "candidates)}; defaults: {hand, model, objective, samples, seed} for every job. "
+               "Paths are relative to the manifest's folder. exit codes: 0 every grasp has its "
+               "row, 2 bad input, 3 the batch could not run, 130 interrupted "
+               "(docs/search-and-batch.md).")
     parser.add_argument("manifest", help="manifest file (YAML): the jobs")
     parser.add_argument("--out", required=True, metavar="RESULTS.parquet",
                         help="results folder (a Parquet dataset; resumed if it exists)")
@@ -129,8 +135,9 @@ def _run(args, err) -> dict:
                               exclude=ours,
                               notify=lambda line: err.print(f"{PROG}: {line}", markup=False,
                                                             soft_wrap=True),
+                              # grasps, not units: a synthesis job is its N candidates
                               progress=lambda st: bar(
-                                  st.skipped + st.units_done, st.units, rate=st.rate,
+                                  st.grasps_done, st.grasps, rate=st.rate,
                                   lost=f"{st.workers_lost} workers lost" if st.workers_lost
                                   else ""))
     finally:

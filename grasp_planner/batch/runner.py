@@ -68,11 +68,18 @@ PROTOCOLS = ("tcp",)
 
 @dataclass
 class RunStats:
-    """What one run did. ``units`` = ``skipped`` + units planned (or left when interrupted)."""
+    """What one run did. ``units`` = ``skipped`` + units planned (or left when interrupted).
+
+    ``grasps``: the grasps of every unit (:func:`unit_grasps`: a synthesis job's are its
+    ``search`` candidates); ``grasps_done``: those of the units skipped or planned so far,
+    what the progress bar counts.
+    """
 
     units: int = 0
     skipped: int = 0
     units_done: int = 0
+    grasps: int = 0
+    grasps_done: int = 0
     rows_written: int = 0
     tasks: int = 0
     tasks_done: int = 0
@@ -88,6 +95,12 @@ class RunStats:
     def rate(self) -> float:
         """Rows (grasps) written per second of this run."""
         return self.rows_written / self.elapsed_s if self.elapsed_s > 0 else 0.0
+
+
+def unit_grasps(unit: Unit) -> int:
+    """The grasps (result rows) a unit plans: 1 for an object file, a synthesis job's
+    ``search`` candidates (one error row if the search fails, counted as done all the same)."""
+    return int(unit.job.search or 1) if isinstance(unit, SearchUnit) else 1
 
 
 def default_chunk(n_units: int, n_threads: int) -> int:
@@ -123,6 +136,13 @@ def pending_units(manifest: Manifest, store: ResultStore,
     globs must not list (:func:`~grasp_planner.batch.manifest.expand`); the results
     folder always is one.
     """
+    todo, done = _pending(manifest, store, exclude)
+    return todo, len(done)
+
+
+def _pending(manifest: Manifest, store: ResultStore,
+             exclude: Iterable[str | os.PathLike]) -> tuple[list[Unit], list[Unit]]:
+    """(units still to plan, units already written): :func:`pending_units`."""
     units = expand(manifest, exclude=(store.path, *exclude))
     written = store.done()
     jobs = {j.id: j for j in manifest.jobs}
@@ -134,10 +154,11 @@ def pending_units(manifest: Manifest, store: ResultStore,
         if jobs[job_id].digest != digest:
             raise InputError(f"--out: {store.shown} holds results of job {job_id!r} planned "
                              "with other settings; use another --out to plan it again")
-    todo = [u for u in units
-            if not (u.job.id in written.digests if isinstance(u, SearchUnit)
-                    else u.grasp_id in written.ids)]
-    return todo, len(units) - len(todo)
+    todo, done = [], []
+    for u in units:
+        (done if (u.job.id in written.digests if isinstance(u, SearchUnit)
+                  else u.grasp_id in written.ids) else todo).append(u)
+    return todo, done
 
 
 def run_batch(manifest: Manifest, out, *, client=None, scheduler: str | None = None,
@@ -167,8 +188,10 @@ def run_batch(manifest: Manifest, out, *, client=None, scheduler: str | None = N
     stats = RunStats()
     with ResultStore(out) as store, _first_interrupt_stops():
         store.supersede()  # error rows that a run killed mid-way left behind their new rows
-        todo, stats.skipped = pending_units(manifest, store, exclude)
-        stats.units = len(todo) + stats.skipped
+        todo, done = _pending(manifest, store, exclude)
+        stats.skipped, stats.units = len(done), len(todo) + len(done)
+        stats.grasps_done = sum(map(unit_grasps, done))
+        stats.grasps = stats.grasps_done + sum(map(unit_grasps, todo))
         if not todo:
             return stats
         owned = False
@@ -427,6 +450,7 @@ def _drive(client, todo, chunk, store, stats: RunStats, progress) -> None:
             future.release()
             stats.rows_written += len(rows)
             stats.units_done += len(units)
+            stats.grasps_done += sum(map(unit_grasps, units))
             stats.tasks_done += 1
             stats.elapsed_s = time.perf_counter() - start
             _count_losses(events, run, stats)
@@ -480,4 +504,4 @@ def _count_losses(events: list[dict[str, Any]], run: str, stats: RunStats) -> No
 
 
 __all__ = ["RunStats", "chunks", "default_chunk", "local_workers", "pending_units",
-           "run_batch"]
+           "run_batch", "unit_grasps"]
