@@ -65,7 +65,10 @@ def build_parser() -> argparse.ArgumentParser:
         description="Contact forces with the largest margin against slip for a multi-finger "
                     "grasp with soft fingertips (Howe-Kao-Cutkosky criterion).",
         epilog="exit codes: 0 passes the --require gate, 1 fails it (slips, infeasible, unstable, "
-               "not robust, dropped in simulation), 2 bad input, 3 the solver failed",
+               "not robust, dropped in simulation), 2 bad input, 3 the solver failed. "
+               "Many grasps at once: plan-grasp batch MANIFEST --out RESULTS.parquet plans "
+               "every job of a manifest on Dask (plan-grasp batch --help; "
+               "docs/search-and-batch.md).",
     )
     parser.add_argument("robot", nargs="?", help="URDF path or example-robot-data name "
                         "(e.g. allegro_right_hand); may be omitted if the object file names one")

@@ -183,3 +183,38 @@ def test_readme_links_the_contract_pages():
     readme = (ROOT / "README.md").read_text()
     for page in ("conventions.md", "object-file.md", "cli.md", "report.md"):
         assert f"(docs/{page})" in readme and (DOCS / page).is_file()
+
+
+def _batch_section() -> str:
+    text = (DOCS / "search-and-batch.md").read_text()
+    return text[text.index("## Batch"):text.index("### Find a grasp")]
+
+
+def test_batch_page_lists_every_manifest_field_and_where_it_may_be():
+    """The manifest table: exactly the fields of a job; "defaults" exactly where the
+    defaults mapping takes them; the defaults column says "required" for required ones."""
+    from grasp_planner.batch.manifest import JobSpec, ManifestSpec
+
+    rows = {name: cells for name, cells in table_rows(_batch_section()).items()
+            if not name.startswith("--") and name != "MANIFEST"}
+    assert set(rows) == set(JobSpec.model_fields)
+    defaults_model = ManifestSpec.model_fields["defaults"].annotation
+    in_defaults = {name for name, cells in rows.items() if "defaults" in cells[1]}
+    assert in_defaults == set(defaults_model.model_fields)
+    for name, info in JobSpec.model_fields.items():
+        assert rows[name][2].startswith("required") == info.is_required(), name
+
+
+def test_batch_page_and_help_list_every_batch_option():
+    from grasp_planner.batch.cli import build_parser as batch_parser
+    from grasp_planner.batch.manifest import JobSpec
+
+    rows = table_rows(_batch_section())
+    options = {s for action in batch_parser()._actions for s in action.option_strings
+               if s.startswith("--") and s != "--help"}
+    assert options == {name.split()[0] for name in rows if name.startswith("--")}
+    main_help = build_parser().format_help()
+    assert "plan-grasp batch MANIFEST --out RESULTS.parquet" in " ".join(main_help.split())
+    batch_help = " ".join(batch_parser().format_help().split())
+    for field in JobSpec.model_fields:  # the epilog names every manifest field
+        assert re.search(rf"\b{field}\b", batch_help), field
