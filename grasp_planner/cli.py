@@ -121,9 +121,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--samples", type=int, help="override the number of disturbance samples")
     parser.add_argument("--seed", type=int, help="override the disturbance seed (with --search: "
                         "the seed of the candidates)")
+    from .logs import add_arguments as add_log_arguments
     from .search_cli import add_arguments
 
     add_arguments(parser)
+    add_log_arguments(parser)
     return parser
 
 
@@ -151,6 +153,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         _say(f"plan-grasp: internal error: {type(exc).__name__}: {str(exc)[:300]} "
              "(GRASP_PLANNER_DEBUG=1 shows the traceback)")
         return EXIT_FAILED
+    finally:
+        from .logs import reset
+
+        reset()  # the run's -q/-v logging ends with it
 
 
 #: The analysis options' defaults: the parser leaves them None (see build_parser)
@@ -181,6 +187,9 @@ def _main(argv: Sequence[str] | None) -> int:
     except _UsageError as exc:
         _say(f"plan-grasp: error: {exc}")
         return EXIT_BAD_INPUT
+    from .logs import configure
+
+    configure(args.quiet, args.verbose)
     if args.list_hands or args.list_examples:
         from .catalog import catalog_text
 
@@ -198,10 +207,12 @@ def _main(argv: Sequence[str] | None) -> int:
     # An output on standard output ('-') gets standard output alone: the table goes to stderr.
     to_stdout = any(value == "-" for _, value in outputs)
     # Piped output keeps whole frame names instead of rich's 80-column default.
-    out = Console(stderr=to_stdout, highlight=False)
+    # --quiet: no table, progress bar or note (errors go through _say)
+    out = Console(stderr=to_stdout, highlight=False, quiet=args.quiet)
     if not out.is_terminal:
-        out = Console(stderr=to_stdout, highlight=False, width=120)
-    err = Console(stderr=True, highlight=False, width=None if out.is_terminal else 200)
+        out = Console(stderr=to_stdout, highlight=False, width=120, quiet=args.quiet)
+    err = Console(stderr=True, highlight=False, width=None if out.is_terminal else 200,
+                  quiet=args.quiet)
     try:
         scene = _prepare(args, outputs)
         if args.search is not None:

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import functools
 import inspect
+import logging
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -49,6 +51,8 @@ ALPHA_TOLERANCE = 1e-6
 #: no pad stiffness changes by more than PAD_RTOL between two of them (the map contracts
 #: by about ½ per solve on the Allegro ball)
 PAD_ITERATIONS, PAD_RTOL = 12, 1e-3
+
+log = logging.getLogger(__name__)
 
 
 def plan(robot=None, scene=None, **options: Any) -> Report:
@@ -97,7 +101,9 @@ def analyse(robot=None, scene=None, *, model: str = "linear", objective: str = "
     for name in optimizer_options:  # (before any work: optimize_forces would refuse them late)
         if name not in _optimizer_options():
             raise UnknownNameError("optimizer option", name, _optimizer_options())
+    start = time.perf_counter()
     hand, scene = resolve(robot, scene)
+    log.debug("%s: hand %s (nq %d, nv %d)", scene.source, hand.name, hand.nq, hand.nv)
     if objective == "min_alpha" and not scene.min_normal_force > 0:
         raise scene.error("limits.min_normal_force", f"must be > 0 for objective min_alpha "
                           f"(got {scene.min_normal_force:g}; a contact with f_n = 0 has "
@@ -109,6 +115,8 @@ def analyse(robot=None, scene=None, *, model: str = "linear", objective: str = "
     rng_seed = check_seed(cfg.seed if seed is None else seed,
                           "seed" if seed is not None else f"{scene.source}: disturbances.seed")
     grasp = build_grasp(hand, scene)
+    log.debug("grasp: %d contacts, %d force coordinates (%.3g ms so far)", len(grasp.contacts),
+              grasp.m, 1e3 * (time.perf_counter() - start))
     notes: list[str] = []
     if scene.object.shape is None:
         notes.append("contacts not checked against the object: it has no shape, so the "
@@ -143,6 +151,8 @@ def analyse(robot=None, scene=None, *, model: str = "linear", objective: str = "
             sensitivity, note = _sensitivity(grasp)
             if note:
                 notes.append(note)
+    log.debug("forces: %s (%s), %s %s, %d cone solves, %.3g ms", solution.status, objective,
+              backend, solution.solver_status, solution.cone_solves, 1e3 * solution.solve_time)
     report = _report(grasp, solution, model, objective, threshold)
     if report.status == "slips" and best_alpha is None:
         best = optimize_forces(grasp, model=model, objective="min_alpha", backend=backend)
@@ -162,7 +172,14 @@ def analyse(robot=None, scene=None, *, model: str = "linear", objective: str = "
     report.notes.extend(notes)
     result = PlanResult(report, grasp, forces=solution.forces, sensitivity=sensitivity)
     if report.status == "holds" and disturbances and sensitivity is not None and n_samples > 0:
+        before = time.perf_counter()
         _disturbance_sections(result, cfg, n_samples, rng_seed, redistribute, model, progress)
+        log.debug("disturbances: %d samples%s in %.3g s", n_samples,
+                  " and the redistribution" if redistribute else "",
+                  time.perf_counter() - before)
+    log.info("%s with %s: %s, max alpha %.4g (%s model, %s) in %.3g s", report.object,
+             report.robot, report.status, report.max_alpha, model, objective,
+             time.perf_counter() - start)
     return result
 
 

@@ -25,7 +25,7 @@ class ProgressBar:
         return self.update
 
     def update(self, done: int, total: int, **values) -> None:
-        if total < self.min_total or not self.console.is_terminal:
+        if total < self.min_total or not self.console.is_terminal or self.console.quiet:
             return
         if self.bar is None:
             from rich.progress import (

@@ -12,9 +12,12 @@ The options of one analysis (:data:`grasp_planner.cli.ANALYSIS_OPTIONS`: ``--obj
 from __future__ import annotations
 
 import json
+import logging
 import math
 
 from .progress import ProgressBar
+
+log = logging.getLogger(__name__)
 
 #: The search options (only with --search) and their defaults; --workers: the cores
 SEARCH_OPTIONS = ("--top", "--write-best", "--workers", "--rank", "--safety")
@@ -105,6 +108,8 @@ def run(args, scene, out, err, plan) -> int:
 
     hand, scene = resolve(args.robot, scene)
     note = args.workers_note
+    log.info("search: %d candidates of %s with %s, %d workers, seed %d, rank %s", args.search,
+             scene.source, hand.name, args.workers, args.seed or 0, args.rank)
 
     def progress(done: int, total: int) -> None:
         # said once the search runs, so that a bad object file still gets one line only

@@ -385,6 +385,25 @@ def test_the_progress_bar_counts_grasps_not_jobs(client, tmp_path, monkeypatch):
     assert (stats.grasps, stats.units, stats.skipped) == (7, 3, 2)
 
 
+def test_quiet_and_verbose(client, tmp_path, capsys):
+    """-q: nothing printed, the results written; -v: the run's log lines on stderr."""
+    from grasp_planner.cli import main
+
+    manifest = tmp_path / "batch.yaml"
+    manifest.write_text(yaml.safe_dump({"defaults": {"samples": 0}, "jobs": [
+        {"id": "tri", "object": str(ROBOTS / "tri_hand_sphere.yaml")}]}))
+    argv = ["batch", str(manifest), "--scheduler", client.scheduler.address]
+    assert main([*argv, "--out", str(tmp_path / "quiet.parquet"), "-q"]) == 0
+    assert capsys.readouterr() == ("", "")
+    assert len(rows_by_id(tmp_path / "quiet.parquet")) == 1
+    assert main([*argv, "--out", str(tmp_path / "loud.parquet"), "-v"]) == 0
+    out, err = capsys.readouterr()
+    assert "1 grasps in" in out
+    assert "plan-grasp batch: info: grasp_planner.batch.runner: cluster tcp://" in err
+    assert main([*argv, "--out", str(tmp_path / "x.parquet"), "-q", "--chunk", "0"]) == 2
+    assert capsys.readouterr().err.startswith("plan-grasp batch: error: --chunk")
+
+
 def _dies_everywhere():
     from types import SimpleNamespace
 

@@ -196,7 +196,7 @@ def test_batch_page_lists_every_manifest_field_and_where_it_may_be():
     from grasp_planner.batch.manifest import JobSpec, ManifestSpec
 
     rows = {name: cells for name, cells in table_rows(_batch_section()).items()
-            if not name.startswith("--") and name != "MANIFEST"}
+            if not name.startswith("-") and name != "MANIFEST"}
     assert set(rows) == set(JobSpec.model_fields)
     defaults_model = ManifestSpec.model_fields["defaults"].annotation
     in_defaults = {name for name, cells in rows.items() if "defaults" in cells[1]}
@@ -212,7 +212,9 @@ def test_batch_page_and_help_list_every_batch_option():
     rows = table_rows(_batch_section())
     options = {s for action in batch_parser()._actions for s in action.option_strings
                if s.startswith("--") and s != "--help"}
-    assert options == {name.split()[0] for name in rows if name.startswith("--")}
+    documented = {part.strip("` ").split()[0] for cells in rows.values()
+                  for part in cells[0].split(",") if part.strip("` ").startswith("--")}
+    assert options == documented
     main_help = build_parser().format_help()
     assert "plan-grasp batch MANIFEST --out RESULTS.parquet" in " ".join(main_help.split())
     batch_help = " ".join(batch_parser().format_help().split())

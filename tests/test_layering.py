@@ -20,7 +20,7 @@ PACKAGE = ROOT / "grasp_planner"
 #: Layers from the bottom: a module may import modules of its own layer or below. Inside a
 #: layer only the cycle test applies. A new module needs a line here.
 LAYERS = [
-    ["errors", "version", "resources"],  # resources: cores and memory for workers
+    ["errors", "version", "resources", "logs"],  # resources: cores and memory for workers
     ["linalg", "conic", "sqp", "frames", "pressure", "friction", "shapes", "files",
      "sections"],  # conic: Clarabel plumbing (CSC, settings) of optimize and sqp
     ["limit_surface"],

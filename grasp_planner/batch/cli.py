@@ -57,21 +57,36 @@ def build_parser() -> argparse.ArgumentParser:
                         help="grasps per task (default: about 8 tasks per worker, at most 32)")
     parser.add_argument("--json", metavar="PATH",
                         help="write the summary as JSON to PATH ('-' for standard output)")
+    from ..logs import add_arguments
+
+    add_arguments(parser)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``plan-grasp batch``; returns the exit code."""
+    from ..logs import reset
+
+    try:
+        return _main(argv)
+    finally:
+        reset()  # the run's -q/-v logging ends with it
+
+
+def _main(argv: Sequence[str] | None) -> int:
     args = build_parser().parse_args(argv)
     from rich.console import Console
 
     from ..errors import GraspPlannerError, InputError
+    from ..logs import configure
 
+    configure(args.quiet, args.verbose, PROG)
     to_stdout = args.json == "-"
-    out = Console(stderr=to_stdout, highlight=False)
-    err = Console(stderr=True, highlight=False)
+    out = Console(stderr=to_stdout, highlight=False, quiet=args.quiet)
+    err = Console(stderr=True, highlight=False)  # its errors print with --quiet too
+    notes = Console(stderr=True, highlight=False, quiet=args.quiet)
     try:
-        summary = _run(args, err)
+        summary = _run(args, notes)  # the progress bar and notes: none with --quiet
     except InputError as exc:
         err.print(f"{PROG}: error: {exc}", markup=False, soft_wrap=True)
         return EXIT_BAD_INPUT

@@ -51,6 +51,8 @@ from .store import ResultStore
 from .worker import __name__ as worker_module
 from .worker import run_task
 
+log = logging.getLogger(__name__)
+
 #: Seconds for a ``--scheduler`` to accept the connection and answer Dask's handshake (a
 #: scheduler answers in milliseconds; a wrong address fails within this time).
 CONNECT_TIMEOUT_S = 5.0
@@ -154,7 +156,8 @@ def _pending(manifest: Manifest, store: ResultStore,
         if jobs[job_id].digest != digest:
             raise InputError(f"--out: {store.shown} holds results of job {job_id!r} planned "
                              "with other settings; use another --out to plan it again")
-    todo, done = [], []
+    todo: list[Unit] = []
+    done: list[Unit] = []
     for u in units:
         (done if (u.job.id in written.digests if isinstance(u, SearchUnit)
                   else u.grasp_id in written.ids) else todo).append(u)
@@ -194,6 +197,8 @@ def run_batch(manifest: Manifest, out, *, client=None, scheduler: str | None = N
         stats.grasps = stats.grasps_done + sum(map(unit_grasps, todo))
         if not todo:
             return stats
+        log.info("%d units (%d grasps) to plan, %d already in %s", len(todo),
+                 stats.grasps - stats.grasps_done, stats.skipped, store.shown)
         owned = False
         try:
             owned, client = _client(client, scheduler, workers,
@@ -412,6 +417,9 @@ def _drive(client, todo, chunk, store, stats: RunStats, progress) -> None:
     size = chunk or default_chunk(len(todo), threads)
     all_tasks = list(chunks(todo, size))
     stats.tasks = len(all_tasks)
+    log.info("cluster %s: %d workers, %d threads; %d tasks of up to %d grasps",
+             getattr(client.scheduler, "address", "?"), stats.workers, threads,
+             stats.tasks, size)
     tasks = iter(all_tasks)
     run = secrets.token_hex(4)
     ours: dict[str, list[Unit]] = {}
@@ -454,6 +462,8 @@ def _drive(client, todo, chunk, store, stats: RunStats, progress) -> None:
             stats.tasks_done += 1
             stats.elapsed_s = time.perf_counter() - start
             _count_losses(events, run, stats)
+            log.debug("task %s: %d rows written (%d of %d grasps)", future.key, len(rows),
+                      stats.grasps_done, stats.grasps)
             if progress is not None:
                 progress(stats)
             submit(1)
