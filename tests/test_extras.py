@@ -91,3 +91,36 @@ def test_report_validation_without_jsonschema_says_how_to_install(monkeypatch):
                                           r"pip install '\.\[schema\]'"):
         validate({})
     assert schema()["title"] == "grasp_planner report"  # the schema itself needs nothing
+
+
+def _requirements() -> list[str]:
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    return [*project["dependencies"], *(r for name, reqs in
+                                        project["optional-dependencies"].items()
+                                        if name != "test" for r in reqs)]
+
+
+def test_fast_moving_dependencies_have_upper_bounds():
+    from packaging.requirements import Requirement
+
+    bounded = {Requirement(r).name for r in _requirements()
+               if any(s.operator in ("<", "<=", "~=", "==") for s in Requirement(r).specifier)}
+    assert {"numpy", "pin", "mujoco", "clarabel", "example-robot-data", "pydantic"} <= bounded
+
+
+def test_the_installed_versions_are_inside_the_declared_ranges():
+    """The bounds were set from the versions tested: each installed one satisfies them."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    from packaging.requirements import Requirement
+
+    checked = 0
+    for text in _requirements():
+        req = Requirement(text)
+        try:
+            installed = version(req.name)
+        except PackageNotFoundError:  # an extra not installed here
+            continue
+        assert req.specifier.contains(installed, prereleases=True), (text, installed)
+        checked += 1
+    assert checked >= 10
