@@ -56,6 +56,7 @@ def _say(line: str) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``plan-grasp``."""
+    from .errors import install_hint
     from .limit_surface import MODELS
     from .planner import BACKENDS, OBJECTIVES
 
@@ -64,7 +65,10 @@ def build_parser() -> argparse.ArgumentParser:
         description="Contact forces with the largest margin against slip for a multi-finger "
                     "grasp with soft fingertips (Howe-Kao-Cutkosky criterion).",
         epilog="exit codes: 0 passes the --require gate, 1 fails it (slips, infeasible, unstable, "
-               "not robust, dropped in simulation), 2 bad input, 3 the solver failed",
+               "not robust, dropped in simulation), 2 bad input, 3 the solver failed. "
+               "Many grasps at once: plan-grasp batch MANIFEST --out RESULTS.parquet plans "
+               "every job of a manifest on Dask (plan-grasp batch --help; "
+               "docs/search-and-batch.md).",
     )
     parser.add_argument("robot", nargs="?", help="URDF path or example-robot-data name "
                         "(e.g. allegro_right_hand); may be omitted if the object file names one")
@@ -92,8 +96,7 @@ def build_parser() -> argparse.ArgumentParser:
                              "(PNG/PDF/SVG; a file, not '-')")
     parser.add_argument("--html", metavar="PATH",
                         help="write the grasp in 3-D as one self-contained HTML page, '-' for "
-                             "standard output (needs the viz extra: pip install "
-                             "'grasp-planner[viz]')")
+                             f"standard output (needs the viz extra: {install_hint('viz')})")
     parser.add_argument("--no-redistribute", action="store_true",
                         help="skip the stiffness redistribution")
     parser.add_argument("--no-disturbances", action="store_true",
@@ -106,7 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
                              "disturbance analysis, simulated needs --simulate)")
     parser.add_argument("--simulate", action="store_true",
                         help="verify the grasp in MuJoCo (hold, then disturbances); needs "
-                             "pip install 'grasp-planner[sim]'")
+                             f"the sim extra: {install_hint('sim')}")
     parser.add_argument("--export-mujoco", metavar="PATH",
                         help="write the planned grasp as a MuJoCo MJCF scene to PATH ('-' for "
                              "standard output)")
@@ -118,9 +121,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--samples", type=int, help="override the number of disturbance samples")
     parser.add_argument("--seed", type=int, help="override the disturbance seed (with --search: "
                         "the seed of the candidates)")
+    from .logs import add_arguments as add_log_arguments
     from .search_cli import add_arguments
 
     add_arguments(parser)
+    add_log_arguments(parser)
     return parser
 
 
@@ -148,6 +153,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         _say(f"plan-grasp: internal error: {type(exc).__name__}: {str(exc)[:300]} "
              "(GRASP_PLANNER_DEBUG=1 shows the traceback)")
         return EXIT_FAILED
+    finally:
+        from .logs import reset
+
+        reset()  # the run's -q/-v logging ends with it
 
 
 #: The analysis options' defaults: the parser leaves them None (see build_parser)
@@ -178,6 +187,9 @@ def _main(argv: Sequence[str] | None) -> int:
     except _UsageError as exc:
         _say(f"plan-grasp: error: {exc}")
         return EXIT_BAD_INPUT
+    from .logs import configure
+
+    configure(args.quiet, args.verbose)
     if args.list_hands or args.list_examples:
         from .catalog import catalog_text
 
@@ -195,10 +207,12 @@ def _main(argv: Sequence[str] | None) -> int:
     # An output on standard output ('-') gets standard output alone: the table goes to stderr.
     to_stdout = any(value == "-" for _, value in outputs)
     # Piped output keeps whole frame names instead of rich's 80-column default.
-    out = Console(stderr=to_stdout, highlight=False)
+    # --quiet: no table, progress bar or note (errors go through _say)
+    out = Console(stderr=to_stdout, highlight=False, quiet=args.quiet)
     if not out.is_terminal:
-        out = Console(stderr=to_stdout, highlight=False, width=120)
-    err = Console(stderr=True, highlight=False, width=None if out.is_terminal else 200)
+        out = Console(stderr=to_stdout, highlight=False, width=120, quiet=args.quiet)
+    err = Console(stderr=True, highlight=False, width=None if out.is_terminal else 200,
+                  quiet=args.quiet)
     try:
         scene = _prepare(args, outputs)
         if args.search is not None:
@@ -296,6 +310,10 @@ def _prepare(args, outputs):
         from .html_view import require_viz
 
         require_viz()
+    if args.backend == "cvxpy":  # with --search, before the search rather than at the re-plan
+        from .errors import require_modules
+
+        require_modules("--backend cvxpy", "cvxpy", ("cvxpy",))
     return scene
 
 

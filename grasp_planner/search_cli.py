@@ -12,9 +12,12 @@ The options of one analysis (:data:`grasp_planner.cli.ANALYSIS_OPTIONS`: ``--obj
 from __future__ import annotations
 
 import json
+import logging
 import math
 
 from .progress import ProgressBar
+
+log = logging.getLogger(__name__)
 
 #: The search options (only with --search) and their defaults; --workers: the cores
 SEARCH_OPTIONS = ("--top", "--write-best", "--workers", "--rank", "--safety")
@@ -105,6 +108,8 @@ def run(args, scene, out, err, plan) -> int:
 
     hand, scene = resolve(args.robot, scene)
     note = args.workers_note
+    log.info("search: %d candidates of %s with %s, %d workers, seed %d, rank %s", args.search,
+             scene.source, hand.name, args.workers, args.seed or 0, args.rank)
 
     def progress(done: int, total: int) -> None:
         # said once the search runs, so that a bad object file still gets one line only
@@ -179,6 +184,7 @@ def best_header(args, result) -> str:
 
 def _print(result, out, top: int) -> None:
     from rich.table import Table
+    from rich.text import Text
 
     counts = result.counts()
     n = len(result.candidates)
@@ -192,7 +198,8 @@ def _print(result, out, top: int) -> None:
     table = Table(title=f"best {len(ranked)} by {result.rank}")
     for name in ("#", "candidate", score, "max α", "min margin [N]", "slip fraction",
                  "peak f_n [N]", "peak |τ| [N·m]", "IK residual [mm]", "penetration [mm]"):
-        table.add_column(name, justify="right")
+        # Text: rich would read "[mm]" as console markup and drop it
+        table.add_column(Text(name), justify="right")
     for k, c in enumerate(ranked, 1):
         table.add_row(str(k), str(c.index), _fmt(c.score), _fmt(c.max_alpha, 4),
                       _fmt(c.report.min_margin), _fmt(c.slip_fraction),

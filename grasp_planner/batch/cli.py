@@ -18,12 +18,13 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from ..errors import install_hint
 from ..progress import ProgressBar
 
 EXIT_DONE, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED = 0, 2, 3, 130
 _STOPS = (signal.SIGINT, signal.SIGTERM)
 PROG = "plan-grasp batch"
-INSTALL_HINT = "pip install 'grasp-planner[batch]'"
+INSTALL_HINT = install_hint("batch")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -37,7 +38,13 @@ def build_parser() -> argparse.ArgumentParser:
         prog=PROG,
         description="Plan every grasp of a manifest on a Dask cluster (local by default), "
                     "streaming one row per grasp to a Parquet dataset; re-running the same "
-                    "command resumes where it stopped.")
+                    "command resumes where it stopped.",
+        epilog="manifest (YAML): jobs: a list of {object: FILE or glob pattern, and optionally "
+               "id, hand, model, objective, samples, seed, search: N (a grasp search of N "
+               "candidates)}; defaults: {hand, model, objective, samples, seed} for every job. "
+               "Paths are relative to the manifest's folder. exit codes: 0 every grasp has its "
+               "row, 2 bad input, 3 the batch could not run, 130 interrupted "
+               "(docs/search-and-batch.md).")
     parser.add_argument("manifest", help="manifest file (YAML): the jobs")
     parser.add_argument("--out", required=True, metavar="RESULTS.parquet",
                         help="results folder (a Parquet dataset; resumed if it exists)")
@@ -50,21 +57,36 @@ def build_parser() -> argparse.ArgumentParser:
                         help="grasps per task (default: about 8 tasks per worker, at most 32)")
     parser.add_argument("--json", metavar="PATH",
                         help="write the summary as JSON to PATH ('-' for standard output)")
+    from ..logs import add_arguments
+
+    add_arguments(parser)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``plan-grasp batch``; returns the exit code."""
+    from ..logs import reset
+
+    try:
+        return _main(argv)
+    finally:
+        reset()  # the run's -q/-v logging ends with it
+
+
+def _main(argv: Sequence[str] | None) -> int:
     args = build_parser().parse_args(argv)
     from rich.console import Console
 
     from ..errors import GraspPlannerError, InputError
+    from ..logs import configure
 
+    configure(args.quiet, args.verbose, PROG)
     to_stdout = args.json == "-"
-    out = Console(stderr=to_stdout, highlight=False)
-    err = Console(stderr=True, highlight=False)
+    out = Console(stderr=to_stdout, highlight=False, quiet=args.quiet)
+    err = Console(stderr=True, highlight=False)  # its errors print with --quiet too
+    notes = Console(stderr=True, highlight=False, quiet=args.quiet)
     try:
-        summary = _run(args, err)
+        summary = _run(args, notes)  # the progress bar and notes: none with --quiet
     except InputError as exc:
         err.print(f"{PROG}: error: {exc}", markup=False, soft_wrap=True)
         return EXIT_BAD_INPUT
@@ -128,8 +150,9 @@ def _run(args, err) -> dict:
                               exclude=ours,
                               notify=lambda line: err.print(f"{PROG}: {line}", markup=False,
                                                             soft_wrap=True),
+                              # grasps, not units: a synthesis job is its N candidates
                               progress=lambda st: bar(
-                                  st.skipped + st.units_done, st.units, rate=st.rate,
+                                  st.grasps_done, st.grasps, rate=st.rate,
                                   lost=f"{st.workers_lost} workers lost" if st.workers_lost
                                   else ""))
     finally:

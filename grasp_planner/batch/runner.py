@@ -51,6 +51,8 @@ from .store import ResultStore
 from .worker import __name__ as worker_module
 from .worker import run_task
 
+log = logging.getLogger(__name__)
+
 #: Seconds for a ``--scheduler`` to accept the connection and answer Dask's handshake (a
 #: scheduler answers in milliseconds; a wrong address fails within this time).
 CONNECT_TIMEOUT_S = 5.0
@@ -68,11 +70,18 @@ PROTOCOLS = ("tcp",)
 
 @dataclass
 class RunStats:
-    """What one run did. ``units`` = ``skipped`` + units planned (or left when interrupted)."""
+    """What one run did. ``units`` = ``skipped`` + units planned (or left when interrupted).
+
+    ``grasps``: the grasps of every unit (:func:`unit_grasps`: a synthesis job's are its
+    ``search`` candidates); ``grasps_done``: those of the units skipped or planned so far,
+    what the progress bar counts.
+    """
 
     units: int = 0
     skipped: int = 0
     units_done: int = 0
+    grasps: int = 0
+    grasps_done: int = 0
     rows_written: int = 0
     tasks: int = 0
     tasks_done: int = 0
@@ -88,6 +97,12 @@ class RunStats:
     def rate(self) -> float:
         """Rows (grasps) written per second of this run."""
         return self.rows_written / self.elapsed_s if self.elapsed_s > 0 else 0.0
+
+
+def unit_grasps(unit: Unit) -> int:
+    """The grasps (result rows) a unit plans: 1 for an object file, a synthesis job's
+    ``search`` candidates (one error row if the search fails, counted as done all the same)."""
+    return int(unit.job.search or 1) if isinstance(unit, SearchUnit) else 1
 
 
 def default_chunk(n_units: int, n_threads: int) -> int:
@@ -123,6 +138,13 @@ def pending_units(manifest: Manifest, store: ResultStore,
     globs must not list (:func:`~grasp_planner.batch.manifest.expand`); the results
     folder always is one.
     """
+    todo, done = _pending(manifest, store, exclude)
+    return todo, len(done)
+
+
+def _pending(manifest: Manifest, store: ResultStore,
+             exclude: Iterable[str | os.PathLike]) -> tuple[list[Unit], list[Unit]]:
+    """(units still to plan, units already written): :func:`pending_units`."""
     units = expand(manifest, exclude=(store.path, *exclude))
     written = store.done()
     jobs = {j.id: j for j in manifest.jobs}
@@ -134,10 +156,12 @@ def pending_units(manifest: Manifest, store: ResultStore,
         if jobs[job_id].digest != digest:
             raise InputError(f"--out: {store.shown} holds results of job {job_id!r} planned "
                              "with other settings; use another --out to plan it again")
-    todo = [u for u in units
-            if not (u.job.id in written.digests if isinstance(u, SearchUnit)
-                    else u.grasp_id in written.ids)]
-    return todo, len(units) - len(todo)
+    todo: list[Unit] = []
+    done: list[Unit] = []
+    for u in units:
+        (done if (u.job.id in written.digests if isinstance(u, SearchUnit)
+                  else u.grasp_id in written.ids) else todo).append(u)
+    return todo, done
 
 
 def run_batch(manifest: Manifest, out, *, client=None, scheduler: str | None = None,
@@ -167,10 +191,14 @@ def run_batch(manifest: Manifest, out, *, client=None, scheduler: str | None = N
     stats = RunStats()
     with ResultStore(out) as store, _first_interrupt_stops():
         store.supersede()  # error rows that a run killed mid-way left behind their new rows
-        todo, stats.skipped = pending_units(manifest, store, exclude)
-        stats.units = len(todo) + stats.skipped
+        todo, done = _pending(manifest, store, exclude)
+        stats.skipped, stats.units = len(done), len(todo) + len(done)
+        stats.grasps_done = sum(map(unit_grasps, done))
+        stats.grasps = stats.grasps_done + sum(map(unit_grasps, todo))
         if not todo:
             return stats
+        log.info("%d units (%d grasps) to plan, %d already in %s", len(todo),
+                 stats.grasps - stats.grasps_done, stats.skipped, store.shown)
         owned = False
         try:
             owned, client = _client(client, scheduler, workers,
@@ -389,6 +417,9 @@ def _drive(client, todo, chunk, store, stats: RunStats, progress) -> None:
     size = chunk or default_chunk(len(todo), threads)
     all_tasks = list(chunks(todo, size))
     stats.tasks = len(all_tasks)
+    log.info("cluster %s: %d workers, %d threads; %d tasks of up to %d grasps",
+             getattr(client.scheduler, "address", "?"), stats.workers, threads,
+             stats.tasks, size)
     tasks = iter(all_tasks)
     run = secrets.token_hex(4)
     ours: dict[str, list[Unit]] = {}
@@ -427,9 +458,12 @@ def _drive(client, todo, chunk, store, stats: RunStats, progress) -> None:
             future.release()
             stats.rows_written += len(rows)
             stats.units_done += len(units)
+            stats.grasps_done += sum(map(unit_grasps, units))
             stats.tasks_done += 1
             stats.elapsed_s = time.perf_counter() - start
             _count_losses(events, run, stats)
+            log.debug("task %s: %d rows written (%d of %d grasps)", future.key, len(rows),
+                      stats.grasps_done, stats.grasps)
             if progress is not None:
                 progress(stats)
             submit(1)
@@ -480,4 +514,4 @@ def _count_losses(events: list[dict[str, Any]], run: str, stats: RunStats) -> No
 
 
 __all__ = ["RunStats", "chunks", "default_chunk", "local_workers", "pending_units",
-           "run_batch"]
+           "run_batch", "unit_grasps"]
