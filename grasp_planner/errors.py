@@ -91,6 +91,7 @@ class MissingExtraError(InputError, ImportError):
 EXTRAS: dict[str, tuple[str, ...]] = {
     "cvxpy": ("cvxpy",),
     "sim": ("mujoco",),
+    "drake": ("drake",),
     "viz": ("plotly", "trimesh"),
     "batch": ("dask[distributed]", "pyarrow"),
     "mesh": ("trimesh", "rtree"),

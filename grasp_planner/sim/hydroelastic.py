@@ -57,7 +57,7 @@ are the uniform ones, f_max = μ f and m_max = (2/3) μ f R (1 − O(δ/R)).
 held: a free sphere would roll under shear), pressed with a constant normal force against
 a rigid half-space, gravity off; :meth:`PadScene.ramp` then applies a slowly growing
 tangential force and moment until the pad slips. Needs the optional ``drake`` package
-(``pip install 'grasp-planner[drake]'``), imported only when a scene is built.
+(the ``drake`` extra), imported only when a scene is built.
 """
 
 from __future__ import annotations
@@ -68,11 +68,11 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..errors import InputError, check_choice, check_real
+from ..errors import InputError, check_choice, check_real, install_hint
 from ..pad import hertz_radius
 from ..pressure import PressureProfile
 
-INSTALL_HINT = "pip install 'grasp-planner[drake]' (or: pip install drake)"
+INSTALL_HINT = install_hint("drake")
 
 #: ζ = m_max / (μ f a) of Drake's sphere pressure field (a paraboloid): 8/15
 PARABOLOID_ZETA = 8.0 / 15.0
