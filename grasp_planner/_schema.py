@@ -238,7 +238,7 @@ Friction = Annotated[
 Pressure = Literal["hertz", "uniform"] | Positive
 
 _PATCH_FIELDS = {"point": (), "soft": ("fingertip_radius", "modulus", "poisson", "pressure"),
-                 "very_soft": ("radius", "pressure", "modulus", "poisson", "thickness")}
+                 "very_soft": ("radius", "size", "pressure", "modulus", "poisson", "thickness")}
 
 
 class PatchSpec(_Strict):
@@ -247,6 +247,8 @@ class PatchSpec(_Strict):
     poisson: Annotated[Number, Field(ge=0, le=0.5)] | None = Field(
         None, description="pad Poisson ratio ν, 0.5")
     radius: Positive | None = Field(None, description="very_soft: patch radius [m], 0.005")
+    size: Annotated[list[Positive], Field(min_length=2, max_length=2)] | None = Field(
+        None, description="very_soft: a rectangular flat pad [b, c] [m] (uniform pressure)")
     thickness: Positive | None = Field(
         None, description="very_soft: pad layer thickness [m] (pad stiffness); none: half-space")
     pressure: Pressure | None = Field(
@@ -313,6 +315,13 @@ class ContactSpec(_Strict):
                     hint = (f"{self.model} patch keys: {', '.join(allowed)}" if allowed
                             else "a point contact has no patch")
                     raise _FieldError(f"patch.{key}", f"not used by model {self.model}; {hint}")
+            if self.patch.size is not None:
+                if self.patch.radius is not None:
+                    raise _FieldError("patch.size", "give radius (a disc) or size (a "
+                                      "rectangle), not both")
+                if self.patch.pressure not in (None, "uniform"):
+                    raise _FieldError("patch.pressure", "a rectangular pad (size) has "
+                                      "uniform pressure")
         if (self.model == "point" and self.pad_stiffness is not None
                 and self.pad_stiffness.torsional is not None):
             raise _FieldError("pad_stiffness.torsional", "a point contact transmits no torsion")
@@ -439,6 +448,11 @@ def _auto_when_unplaced(data: Any) -> Any:
     return data
 
 
+class GripperSpec(_Strict):
+    safety_factor: Annotated[Number, Field(ge=1)] = Field(
+        2.0, description="factor on the load that gripper.grip_force holds")
+
+
 class SceneSpec(_Strict):
     robot: str | None = Field(None, description="URDF path (relative to the file) or robot name")
     configuration: Annotated[Any, BeforeValidator(_configuration)] = Field(
@@ -455,6 +469,8 @@ class SceneSpec(_Strict):
     stiffness: StiffnessSpec = Field(default_factory=_defaults(StiffnessSpec))
     disturbances: DisturbanceSpec = Field(default_factory=_defaults(DisturbanceSpec))
     search: SearchSpec | None = Field(None, description="configuration auto: where to search")
+    gripper: GripperSpec | None = Field(
+        None, description="a two-pad pinch's report section (given: the grasp must be one)")
 
     @model_validator(mode="after")
     def _one_contact_per_frame(self) -> SceneSpec:

@@ -7,10 +7,12 @@ as the package data ``grasp_planner/examples/`` (pyproject maps that package ont
 ``robots/`` directly. An example's name is its file stem (``allegro_sphere``).
 
 Hands: a robot is listed as a hand when its kinematic tree has at least
-:data:`MIN_FINGERS` serial branches (fingers) of at least two joints each and every
-branch tip lies within :data:`MAX_SPAN` of the palm at the neutral configuration —
-that keeps the Allegro hands and drops arms (one branch), grippers (two), quadrupeds
-(legs of about 0.3 m and more) and humanoids. The palm is the body of the deepest
+:data:`MIN_FINGERS` serial branches (fingers) of at least two joints each, or is a
+parallel-jaw gripper — exactly two branches (jaws) each ending in a prismatic joint (or a
+mimic of one) — and every branch tip lies within :data:`MAX_SPAN` of the palm at the
+neutral configuration. That keeps the Allegro hands and the Franka hand (``panda``: its
+jaws ``panda_leftfinger`` and ``panda_rightfinger``) and drops arms (one branch),
+quadrupeds (legs of about 0.3 m and more) and humanoids. The palm is the body of the deepest
 common ancestor of the branches (:attr:`~grasp_planner.hand.Hand.palm_joint`): the
 root for a bare hand, the wrist for a hand on a forearm or an arm (the Shadow URDF's
 fingertips are 0.41–0.44 m from its forearm root). A finger's tip frame is the body
@@ -92,14 +94,17 @@ def finger_tips(hand) -> list[str]:
     pin.forwardKinematics(model, data, hand.neutral())
     pin.updateFramePlacements(model, data)
     tips = []
-    for leaf in (j for j in range(1, model.njoints) if not children[j]):
+    leaves = [j for j in range(1, model.njoints) if not children[j]]
+    # a parallel-jaw gripper: two branches, each ending in a prismatic joint (its jaw)
+    gripper = len(leaves) == 2 and all(_prismatic(hand, leaf) for leaf in leaves)
+    for leaf in leaves:
         depth, j = 0, leaf  # joints from the leaf up to the branch point (or the root)
         while j != 0:
             depth += 1
             if len(children[model.parents[j]]) > 1:
                 break
             j = model.parents[j]
-        if depth < 2:
+        if depth < 2 and not gripper:
             return []
         origin = np.asarray(data.oMi[leaf].translation)
         frames = [f for f in range(model.nframes) if model.frames[f].parentJoint == leaf
@@ -115,7 +120,12 @@ def finger_tips(hand) -> list[str]:
         if np.linalg.norm(data.oMf[tip].translation - palm) > MAX_SPAN:
             return []
         tips.append(model.frames[tip].name)
-    return tips if len(tips) >= MIN_FINGERS else []
+    return tips if len(tips) >= MIN_FINGERS or gripper else []
+
+
+def _prismatic(hand, joint: int) -> bool:
+    """Whether joint ``joint`` (a Pinocchio id) slides: a prismatic joint or its mimic."""
+    return hand.is_prismatic(hand.model.names[joint])
 
 
 @functools.cache

@@ -68,7 +68,9 @@ def hand_geometry(hand) -> pin.GeometryModel:
     with _geometry_lock:
         model = _geometry.get(hand)
         if model is None:
-            dirs = [str(p) for p in list(hand.urdf_path.parents)[:4]]
+            # five folders up: example-robot-data's package://example-robot-data/robots/...
+            # meshes (the panda's) resolve from share/, robots/X/urdf/X.urdf's fifth parent
+            dirs = [str(p) for p in list(hand.urdf_path.parents)[:5]]
             model = pin.buildGeomFromUrdf(hand.model, str(hand.urdf_path),
                                           pin.GeometryType.COLLISION, package_dirs=dirs)
             _simplified[hand] = _convexify(model)

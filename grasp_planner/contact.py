@@ -253,6 +253,28 @@ class VerySoftContact(_PatchContact):
         return np.full_like(f_n, self.A if self.A is not None else 1.0 / (self.zeta * self.radius))
 
 
+def rectangle_radius(size) -> float:
+    """The radius a [m] of the flat disc that stands for a flat rectangular pad b × c [m]
+    under uniform pressure: the disc with the rectangle's torsion–shear ratio A.
+
+    Under uniform pressure f_max = μ f_n and m_max = μ f_n r̄ with r̄ the mean distance of
+    the pad's points from its centre, so A = 1/r̄; a disc has r̄ = ζ a (ζ = 2/3), hence
+    a = 3 r̄ / 2. For the rectangle [−h, h] × [−k, k] (h = b/2, k = c/2, d = √(h² + k²)),
+    r̄ = (2hkd + h³ ln((k + d)/h) + k³ ln((h + d)/k)) / (6hk): 0.3826 b for a square of
+    side b, so a = 0.574 b (a disc of the square's area has a = 0.564 b). The linear
+    criterion is then exact for the rectangle; the other limit surfaces and the pad
+    stiffness treat the pad as that disc.
+    """
+    b, c = (float(x) for x in check_array("patch.size", size, (2,)))
+    if not (b > 0 and c > 0):
+        raise InputError(f"patch.size: both sides must be > 0 m (got {b:g}, {c:g})")
+    h, k = b / 2.0, c / 2.0
+    d = math.hypot(h, k)
+    mean = (2.0 * h * k * d + h**3 * math.log((k + d) / h) + k**3 * math.log((h + d) / k)) \
+        / (6.0 * h * k)
+    return 1.5 * mean
+
+
 CONTACT_TYPES: dict[str, type[ContactModel]] = {
     "point": PointContact,
     "soft": SoftContact,
@@ -274,5 +296,5 @@ def make_contact(kind: str, **params) -> ContactModel:
 
 
 __all__ = ["ContactModel", "PointContact", "SoftContact", "VerySoftContact", "make_contact",
-           "on_surface",
+           "on_surface", "rectangle_radius",
            "PressureSpec"]

@@ -514,13 +514,26 @@ class Hand:
         """(joints whose URDF effort limit exceeds ``largest`` [N·m or N], joints with none).
 
         A hand's joints are rated at a few N·m; a limit of 1000 N·m (the Schunk SVH's
-        URDF) is a placeholder, and with ``joint_torque: urdf`` it never binds.
+        URDF) is a placeholder, and with ``joint_torque: urdf`` it never binds. Prismatic
+        joints (a gripper's jaws) are rated in N, 100 N for the Franka hand's: not judged.
         """
         large = [n for n, e in zip(self.joint_names, self.effort, strict=True)
-                 if np.isfinite(e) and e > largest]
+                 if np.isfinite(e) and e > largest and not self.is_prismatic(n)]
         missing = [n for n, e in zip(self.joint_names, self.effort, strict=True)
                    if not np.isfinite(e)]
         return large, missing
+
+    def is_prismatic(self, name: str) -> bool:
+        """Whether joint ``name`` slides (its effort limit is a force [N]): a prismatic
+        joint, or the mimic of one."""
+        mimic = self.mimic.get(name)
+        if mimic is not None:
+            name = mimic.primary
+        if not self.model.existJointName(name):
+            return False
+        joint = self.model.joints[self.model.getJointId(name)]
+        return joint.shortname() in ("JointModelPX", "JointModelPY", "JointModelPZ",
+                                     "JointModelPrismaticUnaligned")
 
     def check_configuration(self, q) -> np.ndarray:
         """q as a float array (nq,); InputError if the shape is wrong or q is not finite."""

@@ -136,7 +136,10 @@ def contact_kinematics(hand: Hand, q, frames, offsets):
         placement = data.oMf[fid]
         origin = np.asarray(placement.translation)
         positions[i] = origin + np.asarray(placement.rotation) @ offset
-        jac = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        # (6, nv): eigenpy hands a one-column matrix back as a vector (a gripper whose
+        # fingers are one joint, its second finger a mimic)
+        jac = np.reshape(pin.getFrameJacobian(model, data, fid,
+                                              pin.ReferenceFrame.LOCAL_WORLD_ALIGNED), (6, -1))
         angular[i] = jac[3:]
         linear[i] = jac[:3] - skew(positions[i] - origin) @ jac[3:]
     return positions, linear, angular

@@ -155,6 +155,7 @@ def analyse(robot=None, scene=None, *, model: str = "linear", objective: str = "
 
         report.stability, stability_note = report_section(grasp, solution.forces)
         notes.extend([stability_note] if stability_note else [])
+    report.gripper = _gripper_section(grasp, scene)
     report.contact_check, check_note = contact_check(hand, scene)
     if check_note:
         notes.append(check_note)
@@ -164,6 +165,20 @@ def analyse(robot=None, scene=None, *, model: str = "linear", objective: str = "
     if report.status == "holds" and disturbances and sensitivity is not None and n_samples > 0:
         _disturbance_sections(result, cfg, n_samples, rng_seed, redistribute, model, progress)
     return result
+
+
+def _gripper_section(grasp: Grasp, scene):
+    """The report's ``gripper`` section: for every two-pad pinch, and required (InputError
+    naming the file) when the object file has a ``gripper`` field."""
+    from .gripper import SAFETY_FACTOR, pinch, pinch_problem
+
+    spec = scene.spec.gripper if scene.spec is not None else None
+    problem = pinch_problem(grasp)
+    if problem:
+        if spec is not None:
+            raise scene.error("gripper", f"{problem}; remove the gripper field for other grasps")
+        return None
+    return pinch(grasp, spec.safety_factor if spec is not None else SAFETY_FACTOR)
 
 
 @functools.cache

@@ -36,6 +36,7 @@ from typing import Any
 
 from .sections import (
     DisturbanceSection,
+    GripperSection,
     LevelSection,
     PadSection,
     SimulationSection,
@@ -124,6 +125,7 @@ class Report:
     stiffness: StiffnessSection | None = None
     simulation: SimulationSection | None = None  # MuJoCo verification (grasp_planner.sim)
     stability: StabilitySection | None = None
+    gripper: GripperSection | None = None  # a two-pad pinch (grasp_planner.gripper)
     levels: dict[str, LevelSection] = field(default_factory=dict)
     verdict: VerdictSection | None = None
     reason: str | None = None
@@ -271,7 +273,7 @@ class Report:
         """
         self.judge()
         data = to_jsonable(self)
-        for key in ("reason", "notes", "simulation"):
+        for key in ("reason", "notes", "simulation", "gripper"):
             if not data[key]:
                 del data[key]
         return data

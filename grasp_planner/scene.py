@@ -299,7 +299,13 @@ def _pad(spec: SceneSpec, contact: ContactSpec) -> PadStiffness:
 def _patch_params(patch: PatchSpec | None) -> dict[str, Any]:
     if patch is None:
         return {}
-    return {k: getattr(patch, k) for k in patch.model_fields_set if getattr(patch, k) is not None}
+    params = {k: getattr(patch, k) for k in patch.model_fields_set
+              if getattr(patch, k) is not None}
+    if "size" in params:  # a rectangular flat pad: the disc of its torsion-shear ratio
+        from .contact import rectangle_radius
+
+        params["radius"] = rectangle_radius(params.pop("size"))
+    return params
 
 
 def _robot(robot: str | None, base_dir: Path | None, source: str) -> str | Path | None:

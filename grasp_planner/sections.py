@@ -200,6 +200,39 @@ class StabilitySection(_Section):
 
 
 @dataclass
+class GripperSection(_Section):
+    """A two-pad pinch (``gripper``; :mod:`grasp_planner.gripper` has the closed forms).
+
+    ``contacts`` the two pads' frames; ``axis`` (3,) the pinch axis from pad 0 to pad 1 and
+    ``width`` [m] between the pads; ``squeeze`` [N] the normal force the pads may press
+    with (``limits.max_normal_force``) and ``alpha`` the smallest max α there (linear
+    criterion); ``torsion`` [N·m] the load's moment about the pinch axis and
+    ``torsion_capacity`` [N·m] the two pads' at the squeeze; ``offset_axis`` (3,) the
+    direction along the object (⟂ the axis and the load; null without shear) in which
+    ``offset`` [m] is the present offset of the COM from the pinch and ``max_offset`` [m]
+    the largest before α reaches 1 (null: none holds, or no limit); ``grip_force`` [N] the
+    squeeze that holds ``safety_factor`` times the load (null above 10⁶ N); ``exact``:
+    whether the closed form is exact for this load (else ``max_offset`` is an estimate).
+    """
+
+    contacts: list[str]
+    axis: list[float]
+    width: float
+    squeeze: float
+    alpha: float
+    torsion: float
+    torsion_capacity: float
+    offset_axis: list[float] | None
+    offset: float
+    max_offset: float
+    safety_factor: float
+    grip_force: float
+    criterion: str
+    exact: bool
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass
 class LevelSection(_Section):
     """One level of the verdict (``levels.<name>``): ``value`` true/false, or null when it
     was not evaluated, and ``reason`` in one line."""

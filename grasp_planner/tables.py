@@ -117,6 +117,23 @@ def verdict_line(report: Report) -> str:
             + _markup_safe(level.reason))
 
 
+def gripper_line(g) -> str:
+    """One line for a two-pad pinch (the report's ``gripper`` section)."""
+    grip = (f"{g.grip_force:.3g} N" if g.grip_force is not None and g.grip_force < float("inf")
+            else "none found")
+    line = (f"gripper: pinch {g.width * 1e3:.3g} mm wide; grip force for safety factor "
+            f"{g.safety_factor:g}: {grip} (max {g.squeeze:g} N, alpha {_num(g.alpha, '.3f')} "
+            f"there); COM {g.offset * 1e3:.3g} mm from the pinch")
+    if g.max_offset is None or g.max_offset != g.max_offset:
+        line += ", slips at any offset"
+    elif g.max_offset == float("inf"):
+        line += ", any offset holds"
+    else:
+        line += (f", at most {g.max_offset * 1e3:.3g} mm before it turns between the pads "
+                 f"(alpha 1){'' if g.exact else ' (estimate)'}")
+    return line
+
+
 def _markup_safe(text: str) -> str:
     from rich.markup import escape
 
@@ -153,6 +170,8 @@ def print_report(report: Report, console: Console) -> None:
     console.print(f"solver: {s.backend} {s.status}, {s.iterations} iterations, "
                   f"{s.solve_time_s * 1e3:.2f} ms", markup=False)
     console.print(levels_table(report))
+    if report.gripper is not None:
+        console.print(gripper_line(report.gripper), markup=False, soft_wrap=True)
     pads = pad_table(report)
     d = report.disturbances
     if pads is not None and d is not None:

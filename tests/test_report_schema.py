@@ -86,7 +86,8 @@ def _nodes(s: dict) -> dict:
             sections.StabilitySection: stab,
             sections.StabilityDriver: stab["properties"]["drivers"]["items"],
             sections.StabilityContact: stab["properties"]["contacts"]["additionalProperties"],
-            sections.LevelSection: s["$defs"]["level"], sections.VerdictSection: props["verdict"]}
+            sections.LevelSection: s["$defs"]["level"], sections.VerdictSection: props["verdict"],
+            sections.GripperSection: props["gripper"]}
 
 
 def test_the_schema_has_exactly_the_fields_of_the_report_types():
