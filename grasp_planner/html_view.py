@@ -62,6 +62,15 @@ def _primitive(geometry) -> Mesh | None:
     return Mesh(np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=int))
 
 
+def _bvh_mesh(geometry) -> Mesh | None:
+    """The triangle mesh of a coal BVH model (a mesh Pinocchio loaded), or None."""
+    if not hasattr(geometry, "num_tris"):
+        return None
+    faces = np.array([[t[0], t[1], t[2]] for t in map(geometry.tri_indices,
+                                                       range(geometry.num_tris))], dtype=int)
+    return Mesh(np.asarray(geometry.vertices(), dtype=float), faces.reshape(-1, 3))
+
+
 def hand_meshes(hand, q) -> list[tuple[str, Mesh, tuple[float, ...]]]:
     """(name, mesh in the hand frame, RGB in [0, 1]) of every visual geometry of the hand at q.
 
@@ -81,13 +90,22 @@ def hand_meshes(hand, q) -> list[tuple[str, Mesh, tuple[float, ...]]]:
     pin.updateGeometryPlacements(hand.model, hand.data, geom, data)
     out = []
     for k, obj in enumerate(geom.geometryObjects):
-        mesh = (_load_mesh(obj.meshPath) if obj.meshPath and Path(obj.meshPath).is_file()
-                else _primitive(obj.geometry))
+        scale = np.asarray(obj.meshScale)
+        mesh = None
+        if obj.meshPath and Path(obj.meshPath).is_file():
+            try:
+                mesh = _load_mesh(obj.meshPath)
+            except (ImportError, ValueError, OSError):
+                # a format trimesh cannot read here (.dae needs pycollada: the Franka hand's
+                # visuals): the triangles Pinocchio read (assimp), already scaled
+                mesh, scale = _bvh_mesh(obj.geometry), np.ones(3)
+        else:
+            mesh = _primitive(obj.geometry)
         if mesh is None:
             continue
         placement = data.oMg[k]
         R, t = np.asarray(placement.rotation), np.asarray(placement.translation)
-        V = (mesh.vertices * np.asarray(obj.meshScale)) @ R.T + t
+        V = (mesh.vertices * scale) @ R.T + t
         rgb = tuple(float(c) for c in np.asarray(obj.meshColor)[:3])
         out.append((obj.name, Mesh(V, mesh.faces), rgb))
     return out

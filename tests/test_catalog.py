@@ -62,10 +62,12 @@ def test_fingertips_are_the_frames_the_examples_grasp_with():
         "f1_tip", "f2_tip", "f3_tip"]
 
 
-def test_arms_grippers_and_legged_robots_are_not_hands():
+def test_arms_and_legged_robots_are_not_hands_and_grippers_are():
     hands = catalog.known_hands()
     assert {"allegro_right_hand", "allegro_left_hand", "tri_hand.urdf"} <= set(hands)
-    for robot in ("panda", "ur5_robot", "solo12", "go1", "anymal_b_simple", "talos_reduced",
+    # the Franka hand's two prismatic jaws (the second a mimic), on the arm's last link
+    assert hands["panda"] == ["panda_leftfinger", "panda_rightfinger"]
+    for robot in ("ur5_robot", "solo12", "go1", "anymal_b_simple", "talos_reduced",
                   "iris"):
         assert robot not in hands
         if robot in grasp_planner.known_robots():
@@ -76,7 +78,7 @@ def test_list_hands_and_examples(capsys):
     assert cli.main(["--list-hands", "--list-examples"]) == 0
     out = capsys.readouterr().out
     assert "allegro_right_hand: link_3.0_tip, link_15.0_tip, link_7.0_tip, link_11.0_tip" in out
-    assert "  allegro_sphere\n" in out and "panda" not in out
+    assert "  allegro_sphere\n" in out and "  panda: panda_leftfinger, panda_rightfinger\n" in out
     assert "  allegro_hex_prism (with --search N)\n" in out
 
 

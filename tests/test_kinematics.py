@@ -19,7 +19,9 @@ from grasp_planner.kinematics import SURFACE_TOLERANCE, build_grasp, resolve
 from grasp_planner.scene import Scene, load_scene
 
 ROBOTS = Path(__file__).resolve().parent.parent / "robots"
-SHIPPED = sorted(ROBOTS.glob("*.yaml"))
+# the generated examples, whose fingertips are spheres (robots/panda_bar.yaml's flat pads
+# are checked by tests/test_gripper.py)
+SHIPPED = sorted(p for p in ROBOTS.glob("*.yaml") if "GENERATED" in p.read_text())
 
 # A drawable two-finger pinch: the left finger slides along +x and rolls about x,
 # the right finger slides along -x; a 60 x 40 x 40 mm box sits at the origin.

@@ -29,7 +29,7 @@ LAYERS = [
     ["problems", "hand", "_schema", "scene", "mesh"],  # mesh: trimesh objects for _schema
     ["kinematics", "catalog", "placement", "collision", "sampling", "closure",
      "fingertip"],  # + search; fingertip: contact points on the collision geometry
-    ["slip"],
+    ["slip", "gripper"],  # gripper: the closed forms of a two-pad pinch
     ["stiffness", "pad"],  # pad: the pads' stiffness at the planned forces
     ["disturbances", "stability"],  # stability: the stiffness with the geometric terms
     ["redistribute"],

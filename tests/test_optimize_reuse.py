@@ -71,7 +71,9 @@ def test_reused_structure_gives_the_fresh_optimum(path):
             assert np.array_equal(cached.forces, fresh.forces)
             # and the answer is right for *this* grasp, not the one the solver was built for
             assert np.max(np.abs(g.G @ cached.forces + g.w_ext)) < 1e-7
-    assert compared >= 40
+    # a two-pad pinch has no contact to spare: about half its perturbed copies (normals
+    # tilted off opposition) cannot be held
+    assert compared >= (40 if len(base.contacts) > 2 else 20)
     kept = optimizer_module._local.optimizers
     assert len(kept) == 2  # one structure per objective for all 50 grasps
     assert all(opt.builds == 1 for opt in kept.values())

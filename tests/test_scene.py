@@ -19,7 +19,9 @@ from grasp_planner.kinematics import build_grasp
 from grasp_planner.scene import Scene, load_scene, schema_defaults
 
 ROBOTS = Path(__file__).resolve().parent.parent / "robots"
-SHIPPED = sorted(ROBOTS.glob("*.yaml"))
+#: shipped object files written by hand, each with its own test (the others are generated)
+BY_HAND = {"panda_bar.yaml": "tests/test_gripper.py"}
+SHIPPED = sorted(p for p in ROBOTS.glob("*.yaml") if p.name not in BY_HAND)
 
 MINIMAL = {
     "object": {"mass": 0.1, "pose": {"position": [0.05, 0.0, 0.09]}},
@@ -284,6 +286,15 @@ def test_unknown_joints_in_configuration_and_stiffness(tmp_path):
 def test_load_scene_accepts_a_mapping_and_a_scene():
     scene = load_scene(FULL)
     assert scene.source == "<dict>" and load_scene(scene) is scene
+
+
+def test_the_shipped_files_written_by_hand_say_so_and_are_tested():
+    root = ROBOTS.parent
+    for name, test in BY_HAND.items():
+        text = (ROBOTS / name).read_text()
+        assert text.startswith("#") and "Written by hand" in text[:600] and test in text[:600]
+        assert name in (root / test).read_text()
+        load_scene(ROBOTS / name)
 
 
 @pytest.mark.parametrize("file", SHIPPED, ids=lambda p: p.name)
