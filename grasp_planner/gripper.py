@@ -126,7 +126,10 @@ class _Pinch:
         return squeeze - max(F_n, 0.0), squeeze - max(-F_n, 0.0)
 
     def alpha(self, squeeze: float, scale: float = 1.0) -> float:
-        """α* (module docstring) of the load times ``scale`` at the squeeze [N]."""
+        """α* (module docstring) of the load times ``scale`` at the squeeze [N] (0 for an
+        unbounded squeeze: the capacities grow without bound)."""
+        if math.isinf(squeeze):
+            return 0.0
         fn = self.normals(squeeze, scale)
         if min(fn) <= 0.0:
             return math.inf
@@ -144,6 +147,8 @@ class _Pinch:
 
     def capacities(self, squeeze: float) -> tuple[float, float]:
         """(torsion capacity T₀ + T₁ [N·m], torsion left for a lever arm Σ T_i (1 − x_i))."""
+        if math.isinf(squeeze):
+            return math.inf, math.inf
         fn = self.normals(squeeze)
         total = spare = 0.0
         for model, f, s in zip(self.models, fn, self.shear, strict=True):

@@ -199,8 +199,8 @@ class Placer:
             rot, origin = placement.rotation, placement.translation
             p[i] = origin + rot @ tip.centre
             n[i] = rot @ tip.axis
-            jac = pin.getFrameJacobian(model, data, tip.frame_id,
-                                       pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            jac = np.reshape(pin.getFrameJacobian(model, data, tip.frame_id,  # (6, nv) for nv = 1
+                                                  pin.ReferenceFrame.LOCAL_WORLD_ALIGNED), (6, -1))
             dp[i] = jac[:3] - skew(p[i] - origin) @ jac[3:]
             dn[i] = -skew(n[i]) @ jac[3:]
         return p, n, dp, dn

@@ -215,3 +215,40 @@ def test_the_franka_hand_pinches_the_bar_off_its_centre(tmp_path):
     assert report["contacts"][0]["A"] == pytest.approx(A, rel=1e-12)
     assert report["contact_check"] == "surface" and report["verdict"]["passed"]
     assert not any("implausibly large" in n for n in report.get("notes", []))
+
+
+def test_an_unbounded_squeeze_holds_at_any_offset_and_a_rectangle_is_checked(urdf):
+    from grasp_planner.contact import VerySoftContact
+    from grasp_planner.grasp import ForceLimits, Grasp
+
+    pad = VerySoftContact(radius=0.008)
+    grasp = Grasp.from_contacts([[0, -0.01, 0], [0, 0.01, 0]], [[0, 1, 0], [0, -1, 0]],
+                                [pad, pad], [0.03, 0, 0], [0, 0, -1.962, 0, 0, 0],
+                                limits=ForceLimits(max_normal=math.inf))
+    section = pinch(grasp)
+    assert (section.alpha, section.max_offset) == (0.0, math.inf)
+    assert section.grip_force == pytest.approx(closed_form(0.2, 0.5, 187.5, 1, 0.03)[2],
+                                               rel=1e-7)
+    for patch, where in (({"size": [0.02, 0.02], "radius": 0.01}, "patch.size"),
+                         ({"size": [0.02, 0.02], "pressure": "hertz"}, "patch.pressure"),
+                         ({"size": [0.02, -0.02]}, "patch.size")):
+        data = bar_scene(urdf, 0.0)
+        data["contacts"][0]["patch"] = patch
+        with pytest.raises(InputError, match=rf"contacts\[0\]\.{where}") as info:
+            gp.load_scene(data)
+        assert "\n" not in str(info.value)
+
+
+def test_a_search_places_the_one_joint_gripper(urdf, tmp_path):
+    """The search's placement and collision Jacobians stay (6, nv) for nv = 1. (A pinch
+    fails the search's force-closure check, which has no torsion: no candidate holds yet.)"""
+    data = bar_scene(urdf, 0.02, configuration="auto",
+                     search={"pose_guess": {"position": [0.0, 0.0, 0.07]}})
+    data["object"].pop("pose")
+    for c, normal in zip(data["contacts"], ([0, -1, 0], [0, 1, 0]), strict=True):
+        c["pad_normal"] = normal
+    path = tmp_path / "search.yaml"
+    path.write_text(yaml.safe_dump(data))
+    result = gp.search_grasps(None, path, 6, seed=0, samples=0)
+    fates = {c.fate for c in result.candidates}
+    assert fates - {"unreachable"}, fates  # some candidate was placed on the bar
