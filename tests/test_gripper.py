@@ -252,3 +252,28 @@ def test_a_search_places_the_one_joint_gripper(urdf, tmp_path):
     result = gp.search_grasps(None, path, 6, seed=0, samples=0)
     fates = {c.fate for c in result.candidates}
     assert fates - {"unreachable"}, fates  # some candidate was placed on the bar
+
+
+@pytest.mark.parametrize("gravity", [(0.0, 0.0, -G), (2.0, -3.0, -G)])
+def test_the_closed_form_forces_balance_the_load(urdf, gravity):
+    """The section's forces (shears from equilibrium, torsion shared in proportion to the
+    pads' capacities) balance the load, and with the weight across the axis reach α*."""
+    from grasp_planner import slip
+    from grasp_planner.gripper import _forces, _Pinch
+
+    grasp = gp.build_grasp(None, bar_scene(urdf, 0.02, gravity=gravity))
+    forces = _forces(grasp, _Pinch(grasp), grasp.limits.max_normal)
+    assert np.abs(grasp.equilibrium_residual(forces)).max() < 1e-12
+    if gravity[0] == gravity[1] == 0.0:
+        assert slip.alpha(forces, grasp.contacts).max() == pytest.approx(pinch(grasp).alpha,
+                                                                          rel=1e-12)
+
+
+def test_joint_torque_limits_that_bind_first_are_noted(tmp_path):
+    """Jaws of 12 N: the mimic joint carries both normal forces, 2 × 10 N > 12 N."""
+    weak = gripper_urdf(tmp_path, effort=12.0)
+    report = gp.plan(None, bar_scene(weak, 0.02, limits={"max_normal_force": 10.0,
+                                                         "joint_torque": "urdf"}),
+                     disturbances=False)
+    assert any("joint torque limits bind" in n for n in report.gripper.notes)
+    assert report.best_max_alpha > report.gripper.alpha * 1.5  # the squeeze is 6 N, not 10
