@@ -20,19 +20,22 @@ samples, then simulated by the very code of ``plan-grasp --simulate``
 axis pushes and 20 Monte Carlo disturbances at the file's radii and seed). Printed:
 
 - per grasp: max α, ``stable`` (λ_min of the stability analysis, N/m for an object mode),
-  the disturbance slip fraction, MuJoCo's hold under gravity alone and the fraction of
-  the 32 disturbances after which MuJoCo no longer holds the object (``—``: the hold
-  failed, so no disturbance was run);
-- ``stable`` against MuJoCo's hold (2 × 2), and ``robust`` (the planner's gate
+  the disturbance slip fraction, MuJoCo's hold under gravity alone (the protocol's 2 s,
+  and a separate hold of :data:`LONG_HOLD` s: a slowly diverging grasp drops only after
+  the protocol's hold) and the fraction of the 32 disturbances after which MuJoCo no
+  longer holds the object (``—``: the hold failed, so no disturbance was run);
+- ``stable`` against MuJoCo's holds (2 × 2 each), and ``robust`` (the planner's gate
   :data:`~grasp_planner.report.ROBUST_SLIP_FRACTION`, with every level before it)
   against ``simulated`` (MuJoCo holds and loses the object under at most
   :data:`~grasp_planner.report.SIMULATED_LOST_FRACTION` of the disturbances) (2 × 2);
 - every grasp on which planner and simulator disagree; the machine load and wall time.
 
-    python benchmarks/verdict_agreement.py [--quick] [--workers W] [--json PATH]
+    python benchmarks/verdict_agreement.py [--quick] [--only NAMES] [--workers W] [--json PATH]
 
 ``--quick``: searches of 30 candidates and the best 2 of each (a smoke run; not the
-table's grasps). The full run simulates 34 grasps: about half an hour on two busy cores.
+table's grasps). ``--only box_r6_c139,allegro_box``: simulate those rows only (the
+searches still run, to find the candidates). The full run simulates 34 grasps: about half
+an hour on two busy cores.
 """
 
 from __future__ import annotations
@@ -65,6 +68,8 @@ SEED = 1
 #: disturbance samples of the re-plan (the docs table's)
 SAMPLES = 2000
 QUICK_N, QUICK_TOP = 30, 2
+#: [s] the long hold under gravity alone (after the protocol's 0.3 s settle)
+LONG_HOLD = 8.0
 
 
 def evaluate(name: str, source: dict | str) -> dict[str, Any]:
@@ -75,6 +80,8 @@ def evaluate(name: str, source: dict | str) -> dict[str, Any]:
     start = time.perf_counter()
     report = analyse(None, scene, samples=SAMPLES).report
     hand_off(report, None, scene, simulate=True)
+    long_hold = report.simulation is not None and report.simulation.hold.holds and \
+        _holds_long(scene, report)
     levels = report.level_values()
     st, dist, sim = report.stability, report.disturbances, report.simulation
     runs = sim.disturbances if sim is not None and sim.disturbed else []
@@ -86,9 +93,25 @@ def evaluate(name: str, source: dict | str) -> dict[str, Any]:
             "slip_fraction": dist.slip_fraction if dist is not None else None,
             "robust": report.passes("robust"), "level": report.level,
             "sim_holds": bool(sim is not None and sim.hold.holds),
+            "sim_holds_long": bool(long_hold),
             "sim_lost": lost, "sim_disturbances": len(runs),
             "simulated": levels["simulated"].value is True,
             "seconds": time.perf_counter() - start}
+
+
+def _holds_long(scene, report) -> bool:
+    """Whether MuJoCo still holds the object after :data:`LONG_HOLD` s under the file's load
+    alone (the protocol's scene and settle; held: every contact kept, drift ≤ 10 mm and
+    turn ≤ 15°, :func:`grasp_planner.sim.verify.held`). A slowly diverging grasp (e-folding
+    time of a second or so) passes the protocol's 2 s hold and drops later."""
+    from grasp_planner.kinematics import build_grasp
+    from grasp_planner.sim.handoff import planned_forces
+    from grasp_planner.sim.run import Simulation
+    from grasp_planner.sim.verify import held
+
+    sim = Simulation(build_grasp(None, scene), planned_forces(report))
+    sim.run(0.3)
+    return held(sim.run(LONG_HOLD))
 
 
 def grasp_set(n: int | None, top: int | None, workers: int) -> list[tuple[str, dict | str]]:
@@ -125,14 +148,16 @@ def _g(value: float | None, digits: int = 3) -> str:
 def table(rows: list[dict]) -> str:
     """The docs table (markdown)."""
     lines = ["| grasp | max α | stable (λ_min N/m) | slip fraction | MuJoCo hold | "
-             "MuJoCo lost (of 32) |", "|---|---|---|---|---|---|"]
+             f"MuJoCo hold {LONG_HOLD:g} s | MuJoCo lost (of 32) |",
+             "|---|---|---|---|---|---|---|"]
     for r in rows:
         stable = {True: "yes", False: "no", None: "n/a"}[r["stable"]]
         sf = "—" if r["slip_fraction"] is None else f"{r['slip_fraction']:.3f}"
         lost = "—" if r["sim_lost"] is None else f"{r['sim_lost']:.2f}"
         lines.append(f"| {r['grasp']} | {r['max_alpha']:.3f} | {stable} "
                      f"({_g(r['min_eigenvalue'])}) | {sf} | "
-                     f"{'holds' if r['sim_holds'] else 'drops'} | {lost} |")
+                     f"{'holds' if r['sim_holds'] else 'drops'} | "
+                     f"{'holds' if r['sim_holds_long'] else 'drops'} | {lost} |")
     return "\n".join(lines)
 
 
@@ -161,6 +186,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true",
                         help=f"searches of {QUICK_N} candidates, the best {QUICK_TOP} of each")
+    parser.add_argument("--only", metavar="NAMES",
+                        help="comma-separated row names (e.g. box_r6_c139): only those")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--json", metavar="PATH", help="write the rows as JSON")
     args = parser.parse_args(argv)
@@ -176,6 +203,13 @@ def main(argv=None) -> int:
           + ", ".join(f"{v:.2f}" for v in os.getloadavg()), flush=True)
     grasps = grasp_set(QUICK_N if args.quick else None, QUICK_TOP if args.quick else None,
                        args.workers)
+    if args.only:
+        wanted = {w.strip() for w in args.only.split(",") if w.strip()}
+        unknown = sorted(wanted - {name for name, _ in grasps})
+        if unknown:
+            parser.error(f"--only: no such row: {', '.join(unknown)} (rows: "
+                         + ", ".join(name for name, _ in grasps) + ")")
+        grasps = [g for g in grasps if g[0] in wanted]
     t_sim = time.perf_counter()
     rows = []
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
@@ -190,32 +224,38 @@ def main(argv=None) -> int:
           f"{t_end - t_sim:.0f} s ({sum(r['seconds'] for r in rows) / len(rows):.0f} s each)\n")
     print(table(rows))
     stable = agreement(rows, "stable", "sim_holds")
+    stable_long = agreement(rows, "stable", "sim_holds_long")
     robust = agreement(rows, "robust", "simulated")
     print()
-    print(_two_by_two("stable vs MuJoCo holds under gravity alone:", "stable", "MuJoCo holds",
-                      stable))
+    print(_two_by_two("stable vs MuJoCo holds under gravity alone (the protocol's 2 s):",
+                      "stable", "MuJoCo holds", stable))
+    print(_two_by_two(f"stable vs MuJoCo holds under gravity alone for {LONG_HOLD:g} s:",
+                      "stable", "MuJoCo holds", stable_long))
     print(_two_by_two(f"robust (slip fraction <= {ROBUST_SLIP_FRACTION:g}) vs MuJoCo holds and "
                       f"loses the object under <= {100 * SIMULATED_LOST_FRACTION:g} % of the "
                       "disturbances:", "robust", "MuJoCo <=10 %", robust))
     print("\ndisagreements:")
     lines = []
     for r in rows:
-        if (r["stable"] is True) != r["sim_holds"]:
+        if (r["stable"] is True) != r["sim_holds"] or r["sim_holds"] != r["sim_holds_long"]:
             lines.append(f"  {r['grasp']}: stable {r['stable']}, MuJoCo "
-                         f"{'holds' if r['sim_holds'] else 'drops'} under gravity alone")
+                         f"{'holds' if r['sim_holds'] else 'drops'} under gravity alone for "
+                         f"2 s, {'holds' if r['sim_holds_long'] else 'drops'} for "
+                         f"{LONG_HOLD:g} s")
         if r["robust"] != r["simulated"]:
             lost = "dropped" if r["sim_lost"] is None else f"lost {r['sim_lost']:.2f}"
             lines.append(f"  {r['grasp']}: robust {r['robust']} (slip fraction "
                          f"{_g(r['slip_fraction'])}), MuJoCo {lost}")
     print("\n".join(lines) if lines else "  none")
-    bad = [r["grasp"] for r in rows if r["stable"] is True and not r["sim_holds"]]
-    print(f"\nstable in the planner but dropped by MuJoCo under gravity alone: "
-          f"{', '.join(bad) if bad else 'none'}")
+    bad = [r["grasp"] for r in rows if r["stable"] is True and not r["sim_holds_long"]]
+    print(f"\nstable in the planner but dropped by MuJoCo under gravity alone (within "
+          f"{LONG_HOLD:g} s): {', '.join(bad) if bad else 'none'}")
     print(f"wall time {time.perf_counter() - start:.0f} s; load average at the end "
           + ", ".join(f"{v:.2f}" for v in os.getloadavg()))
     if args.json:
         data = {"rows": [{k: _finite(v) for k, v in r.items()} for r in rows],
-                "stable": stable, "robust": robust, "wall_s": time.perf_counter() - start}
+                "stable": stable, "stable_long": stable_long, "robust": robust,
+                "wall_s": time.perf_counter() - start}
         write_output(args.json, json.dumps(data, indent=2, allow_nan=False) + "\n",
                      flag="--json")
     return 0

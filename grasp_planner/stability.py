@@ -24,7 +24,14 @@ force f_i = [f_l, f_m, f_n(, m_n)], pads k_n, k_t [N/m], k_τ [N·m/rad]):
 - g: the gap between the fingertip and the object, the distance from the centre c_f(q) of
   the fingertip sphere (radius ρ; ρ = 0: a point) to the object's surface, minus ρ. The
   normal force thus acts through the centre of the fingertip's curvature (a rolling
-  contact) and turns with the common normal;
+  contact) and turns with the common normal. The geometry is the loaded one: the planned
+  f_n presses the pad in by δ (f_n/k_n for a linear pad, a²/R = 3 f_n/(2 k_n) for a Hertz
+  one: :func:`indentation`), so the centre sits ρ' = ρ − δ from the surface, at
+  c_f = p − ρ' n (a point fingertip, ρ = 0, keeps δ = 0: its pad is only a spring
+  constant). On a squeezed box this matters: the rocking lever of the squeeze is a + ρ',
+  and grasps stable by a few % of their elastic stiffness with the spheres just touching
+  turn over once the pads are pressed in (MuJoCo's soft contacts, pressed in ~0.35 mm at
+  20 N, drop them: docs/report.md);
 - Δ = x_o(ξ) − x_f(q): the displacement of the object's material contact point minus the
   finger's (the pad is stuck to both), P = I − n nᵀ, F_t = R_i [f_l, f_m, 0] (3,) [N]
   the planned tangential force: a preload fixed in space (a zero-length spring);
@@ -42,7 +49,7 @@ K = (J K_θ⁻¹ Jᵀ + C_pad)⁻¹ of :mod:`grasp_planner.stiffness`. The geome
   ξ, the centre seen from the object is c + exp(−φ̂)(s + δc − δp), and the distance to a
   surface of shape operator S_o (3 × 3 in the tangent plane, [1/m], positive where
   convex: (1/R) P on a sphere, κ w wᵀ on a cylinder's side with w = n × axis, 0 on a box
-  or mesh face) has gradient −n and Hessian S_c = S_o (P + ρ S_o)⁻¹ at distance ρ. So in
+  or mesh face) has gradient −n and Hessian S_c = S_o (P + ρ' S_o)⁻¹ at distance ρ'. So in
   [δc; δp; φ] (9,), ∇²g = L₁ᵀ S_c L₁ + M with L₁ = [I, −I, ŝ] and M: (δc, φ) block n̂,
   (δp, φ) block −n̂ (and their transposes), (φ, φ) block −½(n sᵀ + s nᵀ) + (n·s) I;
   δc = J_c δq, J_c (3 × nv) the Jacobian of the fingertip centre, plus the hand's own
@@ -58,9 +65,11 @@ only compliance; then H is the 6 × 6 object block alone).
 
 **Closed forms** (tests/test_stability.py). Two opposed fingertips (radius ρ, pads only,
 tangential stiffness k_t) squeezing a sphere of radius R with N: the lateral translation
-has stiffness 2 k_t − 2 N / (R + ρ) (the normals keep pointing at the centre: the
-squeeze pushes the ball sideways), so the pinch turns unstable at N* = k_t (R + ρ). A
-face between two fingertips (half-thickness a) gains 2 N (a + ρ) against tilting. With
+has stiffness 2 k_t − 2 N / (R + ρ') (the normals keep pointing at the centre: the
+squeeze pushes the ball sideways), so the pinch turns unstable at N* = k_t (R + ρ) for
+pads just touching (δ = 0) and at N* = k_t (R + ρ) / (1 + k_t / k_n) for linear pads
+pressed in by N / k_n. A face between two fingertips (half-thickness a) gains
+2 N (a + ρ') against tilting. With
 compliant fingers the fingertips give way under the turning normals: the cross terms
 (δc, φ) can make a squeezed box unstable that the fingertips-held terms call stable.
 
@@ -78,8 +87,10 @@ out (named in :attr:`Stability.neutral`). Reported: the smallest eigenvalue λ_m
 go) and the contacts whose geometric terms zᵀ H_geo,i z are most negative along it, with
 z the mode and the fingers' response δq = −A⁻¹ H_qξ ξ (the drivers).
 
-**Not modelled.** The torsional moment's geometric term, the curvature of a mesh (its faces
-are flat: the source says so) and of edges and corners, and gravity on the fingers.
+**Not modelled.** The torsional moment's geometric term (−m_n ∂²θ: the planned m_n are a
+few mN·m, so |m_n| / L² ≲ 1 N/m in the length-scaled stiffness, against eigenvalues of
+tens to hundreds), the curvature of a mesh (its faces are flat: the source says so) and
+of edges and corners, and gravity on the fingers.
 """
 
 from __future__ import annotations
@@ -114,12 +125,30 @@ class ContactGeometry:
 
     ``curvature`` (3 × 3) [1/m]: the object's shape operator S_o at the contact (symmetric,
     in the tangent plane, positive where convex); ``fingertip_radius`` ρ [m] (0: a point);
-    ``source``: where both come from, in words.
+    ``source``: where both come from, in words; ``indentation`` δ [m]: how far the pad is
+    pressed in at the planned force (:func:`indentation`), so that the fingertip's centre
+    lies ``centre_distance`` ρ − δ from the surface.
     """
 
     curvature: np.ndarray
     fingertip_radius: float
     source: str = ""
+    indentation: float = 0.0
+
+    @property
+    def centre_distance(self) -> float:
+        """ρ − δ [m]: the distance of the fingertip's centre of curvature from the object's
+        surface under the load (``indentation`` δ [m]: how far the pad is pressed in)."""
+        rho, delta = float(self.fingertip_radius), float(self.indentation)
+        if not (rho >= 0.0 and np.isfinite(rho)):
+            raise InputError(f"fingertip_radius: must be finite and >= 0 m (got {rho})")
+        if not (delta >= 0.0 and np.isfinite(delta)):
+            raise InputError(f"indentation: must be finite and >= 0 m (got {delta})")
+        if delta and delta >= rho:
+            raise InputError(f"contact geometry: the pad is pressed in by {delta * 1e3:.3g} mm, "
+                             f"as far as the fingertip radius {rho * 1e3:.3g} mm: the "
+                             "small-deformation stability model does not apply")
+        return rho - delta
 
     def principal_curvatures(self) -> list[float]:
         """The two principal curvatures [1/m] of the object at the contact, largest first."""
@@ -209,7 +238,15 @@ def _has_hand(grasp) -> bool:
             and grasp.J is not None)
 
 
-def contact_geometry(grasp) -> list[ContactGeometry]:
+def indentation(contact, f_n: float) -> float:
+    """δ [m]: how far the pad of ``contact`` (complete: :func:`grasp_planner.pad.at_forces`)
+    is pressed in by the normal force f_n [N]: f_n / k_n for a linear pad, a²/R = 3 f_n /
+    (2 k_n) for a Hertz one (pad source ``hertz``: k_n = 3 f_n / (2δ), :mod:`~.pad`)."""
+    k_n = 1.0 / float(contact.pad.compliance(contact.dim)[2, 2])
+    return (1.5 if contact.pad.source == "hertz" else 1.0) * max(float(f_n), 0.0) / k_n
+
+
+def contact_geometry(grasp, forces=None) -> list[ContactGeometry]:
     """Per contact, the object curvature and fingertip radius (see :class:`ContactGeometry`).
 
     ρ: a soft contact's ``fingertip_radius``; otherwise the URDF collision sphere of the
@@ -217,11 +254,17 @@ def contact_geometry(grasp) -> list[ContactGeometry]:
     least stable choice). The object's curvature from the scene's shape
     (:func:`object_curvature`); a grasp without a scene takes a soft contact's
     ``object_curvatures`` when they are equal (isotropic), else a flat surface.
+    ``forces`` (m,) [N, N·m]: the planned forces, whose normal components press each pad in
+    by δ (:func:`indentation`; the grasp's pads must be complete); None, or a point
+    fingertip (ρ = 0, whose pad is only a spring constant): δ = 0.
     """
     spheres = _tip_spheres(grasp)
     scene = getattr(grasp, "scene", None)
+    if forces is not None:
+        forces = np.asarray(forces, dtype=float)
+        check_shape("forces", forces, (grasp.m,))
     out = []
-    for c in grasp.contacts:
+    for c, sl in zip(grasp.contacts, grasp.slices, strict=True):
         if isinstance(c.model, SoftContact):
             rho, tip = c.model.fingertip_radius, f"soft pad ρ={c.model.fingertip_radius:g} m"
         elif c.frame in spheres:
@@ -234,18 +277,20 @@ def contact_geometry(grasp) -> list[ContactGeometry]:
             S, obj = k * _projector(c.normal), f"object curvature {k:g} 1/m (contact model)"
         else:
             S, obj = object_curvature(scene, c.position, c.normal)
-        out.append(ContactGeometry(S, float(rho), f"{obj}; {tip}"))
+        delta = 0.0 if forces is None or rho == 0.0 else indentation(c, forces[sl][2])
+        if delta:
+            tip += f", pressed in {delta * 1e3:.3g} mm by f_n"
+        out.append(ContactGeometry(S, float(rho), f"{obj}; {tip}", delta))
     return out
 
 
 def offset_curvature(normal, geometry: ContactGeometry) -> np.ndarray:
-    """S_c = S_o (P + ρ S_o)⁻¹ (3 × 3) [1/m]: the Hessian of the distance to the object's
-    surface at the fingertip's centre, ρ along −n from the contact (tangent plane)."""
+    """S_c = S_o (P + ρ' S_o)⁻¹ (3 × 3) [1/m]: the Hessian of the distance to the object's
+    surface at the fingertip's centre, ρ' = ρ − δ (:attr:`ContactGeometry.centre_distance`)
+    along −n from the contact (tangent plane)."""
     n = np.asarray(normal, dtype=float)
     P = _projector(n)
-    rho = float(geometry.fingertip_radius)
-    if not (rho >= 0.0 and np.isfinite(rho)):
-        raise InputError(f"fingertip_radius: must be finite and >= 0 m (got {rho})")
+    rho = geometry.centre_distance
     S = np.asarray(geometry.curvature, dtype=float)
     check_shape("curvature", S, (3, 3))
     S = P @ (0.5 * (S + S.T)) @ P
@@ -263,7 +308,7 @@ def gap_hessian(position, normal, com, geometry: ContactGeometry) -> np.ndarray:
     """∇²g (9 × 9) over [δc; δp; φ]: the gap's Hessian in the fingertip centre's motion δc
     [m] and the object's twist (δp [m], φ [rad]) (module docstring)."""
     n = np.asarray(normal, dtype=float)
-    s = np.asarray(position, dtype=float) - float(geometry.fingertip_radius) * n \
+    s = np.asarray(position, dtype=float) - geometry.centre_distance * n \
         - np.asarray(com, dtype=float)
     L1 = np.hstack([np.eye(3), -np.eye(3), skew(s)])
     H = L1.T @ offset_curvature(n, geometry) @ L1
@@ -316,7 +361,7 @@ def hand_kinematics(grasp, forces, geometry, step: float = KINEMATIC_STEP) -> Ha
     for c, g in zip(grasp.contacts, geometry, strict=True):
         R, o = placements[c.frame]
         offsets += [R.T @ (c.position - o),
-                    R.T @ (c.position - g.fingertip_radius * c.normal - o)]
+                    R.T @ (c.position - g.centre_distance * c.normal - o)]
     q = np.asarray(grasp.q, dtype=float)
     doubled = [f for f in frames for _ in range(2)]
     _, linear, _ = contact_kinematics(hand, q, doubled, offsets)
@@ -345,7 +390,7 @@ def hessian(grasp, forces, geometry=None, joint_scale=None, parts: bool = False)
     """
     forces = np.asarray(forces, dtype=float)
     check_shape("forces", forces, (grasp.m,))
-    geometry = contact_geometry(grasp) if geometry is None else list(geometry)
+    geometry = contact_geometry(grasp, forces) if geometry is None else list(geometry)
     if len(geometry) != len(grasp.contacts):
         raise InputError(f"geometry: need one entry per contact ({len(grasp.contacts)}), "
                          f"got {len(geometry)}")
@@ -475,7 +520,7 @@ def analyse(grasp, forces, geometry=None, joint_scale=None,
     check_shape("forces", forces, (grasp.m,))
     if not np.all(np.isfinite(forces)):
         raise InputError("forces: the stability analysis needs finite planned forces")
-    geometry = contact_geometry(grasp) if geometry is None else list(geometry)
+    geometry = contact_geometry(grasp, forces) if geometry is None else list(geometry)
     elastic, geo, kin = hessian(grasp, forces, geometry, joint_scale, parts=True)
     H = elastic + np.sum(geo, axis=0)
     nv = H.shape[0] - 6
@@ -542,4 +587,4 @@ def report_section(grasp, forces):
 
 __all__ = ["KINEMATIC_STEP", "SPHERE_TOLERANCE", "ContactGeometry", "HandKinematics",
            "Stability", "analyse", "contact_geometry", "gap_hessian", "hand_kinematics",
-           "hessian", "object_curvature", "offset_curvature", "report_section"]
+           "hessian", "indentation", "object_curvature", "offset_curvature", "report_section"]

@@ -53,19 +53,24 @@ def test_the_unstable_pinch_fails_every_gate_from_stable_on(capsys, tmp_path, of
         assert verdict["failed"] is None and "passes --require nominal" in headline[0]
 
 
-@pytest.mark.parametrize("name, require, code", [
-    ("allegro_sphere", "robust", 0),   # slip fraction 0.0002
-    ("allegro_box", "stable", 0),
-    ("allegro_box", "robust", 1),      # slip fraction ~0.82 > 0.5
-    ("tri_hand_sphere", "robust", 1),  # ~0.87
+@pytest.mark.parametrize("name, require, failed", [
+    ("allegro_sphere", "robust", None),   # slip fraction 0.0002
+    # stable only with the pads just touching; pressed in 0.6 mm by the 20 N squeeze it
+    # turns (MuJoCo drops it after 4 s: docs/report.md)
+    ("allegro_box", "nominal", None),
+    ("allegro_box", "stable", "stable"),
+    ("tri_hand_sphere", "stable", None),
+    ("tri_hand_sphere", "robust", "robust"),  # slip fraction ~0.87 > 0.5
 ])
-def test_the_shipped_examples_under_the_stable_and_robust_gates(capsys, name, require, code):
+def test_the_shipped_examples_under_the_stable_and_robust_gates(capsys, name, require, failed):
     got, out, _ = _run(capsys, name, "--samples", "400", "--no-redistribute",
                        "--require", require)
-    assert got == code
-    assert ("verdict: passes" in out) == (code == 0)
-    if code:
+    assert got == (0 if failed is None else 1)
+    assert ("verdict: passes" in out) == (failed is None)
+    if failed == "robust":
         assert "robust fails" in out and "slip fraction" in out
+    elif failed == "stable":
+        assert "stable fails" in out and "unstable: the object can move" in out
 
 
 @pytest.mark.parametrize("args, message", [

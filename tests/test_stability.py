@@ -57,7 +57,8 @@ def energy(grasp, forces, geometry, shape=None, to_object=None):
     items = []
     for c, sl, g in zip(grasp.contacts, grasp.slices, geometry, strict=True):
         f, block = forces[sl], C[sl, sl]
-        item = dict(n=c.normal, p=c.position, rho=g.fingertip_radius, fn=f[2],
+        rho = g.centre_distance  # the fingertip centre's distance from the surface, ρ − δ
+        item = dict(n=c.normal, p=c.position, rho=rho, fn=f[2],
                     Ft=c.rotation[:, :2] @ f[:2], m=f[3] if c.dim == 4 else 0.0,
                     kn=1 / block[2, 2], kt=1 / block[0, 0],
                     kth=1 / block[3, 3] if c.dim == 4 else 0.0)
@@ -65,13 +66,12 @@ def energy(grasp, forces, geometry, shape=None, to_object=None):
             M = data.oMf[hand.frame_id(c.frame)]
             item.update(fid=hand.frame_id(c.frame), R0=np.array(M.rotation),
                         off=M.rotation.T @ (c.position - M.translation),
-                        cen=M.rotation.T @ (c.position - g.fingertip_radius * c.normal
-                                            - M.translation))
+                        cen=M.rotation.T @ (c.position - rho * c.normal - M.translation))
         elif nv:
             item.update(Jlin=c.rotation @ grasp.J[sl][:3],
                         Jth=grasp.J[sl][3] if c.dim == 4 else np.zeros(nv))
-        centre = c.position - g.fingertip_radius * c.normal
-        item["gap0"] = float(shape.signed_distance(to_object(centre))) - g.fingertip_radius
+        centre = c.position - rho * c.normal
+        item["gap0"] = float(shape.signed_distance(to_object(centre))) - rho
         items.append(item)
     tau = grasp.J.T @ forces if nv else np.zeros(0)
     k = np.asarray(grasp.joint_stiffness, float) if nv else np.zeros(0)
@@ -151,6 +151,51 @@ def test_sphere_pinch_flips_at_the_closed_form_squeeze(side):
     assert ("unstable" in s.reason() and "contact_0" in s.reason()) == (side > 1)
 
 
+@pytest.mark.parametrize("side", [0.98, 1.02])
+def test_pressed_in_pads_move_the_pinch_flip_to_the_closed_form_squeeze(side):
+    """Pads pressed in by δ = N/k_n (linear pads): the fingertip centres sit R + ρ − δ from
+    the ball's centre, the lateral stiffness is 2 k_t − 2 N/(R + ρ − N/k_n) and the pinch
+    turns unstable where k_t (R + ρ − N/k_n) = N: N* = k_t (R + ρ) / (1 + k_t / k_n)."""
+    R, rho, kt, kn = 0.03, 0.012, 800.0, 3000.0
+    n_star = kt * (R + rho) / (1 + kt / kn)
+    g, f, _ = _pinch(side * n_star, R, rho, kt, kn)
+    geo = [st.ContactGeometry((np.eye(3) - np.outer(c.normal, c.normal)) / R, rho,
+                              indentation=st.indentation(c, f[sl][2]))
+           for c, sl in zip(g.contacts, g.slices, strict=True)]
+    assert [x.indentation for x in geo] == pytest.approx([side * n_star / kn] * 2, rel=1e-12)
+    s = st.analyse(g, f, geometry=geo)
+    N = side * n_star
+    assert s.min_eigenvalue == pytest.approx(2 * kt - 2 * N / (R + rho - N / kn), rel=1e-9)
+    assert s.stable == (side < 1)
+    # without the indentation the same squeeze is stable on both sides (N* = k_t (R + ρ))
+    assert st.analyse(g, f, geometry=[st.ContactGeometry(x.curvature, rho) for x in geo]).stable
+
+
+def test_indentation_of_linear_and_hertz_pads_and_its_limit():
+    """δ = f_n/k_n for a linear pad, 3 f_n/(2 k_n) = a²/R for a Hertz pad (at its own f_n);
+    the planned forces give it to contact_geometry, and a pad pressed in as far as the
+    fingertip radius is a one-line InputError, not a Hessian."""
+    from grasp_planner.pad import at_forces, contact_moduli
+
+    result = analyse(None, ROBOTS / "allegro_sphere.yaml", disturbances=False)
+    g, f = at_forces(result.grasp, result.forces), result.forces
+    c, fn = g.contacts[0], f[g.slices[0]][2]
+    assert c.pad.source == "hertz" and fn > 0
+    # Hertz: f_n = (4/3) E* √R* δ^(3/2), R* of the fingertip and the 90 mm ball together
+    e_star = contact_moduli(c.model.modulus, c.model.poisson)[0]
+    r_star = 1 / (1 / c.model.fingertip_radius + 1 / 0.045)
+    delta = (3 * fn / (4 * e_star * np.sqrt(r_star))) ** (2 / 3)
+    assert st.indentation(c, fn) == pytest.approx(delta, rel=1e-9)
+    geo = st.contact_geometry(g, f)
+    assert geo[0].indentation == st.indentation(c, fn) and "pressed in" in geo[0].source
+    assert all(x.indentation == 0.0 for x in st.contact_geometry(g))
+    box = _compliant_plate(12.0)[0]
+    assert st.indentation(box.contacts[0], 12.0) == pytest.approx(12.0 / 32000.0, rel=1e-12)
+    with pytest.raises(gp.InputError, match="pressed in by 13 mm, as far as the fingertip"):
+        st.gap_hessian([0.0, 0.0, 0.03], [0.0, 0.0, -1.0], np.zeros(3),
+                       st.ContactGeometry(np.zeros((3, 3)), 0.012, indentation=0.013))
+
+
 def test_point_pinch_has_a_neutral_spin_and_a_flat_tip_only_the_sphere():
     """Point contacts: the spin about the pinch axis is free (neutral, left out); ρ = 0
     gives the lateral term −2N/R."""
@@ -170,6 +215,10 @@ def test_squeezed_face_gains_tilt_stiffness_2N_a_plus_rho():
     f = squeeze_forces(g, N, torsion=0.0)
     H = st.hessian(g, f, [st.ContactGeometry(np.zeros((3, 3)), rho)] * 2)
     assert H[4, 4] == pytest.approx(2 * kt * a**2 + 2 * N * (a + rho), rel=1e-12)
+    # pads pressed in by δ: the lever of the squeeze against tilting is a + ρ − δ
+    delta = N / 3000.0
+    H = st.hessian(g, f, [st.ContactGeometry(np.zeros((3, 3)), rho, indentation=delta)] * 2)
+    assert H[4, 4] == pytest.approx(2 * kt * a**2 + 2 * N * (a + rho - delta), rel=1e-12)
 
 
 def _compliant_plate(N, a=0.025, rho=0.012, ell=0.06, k=2.0, kt=21000.0, offset=0.0):
@@ -251,7 +300,8 @@ def test_hessian_matches_finite_differences_with_the_hand(name):
     vanishes on random directions is zero)."""
     result = analyse(None, ROBOTS / f"{name}.yaml", disturbances=False)
     g, f = result.grasp, result.forces
-    geo = st.contact_geometry(g)
+    geo = st.contact_geometry(g, f)  # the pads pressed in by the planned forces
+    assert all(x.indentation > 0 for x in geo)
     U, nv = energy(g, f, geo)
     elastic, parts, kin = st.hessian(g, f, geo, parts=True)
     H = _scaled(g, elastic + sum(parts), nv)
@@ -283,8 +333,7 @@ def test_fingertip_radius_and_curvature_come_from_the_files():
     assert abs(axis @ geo[0].curvature @ axis) < 1e-12  # straight along the axis
 
 
-def test_the_squeezed_offset_allegro_box_pinch_is_unstable_the_shipped_box_stable(
-        offset_pinch_document):
+def test_the_squeezed_offset_allegro_box_pinch_is_unstable(offset_pinch_document):
     """robots/allegro_box.yaml with the hand and two fingertips moved (conftest.py): the
     index and the thumb squeeze ~20 N on opposite faces at offset points."""
     scene = gp.Scene.from_dict(offset_pinch_document, source="offset pinch")
@@ -295,8 +344,72 @@ def test_the_squeezed_offset_allegro_box_pinch_is_unstable_the_shipped_box_stabl
     assert max(c.force[2] for c in report.contacts) > 19.0
     assert s.drivers[0].contact == "link_15.0_tip" and s.hand_model
     assert not report.passes("stable") and report.passes("nominal")
-    shipped = gp.plan(None, ROBOTS / "allegro_box.yaml", disturbances=False)
-    assert shipped.stability.stable and shipped.passes("stable")
+
+
+#: candidate 139 of ``plan-grasp robots/allegro_box.yaml --search 200 --seed 1 --require
+#: nominal`` (rank 6; benchmarks/verdict_agreement.py's box_r6_c139): index and thumb press
+#: 19–20 N on opposite faces along a line 29° off their normals (max α 0.97)
+MARGINAL_PINCH = {
+    "configuration": {
+        "joint_0.0": -0.06773279707841283, "joint_1.0": 0.4010961959802662,
+        "joint_2.0": 0.9109273780392683, "joint_3.0": 0.9886185608596405,
+        "joint_12.0": 0.8553612609576325, "joint_13.0": 0.15476463461265466,
+        "joint_14.0": 0.6939844451471102, "joint_15.0": 0.4149295359768292,
+        "joint_4.0": -0.15446444840180454, "joint_5.0": 0.6287397779789262,
+        "joint_6.0": 0.8818991307775585, "joint_7.0": 1.3070258894884728,
+        "joint_8.0": -0.055196252871200065, "joint_9.0": -0.16906555271477275,
+        "joint_10.0": 0.42181174715097897, "joint_11.0": 0.4272121645050335},
+    "pose": {"position": [0.07869463793473742, 0.03740854027924189, 0.01447400269735127],
+             "quaternion": [0.16286959771251766, -0.11227052573428341, 0.917620777100325,
+                            0.344733132475116]},
+    "offsets": [[0.009947290450304345, 0.004578688793616839, 0.004907854050806973],
+                [0.006567483168554359, 0.00336562569934655, 0.009462596307645336],
+                [0.006076802421098008, 0.0036325016319952268, 0.009689035240597867]],
+}
+
+
+def _box_variant(config):
+    import yaml
+
+    doc = yaml.safe_load((ROBOTS / "allegro_box.yaml").read_text())
+    doc["configuration"] = dict(config["configuration"])
+    doc["object"]["pose"] = dict(config["pose"])
+    for contact, offset in zip(doc["contacts"], config["offsets"], strict=True):
+        contact["offset"] = list(offset)
+    return gp.Scene.from_dict(doc, source="box variant")
+
+
+@pytest.mark.parametrize("case", ["marginal_pinch", "shipped_box"])
+def test_box_grasps_that_mujoco_drops_slowly_are_unstable_with_their_pads_pressed_in(case):
+    """Two box grasps whose equilibrium is stable only with the fingertip spheres just
+    touching (λ_min ≈ +6 and +7.8 N/m of an elastic ≈ 320 and 240 N/m) and that MuJoCo
+    drops under gravity alone (box_r6_c139 at 0.36 s; the shipped box turns slowly along
+    the same mode and falls after 4 s: docs/report.md). The squeeze of ~20 N presses the
+    6 mm pads in by δ = f_n/k_n ≈ 0.6 mm (MuJoCo's own contacts: 0.35 mm): the fingertip
+    centres sit that much nearer the faces, the squeeze's rocking lever a + ρ − δ shrinks,
+    and both turn unstable, along the rotation the fingertip-touching model called the
+    softest."""
+    from grasp_planner.pad import at_forces
+
+    if case == "shipped_box":
+        result = analyse(None, ROBOTS / "allegro_box.yaml", disturbances=False)
+    else:
+        result = analyse(None, _box_variant(MARGINAL_PINCH), disturbances=False)
+    g, f = at_forces(result.grasp, result.forces), result.forces
+    geo = st.contact_geometry(g, f)
+    pressed = [x.indentation for x in geo]
+    assert all(x.indentation == pytest.approx(f[sl][2] / 32000.0, rel=1e-9)
+               for x, sl in zip(geo, g.slices, strict=True))
+    assert max(pressed) > 5e-4  # the two squeezing fingertips
+    touching = st.analyse(g, f, geometry=[st.ContactGeometry(x.curvature, x.fingertip_radius)
+                                          for x in geo])
+    s = st.analyse(g, f)
+    assert touching.stable and 0 < touching.min_eigenvalue < 10.0
+    assert not s.stable and s.kind == "object" and s.min_eigenvalue < -5.0
+    assert abs(s.mode @ touching.mode) / np.linalg.norm(s.mode) / np.linalg.norm(
+        touching.mode) > 0.98
+    assert not result.report.passes("stable") and result.report.passes("nominal")
+    assert result.report.stability.min_eigenvalue == pytest.approx(s.min_eigenvalue)
 
 
 def test_a_finger_gives_way_under_its_squeeze_when_its_servos_are_soft():
@@ -307,7 +420,7 @@ def test_a_finger_gives_way_under_its_squeeze_when_its_servos_are_soft():
     g, f = result.grasp, result.forces
     nominal = st.analyse(g, f)
     soft = st.analyse(g, f, joint_scale=0.1)
-    assert nominal.stable and nominal.finger_eigenvalue > 0
+    assert nominal.kind == "object" and nominal.finger_eigenvalue > 0  # the fingers hold
     assert not soft.stable and soft.kind == "finger" and soft.units == "N·m/rad"
     assert soft.min_eigenvalue == soft.finger_eigenvalue < 0 and soft.mode.shape == (g.J.shape[1],)
     assert soft.elastic + soft.geometric == pytest.approx(soft.min_eigenvalue, rel=1e-9)
