@@ -18,6 +18,17 @@ file's radii and seed), each ramped in over 0.5 s and held to 0.8 s
   DexGraspBench's μ_spin = 0.02 m.
 
     python benchmarks/simulation.py [--samples N] [--cone elliptic|pyramidal]
+
+``--three-way`` instead prints the table planner vs MuJoCo vs Drake (docs/drake.md): for
+the ball, cylinder and box examples and a searched grasp of a mesh object
+(benchmarks/data/hex_prism_grasp.yaml), the planner's robust level (its own Monte Carlo
+disturbances), and over the same simulated disturbances (the twelve axis pushes and N
+Monte Carlo ones) the held / gross-slip / onset counts in MuJoCo with the matched μ_spin,
+in MuJoCo with 0.02 m and in Drake (hydroelastic pads, :mod:`grasp_planner.sim.drake`),
+with how often the linear criterion's predicted slip (α ≥ 1 under f + S δw) agrees with
+each simulator's gross slip, and the seconds per simulated disturbance.
+
+    python benchmarks/simulation.py --three-way [--samples N]
 """
 
 from __future__ import annotations
@@ -56,11 +67,85 @@ def run_example(path: Path, samples: int, cone: str) -> dict:
     return {"report": report, **out}
 
 
+#: the three-way table's grasps: (label, object file)
+THREE_WAY = (("ball", ROOT / "robots" / "allegro_sphere.yaml"),
+             ("cylinder", ROOT / "robots" / "allegro_cylinder.yaml"),
+             ("box", ROOT / "robots" / "allegro_box.yaml"),
+             ("mesh (hex prism)", ROOT / "benchmarks" / "data" / "hex_prism_grasp.yaml"))
+
+
+def _counts(result) -> str:
+    """held / gross slip / onset counts and the linear model's gross-slip agreement."""
+    d = result.disturbances
+    n = len(d)
+    if not result.disturbed:
+        return f"drops in the hold (0/{n})"
+    agree = result.agreement("slip")["linear"]
+    return (f"{sum(held(x.result) for x in d)}/{n} held, "
+            f"{sum(bool(x.result.slipping().any()) for x in d)} gross, "
+            f"{sum(bool(result.onset(x).any()) for x in d)} onset; "
+            f"linear agrees {agree['both'] + agree['neither']}/{n}")
+
+
+def three_way(samples: int) -> int:
+    """The planner vs MuJoCo (matched, 0.02 m) vs Drake table (module docstring)."""
+    from grasp_planner.sim.drake import DrakeOptions
+    from grasp_planner.sim.drake import simulate as drake_simulate
+    from grasp_planner.sim.scene import GEOM_SHAPES
+
+    rows = []
+    for label, path in THREE_WAY:
+        planned = gp.plan(None, path)  # with the file's disturbances: the robust level
+        robust = planned.level_values()["robust"]
+        scene = gp.load_scene(path)
+        grasp = gp.build_grasp(None, scene)
+        forces = np.concatenate([np.asarray(c.force) for c in planned.contacts])
+        cells, times = [], []
+        for spin in (None, DEXGRASPBENCH_SPIN):  # matched, DexGraspBench
+            if scene.object.shape.kind not in GEOM_SHAPES:
+                cells.append("n/a (no MuJoCo geom for a mesh)")
+                times.append(float("nan"))
+                continue
+            t0 = time.perf_counter()
+            r = simulate(grasp, forces, samples=samples, options=SimOptions(spin=spin))
+            times.append((time.perf_counter() - t0) / (len(r.disturbances) + 3))
+            cells.append(_counts(r))
+        for hand in (False, True):  # pads only (as MuJoCo), and the whole hand colliding
+            t0 = time.perf_counter()
+            r = drake_simulate(grasp, forces, samples=samples,
+                               options=DrakeOptions(hand_collision=hand))
+            times.append((time.perf_counter() - t0) / (len(r.disturbances) + 3))
+            cells.append(_counts(r))
+        predicted = sum(d.predicted_slip("linear") for d in r.disturbances)
+        level = {True: "robust", False: "not robust", None: "not evaluated"}[robust.value] \
+            + f" ({robust.reason})"
+        rows.append((label, len(r.disturbances), level, predicted, *cells, times))
+        print(f"\n== {label} ({path.name}): {len(r.disturbances)} disturbances; planner: "
+              f"{level}; linear α ≥ 1 predicted on {predicted}")
+        for name, cell in zip(("MuJoCo matched", "MuJoCo 0.02 m", "Drake pads",
+                               "Drake whole hand"), cells, strict=True):
+            print(f"   {name:15s} {cell}")
+        print("   s per disturbance (the hold counts as 3): "
+              + ", ".join(f"{t:.2f}" for t in times), flush=True)
+    print("\n| object | trials | planner (robust level) | predicted slip (linear) | MuJoCo "
+          "matched μ_spin | MuJoCo 0.02 m | Drake, pads only | Drake, whole hand collides | "
+          "s/trial (MuJoCo ×2, Drake ×2) |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for label, n, level, predicted, *cells, times in rows:
+        print(f"| {label} | {n} | {level} | {predicted}/{n} | " + " | ".join(cells)
+              + f" | {', '.join(f'{t:.2f}' for t in times)} |")
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=100)
     parser.add_argument("--cone", choices=("elliptic", "pyramidal"), default="elliptic")
+    parser.add_argument("--three-way", action="store_true",
+                        help="planner vs MuJoCo vs Drake (needs pip install drake)")
     args = parser.parse_args(argv)
+    if args.three_way:
+        return three_way(args.samples)
     totals: dict[str, dict[str, dict[str, int]]] = {}
     for path in sorted((ROOT / "robots").glob("*.yaml")):
         data = run_example(path, args.samples, args.cone)

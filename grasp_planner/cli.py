@@ -30,6 +30,8 @@ from collections.abc import Sequence
 from .progress import ProgressBar
 
 EXIT_HOLDS, EXIT_FAILS, EXIT_BAD_INPUT, EXIT_FAILED = 0, 1, 2, 3
+#: the simulators of ``--simulate --simulator``; the first is the default
+SIMULATORS = ("mujoco", "drake")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -105,8 +107,11 @@ def build_parser() -> argparse.ArgumentParser:
                              f"{', '.join(LEVELS)} (default {DEFAULT_REQUIRE}; robust needs the "
                              "disturbance analysis, simulated needs --simulate)")
     parser.add_argument("--simulate", action="store_true",
-                        help="verify the grasp in MuJoCo (hold, then disturbances); needs "
-                             "pip install 'grasp-planner[sim]'")
+                        help="verify the grasp in simulation (hold, then disturbances); needs "
+                             "pip install 'grasp-planner[sim]' (MuJoCo) or '[drake]'")
+    parser.add_argument("--simulator", choices=SIMULATORS,
+                        help="the simulator of --simulate: mujoco (default) or drake "
+                             "(hydroelastic fingertips)")
     parser.add_argument("--export-mujoco", metavar="PATH",
                         help="write the planned grasp as a MuJoCo MJCF scene to PATH ('-' for "
                              "standard output)")
@@ -155,8 +160,8 @@ PLAIN_DEFAULTS = {"objective": "min_alpha", "backend": "clarabel", "alpha_target
                   "robust_set": "box"}
 #: The options of one analysis; with --search they apply to the re-plan of the best grasp
 ANALYSIS_OPTIONS = ("--objective", "--backend", "--alpha-target", "--robust-set",
-                    "--no-disturbances", "--no-redistribute", "--simulate", "--plot", "--html",
-                    "--export-mujoco")
+                    "--no-disturbances", "--no-redistribute", "--simulate", "--simulator",
+                    "--plot", "--html", "--export-mujoco")
 
 
 def _main(argv: Sequence[str] | None) -> int:
@@ -267,6 +272,8 @@ def _prepare(args, outputs):
                          "--no-disturbances)")
     if args.require == "simulated" and not args.simulate:
         raise InputError("--require simulated: needs --simulate")
+    if args.simulator is not None and not args.simulate:
+        raise InputError("--simulator: only with --simulate")
     args.replan = given(args, ANALYSIS_OPTIONS) if args.search is not None else []
     check_arguments(args)
     for name, value in PLAIN_DEFAULTS.items():
@@ -286,12 +293,18 @@ def _prepare(args, outputs):
         from .plotting import plot_format
 
         plot_format(args.plot)
-    if args.simulate or args.export_mujoco:
+    drake = args.simulate and args.simulator == "drake"
+    if drake:
+        from .sim.drake import check_drake_handoff, require_drake
+
+        require_drake()
+        check_drake_handoff(scene, "--simulate")
+    if (args.simulate and not drake) or args.export_mujoco:
         from .sim import require_mujoco
         from .sim.handoff import check_handoff
 
         require_mujoco()
-        check_handoff(scene, "--simulate" if args.simulate else "--export-mujoco")
+        check_handoff(scene, "--export-mujoco" if drake or not args.simulate else "--simulate")
     if args.html:
         from .html_view import require_viz
 
@@ -339,7 +352,7 @@ def plan_and_write(args, robot, scene, err, *, samples=None, seed=None):
         from .sim.handoff import hand_off
 
         hand_off(report, robot, scene, simulate=args.simulate,
-                 export=args.export_mujoco, seed=seed)
+                 export=args.export_mujoco, seed=seed, engine=args.simulator or SIMULATORS[0])
     report.judge(args.require)  # the gate of the exit code (report.DEFAULT_REQUIRE if None)
     return report
 

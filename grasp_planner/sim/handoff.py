@@ -29,16 +29,22 @@ def check_handoff(scene, flag: str) -> None:
 
 
 def hand_off(report, robot, scene, *, simulate: bool = True, export=None,
-             samples: int | None = None, seed: int | None = None, options=None) -> None:
+             samples: int | None = None, seed: int | None = None, options=None,
+             engine: str = "mujoco") -> None:
     """Export and/or simulate the grasp of ``report``; adds the report's ``simulation`` section.
 
     ``robot`` and ``scene`` are what the report was planned from (``robot`` None: the
     object file's). ``samples``: Monte Carlo disturbances to simulate (default
     :data:`CLI_SAMPLES`). An infeasible plan has no forces to hand off: a note says so.
+    ``engine``: the simulator, ``mujoco`` or ``drake`` (:mod:`grasp_planner.sim.drake`;
+    the export is MuJoCo's either way).
     """
     from ..kinematics import build_grasp
+    from .drake import simulate as drake_simulation
     from .scene import export_mjcf
-    from .verify import simulate as run_simulation
+    from .verify import simulate as mujoco_simulation
+
+    run_simulation = drake_simulation if engine == "drake" else mujoco_simulation
 
     if report.status in ("infeasible", "failed"):
         report.notes.append(f"no MuJoCo hand-off: the plan has no contact forces "

@@ -109,6 +109,11 @@ class Simulation:
     def n(self) -> int:
         return len(self.frames)
 
+    @property
+    def params(self):
+        """The contacts' MuJoCo parameters (:class:`~grasp_planner.sim.params.ContactParams`)."""
+        return self.scene.params
+
     def reset(self) -> None:
         """Back to the keyframe ``planned`` with the file's external wrench on."""
         import mujoco

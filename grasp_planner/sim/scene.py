@@ -94,21 +94,27 @@ def _urdf_with_compiler(urdf: Path) -> str:
     their visual and collision meshes in two folders, so each file is named in full
     instead (``strippath`` off).
     """
-    text = urdf.read_text()
-
-    def absolute(match: re.Match) -> str:
-        path = _resolve_mesh(urdf, match.group(3))
-        if not path.is_file():
-            raise InputError(f"{urdf}: mesh {match.group(3)} not found ({path})")
-        return f"{match.group(1)}{quoteattr(str(path))}"
-
-    text = _MESH_FILE.sub(absolute, text)
+    text = resolved_urdf(urdf)
     attrs = 'balanceinertia="true" discardvisual="false" fusestatic="false" strippath="false"'
     element = f"<mujoco><compiler {attrs}/></mujoco>"
     text, n = re.subn(r"(<robot\b[^>]*>)", lambda m: m.group(1) + element, text, count=1)
     if n != 1:
         raise InputError(f"{urdf}: no <robot> element")
     return text
+
+
+def resolved_urdf(urdf: Path, prefix: str = "") -> str:
+    """The URDF text with every mesh file name replaced by ``prefix`` + its absolute path
+    (:func:`_resolve_mesh`; Drake's parser of a string wants ``file://``)."""
+    text = urdf.read_text()
+
+    def absolute(match: re.Match) -> str:
+        path = _resolve_mesh(urdf, match.group(3))
+        if not path.is_file():
+            raise InputError(f"{urdf}: mesh {match.group(3)} not found ({path})")
+        return f"{match.group(1)}{quoteattr(prefix + str(path))}"
+
+    return _MESH_FILE.sub(absolute, text)
 
 
 def _resolve_mesh(urdf: Path, name: str) -> Path:
@@ -146,26 +152,38 @@ def _shape_geom(body, shape, mass: float, com: np.ndarray) -> None:
 
     kind = shape.kind
     if kind == "sphere":
-        r = shape.radius
-        geom = body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0])
-        inertia = np.full(3, 0.4 * mass * r**2)
+        geom = body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[shape.radius, 0, 0])
     elif kind == "box":
         x, y, z = shape.size
         geom = body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[x / 2, y / 2, z / 2])
-        inertia = mass / 12.0 * np.array([y**2 + z**2, x**2 + z**2, x**2 + y**2])
     elif kind == "cylinder":
-        r, length = shape.radius, shape.length
-        geom = body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r, length / 2, 0])
-        side = mass * (3 * r**2 + length**2) / 12.0
-        inertia = np.array([side, side, 0.5 * mass * r**2])
+        geom = body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                             size=[shape.radius, shape.length / 2, 0])
     else:  # pragma: no cover - every shape of grasp_planner.shapes is handled
         raise InputError(f"object.shape: {kind} has no MuJoCo geom")
+    inertia = shape_inertia(shape, mass)
     geom.name = OBJECT_GEOM
     geom.rgba = [0.85, 0.55, 0.2, 1.0]
     body.explicitinertial = True
     body.mass = mass
     body.ipos = com
     body.inertia = inertia
+
+
+def shape_inertia(shape, mass: float) -> np.ndarray:
+    """Principal moments of inertia (3,) [kg·m²] of the uniform solid ``shape`` (sphere, box,
+    cylinder along z) of ``mass`` [kg] about its centre, in the shape's frame."""
+    kind = shape.kind
+    if kind == "sphere":
+        return np.full(3, 0.4 * mass * shape.radius**2)
+    if kind == "box":
+        x, y, z = shape.size
+        return mass / 12.0 * np.array([y**2 + z**2, x**2 + z**2, x**2 + y**2])
+    if kind == "cylinder":
+        r, length = shape.radius, shape.length
+        side = mass * (3 * r**2 + length**2) / 12.0
+        return np.array([side, side, 0.5 * mass * r**2])
+    raise InputError(f"object.shape: no closed-form inertia for a {kind}")
 
 
 def build_scene(grasp, forces, options: SimOptions | None = None) -> SimScene:
@@ -328,4 +346,4 @@ def mjcf_text(built: SimScene) -> str:
 
 
 __all__ = ["OBJECT_BODY", "OBJECT_GEOM", "SimOptions", "SimScene", "build_scene",
-           "export_mjcf", "mjcf_text"]
+           "export_mjcf", "mjcf_text", "resolved_urdf", "shape_inertia"]

@@ -84,6 +84,27 @@ class SimulationResult:
     reference: PhaseResult | None = None  # the disturbance protocol with δw = 0
     #: False when the hold failed: disturbances were not run, agreement does not apply
     disturbed: bool = True
+    #: the simulator's own description of the scene (Drake: its pads), for the section
+    engine_info: Any = None
+
+    #: the simulator's name in the summary line, and what its onset of slip is
+    ENGINE = "MuJoCo"
+    ON_CONE = "on MuJoCo's cone"
+
+    def engine_label(self) -> str:
+        """The simulator and its friction model, for the summary line."""
+        return f"MuJoCo, {self.options.cone} cone"
+
+    def engine_fields(self) -> dict[str, Any]:
+        """The section's simulator-specific fields (settings and per-contact parameters)."""
+        o = self.options
+        return dict(
+            engine="mujoco", cone=o.cone, impratio=o.impratio, timestep=o.timestep,
+            solref=list(o.solref), solimp=list(o.solimp), joint_damping=o.joint_damping,
+            contacts={p.frame: {"condim": p.condim, "friction": p.friction,
+                                "mu_spin": p.mu_spin, "max_torsion": p.max_torsion,
+                                "planned_force": self.planned[i].tolist()}
+                      for i, p in enumerate(self.params)})
 
     def on_cone(self) -> list[str]:
         """Contacts on MuJoCo's friction cone (sliding) without any disturbance."""
@@ -161,15 +182,8 @@ class SimulationResult:
         """The report's typed ``simulation`` section (a ``SimulationSection``)."""
         from ..sections import SimulationHold, SimulationSection
 
-        o = self.options
         return SimulationSection(
-            summary=self.summary(), engine="mujoco", cone=o.cone, impratio=o.impratio,
-            timestep=o.timestep, solref=list(o.solref), solimp=list(o.solimp),
-            joint_damping=o.joint_damping,
-            contacts={p.frame: {"condim": p.condim, "friction": p.friction,
-                                "mu_spin": p.mu_spin, "max_torsion": p.max_torsion,
-                                "planned_force": self.planned[i].tolist()}
-                      for i, p in enumerate(self.params)},
+            summary=self.summary(), **self.engine_fields(),
             hold=SimulationHold(time=self.hold_time, holds=self.holds,
                                 force_error=self.force_error().tolist(),
                                 force_error_N=self.force_error(False).tolist(),
@@ -198,19 +212,19 @@ class SimulationResult:
             return (f"{model} {a['both'] + a['neither']}/{n} (onset), "
                     f"{b['both'] + b['neither']}/{n} (gross)")
 
-        line = (f"simulation (MuJoCo, {self.options.cone} cone): "
+        line = (f"simulation ({self.engine_label()}): "
                 f"{'holds' if self.holds else 'DROPS'} for {self.hold_time:g} s, "
                 f"contact forces within {err_n:.2g} N ({100 * err:.1f} % of f_n) of planned, m_n "
                 f"within {1e3 * float(np.max(self.moment_error())):.2g} mN·m, drift "
                 f"{self.hold.drift * 1e3:.2f} mm")
         if self.on_cone():
-            line += f", on MuJoCo's cone undisturbed: {', '.join(self.on_cone())}"
+            line += f", {self.ON_CONE} undisturbed: {', '.join(self.on_cone())}"
         if not self.disturbed:
             line += "; disturbances not run (the hold failed): agreement not applicable"
         elif n:
             line += (f"; {n} disturbances: held {sum(held(d.result) for d in self.disturbances)}"
                      f"/{n}, six-direction success {self.six_direction_success():.2f}; "
-                     "prediction and MuJoCo agree on "
+                     f"prediction and {self.ENGINE} agree on "
                      + "; ".join(score(m) for m in ("linear", "ellipse", "exact", "box")))
         return line
 
@@ -232,25 +246,28 @@ def disturbance_set(grasp, samples: int, seed: int | None = None):
 def simulate(grasp, forces, *, options: SimOptions | None = None, samples: int = 20,
              seed: int | None = None, wrenches=None, labels=None, settle: float = 0.3,
              hold: float = 2.0, duration: float = 0.8, ramp: float = 0.5,
-             sensitivity=None) -> SimulationResult:
+             sensitivity=None, engine=None) -> SimulationResult:
     """Simulate ``grasp`` holding the planned ``forces`` (m,) in MuJoCo and compare.
 
     ``wrenches`` (k × 6) and ``labels`` replace the default disturbance set
     (:func:`disturbance_set`); ``samples`` = 0 and ``wrenches`` = [] run the hold only.
     Times in seconds (module docstring). Needs the ``mujoco`` package.
+    ``engine``: the simulation class (default :class:`~grasp_planner.sim.run.Simulation`;
+    :class:`grasp_planner.sim.drake.DrakeSimulation` runs the same protocol in Drake).
     """
     from ..pad import at_forces
     from ..stiffness import force_sensitivity
 
     forces = np.asarray(forces, dtype=float)
-    sim = Simulation(grasp, forces, options)
+    sim = (engine or Simulation)(grasp, forces, options)
     sim.run(settle)
     state = sim.save()
     hold_result = sim.run(hold)
     # [f_l, f_m, f_n, m_n] per contact; m_n = 0 for a point contact
     planned = np.array([np.pad(forces[sl], (0, 4 - len(forces[sl]))) for sl in grasp.slices])
-    result = SimulationResult(sim.frames, planned, sim.scene.params, sim.options, hold,
-                              hold_result)
+    result = (getattr(sim, "result_type", None) or SimulationResult)(
+        sim.frames, planned, sim.params, sim.options, hold, hold_result,
+        engine_info=getattr(sim, "engine_info", None))
     if wrenches is None:
         labels, wrenches = disturbance_set(grasp, samples, seed)
     wrenches = np.asarray(wrenches, dtype=float).reshape(-1, 6)
