@@ -74,12 +74,14 @@ THREE_WAY = (("ball", ROOT / "robots" / "allegro_sphere.yaml"),
              ("mesh (hex prism)", ROOT / "benchmarks" / "data" / "hex_prism_grasp.yaml"))
 
 
-def _counts(result) -> str:
-    """held / gross slip / onset counts and the linear model's gross-slip agreement."""
+def _counts(result, n: int) -> str:
+    """held / gross slip / onset counts and the linear model's gross-slip agreement (``n``
+    disturbances; none run when the hold failed)."""
     d = result.disturbances
-    n = len(d)
     if not result.disturbed:
-        return f"drops in the hold (0/{n})"
+        lost = [f for f, c in zip(result.frames, result.hold.in_contact, strict=True) if not c]
+        return (f"fails the hold (contacts lost: {', '.join(lost) or 'none'}; drift "
+                f"{result.hold.drift * 1e3:.1f} mm): 0/{n} run")
     agree = result.agreement("slip")["linear"]
     return (f"{sum(held(x.result) for x in d)}/{n} held, "
             f"{sum(bool(x.result.slipping().any()) for x in d)} gross, "
@@ -89,9 +91,13 @@ def _counts(result) -> str:
 
 def three_way(samples: int) -> int:
     """The planner vs MuJoCo (matched, 0.02 m) vs Drake table (module docstring)."""
+    from grasp_planner import slip
+    from grasp_planner.pad import at_forces
+    from grasp_planner.sim import disturbance_set
     from grasp_planner.sim.drake import DrakeOptions
     from grasp_planner.sim.drake import simulate as drake_simulate
     from grasp_planner.sim.scene import GEOM_SHAPES
+    from grasp_planner.stiffness import force_sensitivity
 
     rows = []
     for label, path in THREE_WAY:
@@ -109,18 +115,23 @@ def three_way(samples: int) -> int:
             t0 = time.perf_counter()
             r = simulate(grasp, forces, samples=samples, options=SimOptions(spin=spin))
             times.append((time.perf_counter() - t0) / (len(r.disturbances) + 3))
-            cells.append(_counts(r))
+            cells.append(_counts(r, len(r.disturbances)))
+        labels, wrenches = disturbance_set(grasp, samples)
         for hand in (False, True):  # pads only (as MuJoCo), and the whole hand colliding
             t0 = time.perf_counter()
             r = drake_simulate(grasp, forces, samples=samples,
                                options=DrakeOptions(hand_collision=hand))
+            # a hold that fails runs no disturbance: the hold counts as 3
             times.append((time.perf_counter() - t0) / (len(r.disturbances) + 3))
-            cells.append(_counts(r))
-        predicted = sum(d.predicted_slip("linear") for d in r.disturbances)
+            cells.append(_counts(r, len(wrenches)))
+        # the prediction, α ≥ 1 under f + S δw with the linear model, on the same wrenches
+        S = force_sensitivity(at_forces(grasp, forces))
+        alpha = slip.alpha(forces[None, :] + wrenches @ S.T, grasp.contacts, model="linear")
+        predicted = int(np.sum(np.any(alpha >= 1.0, axis=1)))
         level = {True: "robust", False: "not robust", None: "not evaluated"}[robust.value] \
             + f" ({robust.reason})"
-        rows.append((label, len(r.disturbances), level, predicted, *cells, times))
-        print(f"\n== {label} ({path.name}): {len(r.disturbances)} disturbances; planner: "
+        rows.append((label, len(wrenches), level, predicted, *cells, times))
+        print(f"\n== {label} ({path.name}): {len(wrenches)} disturbances; planner: "
               f"{level}; linear α ≥ 1 predicted on {predicted}")
         for name, cell in zip(("MuJoCo matched", "MuJoCo 0.02 m", "Drake pads",
                                "Drake whole hand"), cells, strict=True):
