@@ -134,3 +134,13 @@ def test_cli_drake_simulation_section(tmp_path, monkeypatch, capsys):
     from grasp_planner.report_schema import validate
 
     validate(data)
+
+
+def test_mujoco_options_are_refused_by_drake(held_ball):
+    from grasp_planner.errors import InputError
+    from grasp_planner.sim import SimOptions
+    from grasp_planner.sim.drake import DrakeSimulation
+
+    grasp, forces, _, _ = held_ball
+    with pytest.raises(InputError, match="options: Drake takes DrakeOptions"):
+        DrakeSimulation(grasp, forces, SimOptions())

@@ -188,7 +188,8 @@ class DrakeSimulation:
                              "(build_grasp(hand, scene))")
         check_drake_handoff(grasp.scene, "simulation")
         if options is not None and not isinstance(options, DrakeOptions):
-            options = DrakeOptions()  # a MuJoCo SimOptions: Drake's own defaults
+            raise InputError(f"options: Drake takes DrakeOptions (got "
+                             f"{type(options).__name__})")
         self.options = options or DrakeOptions()
         self.grasp = grasp
         self.forces = np.asarray(forces, dtype=float)
