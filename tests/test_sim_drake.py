@@ -91,8 +91,16 @@ def test_drake_holds_the_ball_and_the_pads_carry_its_weight(held_ball):
     Σ R_i f_i + m g + F_ext = 0 within 2 % of the load (independent of the planner)."""
     grasp, _, sim, phase = held_ball
     assert phase.in_contact.all() and phase.drift < 1e-3 and (phase.cone < 1).all()
-    force, touching, _, _, other = sim.contacts()
+    force, touching, centroid, _, other = sim.contacts()
     assert touching.all() and other == 0
+    # at the start, Drake's kinematics puts the pad links where pinocchio's does
+    start = sim.plant.GetMyContextFromRoot(sim._initial)
+    for link in sim.pad_bodies:
+        X = sim.plant.EvalBodyPoseInWorld(start, link)
+        np.testing.assert_allclose(X.translation(), sim._link_pose(link).p, atol=1e-9)
+    # the patches stay near the planned points (the thumb's servo yields most: 2 mm)
+    planned_points = np.array([c.position for c in grasp.contacts])
+    assert np.linalg.norm(centroid - planned_points, axis=1).max() < 3e-3
     f_world = np.einsum("kij,kj->i", sim.R_plan, force[:, :3])
     scene = grasp.scene
     load = scene.object.mass * np.asarray(scene.gravity) + np.asarray(scene.external_wrench[:3])

@@ -283,14 +283,13 @@ class DrakeSimulation:
         q_of = {n: float(grasp.q[hand.model.joints[hand.model.getJointId(n)].idx_q])
                 for n in grasp.joint_names}
         positions = {**q_of, **fixed}
-        self._plant_for_fk = plant
         pads: list[DrakePad] = []
         self.pad_geometries = []
         self.pad_bodies = []
         mu_max = max(p.mu for p in self.params)
         pad_geoms = set()
-        # the hand's pose at the planned q (before Finalize: a throwaway plant copy is not
-        # needed, the pad centres follow from pinocchio's contact points and normals)
+        # link poses come from pinocchio at the planned q (Drake has no context before
+        # Finalize; the two kinematics agree: the pads touch where planned, a test checks)
         for c, p in zip(grasp.contacts, self.params, strict=True):
             link = self._link_of(plant, hand_model, c.frame)
             sphere = self._urdf_sphere(plant, inspector, link, c)
