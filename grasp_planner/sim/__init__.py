@@ -9,6 +9,9 @@ imported only when a scene is built. ``grasp_planner.mujoco`` is the same API.
 - :func:`build_scene` / :func:`export_mjcf`: the MjSpec / MJCF file of the grasp;
 - :class:`Simulation`: the compiled scene, stepped with measurements per contact;
 - :func:`simulate`: settle, hold, disturb and compare with the planner's predictions.
+
+:mod:`grasp_planner.sim.drake` runs the same protocol in Drake with hydroelastic
+fingertips (optional ``drake`` package; not imported here).
 """
 
 from .params import DEXGRASPBENCH_SPIN, ContactParams, contact_params
