@@ -57,10 +57,10 @@ def test_mujoco_still_refuses_a_mesh_object_but_drake_takes_it(monkeypatch):
 def test_matched_modulus_is_the_hertz_patch_of_a_hydroelastic_sphere():
     """E_H = 4R²f/(π a⁴) with a Hertz's; the pressure field E_H (1 − r/R) of a sphere pressed
     into a plane, integrated numerically, carries f at that patch radius."""
-    from grasp_planner.sim.drake import _matched_modulus
+    from grasp_planner.sim.hydroelastic import matched_modulus
 
     R, e_star, f = 0.012, 2e6 / 0.75, 4.0
-    E_H = _matched_modulus(R, e_star, f)
+    E_H = matched_modulus(R, e_star, f)
     a = (3 * f * R / (4 * e_star)) ** (1 / 3)
     d = R - math.sqrt(R**2 - a**2)  # depth at which the sphere's rim on the plane is a
     rho = np.linspace(0.0, a, 20001)
