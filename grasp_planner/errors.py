@@ -92,6 +92,7 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "cvxpy": ("cvxpy",),
     "sim": ("mujoco",),
     "drake": ("drake",),
+    "docs": ("mkdocs", "mkdocstrings[python]"),
     "viz": ("plotly", "trimesh"),
     "batch": ("dask[distributed]", "pyarrow"),
     "mesh": ("trimesh", "rtree"),
