@@ -8,14 +8,13 @@ applied by the finger to the object; equilibrium G f + w_ext = 0; joint torques
 
 from __future__ import annotations
 
-import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .contact import ContactModel
-from .errors import GraspPlannerError, InputError, check_array, check_int, check_real, quote
+from .errors import InputError, check_array, check_int, check_real, quote
 from .frames import block_slices, grasp_matrix, tangent_basis
 
 #: how far RᵀR of a contact frame may be from the identity (tangent_basis gives ~1e-16)
@@ -183,20 +182,15 @@ class Grasp:
         q: joint configuration (nq,) or None.
         joint_names: names of the nv joint velocity coordinates (columns of J), or None.
         hand, scene: what the grasp was built from, or None.
-
-    Deprecated: ``Grasp(hand, scene, q=None)`` — a first argument that is not a sequence
-    of :class:`Contact` — still builds the grasp through
-    :func:`~grasp_planner.kinematics.build_grasp`, with a :class:`DeprecationWarning`.
     """
 
     def __init__(self, contacts, com=None, w_ext=None, *, J=None,
                  limits: ForceLimits | None = None, joint_stiffness=None, name: str = "object",
                  robot: str = "", q=None, joint_names=None, hand=None, scene=None):
         if not _is_sequence(contacts):
-            # the deprecated Grasp(hand, scene, q): the positional slots hold hand, scene, q
-            built = _deprecated_build(contacts, com, w_ext if w_ext is not None else q)
-            self.__dict__.update(built.__dict__)
-            return
+            raise InputError(f"contacts: must be a list of Contact (got {quote(contacts)}); "
+                             "a hand and an object file make a grasp through "
+                             "kinematics.build_grasp")
         for i, c in enumerate(contacts):
             if not isinstance(c, Contact):
                 raise InputError(f"contacts[{i}]: must be a Contact (got {quote(c)})")
@@ -329,18 +323,3 @@ def check_grasp(value, name: str = "grasp") -> Grasp:
 def _is_sequence(value) -> bool:
     """A list or tuple (of contacts, models, ...), not a string (nor a hand or a path)."""
     return isinstance(value, Sequence) and not isinstance(value, str | bytes)
-
-
-#: hand + scene → Grasp for the deprecated ``Grasp(hand, scene, q)``. Installed by
-#: :mod:`grasp_planner.kinematics` when it is imported (the package imports it), so that
-#: this data module never imports the construction module above it.
-_hand_scene_builder: Callable[..., Grasp] | None = None
-
-
-def _deprecated_build(hand, scene, q) -> Grasp:
-    warnings.warn("Grasp(hand, scene, q) is deprecated; use "
-                  "grasp_planner.kinematics.build_grasp(hand, scene, q)",
-                  DeprecationWarning, stacklevel=3)
-    if _hand_scene_builder is None:  # only if grasp_planner.kinematics was never imported
-        raise GraspPlannerError("Grasp(hand, scene): import grasp_planner.kinematics first")
-    return _hand_scene_builder(hand, scene, q)

@@ -32,7 +32,6 @@ from collections.abc import Mapping
 import numpy as np
 import pinocchio as pin
 
-from . import grasp as _grasp
 from .contact import on_surface
 from .errors import GraspPlannerError, InputError, UnknownNameError, check_real, with_context
 from .frames import skew, tangent_basis
@@ -262,11 +261,5 @@ def build_grasp(hand, scene, q=None, *,
                  limits=limits, joint_stiffness=stiffness, name=scene.object.name,
                  robot=hand.name, q=q, joint_names=hand.joint_names, hand=hand, scene=scene)
 
-
-# Grasp(hand, scene, q), deprecated, builds through this module (see grasp_planner.grasp):
-# grasp.py may not import kinematics (it sits below it), so this import-time assignment is
-# what makes the shim work, and it works only once this module is imported; the package's
-# __init__ always imports it, so `import grasp_planner` (or any submodule) is enough.
-_grasp._hand_scene_builder = build_grasp
 
 __all__ = ["SURFACE_TOLERANCE", "build_grasp", "contact_kinematics", "hand_notes", "resolve"]

@@ -314,7 +314,6 @@ def _report(grasp: Grasp, solution, model: str, objective: str, threshold: float
         solver=SolverSection(
             backend=solution.backend, status=str(solution.solver_status),
             iterations=int(solution.iterations), solve_time_s=float(solution.solve_time),
-            outer_iterations=int(solution.cone_solves),
             soft_contacts=solution.soft_method, cone_solves=int(solution.cone_solves)),
         com=grasp.com.tolist(), w_ext=solution.w_ext.tolist(),
         reason=solution.reason or None,

@@ -45,17 +45,6 @@ class _Section:
         """This section as JSON data (non-finite numbers → None)."""
         return to_jsonable(self)
 
-    # Shim: the sections used to be dicts; ``section["key"]`` still reads the attribute.
-    def __getitem__(self, key: str) -> Any:
-        try:
-            return getattr(self, key)
-        except AttributeError:
-            raise KeyError(key) from None
-
-    def get(self, key: str, default: Any = None) -> Any:
-        """Shim of ``dict.get`` for code written when the sections were dicts."""
-        return getattr(self, key, default)
-
 
 @dataclass
 class PadSection(_Section):
@@ -230,7 +219,6 @@ class SolverSection(_Section):
     """How the forces were found (``solver``): backend, its last status, iterations, time.
 
     ``cone_solves``: convex solves (Dinkelbach steps and soft-contact refinements);
-    ``outer_iterations``: the same number under its old name (kept for existing readers);
     ``soft_contacts``: how soft contacts' A(f_n) was handled.
     """
 
@@ -238,7 +226,6 @@ class SolverSection(_Section):
     status: str
     iterations: int
     solve_time_s: float
-    outer_iterations: int = 0
     soft_contacts: str | None = None
     cone_solves: int = 0
 

@@ -27,13 +27,8 @@ from grasp_planner.batch.hands import hand_loads  # noqa: E402
 from grasp_planner.batch.runner import chunks, default_chunk, pending_units  # noqa: E402
 from grasp_planner.batch.store import ResultStore  # noqa: E402
 from grasp_planner.batch.summary import summarize  # noqa: E402
+from grasp_planner.candidates import FATES  # noqa: E402
 from grasp_planner.errors import GraspPlannerError, InputError  # noqa: E402
-
-try:
-    from grasp_planner import synthesis
-    HAVE_SYNTHESIS = True
-except ImportError:
-    HAVE_SYNTHESIS = False
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = ROOT / "robots"
@@ -249,12 +244,11 @@ def test_broken_entries_become_error_rows(work, client, tmp_path):
         assert rows[job]["status"] == "error" and text in rows[job]["error"], rows[job]
         assert "\n" not in rows[job]["error"]
     assert rows["good"]["status"] == "holds" and rows["good"]["slip_fraction"] is None
-    if not HAVE_SYNTHESIS:
-        assert rows["search"]["grasp_id"] == "search#0" and rows["search"]["status"] == "error"
-        assert rows["search"]["error"].startswith("synthesis not available")
+    # the search job ran among the broken ones: its one candidate's row, with its fate
+    assert rows["search"]["grasp_id"] == "search#0", rows["search"]
+    assert rows["search"]["status"] in FATES, rows["search"]
 
 
-@pytest.mark.skipif(not HAVE_SYNTHESIS, reason="grasp_planner.synthesis is not there yet")
 def test_synthesis_job_rows(client, tmp_path):
     """A search job: one row per candidate, ids by index; placed ones re-plan alone."""
     target = next(iter(sorted((ROBOTS / "search").glob("*.yaml"))))
@@ -265,7 +259,7 @@ def test_synthesis_job_rows(client, tmp_path):
     rows = rows_by_id(tmp_path / "s.parquet")
     assert sorted(rows) == ["s#0", "s#1", "s#2"] and stats.rows_written == 3
     for row in rows.values():
-        assert row["status"] in synthesis.FATES and row["kind"] == "synthesis"
+        assert row["status"] in FATES and row["kind"] == "synthesis"
         if row["max_alpha"] is not None and row["object_file"]:
             report = replan_row(row).to_dict()
             assert same(report["max_alpha"], row["max_alpha"])

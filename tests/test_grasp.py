@@ -12,7 +12,6 @@ from grasp_planner.errors import InputError
 from grasp_planner.frames import tangent_basis
 from grasp_planner.friction import Coulomb
 from grasp_planner.grasp import Contact, ForceLimits, Grasp
-from grasp_planner.hand import load_hand
 from grasp_planner.kinematics import build_grasp
 from grasp_planner.scene import load_scene
 
@@ -77,26 +76,10 @@ def test_bad_shapes_are_input_errors():
                                J.sum(axis=0))
 
 
-def test_deprecated_hand_scene_constructor_is_build_grasp():
-    """The shim ``Grasp(hand, scene, q)`` warns and gives what build_grasp gives.
-
-    It works only once ``grasp_planner.kinematics`` is imported (that module installs the
-    builder into ``grasp`` at import time); the package ``__init__`` always imports it.
-    """
+def test_a_hand_in_the_contacts_slot_is_an_input_error():
+    """The old ``Grasp(hand, scene, q)`` form is gone: a hand (or anything but a list of
+    contacts) first is a one-line error that names build_grasp."""
     scene = load_scene(ROBOTS / "tri_hand_sphere.yaml")
-    reference = build_grasp(None, scene)
-    with pytest.warns(DeprecationWarning, match=r"kinematics\.build_grasp"):
-        shim = Grasp(None, scene)
-    assert type(shim) is Grasp
-    for name in ("G", "J", "w_ext", "com", "joint_stiffness", "q"):
-        np.testing.assert_array_equal(getattr(shim, name), getattr(reference, name))
-    assert [c.frame for c in shim.contacts] == [c.frame for c in reference.contacts]
-    assert (shim.robot, shim.name, shim.scene) == (reference.robot, reference.name, scene)
-    hand = load_hand(reference.hand.urdf_path)
-    q = reference.q.copy()
-    with pytest.warns(DeprecationWarning):  # q positionally and by keyword
-        np.testing.assert_array_equal(Grasp(hand, scene, q).J, reference.J)
-    with pytest.warns(DeprecationWarning):
-        np.testing.assert_array_equal(Grasp(hand, scene, q=q).J, reference.J)
-    with pytest.warns(DeprecationWarning), pytest.raises(InputError, match=r"q: expected"):
-        Grasp(hand, scene, q=np.zeros(1))
+    hand = build_grasp(None, scene).hand
+    with pytest.raises(InputError, match=r"^contacts: must be a list of Contact .*build_grasp"):
+        Grasp(hand, scene)

@@ -134,7 +134,7 @@ def test_dinkelbach_matches_bisection(seed):
         assert sol.feasible
         ref = bisection_alpha(grasp, model, hi=float(np.max(start.alpha)) + 1e-6)
         assert sol.max_alpha == pytest.approx(ref, abs=1e-6), (seed, model)
-        assert sol.outer_iterations <= 12
+        assert sol.cone_solves <= 12
 
 
 @pytest.mark.parametrize("seed", range(5))

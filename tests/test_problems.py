@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-import importlib
-
 import numpy as np
-import pytest
 
 from grasp_planner import problems
 from grasp_planner.contact import PointContact, SoftContact
@@ -48,11 +45,3 @@ def test_fibonacci_sphere_is_spread():
     assert np.linalg.norm(d.mean(axis=0)) < 0.02  # balanced over the sphere
     nearest = np.sort(d @ d.T, axis=1)[:, -2]  # cos of the angle to the nearest neighbour
     assert nearest.max() < np.cos(0.2)
-
-
-def test_optimize_reference_is_a_deprecated_alias():
-    with pytest.warns(DeprecationWarning, match="grasp_planner.problems"):
-        reference = importlib.import_module("grasp_planner.optimize.reference")
-        reference = importlib.reload(reference)  # warns again if an earlier test imported it
-    for name in reference.__all__:
-        assert getattr(reference, name) is getattr(problems, name)

@@ -11,8 +11,6 @@ search's default gate is ``stable`` —, or why it was rejected before the force
 strongest level of its verdict, and ``error`` the rejection's reason. A placed
 candidate's ``object_file`` is its object file with the samples its analysis used, so
 :func:`~grasp_planner.batch.replan_row` re-plans it.
-
-Without the synthesis module, the job's one row is an error ``synthesis not available``.
 """
 
 from __future__ import annotations
@@ -23,7 +21,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..errors import GraspPlannerError, InputError
+from ..errors import InputError
 from .hands import hand_for, robot_ref
 from .manifest import SearchUnit
 from .rows import base_row, dump_yaml, error_row, report_fields
@@ -34,13 +32,8 @@ def search_rows(unit: SearchUnit) -> list[dict[str, Any]]:
     job = unit.job
     start = time.perf_counter()
     try:
-        try:
-            from ..synthesis import search_grasps  # type: ignore[import-not-found]
-        except ImportError as exc:
-            raise GraspPlannerError(
-                f"synthesis not available: this grasp_planner cannot search for grasps ({exc})"
-            ) from None
         from ..scene import load_scene
+        from ..synthesis import search_grasps
 
         scene = load_scene(Path(job.base_dir, os.path.expanduser(job.object)))
         robot = robot_ref(job) if job.hand is not None else scene.robot

@@ -45,8 +45,8 @@ class ForceSolution:
         particular: minimum-norm solution −G⁺ w_ext (m,); internal = forces − particular ∈ null(G).
         joint_torques: Jᵀ f (nv,) [N·m] or None.
         iterations: interior-point iterations, all solves (retries included); cone_solves:
-            convex solves (Dinkelbach steps and soft-contact refinements; ``outer_iterations``
-            is the old name); refine_iterations: soft-contact refinement rounds.
+            convex solves (Dinkelbach steps and soft-contact refinements);
+            refine_iterations: soft-contact refinement rounds.
         solve_time: wall-clock time [s]; soft_method: ``constant`` | ``conservative`` |
             ``refine`` (a proven stationary point, or the relaxation's optimal answer) |
             ``refine-fallback`` (the conservative start, unproven) | ``refine-unproven``
@@ -133,11 +133,6 @@ class ForceSolution:
             self.__dict__.pop(name, None)
 
     @property
-    def outer_iterations(self) -> int:
-        """The old name of :attr:`cone_solves` (kept for existing callers and report keys)."""
-        return self.cone_solves
-
-    @property
     def feasible(self) -> bool:
         """Whether the forces hold the object (status ``optimal``)."""
         return self.status == "optimal" and self.forces is not None
@@ -194,7 +189,7 @@ class ForceSolution:
         keys = ("status", "feasible", "reason", "model", "objective", "backend", "objective_value",
                 "max_alpha", "worst_contact", "best_max_alpha", "forces", "alpha", "margin", "A",
                 "patch_radius", "w_ext", "particular", "internal", "joint_torques", "solver_status",
-                "iterations", "cone_solves", "outer_iterations", "refine_iterations",
+                "iterations", "cone_solves", "refine_iterations",
                 "solve_time", "soft_method")
         return {k: to_jsonable(getattr(self, k)) for k in keys}
 
