@@ -57,7 +57,7 @@ def _say(line: str) -> None:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``plan-grasp``."""
     from .limit_surface import MODELS
-    from .planner import BACKENDS, OBJECTIVES
+    from .optimize import BACKENDS, OBJECTIVES
 
     parser = _Parser(
         prog="plan-grasp",
@@ -317,15 +317,16 @@ def plan_and_write(args, robot, scene, err, *, samples=None, seed=None):
 
     ``samples`` and ``seed`` override the file's disturbances (and seed the simulation).
     """
+    from .optimize.options import DEFAULT, ForceOptions
     from .planner import analyse
 
+    options = ForceOptions(model=args.model, objective=args.objective, backend=args.backend,
+                           alpha_target=(args.alpha_target if args.objective == "min_force"
+                                         else DEFAULT.alpha_target))
     with ProgressBar(err, "disturbances", min_total=100_000) as progress:
-        result = analyse(robot, scene, model=args.model, objective=args.objective,
-                         backend=args.backend, disturbances=not args.no_disturbances,
+        result = analyse(robot, scene, options, disturbances=not args.no_disturbances,
                          redistribute=not args.no_redistribute, samples=samples,
-                         seed=seed, progress=progress, robust_set=args.robust_set,
-                         **({"alpha_target": args.alpha_target} if args.objective == "min_force"
-                            else {}))
+                         seed=seed, progress=progress, robust_set=args.robust_set)
     report = result.report
     if args.plot:
         from .plotting import plot_result

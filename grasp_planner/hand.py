@@ -541,7 +541,7 @@ _cache: dict[tuple[str, str, int, int], Hand] = {}
 _cache_lock = threading.Lock()
 
 
-def load_hand(robot: str | os.PathLike, *, cache: bool = True) -> Hand:
+def load_hand(robot: Hand | str | os.PathLike, *, cache: bool = True) -> Hand:
     """The :class:`Hand` of a URDF path or an example-robot-data robot name.
 
     Args:

@@ -28,6 +28,8 @@ The load is w_ext = [m g + f_ext; m_ext] about the COM c = pose · object.com.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from os import PathLike
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -43,7 +45,14 @@ from .scene import Scene, load_scene
 SURFACE_TOLERANCE = 1e-3
 
 
-def resolve(robot, scene) -> tuple[Hand, Scene]:
+#: what :func:`resolve` (and the planner) take as the robot: a hand, a URDF path or an
+#: example-robot-data name, or None (the object file's)
+RobotLike = Hand | str | PathLike[str] | None
+#: ... and as the object file: a scene, its path or a mapping of its fields
+SceneLike = Scene | str | PathLike[str] | Mapping[str, Any]
+
+
+def resolve(robot: RobotLike, scene: SceneLike | None) -> tuple[Hand, Scene]:
     """The loaded hand and scene of a robot and an object file.
 
     The hand has the file's ``locked_joints`` fixed (:meth:`Hand.locked`): every q, J

@@ -15,16 +15,15 @@ the steps it does not need.
 
 from __future__ import annotations
 
-import functools
-import inspect
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import (
     GraspPlannerError,
-    UnknownNameError,
+    InputError,
     available_memory,
     check_bool,
     check_callable,
@@ -33,10 +32,9 @@ from .errors import (
     check_int,
 )
 from .fingertip import contact_check
-from .grasp import Grasp
-from .kinematics import build_grasp, hand_notes, resolve
-from .limit_surface import MODELS
-from .optimize import BACKENDS, OBJECTIVES
+from .grasp import Grasp, check_grasp
+from .kinematics import RobotLike, SceneLike, build_grasp, hand_notes, resolve
+from .optimize.options import DEFAULT, UNSET, ForceOptions, Unset, merge
 from .report import ContactReport, Report
 from .result import PlanResult
 from .sections import PadSection, SolverSection
@@ -51,29 +49,57 @@ ALPHA_TOLERANCE = 1e-6
 PAD_ITERATIONS, PAD_RTOL = 12, 1e-3
 
 
-def plan(robot=None, scene=None, **options: Any) -> Report:
+def plan(robot: RobotLike = None, scene: SceneLike | None = None,
+         options: ForceOptions | None = None, *, model: str | Unset = UNSET,
+         objective: str | Unset = UNSET, backend: str | Unset = UNSET,
+         soft: str | Unset = UNSET, alpha_target: float | Unset = UNSET,
+         norm: str | Unset = UNSET, n_facets: int | Unset = UNSET, tol: float | Unset = UNSET,
+         parametrize: bool | Unset = UNSET, disturbances: bool = True,
+         redistribute: bool = True, samples: int | None = None, seed: int | None = None,
+         robust_set: str = "box", progress: Callable[[int, int], None] | None = None
+         ) -> Report:
     """Analyse a grasp and return its report (docs/report.md): :func:`analyse`'s ``report``.
 
-    Takes the keyword arguments of :func:`analyse`; use :func:`analyse` to keep the grasp,
-    the forces and the disturbance samples (for figures, :mod:`grasp_planner.plotting`).
+    Takes the arguments of :func:`analyse`; use :func:`analyse` to keep the grasp, the
+    forces and the disturbance samples (for figures, :mod:`grasp_planner.plotting`).
     """
-    return analyse(robot, scene, **options).report
+    return analyse(robot, scene, options, model=model, objective=objective, backend=backend,
+                   soft=soft, alpha_target=alpha_target, norm=norm, n_facets=n_facets,
+                   tol=tol, parametrize=parametrize, disturbances=disturbances,
+                   redistribute=redistribute, samples=samples, seed=seed,
+                   robust_set=robust_set, progress=progress).report
 
 
-def analyse(robot=None, scene=None, *, model: str = "linear", objective: str = "min_alpha",
-            backend: str = "clarabel", disturbances: bool = True, redistribute: bool = True,
-            samples: int | None = None, seed: int | None = None, robust_set: str = "box",
-            progress: Callable[[int, int], None] | None = None,
-            **optimizer_options: Any) -> PlanResult:
+def analyse(robot: RobotLike = None, scene: SceneLike | None = None,
+            options: ForceOptions | None = None, *, model: str | Unset = UNSET,
+            objective: str | Unset = UNSET, backend: str | Unset = UNSET,
+            soft: str | Unset = UNSET, alpha_target: float | Unset = UNSET,
+            norm: str | Unset = UNSET, n_facets: int | Unset = UNSET,
+            tol: float | Unset = UNSET, parametrize: bool | Unset = UNSET,
+            disturbances: bool = True, redistribute: bool = True, samples: int | None = None,
+            seed: int | None = None, robust_set: str = "box",
+            progress: Callable[[int, int], None] | None = None) -> PlanResult:
     """Analyse a grasp: its report plus the grasp, forces and disturbance samples behind it.
+
+    Loads the hand and the scene, builds the grasp, runs :func:`analyse_grasp` on it, then
+    checks the contacts against the object and, when the grasp holds, evaluates the
+    disturbances and the stiffness redistribution.
 
     Args:
         robot: a URDF path, an example-robot-data name, a loaded :class:`~grasp_planner.hand.Hand`,
             or None to use the scene's ``robot`` field.
         scene: an object-file path or a loaded :class:`~grasp_planner.scene.Scene`.
+        options: the force problem's :class:`~grasp_planner.optimize.options.ForceOptions`
+            (None: its defaults); each keyword below that names one of its fields replaces it.
         model: limit-surface model, one of ``linear``, ``ellipse``, ``exact``, ``box``.
         objective: ``min_alpha``, ``max_margin``, ``min_force`` or ``robust``.
         backend: ``clarabel`` (default) or ``cvxpy`` (reference).
+        soft: ``refine`` (default) or ``conservative``: how soft contacts' A(f_n) is handled.
+        alpha_target: the α bound of ``min_force``.
+        norm: ``sum`` or ``max``: the norm of the normal forces ``min_force`` minimises.
+        n_facets: facets of the ``exact`` surface's inner polygon.
+        tol: the solver's tolerances.
+        parametrize: cvxpy backend only: DPP parameters or a rebuild per solve.
         disturbances: evaluate random disturbances (the object file's ``disturbances``).
         redistribute: also optimise the finger stiffness scales (needs ``disturbances``).
         samples: override the object file's number of disturbance samples.
@@ -82,23 +108,18 @@ def analyse(robot=None, scene=None, *, model: str = "linear", objective: str = "
             axis; contains the sampled balls, so robust forces hold for every sample) or
             ``cross`` (12 vertices ±F e_i, ±T e_i; inside the balls, less conservative).
         progress: called as ``progress(done, total)`` while disturbances are evaluated.
-        **optimizer_options: passed to :func:`~grasp_planner.optimize.optimize_forces`.
     """
     from .disturbances import VERTEX_SETS
-    from .optimize import optimize_forces
 
-    check_choice("limit-surface model", model, MODELS)
-    check_choice("objective", objective, OBJECTIVES)
-    check_choice("backend", backend, BACKENDS)
+    opts = merge(options, dict(model=model, objective=objective, backend=backend, soft=soft,
+                               alpha_target=alpha_target, norm=norm, n_facets=n_facets,
+                               tol=tol, parametrize=parametrize))
     check_choice("robust_set", robust_set, VERTEX_SETS)
     disturbances = check_bool("disturbances", disturbances)
     redistribute = check_bool("redistribute", redistribute)
     check_callable("progress", progress)
-    for name in optimizer_options:  # (before any work: optimize_forces would refuse them late)
-        if name not in _optimizer_options():
-            raise UnknownNameError("optimizer option", name, _optimizer_options())
     hand, scene = resolve(robot, scene)
-    if objective == "min_alpha" and not scene.min_normal_force > 0:
+    if opts.objective == "min_alpha" and not scene.min_normal_force > 0:
         raise scene.error("limits.min_normal_force", f"must be > 0 for objective min_alpha "
                           f"(got {scene.min_normal_force:g}; a contact with f_n = 0 has "
                           "α = inf); raise it or use --objective max_margin or min_force")
@@ -109,45 +130,87 @@ def analyse(robot=None, scene=None, *, model: str = "linear", objective: str = "
     rng_seed = check_seed(cfg.seed if seed is None else seed,
                           "seed" if seed is not None else f"{scene.source}: disturbances.seed")
     grasp = build_grasp(hand, scene)
-    notes: list[str] = []
-    if scene.object.shape is None:
-        notes.append("contacts not checked against the object: it has no shape, so the "
-                     "explicit normals and contact points are trusted")
-
-    sensitivity = None
-    if objective == "robust":
+    vertices = None
+    label = ""
+    if opts.objective == "robust":
         from .disturbances import vertex_wrenches
 
-        vertices = optimizer_options.setdefault(
-            "disturbances", vertex_wrenches(cfg.force, cfg.torque, kind=robust_set))
-        solution, grasp, sensitivity, note = _robust(grasp, model, backend, optimizer_options)
-        notes.append(f"robust over {len(vertices)} disturbance vertices ({robust_set}: "
-                     f"force {cfg.force:g} N, torque {cfg.torque:g} N·m){note}")
+        vertices = vertex_wrenches(cfg.force, cfg.torque, kind=robust_set)
+        label = f"{robust_set}: force {cfg.force:g} N, torque {cfg.torque:g} N·m"
+    result = analyse_grasp(grasp, opts, vertices=vertices, vertex_label=label,
+                           compliance=disturbances)
+    report = result.report
+    if scene.object.shape is None:
+        report.notes.insert(0, "contacts not checked against the object: it has no shape, so "
+                               "the explicit normals and contact points are trusted")
+    report.contact_check, check_note = contact_check(hand, scene)
+    if check_note:
+        report.notes.append(check_note)
+    report.notes.extend(hand_notes(hand, scene))
+    if report.status == "holds" and disturbances and result.sensitivity is not None \
+            and n_samples > 0:
+        _disturbance_sections(result, cfg, n_samples, rng_seed, redistribute, opts.model,
+                              progress)
+    return result
+
+
+def analyse_grasp(grasp: Grasp, options: ForceOptions | None = None, *,
+                  vertices: ArrayLike | None = None, vertex_label: str = "",
+                  compliance: bool = True) -> PlanResult:
+    """The force analysis of a built grasp: the planned forces, the report's force, solver
+    and stability sections, and (``compliance``) the compliant force change S.
+
+    Optimises the contact forces with ``options`` (the ``robust`` objective over the
+    disturbance wrenches ``vertices`` (k, 6) [N, N·m], described in its note by
+    ``vertex_label``; with force-dependent pads it iterates S to the pads' fixed point);
+    for ``min_force`` with no forces keeping α ≤ alpha_target, the min-α forces instead.
+    The returned result's grasp has its pads at the planned forces. The object checks and
+    the disturbance sampling are :func:`analyse`'s.
+    """
+    from .optimize import optimize_forces
+    from .optimize.options import check_options
+
+    check_grasp(grasp)
+    opts = check_options(options)
+    compliance = check_bool("compliance", compliance)
+    notes: list[str] = []
+    sensitivity = None
+    if opts.objective == "robust":
+        if vertices is None:
+            raise InputError("vertices: the robust objective needs the disturbance vertices "
+                             "(k, 6)")
+        solution, grasp, sensitivity, note = _robust(grasp, opts, vertices)
+        described = f" ({vertex_label})" if vertex_label else ""
+        notes.append(f"robust over {len(np.asarray(vertices))} disturbance vertices"
+                     f"{described}{note}")
     else:
-        solution = optimize_forces(grasp, model=model, objective=objective, backend=backend,
-                                   **optimizer_options)
-    threshold = float(optimizer_options.get("alpha_target", 1.0)) \
-        if objective == "min_force" else 1.0
+        solution = optimize_forces(grasp, options=opts)
+    threshold = opts.alpha_target if opts.objective == "min_force" else 1.0
     best_alpha = solution.best_max_alpha
-    if solution.forces is None and solution.status == "infeasible" and objective == "min_force":
+    # the min-α forces another objective's report shows or quotes: the options but for the
+    # objective's own fields
+    min_alpha = opts.replace(objective="min_alpha", alpha_target=DEFAULT.alpha_target,
+                             norm=DEFAULT.norm)
+    if solution.forces is None and solution.status == "infeasible" \
+            and opts.objective == "min_force":
         # α ≤ alpha_target is a constraint of min_force: without it the load may still be
         # balanced within the limits; the min_alpha forces say how close the grasp comes
-        fallback = optimize_forces(grasp, model=model, objective="min_alpha", backend=backend)
+        fallback = optimize_forces(grasp, options=min_alpha)
         if fallback.forces is not None:
             notes.append(f"min_force: no forces keep every α <= {threshold:g}; the forces "
                          f"shown minimise max α instead")
             solution, best_alpha = fallback, fallback.max_alpha
-    if objective != "robust" and solution.forces is not None:
+    if opts.objective != "robust" and solution.forces is not None:
         grasp = _at_planned_forces(grasp, solution.forces)
-        if disturbances:
+        if compliance:
             sensitivity, note = _sensitivity(grasp)
             if note:
                 notes.append(note)
-    report = _report(grasp, solution, model, objective, threshold)
+    report = _report(grasp, solution, opts.model, opts.objective, threshold)
     if report.status == "slips" and best_alpha is None:
-        best = optimize_forces(grasp, model=model, objective="min_alpha", backend=backend)
+        best = optimize_forces(grasp, options=min_alpha)
         best_alpha = best.max_alpha if best.forces is not None else None
-    if objective == "min_alpha" and solution.forces is not None:
+    if opts.objective == "min_alpha" and solution.forces is not None:
         best_alpha = solution.max_alpha
     report.best_max_alpha = best_alpha
     if solution.forces is not None:  # the level "stable" (grasp_planner.stability)
@@ -155,24 +218,8 @@ def analyse(robot=None, scene=None, *, model: str = "linear", objective: str = "
 
         report.stability, stability_note = report_section(grasp, solution.forces)
         notes.extend([stability_note] if stability_note else [])
-    report.contact_check, check_note = contact_check(hand, scene)
-    if check_note:
-        notes.append(check_note)
-    notes.extend(hand_notes(hand, scene))
     report.notes.extend(notes)
-    result = PlanResult(report, grasp, forces=solution.forces, sensitivity=sensitivity)
-    if report.status == "holds" and disturbances and sensitivity is not None and n_samples > 0:
-        _disturbance_sections(result, cfg, n_samples, rng_seed, redistribute, model, progress)
-    return result
-
-
-@functools.cache
-def _optimizer_options() -> tuple[str, ...]:
-    """The keyword options of optimize_forces that :func:`analyse` passes on."""
-    from .optimize import optimize_forces
-
-    return tuple(name for name, p in inspect.signature(optimize_forces).parameters.items()
-                 if p.kind is p.KEYWORD_ONLY)
+    return PlanResult(report, grasp, forces=solution.forces, sensitivity=sensitivity)
 
 
 #: Bytes of memory one disturbance sample costs at its peak: the wrench (6 doubles), its
@@ -200,7 +247,7 @@ def _at_planned_forces(grasp: Grasp, forces) -> Grasp:
     return at_forces(grasp, forces)
 
 
-def _robust(grasp: Grasp, model: str, backend: str, options: dict):
+def _robust(grasp: Grasp, options: ForceOptions, vertices: ArrayLike):
     """(solution, grasp with pads at its forces, S, note) of the robust objective.
 
     S depends on the pads, and force-dependent pads on the forces: start from the
@@ -209,24 +256,25 @@ def _robust(grasp: Grasp, model: str, backend: str, options: dict):
     from .optimize import optimize_forces
     from .pad import depends_on_forces, pad_change
 
-    given = options.pop("sensitivity", None)
-    iterate = given is None and depends_on_forces(grasp)
+    iterate = depends_on_forces(grasp)
     forces: Any = np.zeros(grasp.m)
     if iterate:
-        start = optimize_forces(grasp, model=model, objective="max_margin", backend=backend,
-                                **{k: v for k, v in options.items() if k in ("soft", "tol")})
+        # (the start keeps the solver's options, not the robust objective's own fields)
+        start = optimize_forces(grasp, options=DEFAULT.replace(
+            model=options.model, objective="max_margin", backend=options.backend,
+            soft=options.soft, tol=options.tol, parametrize=options.parametrize,
+            model_steps=options.model_steps, dual_certificate=options.dual_certificate,
+            optimistic_start=options.optimistic_start))
         if start.feasible:
             forces = start.forces
     note = ""
     for solves in range(1, PAD_ITERATIONS + 1):
         resolved = _at_planned_forces(grasp, forces)
-        S = given
+        S, problem = _sensitivity(resolved)
         if S is None:
-            S, problem = _sensitivity(resolved)
-            if S is None:
-                raise GraspPlannerError(f"robust objective: {problem}")
-        solution = optimize_forces(grasp, model=model, objective="robust", backend=backend,
-                                   sensitivity=S, **options)
+            raise GraspPlannerError(f"robust objective: {problem}")
+        solution = optimize_forces(grasp, options=options, disturbances=vertices,
+                                   sensitivity=S)
         if solution.forces is None:  # no planned forces: the report shows only the file's pads
             return solution, grasp, None, note
         if not iterate:

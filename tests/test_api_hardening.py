@@ -13,6 +13,7 @@ from deep inside, and never a silently truncated value (``seed=1.5``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import time
@@ -27,6 +28,7 @@ from grasp_planner import disturbances, limit_surface, pad, problems, redistribu
 from grasp_planner.errors import GraspPlannerError, InputError, ResourceError, UnknownNameError
 from grasp_planner.optimize import (
     ForceOptimizer,
+    ForceOptions,
     build_force_problem,
     optimize_forces,
     solve_force_problem,
@@ -90,7 +92,10 @@ CASES = [
      "robust_set"),
     ("analyse-progress-not-callable", lambda e: gp.analyse(e.hand, e.scene, progress=5),
      "progress"),
-    ("analyse-option-unknown", lambda e: gp.analyse(e.hand, e.scene, foo=1), "foo"),
+    ("analyse-options-dict", lambda e: gp.analyse(e.hand, e.scene, {"model": "linear"}),
+     "options"),
+    ("analyse-options-field", lambda e: gp.analyse(e.hand, e.scene, ForceOptions(),
+                                                   model="bogus"), "model", UnknownNameError),
     ("analyse-alpha-target-str",
      lambda e: gp.analyse(e.hand, e.scene, objective="min_force", alpha_target="x"),
      "alpha_target"),
@@ -195,6 +200,18 @@ CASES = [
     ("optimize-robust-sensitivity-shape",
      lambda e: optimize_forces(e.pinch, objective="robust", disturbances=e.W,
                                sensitivity=np.zeros((3, 6))), "sensitivity"),
+    ("options-model-unknown", lambda e: ForceOptions(model="elipse"), "model", UnknownNameError),
+    ("options-soft-unknown", lambda e: ForceOptions(soft="x"), "soft"),
+    ("options-alpha-target-zero", lambda e: ForceOptions(alpha_target=0), "alpha_target"),
+    ("options-tol-one", lambda e: ForceOptions(tol=1.0), "tol"),
+    ("options-n-facets-float", lambda e: ForceOptions(n_facets=2.5), "n_facets"),
+    ("options-model-steps-str", lambda e: ForceOptions(model_steps="no"), "model_steps"),
+    ("options-dual-certificate-int", lambda e: ForceOptions(dual_certificate=1),
+     "dual_certificate"),
+    ("options-optimistic-start-none", lambda e: ForceOptions(optimistic_start=None),
+     "optimistic_start"),
+    ("options-replace-unknown", lambda e: ForceOptions().replace(modle="linear"), "modle"),
+    ("optimize-options-str", lambda e: optimize_forces(e.pinch, options="linear"), "options"),
     ("optimizer-w-ext-nan", lambda e: ForceOptimizer(e.pinch).solve(w_ext=[NAN] * 6), "w_ext"),
     ("optimizer-w-ext-str", lambda e: ForceOptimizer(e.pinch).solve(w_ext="abc"), "w_ext"),
     ("optimizer-tol-zero", lambda e: ForceOptimizer(e.pinch, tol=0.0), "tol"),
@@ -297,6 +314,25 @@ def test_a_bad_argument_is_a_one_line_package_error(env, call, name, kind):
 def _names(message: str, name: str) -> bool:
     """Whether ``message`` names ``name`` as a word of its own (``s`` is not in ``limits``)."""
     return re.search(rf"(?<!\w){re.escape(name)}(?!\w)", message) is not None
+
+
+def test_an_unknown_keyword_is_refused_by_the_signature():
+    """No keyword bag: an option the planner does not have is Python's TypeError naming it."""
+    with pytest.raises(TypeError, match="foo"):
+        gp.analyse(None, SPHERE, foo=1)  # type: ignore[call-arg]
+
+
+def test_keywords_replace_the_fields_of_the_options():
+    """The keywords route into the options object: each replaces its field, the rest stay."""
+    from grasp_planner.optimize.options import UNSET, merge
+
+    base = ForceOptions(model="ellipse", soft="conservative", optimistic_start=False)
+    got = merge(base, dict(model=UNSET, objective="max_margin", tol=1e-7))
+    assert got == ForceOptions(model="ellipse", objective="max_margin", soft="conservative",
+                               tol=1e-7, optimistic_start=False)
+    assert merge(None, dict(model=UNSET)) == ForceOptions()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        base.model = "linear"  # type: ignore[misc]
 
 
 def test_the_corpus_is_large_and_its_ids_unique():

@@ -19,7 +19,7 @@ from grasp_planner.contact import PointContact, SoftContact
 from grasp_planner.friction import Coulomb
 from grasp_planner.grasp import ForceLimits, Grasp
 from grasp_planner.kinematics import build_grasp
-from grasp_planner.optimize import clear_cache, optimize_forces
+from grasp_planner.optimize import ForceOptions, clear_cache, optimize_forces
 from grasp_planner.optimize import optimizer as optimizer_module
 from grasp_planner.optimize.certificate import DualRepair
 from grasp_planner.optimize.clarabel_backend import clarabel_cones, clarabel_settings
@@ -137,21 +137,20 @@ def test_programs_it_does_not_cover_get_no_bound():
 
 
 @pytest.mark.parametrize("model", ["linear", "exact", "ellipse"])
-def test_certified_answers_are_those_of_solving(monkeypatch, model):
+def test_certified_answers_are_those_of_solving(model):
     """With and without the certificate (from the conservative start): the same forces bit
     for bit and the same method on fresh Allegro ball grasps; with it, fewer solves (linear:
     2 per call, the certificate in place of the third solve, on nearly all of them). Each
     answer is what a proof claims: the model program at it (solved by cvxpy) gains no more
     than the noise, 1e-8 relative."""
-    monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", False)
     rng = np.random.default_rng(11)
     base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
     grasps = [moved(base, rng) for _ in range(12)]
     out = {}
     for flag in (False, True):
-        monkeypatch.setattr(optimizer_module, "DUAL_CERTIFICATE", flag)
+        options = ForceOptions(optimistic_start=False, dual_certificate=flag)
         clear_cache()
-        out[flag] = [optimize_forces(g, model, "max_margin") for g in grasps]
+        out[flag] = [optimize_forces(g, model, "max_margin", options=options) for g in grasps]
     for off, on in zip(out[False], out[True], strict=True):
         assert on.status == off.status and on.soft_method == off.soft_method
         assert np.array_equal(on.forces, off.forces)
@@ -171,7 +170,7 @@ def assert_stationary(sol, model: str) -> None:
     assert abs(gain) <= 1e-8 * max(1.0, abs(value))
 
 
-def test_optimistic_start_proves_the_ball_optimal(monkeypatch):
+def test_optimistic_start_proves_the_ball_optimal():
     """Linear model, Allegro ball: the relaxation (A at f_max, solved here by cvxpy) bounds
     every force's margin; the answer reaches the bound (optimal, one solve), and the
     conservative start's answer does not exceed it."""
@@ -187,28 +186,27 @@ def test_optimistic_start_proves_the_ball_optimal(monkeypatch):
         bound = -cvxpy_optimum(spec, initial_parameters(spec, A), grasp.w_ext)
         scale = 1e-8 * max(1.0, abs(bound))
         assert sol.objective_value >= bound - scale
-        with monkeypatch.context() as m:
-            m.setattr(optimizer_module, "OPTIMISTIC_START", False)
-            clear_cache()
-            old = optimize_forces(grasp, "linear", "max_margin")
+        clear_cache()
+        old = optimize_forces(grasp, "linear", "max_margin",
+                              options=ForceOptions(optimistic_start=False))
         assert old.objective_value <= bound + scale
 
 
 @pytest.mark.parametrize("model", ["ellipse", "box", "exact"])
-def test_optimistic_start_is_for_the_linear_model_only(monkeypatch, model):
+def test_optimistic_start_is_for_the_linear_model_only(model):
     """Other models: the same call bit for bit with the optimistic start on and off."""
     base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
     out = []
     for flag in (True, False):
-        monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", flag)
         clear_cache()
-        out.append(optimize_forces(base, model, "max_margin"))
+        out.append(optimize_forces(base, model, "max_margin",
+                                   options=ForceOptions(optimistic_start=flag)))
     assert np.array_equal(out[0].forces, out[1].forces)
     assert out[0].cone_solves == out[1].cone_solves
 
 
 @pytest.mark.parametrize("example", ["allegro_sphere", "allegro_cylinder"])
-def test_both_starts_reach_the_same_margin(monkeypatch, example):
+def test_both_starts_reach_the_same_margin(example):
     """max_margin refinement from the optimistic start (A at f_max) and from the conservative
     one (A at f_min) end at the same margin within 1e-8 relative on fresh grasps of the soft
     examples (linear model), the optimistic one with fewer solves in all."""
@@ -217,9 +215,10 @@ def test_both_starts_reach_the_same_margin(monkeypatch, example):
     grasps = [base] + [moved(base, rng) for _ in range(7)]
     out = {}
     for flag in (False, True):
-        monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", flag)
         clear_cache()
-        out[flag] = [optimize_forces(g, "linear", "max_margin") for g in grasps]
+        out[flag] = [optimize_forces(g, "linear", "max_margin",
+                                     options=ForceOptions(optimistic_start=flag))
+                     for g in grasps]
     for cons, opt in zip(out[False], out[True], strict=True):
         assert cons.soft_method == opt.soft_method == "refine"
         assert opt.objective_value == pytest.approx(cons.objective_value, rel=1e-8, abs=1e-8)
@@ -230,9 +229,8 @@ def test_a_failed_optimistic_solve_falls_back_to_the_conservative_start(monkeypa
     """If the optimistic program fails, the call is the conservative start's, bit for bit,
     one solve more."""
     base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
-    monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", False)
-    want = optimizer_module.ForceOptimizer(base, "linear", "max_margin").solve()
-    monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", True)
+    want = optimizer_module.ForceOptimizer(
+        base, "linear", "max_margin", options=ForceOptions(optimistic_start=False)).solve()
     opt = optimizer_module.ForceOptimizer(base, "linear", "max_margin")
     real_run = optimizer_module.ForceOptimizer._run
 
@@ -249,7 +247,7 @@ def test_a_failed_optimistic_solve_falls_back_to_the_conservative_start(monkeypa
     assert got.cone_solves == want.cone_solves + 1
 
 
-def test_an_optimistic_answer_short_of_optimal_is_not_returned(monkeypatch):
+def test_an_optimistic_answer_short_of_optimal_is_not_returned():
     """A slipping grasp (a point and a soft contact) whose optimistic answer is stationary
     but below the relaxation's bound: the call is the conservative start's, bit for bit, one
     solve more (that answer's margin, −3743 N, is far below the −634 N found from there)."""
@@ -262,8 +260,8 @@ def test_an_optimistic_answer_short_of_optimal_is_not_returned(monkeypatch):
         limits=ForceLimits(0.05, 20.0))
     out = {}
     for flag in (False, True):
-        monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", flag)
-        out[flag] = optimizer_module.ForceOptimizer(grasp, "linear", "max_margin").solve()
+        out[flag] = optimizer_module.ForceOptimizer(
+            grasp, "linear", "max_margin", options=ForceOptions(optimistic_start=flag)).solve()
     assert out[True].status == "slips"
     assert np.array_equal(out[True].forces, out[False].forces)
     assert out[True].cone_solves == out[False].cone_solves + 1
@@ -274,7 +272,7 @@ def test_an_optimistic_answer_short_of_optimal_is_not_returned(monkeypatch):
     assert -optimistic.verifier.evaluate(first, grasp.w_ext).value < out[True].objective_value - 1
 
 
-def test_a_slipping_optimal_answer_is_diagnosed_with_its_own_A(monkeypatch):
+def test_a_slipping_optimal_answer_is_diagnosed_with_its_own_A():
     """The ball under 8× its load slips; the relaxation's answer is optimal (one solve) and
     its reason is found with the answer's own A, as from the conservative start."""
     base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
@@ -284,8 +282,8 @@ def test_a_slipping_optimal_answer_is_diagnosed_with_its_own_A(monkeypatch):
                                 frames=[c.frame for c in base.contacts])
     out = {}
     for flag in (True, False):
-        monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", flag)
-        out[flag] = optimizer_module.ForceOptimizer(heavy, "linear", "max_margin").solve()
+        out[flag] = optimizer_module.ForceOptimizer(
+            heavy, "linear", "max_margin", options=ForceOptions(optimistic_start=flag)).solve()
     assert out[True].status == out[False].status == "slips"
     assert out[True].cone_solves == 1 and out[True].soft_method == "refine"
     assert out[True].reason == out[False].reason

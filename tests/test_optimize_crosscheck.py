@@ -18,7 +18,7 @@ from scipy.linalg import null_space
 
 from grasp_planner import slip
 from grasp_planner.limit_surface import MODELS
-from grasp_planner.optimize import optimize_forces
+from grasp_planner.optimize import ForceOptions, optimize_forces
 from grasp_planner.problems import random_grasp
 
 OBJECTIVES = ("min_alpha", "max_margin", "min_force")
@@ -216,7 +216,7 @@ def test_first_order_model_program_backends_agree(seed):
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_model_steps_end_at_a_proven_stationary_point(seed, monkeypatch):
+def test_model_steps_end_at_a_proven_stationary_point(seed):
     """What refinement guarantees, checked at its answer: the first-order model cannot gain
     on it and neither can a majorisation round (both by at most the noise), and it is no
     worse than the conservative answer. On these grasps it is also where plain
@@ -248,15 +248,14 @@ def test_model_steps_end_at_a_proven_stationary_point(seed, monkeypatch):
             params = opt.spec.linearization(mm.forces)
             assert opt._program_value(start, opt.spec.linearization(f), w) <= \
                 opt._program_value(mm, params, w) + noise, where
-            monkeypatch.setattr(optimizer, "MODEL_STEPS", False)
-            plain = optimize_forces(grasp, model, objective, cache=False)
-            monkeypatch.setattr(optimizer, "MODEL_STEPS", True)
+            plain = optimize_forces(grasp, model, objective, cache=False,
+                                    options=ForceOptions(model_steps=False))
             assert plain.status == sol.status, where
             assert sol.objective_value == pytest.approx(plain.objective_value, rel=1e-6,
                                                         abs=1e-8), where
 
 
-def test_robust_model_steps_do_not_crawl(monkeypatch):
+def test_robust_model_steps_do_not_crawl():
     """A robust grasp where accepted model steps realised only 10–20 % of their promise and
     crawled to MAX_REFINE: with the ratio test the refinement ends well before the cap and
     no worse than plain majorisation."""
@@ -269,9 +268,8 @@ def test_robust_model_steps_do_not_crawl(monkeypatch):
     S, W = random_sensitivity(grasp, rng), cross_polytope(0.1, 0.003)
     sol = optimize_forces(grasp, "linear", "robust", disturbances=W, sensitivity=S,
                           cache=False)
-    monkeypatch.setattr(optimizer, "MODEL_STEPS", False)
     plain = optimize_forces(grasp, "linear", "robust", disturbances=W, sensitivity=S,
-                            cache=False)
+                            cache=False, options=ForceOptions(model_steps=False))
     assert sol.status == plain.status and sol.forces is not None
     assert sol.refine_iterations < optimizer.MAX_REFINE // 2
     slack = 1e-8 * max(1.0, abs(plain.objective_value))

@@ -15,7 +15,7 @@ from grasp_planner.contact import PointContact
 from grasp_planner.friction import Coulomb, PowerLaw
 from grasp_planner.grasp import ForceLimits, Grasp
 from grasp_planner.kinematics import build_grasp
-from grasp_planner.optimize import ForceOptimizer, optimize_forces
+from grasp_planner.optimize import ForceOptimizer, ForceOptions, optimize_forces
 from grasp_planner.optimize import optimizer as optimizer_module
 from grasp_planner.optimize.spec import layout_key, make_spec
 from grasp_planner.optimize.step import StepResult
@@ -127,7 +127,7 @@ def test_a_layout_change_rebuilds():
 
 
 @pytest.mark.parametrize("objective", ["min_alpha", "max_margin"])
-def test_refinement_result_does_not_depend_on_the_first_anchor(objective, monkeypatch):
+def test_refinement_result_does_not_depend_on_the_first_anchor(objective):
     """On the Allegro example and grasps near it the first-order model steps only save
     solves: plain majorisation from the conservative forces (no model steps) ends at the
     same stationary point within the solver tolerance, and no worse than the conservative
@@ -138,8 +138,8 @@ def test_refinement_result_does_not_depend_on_the_first_anchor(objective, monkey
     fast = [optimize_forces(g, "linear", objective, cache=False) for g in grasps]
     conservative = [optimize_forces(g, "linear", objective, soft="conservative", cache=False)
                     for g in grasps]
-    monkeypatch.setattr(optimizer_module, "MODEL_STEPS", False)
-    plain = [optimize_forces(g, "linear", objective, cache=False) for g in grasps]
+    plain = [optimize_forces(g, "linear", objective, cache=False,
+                             options=ForceOptions(model_steps=False)) for g in grasps]
     for a, b, c in zip(fast, plain, conservative, strict=True):
         assert a.feasible and b.feasible and a.soft_method.startswith("refine")
         assert a.objective_value == pytest.approx(b.objective_value, rel=1e-7)
@@ -239,10 +239,8 @@ def test_a_failed_model_step_falls_back_to_majorisation(monkeypatch):
     """When the first-order model program fails, refinement goes on by majorisation rounds
     and reaches what plain majorisation reaches."""
     base = example_grasp(ROOT / "robots" / "allegro_sphere.yaml")
-    plain_opt = optimizer_module.ForceOptimizer(base, "linear", "max_margin")
-    monkeypatch.setattr(optimizer_module, "MODEL_STEPS", False)
-    plain = plain_opt.solve()
-    monkeypatch.setattr(optimizer_module, "MODEL_STEPS", True)
+    plain = optimizer_module.ForceOptimizer(base, "linear", "max_margin",
+                                            options=ForceOptions(model_steps=False)).solve()
 
     def fail(self, anchor, params, w, value=None):
         raise optimizer_module._Failure(StepResult("failed", None, float("nan"), 0, 0.0, "test"))
@@ -250,8 +248,8 @@ def test_a_failed_model_step_falls_back_to_majorisation(monkeypatch):
     monkeypatch.setattr(optimizer_module.ForceOptimizer, "_model_step", fail)
     # from the conservative start, which is not stationary (the optimistic start would be
     # certified before any model step)
-    monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", False)
-    got = optimizer_module.ForceOptimizer(base, "linear", "max_margin").solve()
+    got = optimizer_module.ForceOptimizer(base, "linear", "max_margin",
+                                          options=ForceOptions(optimistic_start=False)).solve()
     assert got.soft_method == "refine" and got.refine_iterations >= 1
     assert got.objective_value == pytest.approx(plain.objective_value, rel=1e-9)
     assert got.objective_value > optimize_forces(base, "linear", "max_margin",
@@ -264,13 +262,13 @@ def test_refinement_claims_a_proof_only_when_it_has_one(monkeypatch):
     no anchor to certify. A loop cut short by MAX_REFINE says ``refine-unproven``."""
     # the refinement loop from the conservative start (the optimistic start's answer on the
     # ball is proven optimal before any model step)
-    monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", False)
+    start = ForceOptions(optimistic_start=False)
     base = example_grasp(ROOT / "robots" / "allegro_sphere.yaml")
-    cons = optimize_forces(base, "linear", "max_margin", soft="conservative", cache=False)
-    monkeypatch.setattr(optimizer_module, "MODEL_STEPS", False)
-    plain = {o: optimize_forces(base, "linear", o, cache=False)
+    cons = optimize_forces(base, "linear", "max_margin", soft="conservative", cache=False,
+                           options=start)
+    plain = {o: optimize_forces(base, "linear", o, cache=False,
+                                options=start.replace(model_steps=False))
              for o in ("max_margin", "min_alpha")}
-    monkeypatch.setattr(optimizer_module, "MODEL_STEPS", True)
     real_step = optimizer_module.ForceOptimizer._model_step
 
     def inaccurate(self, anchor, params, w, value=None):
@@ -279,7 +277,7 @@ def test_refinement_claims_a_proof_only_when_it_has_one(monkeypatch):
 
     with monkeypatch.context() as m:
         m.setattr(optimizer_module.ForceOptimizer, "_model_step", inaccurate)
-        got = optimize_forces(base, "linear", "max_margin", cache=False)
+        got = optimize_forces(base, "linear", "max_margin", cache=False, options=start)
     assert got.soft_method == "refine"
     assert got.objective_value == pytest.approx(plain["max_margin"].objective_value, rel=1e-8)
     assert got.objective_value > cons.objective_value + 1e-3
@@ -295,14 +293,14 @@ def test_refinement_claims_a_proof_only_when_it_has_one(monkeypatch):
         calls.clear()
         with monkeypatch.context() as m:
             m.setattr(optimizer_module.ForceOptimizer, "_program_value", start_invalid)
-            got = optimize_forces(base, "linear", objective, cache=False)
+            got = optimize_forces(base, "linear", objective, cache=False, options=start)
         assert got.soft_method == "refine" and got.refine_iterations > 1, objective
         assert got.objective_value == pytest.approx(plain[objective].objective_value,
                                                     rel=1e-7), objective
 
-    full = optimize_forces(base, "linear", "min_alpha", cache=False)
+    full = optimize_forces(base, "linear", "min_alpha", cache=False, options=start)
     assert full.soft_method == "refine" and full.refine_iterations > 1
     monkeypatch.setattr(optimizer_module, "MAX_REFINE", 1)
-    cut = optimize_forces(base, "linear", "min_alpha", cache=False)
+    cut = optimize_forces(base, "linear", "min_alpha", cache=False, options=start)
     assert cut.soft_method == "refine-unproven"
     assert cut.objective_value > full.objective_value + 1e-4

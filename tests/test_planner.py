@@ -81,3 +81,33 @@ def test_robot_and_scene_are_resolved_once_with_one_message(twisted, tmp_path):
         gp.build_grasp(None, path)
     with pytest.raises(gp.InputError, match="no object file given"):
         gp.plan("allegro_right_hand", None)
+
+
+def test_the_force_options_reach_the_solver_and_keywords_replace_them():
+    """plan(robot, scene, options): the options object decides the solve (the soft-contact
+    method the report shows); a keyword replaces its field, the others stay."""
+    from grasp_planner.optimize import ForceOptions
+
+    sphere = ROOT / "robots" / "allegro_sphere.yaml"
+    options = ForceOptions(objective="max_margin", soft="conservative")
+    report = gp.plan(None, sphere, options, disturbances=False)
+    assert report.objective == "max_margin" and report.solver.soft_contacts == "conservative"
+    refined = gp.plan(None, sphere, options, soft="refine", disturbances=False)
+    assert refined.objective == "max_margin" and refined.solver.soft_contacts == "refine"
+    assert refined.min_margin > report.min_margin  # refinement gains on the frozen A
+
+
+def test_analyse_grasp_is_the_force_analysis_of_plan():
+    """analyse_grasp(grasp, options) on the built grasp gives plan's forces and verdict."""
+    from grasp_planner.optimize import ForceOptions
+    from grasp_planner.planner import analyse_grasp
+
+    sphere = ROOT / "robots" / "allegro_sphere.yaml"
+    options = ForceOptions(objective="max_margin")
+    whole = gp.analyse(None, sphere, options, disturbances=False)
+    part = analyse_grasp(gp.build_grasp(None, sphere), options, compliance=False)
+    assert np.array_equal(part.forces, whole.forces)
+    assert part.report.status == whole.report.status == "holds"
+    assert part.report.stability == whole.report.stability
+    with pytest.raises(gp.InputError, match="vertices"):
+        analyse_grasp(gp.build_grasp(None, sphere), ForceOptions(objective="robust"))

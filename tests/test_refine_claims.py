@@ -18,7 +18,7 @@ from grasp_planner.contact import PointContact, SoftContact
 from grasp_planner.friction import Coulomb
 from grasp_planner.grasp import ForceLimits, Grasp
 from grasp_planner.kinematics import build_grasp
-from grasp_planner.optimize import optimize_forces
+from grasp_planner.optimize import ForceOptions, optimize_forces
 from grasp_planner.optimize import optimizer as optimizer_module
 from grasp_planner.optimize.cvxpy_backend import CvxpyStep
 from grasp_planner.optimize.spec import make_spec
@@ -121,11 +121,13 @@ def test_a_stalled_majorisation_round_is_not_taken_for_a_proof(monkeypatch):
     labelled ``refine`` is stationary (cvxpy) and as good as the unhindered refinement's."""
     grasp = build_grasp(None, Path(__file__).resolve().parents[1] / "robots"
                         / "allegro_sphere.yaml")
-    monkeypatch.setattr(optimizer_module, "OPTIMISTIC_START", False)
-    free = optimize_forces(grasp, "linear", "max_margin", cache=False)
+    conservative_start = ForceOptions(optimistic_start=False)
+    free = optimize_forces(grasp, "linear", "max_margin", options=conservative_start,
+                           cache=False)
     monkeypatch.setattr(optimizer_module, "THETA_MIN", 1e6)
     monkeypatch.setattr(optimizer_module, "RHO", 2.0)
-    sol = optimize_forces(grasp, "linear", "max_margin", cache=False)
+    sol = optimize_forces(grasp, "linear", "max_margin", options=conservative_start,
+                          cache=False)
     assert sol.soft_method == "refine"
     assert abs(model_gain(sol, "linear")) <= 1e-8
     assert sol.objective_value == pytest.approx(free.objective_value, rel=1e-8)

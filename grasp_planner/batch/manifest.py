@@ -43,7 +43,7 @@ import os
 from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 from pydantic import (
     BeforeValidator,
@@ -56,6 +56,9 @@ from pydantic import (
 from .._schema import _FieldError, _Strict, one_line
 from ..errors import InputError, UnknownNameError, printable, quote
 from ..synthesis import MAX_CANDIDATES
+
+if TYPE_CHECKING:
+    from ..optimize.options import ForceOptions
 
 #: The largest manifest read [bytes] (globs keep real ones small: a job per line or two).
 MAX_MANIFEST = 64 * 2**20
@@ -164,6 +167,13 @@ class Job:
     search: int | None
     base_dir: str  # the manifest's folder: relative paths start here
     where: str  # "manifest.yaml: jobs[i]", for error messages
+
+    @property
+    def force_options(self) -> ForceOptions:
+        """The force problem's options of this job's analyses."""
+        from ..optimize.options import ForceOptions
+
+        return ForceOptions(model=self.model, objective=self.objective)
 
     @property
     def digest(self) -> str:

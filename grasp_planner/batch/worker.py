@@ -80,9 +80,8 @@ def plan_unit(unit: GraspUnit) -> dict[str, Any]:
                              "nor by the job's hand")
         hand = hand_for(robot)
         samples = job.samples if job.samples is not None else int(scene.disturbances.samples)
-        report = plan(hand, scene, model=job.model, objective=job.objective,
-                      disturbances=samples > 0, redistribute=False, samples=samples,
-                      seed=job.seed)
+        report = plan(hand, scene, job.force_options, disturbances=samples > 0,
+                      redistribute=False, samples=samples, seed=job.seed)
         row.update(report_fields(report.to_dict()), level=report.level)
         row["samples"] = samples
         row["object_file"] = _planned_yaml(data, path, robot, job)
@@ -173,6 +172,7 @@ def replan_row(row: Mapping[str, Any]):
     Returns the :class:`~grasp_planner.report.Report`; its status, max α, worst contact,
     min margin and slip fraction equal the row's.
     """
+    from ..optimize.options import ForceOptions
     from ..planner import plan
     from ..scene import Scene
 
@@ -183,8 +183,8 @@ def replan_row(row: Mapping[str, Any]):
     name = str(row["grasp_id"])
     scene = Scene.from_dict(parse_yaml(row["object_file"], name), source=name)
     samples = row.get("samples")
-    return plan(None, scene, model=row["model"], objective=row["objective"],
-                disturbances=samples != 0, redistribute=False)
+    options = ForceOptions(model=row["model"], objective=row["objective"])
+    return plan(None, scene, options, disturbances=samples != 0, redistribute=False)
 
 
 __all__ = ["dask_setup", "plan_unit", "referenced_files", "replan_row", "run_task"]

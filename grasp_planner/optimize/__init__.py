@@ -121,17 +121,17 @@ a new grasp of the same contact layout only the entries of G and Jᵀ
 """
 
 from .optimizer import (
-    BACKENDS,
     ForceOptimizer,
     cached_optimizer,
     clear_cache,
     optimize_forces,
     solve_force_problem,
 )
+from .options import BACKENDS, ForceOptions
 from .problem import ForceProblem, VariableLayout, build_force_problem
 from .solution import ForceSolution
 from .spec import OBJECTIVES, SOFT_METHODS
 
-__all__ = ["BACKENDS", "OBJECTIVES", "SOFT_METHODS", "ForceOptimizer", "ForceProblem",
-           "ForceSolution", "VariableLayout", "build_force_problem", "cached_optimizer",
-           "clear_cache", "optimize_forces", "solve_force_problem"]
+__all__ = ["BACKENDS", "OBJECTIVES", "SOFT_METHODS", "ForceOptimizer", "ForceOptions",
+           "ForceProblem", "ForceSolution", "VariableLayout", "build_force_problem",
+           "cached_optimizer", "clear_cache", "optimize_forces", "solve_force_problem"]

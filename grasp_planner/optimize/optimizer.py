@@ -17,15 +17,16 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from ..errors import InputError, check_array, check_bool, check_choice, check_real, quote
-from ..grasp import check_grasp
+from ..errors import InputError, check_array, check_bool, quote
+from ..grasp import Grasp, check_grasp
 from . import checks
 from .clarabel_backend import ClarabelStep
+from .options import UNSET, ForceOptions, Unset, merge
 from .problem import ForceProblem, assemble
 from .solution import ForceSolution
 from .spec import (
-    SOFT_METHODS,
     Parameters,
     ProblemSpec,
     initial_parameters,
@@ -35,27 +36,12 @@ from .spec import (
 )
 from .step import Step, StepResult
 
-BACKENDS = ("clarabel", "cvxpy")
 MAX_DINKELBACH = 50
 MAX_REFINE = 30
 REFINE_TOL = 1e-9
-#: refinement tries first-order model steps before majorisation rounds (False: majorisation
-#: rounds only, the slower method the tests check the model steps against)
-MODEL_STEPS = True
 #: a model step that realises less than this fraction of the gain it promised is followed by
 #: a majorisation round (the ratio test of trust-region methods)
 RHO = 0.25
-#: the start, and an accepted model step's answer that kept its promise, are first offered
-#: to the dual certificate: the last solve's dual repaired for the model at the new anchor
-#: (:mod:`~grasp_planner.optimize.certificate`), before the model program there is solved
-#: (False: always solved, what the tests compare with)
-DUAL_CERTIFICATE = True
-#: max_margin refinement (linear model, a normal-force limit) first solves the model
-#: program at the anchor f_n = f_max, m_n = 0 (A at its smallest on the feasible set: a
-#: relaxation), whose answer is returned if it is optimal for the true criterion; otherwise
-#: the conservative start follows (False: the conservative start only, what the tests
-#: compare with)
-OPTIMISTIC_START = True
 #: θ's lower bound relative to the capacity in the majorisation (it sets curvature only)
 THETA_MIN = 0.1
 
@@ -94,29 +80,44 @@ class ForceOptimizer:
     default a min_alpha call with a conservative Dinkelbach run (constant A, or
     ``soft="conservative"``) starts it from the previous solution's λ and capacities for
     the same grasp (``warm_start``); soft-contact refinement always starts from this load's
-    own conservative answer; a new grasp starts cold. Options as :func:`optimize_forces`;
-    ``problem`` (a :class:`ForceProblem`) or ``spec`` (a :class:`ProblemSpec` from
-    ``make_spec``) built by the caller replace ``grasp`` and the program options.
+    own conservative answer; a new grasp starts cold. Options as :func:`optimize_forces`
+    (``options``, a :class:`~grasp_planner.optimize.options.ForceOptions`, and keywords
+    that replace its fields); ``problem`` (a :class:`ForceProblem`) or ``spec`` (a
+    :class:`ProblemSpec` from ``make_spec``) built by the caller replace ``grasp`` and the
+    program options (model, objective, alpha_target, norm, n_facets: :attr:`options` then
+    has the spec's).
     """
 
-    def __init__(self, grasp, model: str = "linear", objective: str = "min_alpha",
-                 backend: str = "clarabel", *, soft: str = "refine", alpha_target: float = 1.0,
-                 norm: str = "sum", disturbances=None, sensitivity=None, n_facets: int = 16,
-                 tol: float = 1e-9, parametrize: bool = True, warm_start: bool = True,
+    def __init__(self, grasp: Grasp | None, model: str | Unset = UNSET,
+                 objective: str | Unset = UNSET, backend: str | Unset = UNSET, *,
+                 options: ForceOptions | None = None, soft: str | Unset = UNSET,
+                 alpha_target: float | Unset = UNSET, norm: str | Unset = UNSET,
+                 n_facets: int | Unset = UNSET, tol: float | Unset = UNSET,
+                 parametrize: bool | Unset = UNSET, disturbances: ArrayLike | None = None,
+                 sensitivity: ArrayLike | None = None, warm_start: bool = True,
                  problem: ForceProblem | None = None, spec: ProblemSpec | None = None):
-        check_choice("backend", backend, BACKENDS)
-        check_choice("soft-contact method", soft, SOFT_METHODS)
-        tol = _check_tol(tol)
-        self.backend, self.soft, self.tol, self.parametrize = backend, soft, tol, parametrize
-        self.warm_start = warm_start
+        opts = merge(options, dict(model=model, objective=objective, backend=backend, soft=soft,
+                                   alpha_target=alpha_target, norm=norm, n_facets=n_facets,
+                                   tol=tol, parametrize=parametrize))
+        self.backend, self.soft, self.tol = opts.backend, opts.soft, opts.tol
+        self.parametrize = opts.parametrize
+        self.warm_start = check_bool("warm_start", warm_start)
         # relative changes of an objective below this are the solver's noise (its tolerances)
-        self._noise = max(REFINE_TOL, 10.0 * tol)
+        self._noise = max(REFINE_TOL, 10.0 * self.tol)
+        given = problem.spec if problem is not None else spec
+        if given is not None:  # a spec the caller built (make_spec) carries its own options
+            opts = opts.replace(model=given.model, objective=given.objective,
+                                alpha_target=given.alpha_target, norm=given.norm,
+                                n_facets=given.n_facets)
+        #: the options this optimiser solves with
+        self.options: ForceOptions = opts
         if problem is not None:
             self._setup(problem.spec, problem)
-        else:  # a spec the caller built (make_spec) carries its own options
+        else:
             self._setup(spec if spec is not None else make_spec(
-                grasp, model, objective, alpha_target=alpha_target, norm=norm,
-                disturbances=disturbances, sensitivity=sensitivity, n_facets=n_facets))
+                grasp, opts.model, opts.objective, alpha_target=opts.alpha_target,
+                norm=opts.norm, disturbances=disturbances, sensitivity=sensitivity,
+                n_facets=opts.n_facets))
 
     def _setup(self, spec: ProblemSpec, problem: ForceProblem | None = None) -> None:
         """Build everything for ``spec`` (a new layout)."""
@@ -155,7 +156,7 @@ class ForceOptimizer:
         """The spec's own program in standard form (Clarabel backend; None for cvxpy)."""
         return getattr(self.step, "problem", None)
 
-    def set_grasp(self, grasp) -> bool:
+    def set_grasp(self, grasp: Grasp) -> bool:
         """Solve ``grasp`` from now on; True if its layout was this one's (numbers only).
 
         A grasp of another layout (contact models, limits, torque-row pattern, ...) is
@@ -266,8 +267,8 @@ class ForceOptimizer:
         return lam, D
 
     # the public solve -----------------------------------------------------------------
-    def solve(self, w_ext=None, warm: ForceSolution | None = None, *,
-              grasp=None) -> ForceSolution:
+    def solve(self, w_ext: ArrayLike | None = None, warm: ForceSolution | None = None, *,
+              grasp: Grasp | None = None) -> ForceSolution:
         """Optimise the contact forces for load ``w_ext`` (6,) (default: the grasp's).
 
         ``grasp``: solve this grasp instead (see :meth:`set_grasp`); the default load is then
@@ -292,10 +293,12 @@ class ForceOptimizer:
         iterates: list[_Iterate] = []
         # with model steps ahead, the start is solved as the model program at its anchor (the
         # conservative one: A at f_min, ȳ = 0, the same program): one solver for the call
+        opts = self.options
         first = self._linear_step(self._first, w) if (
-            self.refine and MODEL_STEPS and self.spec.objective != "min_force") else self.step
+            self.refine and opts.model_steps and self.spec.objective != "min_force") else self.step
         try:
-            if OPTIMISTIC_START and self._optimistic is not None and self.refine and MODEL_STEPS:
+            if opts.optimistic_start and self._optimistic is not None and self.refine \
+                    and opts.model_steps:
                 optimal = self._optimistic_solve(first, w)
                 if optimal is not None:
                     iterates.append(optimal)
@@ -379,7 +382,7 @@ class ForceOptimizer:
         out: list[_Iterate] = []
         current, params = start, spec.linearization(start.forces)
         value = self._program_value(start, params, w)
-        models = MODEL_STEPS and spec.objective != "min_force"
+        models = self.options.model_steps and spec.objective != "min_force"
         trust = True  # whether the last model step kept its promise (the ratio test)
         settled = False  # the last majorisation round gained nothing: a model step must prove it
         if np.isfinite(value) and self._dual_certified(params, w, value):
@@ -445,7 +448,8 @@ class ForceOptimizer:
         bound (:meth:`ClarabelStep.dual_bound`) within the noise of the value. max_margin
         only, whose model steps change only the linearisation (the bound covers one
         scenario); otherwise False."""
-        if not (DUAL_CERTIFICATE and MODEL_STEPS and self.spec.objective == "max_margin"):
+        opts = self.options
+        if not (opts.dual_certificate and opts.model_steps and self.spec.objective == "max_margin"):
             return False
         step = self._linear_step(params, w)
         bound = getattr(step, "dual_bound", None)
@@ -611,11 +615,6 @@ class ForceOptimizer:
         return solution
 
 
-def _check_tol(tol) -> float:
-    """Clarabel's tolerances: a number in (0, 1)."""
-    return check_real("tol", tol, 0.0, 1.0, lo_open=True, hi_open=True)
-
-
 def _check_warm(warm) -> None:
     if warm is not None and not isinstance(warm, ForceSolution):
         raise InputError(f"warm: must be a ForceSolution of an earlier solve or None "
@@ -641,7 +640,7 @@ def _tau_column(D: np.ndarray, floor: float = 1.0) -> tuple[np.ndarray, float]:
 def _optimistic_parameters(spec: ProblemSpec) -> Parameters | None:
     """The first-order model's parameters at f_n = f_max, m_n = 0 (every contact's smallest A
     on the feasible set, ȳ = 0), whose program max_margin refinement solves first
-    (:data:`OPTIMISTIC_START`, :meth:`ForceOptimizer._optimistic_solve`); or None: another
+    (``ForceOptions.optimistic_start``, :meth:`ForceOptimizer._optimistic_solve`); or None: another
     objective, disturbance scenarios, no normal-force limit, no force-dependent A, a clamped
     κ (then that program is no relaxation) or another model than ``linear``. The linear
     surface's kink at m_n = 0 often leaves every contact but the torsion-loaded ones at
@@ -657,11 +656,13 @@ def _optimistic_parameters(spec: ProblemSpec) -> Parameters | None:
     return spec.linearization(anchor)
 
 
-def optimize_forces(grasp, model: str = "linear", objective: str = "min_alpha",
-                    backend: str = "clarabel", *, soft: str = "refine", alpha_target: float = 1.0,
-                    norm: str = "sum", disturbances=None, sensitivity=None, n_facets: int = 16,
-                    tol: float = 1e-9, warm: ForceSolution | None = None,
-                    parametrize: bool = True, cache: bool = True) -> ForceSolution:
+def optimize_forces(grasp: Grasp, model: str | Unset = UNSET, objective: str | Unset = UNSET,
+                    backend: str | Unset = UNSET, *, options: ForceOptions | None = None,
+                    soft: str | Unset = UNSET, alpha_target: float | Unset = UNSET,
+                    norm: str | Unset = UNSET, n_facets: int | Unset = UNSET,
+                    tol: float | Unset = UNSET, parametrize: bool | Unset = UNSET,
+                    disturbances: ArrayLike | None = None, sensitivity: ArrayLike | None = None,
+                    warm: ForceSolution | None = None, cache: bool = True) -> ForceSolution:
     """Contact forces for ``grasp`` that hold its load with the best slip objective.
 
     With the Clarabel backend the program's structure is kept per contact layout
@@ -671,59 +672,55 @@ def optimize_forces(grasp, model: str = "linear", objective: str = "min_alpha",
 
     Args:
         grasp: a :class:`~grasp_planner.grasp.Grasp` (G, w_ext, contacts, limits, J).
-        model: limit surface, ``linear`` | ``ellipse`` | ``exact`` | ``box`` (point contacts
-            always use the Coulomb cone).
-        objective: ``min_alpha`` (minimise max_i α_i), ``max_margin`` (maximise
-            min_i f_max,i − g_i [N]), ``min_force`` (minimise Σ f_n, or max f_n with
-            ``norm="max"``, subject to α_i ≤ ``alpha_target``), ``robust`` (maximise the
-            worst margin over ``disturbances`` (k, 6) [N, N·m] with force changes
-            ``sensitivity`` (m, 6) @ δw).
-        backend: ``clarabel`` (direct, default) or ``cvxpy`` (readable reference;
-            ``parametrize`` selects DPP parameters).
-        soft: ``refine`` (default) or ``conservative``: how Hertz soft contacts' A(f_n) is handled.
-        alpha_target: the α bound of ``min_force``; 1.0 = just not slipping, 1/s for a
-            safety factor s on the friction capacity.
+        model: limit surface, ``linear`` | ``ellipse`` | ``exact`` | ``box``.
+        objective: ``min_alpha`` | ``max_margin`` | ``min_force`` | ``robust``.
+        backend: ``clarabel`` (direct, default) or ``cvxpy`` (readable reference).
+        options: a :class:`~grasp_planner.optimize.options.ForceOptions` (None: its
+            defaults); each keyword given here and below replaces its field of that name
+            (:class:`ForceOptions` says what each means).
+        soft: ``refine`` (default) or ``conservative``.
+        alpha_target: the α bound of ``min_force``.
         norm: ``sum`` or ``max``: the norm of the normal forces ``min_force`` minimises.
+        n_facets: facets of the ``exact`` surface's inner polygon.
+        tol: Clarabel's tolerances (gap and feasibility).
+        parametrize: cvxpy backend only: DPP parameters (True) or a rebuild per solve.
         disturbances: (k, 6) disturbance wrenches [N, N·m] (``robust``): the vertices of
             the disturbance polytope.
         sensitivity: S (m, 6), force change per disturbance δf = S δw (``robust``), e.g.
             :func:`grasp_planner.stiffness.force_sensitivity`.
-        n_facets: facets of the ``exact`` surface's inner polygon.
-        tol: Clarabel's tolerances (gap and feasibility).
         warm: a previous solution of the same problem to start from.
-        parametrize: cvxpy backend only: DPP parameters (True) or a rebuild per solve.
         cache: keep and reuse the solver structure per layout (Clarabel backend).
 
     Returns:
         a :class:`~grasp_planner.optimize.solution.ForceSolution`.
     """
+    opts = merge(options, dict(model=model, objective=objective, backend=backend, soft=soft,
+                               alpha_target=alpha_target, norm=norm, n_facets=n_facets, tol=tol,
+                               parametrize=parametrize))
     # the arguments make_spec does not see when respec reuses a spec, checked before use
     check_grasp(grasp)
-    tol = _check_tol(tol)
     _check_warm(warm)
-    if not check_bool("cache", cache) or backend != "clarabel":
-        opt = ForceOptimizer(grasp, model, objective, backend, soft=soft,
-                             alpha_target=alpha_target, norm=norm, disturbances=disturbances,
-                             sensitivity=sensitivity, n_facets=n_facets, tol=tol,
-                             parametrize=parametrize)
+    if not check_bool("cache", cache) or opts.backend != "clarabel":
+        opt = ForceOptimizer(grasp, options=opts, disturbances=disturbances,
+                             sensitivity=sensitivity)
         return opt.solve(warm=warm)
-    options = dict(alpha_target=alpha_target, norm=norm, disturbances=disturbances,
-                   sensitivity=sensitivity, n_facets=n_facets)
     # the spec from the blocks of the optimiser these options used last, when the grasp has
     # its contact models (respec checks that, and gives make_spec's spec); the layout is then
     # looked up by its full key as always
     recent = _recent()
-    try:
-        last = recent.get((model, objective, soft, tol))
-    except TypeError:  # unhashable options: make_spec says what is wrong with them
-        last = None
-    spec = None if last is None else respec(last.spec, grasp, model, objective, **options)
+    key = (opts.model, opts.objective, *opts.solver_key)
+    last = recent.get(key)
+    spec_options: dict[str, Any] = dict(
+        alpha_target=opts.alpha_target, norm=opts.norm, disturbances=disturbances,
+        sensitivity=sensitivity, n_facets=opts.n_facets)
+    spec = None if last is None else respec(last.spec, grasp, opts.model, opts.objective,
+                                            **spec_options)
     if spec is None:
-        spec = make_spec(grasp, model, objective, **options)
-    opt = cached_optimizer(spec, soft, tol)
+        spec = make_spec(grasp, opts.model, opts.objective, **spec_options)
+    opt = cached_optimizer(spec, options=opts)
     if len(recent) >= CACHE_SIZE:
         recent.clear()
-    recent[model, objective, soft, tol] = opt
+    recent[key] = opt
     return opt.solve(warm=warm, grasp=grasp)
 
 
@@ -732,22 +729,26 @@ CACHE_SIZE = 16
 _local = threading.local()
 
 
-def cached_optimizer(spec: ProblemSpec, soft: str = "refine", tol: float = 1e-9
-                     ) -> ForceOptimizer:
+def cached_optimizer(spec: ProblemSpec, soft: str | Unset = UNSET, tol: float | Unset = UNSET,
+                     *, options: ForceOptions | None = None) -> ForceOptimizer:
     """The Clarabel optimiser kept for ``spec``'s layout (built on first use), per thread.
 
-    Keyed by :func:`~grasp_planner.optimize.spec.layout_key` with ``soft`` and ``tol``;
-    the least recently used of more than :data:`CACHE_SIZE` layouts is dropped. It does not
-    warm-start from earlier calls, so its answers are those of a fresh build.
+    Keyed by :func:`~grasp_planner.optimize.spec.layout_key` with the options' solver
+    fields (:attr:`ForceOptions.solver_key`: ``soft``, ``tol``, the refinement switches;
+    ``soft`` and ``tol`` given here replace those of ``options``); the least recently used
+    of more than :data:`CACHE_SIZE` layouts is dropped. It does not warm-start from
+    earlier calls, so its answers are those of a fresh build.
     """
+    opts = merge(options, dict(soft=soft, tol=tol))
     cache: OrderedDict | None = getattr(_local, "optimizers", None)
     if cache is None:
         cache = _local.optimizers = OrderedDict()
     layout = layout_key(spec)
-    key = (layout, soft, tol)
+    key = (layout, *opts.solver_key)
     opt = cache.get(key)
     if opt is None:
-        opt = ForceOptimizer(spec.grasp, soft=soft, tol=tol, warm_start=False, spec=spec)
+        opt = ForceOptimizer(spec.grasp, options=opts.replace(backend="clarabel"),
+                             warm_start=False, spec=spec)
         cache[key] = opt
         while len(cache) > CACHE_SIZE:
             cache.popitem(last=False)
@@ -758,7 +759,7 @@ def cached_optimizer(spec: ProblemSpec, soft: str = "refine", tol: float = 1e-9
 
 
 def _recent() -> dict:
-    """This thread's last optimiser per (model, objective, soft, tol) of optimize_forces."""
+    """This thread's last optimiser per (model, objective, solver key) of optimize_forces."""
     recent = getattr(_local, "recent", None)
     if recent is None:
         recent = _local.recent = {}
@@ -771,14 +772,16 @@ def clear_cache() -> None:
     _local.recent = {}
 
 
-def solve_force_problem(problem: ForceProblem, backend: str = "clarabel", *,
-                        soft: str = "refine", tol: float = 1e-9,
-                        warm: ForceSolution | None = None,
-                        parametrize: bool = True) -> ForceSolution:
-    """Solve a problem from :func:`~grasp_planner.optimize.problem.build_force_problem`."""
+def solve_force_problem(problem: ForceProblem, backend: str | Unset = UNSET, *,
+                        options: ForceOptions | None = None, soft: str | Unset = UNSET,
+                        tol: float | Unset = UNSET, warm: ForceSolution | None = None,
+                        parametrize: bool | Unset = UNSET) -> ForceSolution:
+    """Solve a problem from :func:`~grasp_planner.optimize.problem.build_force_problem`
+    (its model and objective are the problem's; the other options as
+    :func:`optimize_forces`)."""
     if not isinstance(problem, ForceProblem):
         raise InputError(f"problem: must be a ForceProblem of build_force_problem "
                          f"(got {quote(problem)})")
-    opt = ForceOptimizer(problem.spec.grasp, backend=backend, soft=soft, tol=tol,
-                         parametrize=parametrize, problem=problem)
+    opt = ForceOptimizer(problem.spec.grasp, backend=backend, options=options, soft=soft,
+                         tol=tol, parametrize=parametrize, problem=problem)
     return opt.solve(problem.w_ext, warm=warm)
