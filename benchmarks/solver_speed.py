@@ -98,8 +98,8 @@ def bare_clarabel(grasp: Grasp, objective: str, model: str = "linear"):
 
     from grasp_planner.conic import CscMatrix
     from grasp_planner.optimize.clarabel_backend import ClarabelStep, clarabel_cones
+    from grasp_planner.optimize.dinkelbach import tau_column  # the optimiser's τ unit
     from grasp_planner.optimize.entries import KINDS
-    from grasp_planner.optimize.optimizer import _tau_column  # the optimiser's τ unit
     from grasp_planner.optimize.problem import assemble
     from grasp_planner.optimize.spec import initial_parameters, make_spec
 
@@ -139,7 +139,7 @@ def bare_clarabel(grasp: Grasp, objective: str, model: str = "linear"):
         f = np.asarray(sol.x)[fslice]
         lam = float(np.max(spec.model_alpha(f, first)))
         for _ in range(50):
-            column, unit = _tau_column(np.maximum(spec.capacity(f), 1e-12), spec.force_unit)
+            column, unit = tau_column(np.maximum(spec.capacity(f), 1e-12), spec.force_unit)
             stack[KINDS["a"]], stack[KINDS["b"]] = lam, column
             solver.update(A=(pos_list, (coef * stack[kind, j, i]).tolist()),
                           b=(rows_list, (const + np.bincount(local, bcoef * stack[bkind, bj, bi],

@@ -24,6 +24,7 @@ from grasp_planner.optimize import optimizer as optimizer_module
 from grasp_planner.optimize.certificate import DualRepair
 from grasp_planner.optimize.clarabel_backend import clarabel_cones, clarabel_settings
 from grasp_planner.optimize.cvxpy_backend import CvxpyStep
+from grasp_planner.optimize.iterate import Failure
 from grasp_planner.optimize.problem import assemble
 from grasp_planner.optimize.spec import initial_parameters, make_spec
 from grasp_planner.optimize.step import StepResult
@@ -237,8 +238,7 @@ def test_a_failed_optimistic_solve_falls_back_to_the_conservative_start(monkeypa
     def run(self, step, params):
         if params is self._optimistic:
             real_run(self, step, params)  # (counted as the solve it is)
-            raise optimizer_module._Failure(StepResult("failed", None, float("nan"), 0, 0.0,
-                                                       "test"))
+            raise Failure(StepResult("failed", None, float("nan"), 0, 0.0, "test"))
         return real_run(self, step, params)
 
     monkeypatch.setattr(optimizer_module.ForceOptimizer, "_run", run)

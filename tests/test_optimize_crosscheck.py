@@ -223,6 +223,8 @@ def test_model_steps_end_at_a_proven_stationary_point(seed):
     majorisation from the conservative answer ends (in general two stationary points of
     the non-convex problem may differ)."""
     from grasp_planner.optimize import optimizer
+    from grasp_planner.optimize.iterate import Iterate
+    from grasp_planner.optimize.refine import Refinement
 
     rng = np.random.default_rng(800 + seed)
     grasp = random_grasp(rng, kinds=["soft", "soft", "soft", "point"][: 3 + seed % 2],
@@ -241,13 +243,14 @@ def test_model_steps_end_at_a_proven_stationary_point(seed):
             w, f = grasp.w_ext, sol.forces
             noise = opt._noise * max(1.0, abs(sol.objective_value))
             opt._solves = opt._iterations = opt._rounds = 0
-            gain, _ = opt._model_step(f, opt.spec.linearization(f), w)
+            refinement = Refinement(opt, w)
+            gain, _ = refinement.model_step(f, opt.spec.linearization(f))
             assert gain <= noise, where
-            start = optimizer._Iterate(f, opt.spec.linearization(f))
-            mm = opt._majorized_round(f, w)
+            start = Iterate(f, opt.spec.linearization(f))
+            mm = refinement.majorized_round(f)
             params = opt.spec.linearization(mm.forces)
-            assert opt._program_value(start, opt.spec.linearization(f), w) <= \
-                opt._program_value(mm, params, w) + noise, where
+            assert refinement.program_value(start, opt.spec.linearization(f)) <= \
+                refinement.program_value(mm, params) + noise, where
             plain = optimize_forces(grasp, model, objective, cache=False,
                                     options=ForceOptions(model_steps=False))
             assert plain.status == sol.status, where
@@ -259,7 +262,7 @@ def test_robust_model_steps_do_not_crawl():
     """A robust grasp where accepted model steps realised only 10–20 % of their promise and
     crawled to MAX_REFINE: with the ratio test the refinement ends well before the cap and
     no worse than plain majorisation."""
-    from grasp_planner.optimize import optimizer
+    from grasp_planner.optimize import refine
 
     rng = np.random.default_rng(10_017)
     n = int(rng.integers(3, 6))
@@ -271,7 +274,7 @@ def test_robust_model_steps_do_not_crawl():
     plain = optimize_forces(grasp, "linear", "robust", disturbances=W, sensitivity=S,
                             cache=False, options=ForceOptions(model_steps=False))
     assert sol.status == plain.status and sol.forces is not None
-    assert sol.refine_iterations < optimizer.MAX_REFINE // 2
+    assert sol.refine_iterations < refine.MAX_REFINE // 2
     slack = 1e-8 * max(1.0, abs(plain.objective_value))
     assert sol.objective_value >= plain.objective_value - slack
 

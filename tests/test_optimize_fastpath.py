@@ -32,11 +32,14 @@ from grasp_planner.errors import InputError
 from grasp_planner.friction import Coulomb
 from grasp_planner.grasp import ForceLimits, Grasp
 from grasp_planner.kinematics import build_grasp
+from grasp_planner.optimize import cache as cache_module
 from grasp_planner.optimize import optimize_forces
 from grasp_planner.optimize import optimizer as optimizer_module
 from grasp_planner.optimize.blocks import KAPPA_PROGRAM_MAX
 from grasp_planner.optimize.checks import Verifier
+from grasp_planner.optimize.iterate import Iterate
 from grasp_planner.optimize.problem import assemble
+from grasp_planner.optimize.refine import Refinement
 from grasp_planner.optimize.spec import Parameters, layout_key, make_spec, respec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -173,13 +176,13 @@ def test_optimize_forces_shortcut_never_reuses_another_layout():
     base = build_grasp(None, ROOT / "robots" / "allegro_sphere.yaml")
     rng = np.random.default_rng(8)
     slippery = [dataclasses.replace(m, friction=Coulomb(0.35)) for m in base.models]
-    optimizer_module.clear_cache()
+    cache_module.clear_cache()
     for k in range(6):
         grasp = moved(base, rng, slippery if k % 2 else None)
         got = optimize_forces(grasp, "linear", "max_margin", soft="conservative")
         ref = optimize_forces(grasp, "linear", "max_margin", soft="conservative", cache=False)
         assert got.status == ref.status and np.array_equal(got.forces, ref.forces), k
-    kept = optimizer_module._local.optimizers
+    kept = cache_module._local.optimizers
     assert len(kept) == 2 and all(opt.builds == 1 for opt in kept.values())
 
 
@@ -211,9 +214,9 @@ def test_verifier_on_the_examples_matches_slip(path):
 
 
 def _criterion(opt, f, params, w):
-    """(_program_value, the value computed again, whether the verifier's terms were used)."""
-    it = optimizer_module._Iterate(f, params)
-    got = opt._program_value(it, params, w)
+    """(program_value, the value computed again, whether the verifier's terms were used)."""
+    it = Iterate(f, params)
+    got = Refinement(opt, w).program_value(it, params)
     spec = opt.spec
     want = (float(np.max(spec.model_alpha(f, params))) if spec.objective == "min_alpha"
             else spec.model_tau(f, params))

@@ -16,7 +16,11 @@ from grasp_planner.friction import Coulomb, PowerLaw
 from grasp_planner.grasp import ForceLimits, Grasp
 from grasp_planner.kinematics import build_grasp
 from grasp_planner.optimize import ForceOptimizer, ForceOptions, optimize_forces
+from grasp_planner.optimize import cache as cache_module
 from grasp_planner.optimize import optimizer as optimizer_module
+from grasp_planner.optimize import refine as refine_module
+from grasp_planner.optimize.iterate import Failure
+from grasp_planner.optimize.refine import Refinement
 from grasp_planner.optimize.spec import layout_key, make_spec
 from grasp_planner.optimize.step import StepResult
 
@@ -51,7 +55,7 @@ def test_reused_structure_gives_the_fresh_optimum(path):
     one structure built per objective."""
     base = example_grasp(path)
     rng = np.random.default_rng(11)
-    optimizer_module.clear_cache()
+    cache_module.clear_cache()
     grasps = [perturbed(base, rng) for _ in range(50)]
     objectives = ["min_alpha", "max_margin"]
     compared = 0
@@ -72,7 +76,7 @@ def test_reused_structure_gives_the_fresh_optimum(path):
             # and the answer is right for *this* grasp, not the one the solver was built for
             assert np.max(np.abs(g.G @ cached.forces + g.w_ext)) < 1e-7
     assert compared >= 40
-    kept = optimizer_module._local.optimizers
+    kept = cache_module._local.optimizers
     assert len(kept) == 2  # one structure per objective for all 50 grasps
     assert all(opt.builds == 1 for opt in kept.values())
 
@@ -118,12 +122,12 @@ def test_a_layout_change_rebuilds():
                                                         abs=1e-8), what
         key = layout_key(opt.spec)
     # and the layout-keyed cache behind optimize_forces keeps them apart too
-    optimizer_module.clear_cache()
+    cache_module.clear_cache()
     for grasp in (base, *changes.values(), base):
         sol = optimize_forces(grasp, "linear", "max_margin")
         ref = optimize_forces(grasp, "linear", "max_margin", cache=False)
         assert sol.objective_value == pytest.approx(ref.objective_value, rel=1e-8, abs=1e-8)
-    assert len(optimizer_module._local.optimizers) == 1 + len(changes)
+    assert len(cache_module._local.optimizers) == 1 + len(changes)
 
 
 @pytest.mark.parametrize("objective", ["min_alpha", "max_margin"])
@@ -219,12 +223,12 @@ def test_each_baked_in_layout_component_rebuilds(what):
     assert np.isfinite([ref_first.objective_value, ref.objective_value]).all()
     assert abs(ref.objective_value - ref_first.objective_value) > 1e-4, what
 
-    optimizer_module.clear_cache()
+    cache_module.clear_cache()
     optimize_forces(first, "linear", objective, soft=soft)
     got = optimize_forces(second, "linear", objective, soft=soft)
     assert got.status == ref.status
     assert got.objective_value == pytest.approx(ref.objective_value, rel=1e-8, abs=1e-8)
-    assert len(optimizer_module._local.optimizers) == 2, what  # a second structure built
+    assert len(cache_module._local.optimizers) == 2, what  # a second structure built
 
     opt = ForceOptimizer(first, "linear", objective, soft=soft)
     opt.solve()
@@ -242,10 +246,10 @@ def test_a_failed_model_step_falls_back_to_majorisation(monkeypatch):
     plain = optimizer_module.ForceOptimizer(base, "linear", "max_margin",
                                             options=ForceOptions(model_steps=False)).solve()
 
-    def fail(self, anchor, params, w, value=None):
-        raise optimizer_module._Failure(StepResult("failed", None, float("nan"), 0, 0.0, "test"))
+    def fail(self, anchor, params, value=None):
+        raise Failure(StepResult("failed", None, float("nan"), 0, 0.0, "test"))
 
-    monkeypatch.setattr(optimizer_module.ForceOptimizer, "_model_step", fail)
+    monkeypatch.setattr(Refinement, "model_step", fail)
     # from the conservative start, which is not stationary (the optimistic start would be
     # certified before any model step)
     got = optimizer_module.ForceOptimizer(base, "linear", "max_margin",
@@ -269,30 +273,30 @@ def test_refinement_claims_a_proof_only_when_it_has_one(monkeypatch):
     plain = {o: optimize_forces(base, "linear", o, cache=False,
                                 options=start.replace(model_steps=False))
              for o in ("max_margin", "min_alpha")}
-    real_step = optimizer_module.ForceOptimizer._model_step
+    real_step = Refinement.model_step
 
-    def inaccurate(self, anchor, params, w, value=None):
-        gain, it = real_step(self, anchor, params, w, value)
+    def inaccurate(self, anchor, params, value=None):
+        gain, it = real_step(self, anchor, params, value)
         return -1.0 - abs(gain), it
 
     with monkeypatch.context() as m:
-        m.setattr(optimizer_module.ForceOptimizer, "_model_step", inaccurate)
+        m.setattr(Refinement, "model_step", inaccurate)
         got = optimize_forces(base, "linear", "max_margin", cache=False, options=start)
     assert got.soft_method == "refine"
     assert got.objective_value == pytest.approx(plain["max_margin"].objective_value, rel=1e-8)
     assert got.objective_value > cons.objective_value + 1e-3
 
-    real_value = optimizer_module.ForceOptimizer._program_value
+    real_value = Refinement.program_value
     calls = []
 
-    def start_invalid(self, it, params, w):
+    def start_invalid(self, it, params):
         calls.append(it)
-        return float("inf") if len(calls) == 1 else real_value(self, it, params, w)
+        return float("inf") if len(calls) == 1 else real_value(self, it, params)
 
     for objective in ("max_margin", "min_alpha"):
         calls.clear()
         with monkeypatch.context() as m:
-            m.setattr(optimizer_module.ForceOptimizer, "_program_value", start_invalid)
+            m.setattr(Refinement, "program_value", start_invalid)
             got = optimize_forces(base, "linear", objective, cache=False, options=start)
         assert got.soft_method == "refine" and got.refine_iterations > 1, objective
         assert got.objective_value == pytest.approx(plain[objective].objective_value,
@@ -300,7 +304,7 @@ def test_refinement_claims_a_proof_only_when_it_has_one(monkeypatch):
 
     full = optimize_forces(base, "linear", "min_alpha", cache=False, options=start)
     assert full.soft_method == "refine" and full.refine_iterations > 1
-    monkeypatch.setattr(optimizer_module, "MAX_REFINE", 1)
+    monkeypatch.setattr(refine_module, "MAX_REFINE", 1)
     cut = optimize_forces(base, "linear", "min_alpha", cache=False, options=start)
     assert cut.soft_method == "refine-unproven"
     assert cut.objective_value > full.objective_value + 1e-4

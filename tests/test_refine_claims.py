@@ -19,7 +19,7 @@ from grasp_planner.friction import Coulomb
 from grasp_planner.grasp import ForceLimits, Grasp
 from grasp_planner.kinematics import build_grasp
 from grasp_planner.optimize import ForceOptions, optimize_forces
-from grasp_planner.optimize import optimizer as optimizer_module
+from grasp_planner.optimize import refine as refine_module
 from grasp_planner.optimize.cvxpy_backend import CvxpyStep
 from grasp_planner.optimize.spec import make_spec
 from grasp_planner.problems import sphere_grasp
@@ -124,8 +124,8 @@ def test_a_stalled_majorisation_round_is_not_taken_for_a_proof(monkeypatch):
     conservative_start = ForceOptions(optimistic_start=False)
     free = optimize_forces(grasp, "linear", "max_margin", options=conservative_start,
                            cache=False)
-    monkeypatch.setattr(optimizer_module, "THETA_MIN", 1e6)
-    monkeypatch.setattr(optimizer_module, "RHO", 2.0)
+    monkeypatch.setattr(refine_module, "THETA_MIN", 1e6)
+    monkeypatch.setattr(refine_module, "RHO", 2.0)
     sol = optimize_forces(grasp, "linear", "max_margin", options=conservative_start,
                           cache=False)
     assert sol.soft_method == "refine"

@@ -30,7 +30,7 @@ Objectives (``objective=``):
   entries of the constraint matrix (``DefaultSolver.update``). The program holds
   D_i(f_k)/s and τ = s t with s = max(S, max_i D_i(f_k)), S the spec's force unit
   (``ProblemSpec.force_unit``: 1 N unless f_max is below it), so that τ's column stays at
-  most 1 at kN loads (``_tau_column``). Needs f_min > 0 (a slack contact has α = ∞).
+  most 1 at kN loads (``dinkelbach.tau_column``). Needs f_min > 0 (a slack contact has α = ∞).
 - ``max_margin``: maximise min_i (D_i − g_i) [N], one cone program.
 - ``min_force``: minimise Σ f_n (``norm="sum"``) or max f_n (``norm="max"``) subject to
   α_i ≤ ``alpha_target`` (1 = just not slipping; 1/s keeps a safety factor s).
@@ -120,13 +120,9 @@ a new grasp of the same contact layout only the entries of G and Jᵀ
 (a cross-check), optionally with DPP parameters.
 """
 
-from .optimizer import (
-    ForceOptimizer,
-    cached_optimizer,
-    clear_cache,
-    optimize_forces,
-    solve_force_problem,
-)
+from .cache import cached_optimizer, clear_cache
+from .forces import optimize_forces
+from .optimizer import ForceOptimizer, solve_force_problem
 from .options import BACKENDS, ForceOptions
 from .problem import ForceProblem, VariableLayout, build_force_problem
 from .solution import ForceSolution

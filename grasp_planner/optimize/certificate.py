@@ -1,6 +1,6 @@
 """A lower bound on a first-order model program's optimum without solving it: dual repair.
 
-The refinement (:mod:`~grasp_planner.optimize.optimizer`) proves an anchor f̄ stationary by
+The refinement (:mod:`~grasp_planner.optimize.refine`) proves an anchor f̄ stationary by
 showing that the model program P(f̄) — the first-order model of the torsion term at f̄, see
 :mod:`~grasp_planner.optimize.spec` — cannot improve on f̄'s own value by more than the
 solver's noise. Solving P(f̄) proves it; so does any point of P(f̄)'s dual with an objective

@@ -1,19 +1,18 @@
-"""The solve loop: Dinkelbach steps for min_alpha, soft-contact refinement, checks.
+"""The force optimiser: its solvers' lifecycle, one solve's phases and the verdict.
 
 :class:`ForceOptimizer` keeps its backend solvers (the program, and for soft-contact
 refinement the first-order model program and, if needed, the majorised one) and re-solves
 them for new loads (only b changes) and new parameters (only their entries change);
-:func:`optimize_forces` is the one-shot wrapper. The methods are described in the
+:func:`~grasp_planner.optimize.forces.optimize_forces` is the one-shot wrapper. The
+Dinkelbach runs are :mod:`~grasp_planner.optimize.dinkelbach`'s, the soft-contact
+refinement :mod:`~grasp_planner.optimize.refine`'s; the methods are described in the
 :mod:`grasp_planner.optimize` docstring.
 """
 
 from __future__ import annotations
 
 import math
-import threading
 import time
-from collections import OrderedDict
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -23,8 +22,11 @@ from ..errors import InputError, check_array, check_bool, quote
 from ..grasp import Grasp, check_grasp
 from . import checks
 from .clarabel_backend import ClarabelStep
+from .dinkelbach import dinkelbach, dinkelbach_start
+from .iterate import Failure, Iterate
 from .options import UNSET, ForceOptions, Unset, merge
 from .problem import ForceProblem, assemble
+from .refine import REFINE_TOL, Refinement
 from .solution import ForceSolution
 from .spec import (
     Parameters,
@@ -34,37 +36,7 @@ from .spec import (
     make_spec,
     respec,
 )
-from .step import Step, StepResult
-
-MAX_DINKELBACH = 50
-MAX_REFINE = 30
-REFINE_TOL = 1e-9
-#: a model step that realises less than this fraction of the gain it promised is followed by
-#: a majorisation round (the ratio test of trust-region methods)
-RHO = 0.25
-#: θ's lower bound relative to the capacity in the majorisation (it sets curvature only)
-THETA_MIN = 0.1
-
-
-@dataclass
-class _Iterate:
-    """Forces from one convex solve (or Dinkelbach run) and the parameters it used."""
-
-    forces: np.ndarray
-    params: Parameters
-    checked: checks.Evaluation | None = None  # the independent evaluation, once computed
-
-    def check(self, verifier: checks.Verifier, w) -> checks.Evaluation:
-        """The independent evaluation of the forces under load w (computed once)."""
-        if self.checked is None:
-            self.checked = verifier.evaluate(self.forces, w)
-        return self.checked
-
-
-class _Failure(Exception):
-    def __init__(self, result: StepResult):
-        super().__init__(result.status)
-        self.result = result
+from .step import Step
 
 
 class ForceOptimizer:
@@ -80,9 +52,10 @@ class ForceOptimizer:
     default a min_alpha call with a conservative Dinkelbach run (constant A, or
     ``soft="conservative"``) starts it from the previous solution's λ and capacities for
     the same grasp (``warm_start``); soft-contact refinement always starts from this load's
-    own conservative answer; a new grasp starts cold. Options as :func:`optimize_forces`
-    (``options``, a :class:`~grasp_planner.optimize.options.ForceOptions`, and keywords
-    that replace its fields); ``problem`` (a :class:`ForceProblem`) or ``spec`` (a
+    own conservative answer; a new grasp starts cold. Options as
+    :func:`~grasp_planner.optimize.optimize_forces` (``options``, a
+    :class:`~grasp_planner.optimize.options.ForceOptions`, and keywords that replace its
+    fields); ``problem`` (a :class:`ForceProblem`) or ``spec`` (a
     :class:`ProblemSpec` from ``make_spec``) built by the caller replace ``grasp`` and the
     program options (model, objective, alpha_target, norm, n_facets: :attr:`options` then
     has the spec's).
@@ -217,54 +190,25 @@ class ForceOptimizer:
 
     # one convex solve and the Dinkelbach loop ------------------------------------------
     def _run(self, step, params: Parameters) -> tuple[np.ndarray, float]:
-        """(forces, τ) of one solve; raises _Failure unless it solved."""
+        """(forces, τ) of one solve; raises Failure unless it solved."""
         step.set_parameters(params)
         result = step.solve()
         self._solves += 1
         self._iterations += result.iterations
         self._solver_status = result.solver_status
         if result.status != "solved" or result.forces is None:
-            raise _Failure(result)
+            raise Failure(result)
         return result.forces, result.tau
 
-    def _solve_fixed(self, step, base: Parameters, start) -> _Iterate:
+    def _solve_fixed(self, step, base: Parameters, start) -> Iterate:
         """Solve with A (θ, f̄) of ``base`` fixed: one program, or a Dinkelbach run."""
         spec = self.spec
         if spec.objective == "min_alpha":
-            return self._dinkelbach(step, base, start)
+            return dinkelbach(self._run, spec, step, base, start, self.tol)
         first = self._first
         forces, _ = self._run(step, first if base is self._base else base.with_scales(
             first.capacity_scale, first.tau_coef))
-        return _Iterate(forces, base)
-
-    def _dinkelbach(self, step, base: Parameters, start) -> _Iterate:
-        """min_f max_i N_i/D_i for fixed ``base``; see the package docstring."""
-        spec, n = self.spec, self.spec.n_contacts
-        lam, F = (1.0, np.ones(n)) if start is None else start
-        f, _ = self._run(step, base.with_scales(lam, _tau_column(F, spec.force_unit)[0]))
-        lam = float(np.max(spec.model_alpha(f, base)))
-        eps = 10.0 * self.tol
-        for _ in range(MAX_DINKELBACH):
-            # F(λ) = min_f max_i (N_i(f) − λ D_i(f)) / D_i(f_k) ≤ 0, = 0 only at the optimum
-            scaled, unit = self._dinkelbach_scales(f, base, lam)
-            f_new, t = self._run(step, scaled)
-            t /= unit
-            lam_new = float(np.max(spec.model_alpha(f_new, base)))
-            progress = lam - lam_new
-            if lam_new < lam:
-                f, lam = f_new, lam_new
-            if -t <= eps * max(1.0, lam) or progress <= eps * max(1.0, lam):
-                break
-        return _Iterate(f, base)
-
-    def _start(self, forces, params: Parameters):
-        if self.spec.objective != "min_alpha" or forces is None:
-            return None
-        D = self.spec.capacity(forces)
-        lam = float(np.max(self.spec.model_alpha(forces, params)))
-        if not (np.isfinite(lam) and np.all(D > 0)):
-            return None
-        return lam, D
+        return Iterate(forces, base)
 
     # the public solve -----------------------------------------------------------------
     def solve(self, w_ext: ArrayLike | None = None, warm: ForceSolution | None = None, *,
@@ -277,20 +221,20 @@ class ForceOptimizer:
         if grasp is not None:
             self.set_grasp(grasp)
         w = self.grasp.w_ext if w_ext is None else check_array("w_ext", w_ext, (6,))
-        _check_warm(warm)
+        check_warm(warm)
         if warm is None and self.warm_start and self.last is not None:
             warm = self.last
         warm_f = warm.forces if warm is not None else None
         started = time.perf_counter()
         self._solves = self._iterations = self._rounds = 0
-        self._proven: _Iterate | None = None  # the iterate the refinement proved stationary
+        self._proven: Iterate | None = None  # the iterate the refinement proved stationary
         self._solver_status = ""
         self._load = w
         for step in (self._step, self._lin_step, self._mm_step):
             if step is not None:
                 step.set_load(w)
         base = self._base  # A at f_min: conservative for soft contacts
-        iterates: list[_Iterate] = []
+        iterates: list[Iterate] = []
         # with model steps ahead, the start is solved as the model program at its anchor (the
         # conservative one: A at f_min, ȳ = 0, the same program): one solver for the call
         opts = self.options
@@ -306,12 +250,15 @@ class ForceOptimizer:
             if not iterates and self.refine and self.spec.objective == "min_alpha":
                 # the max-margin phase 1 only: the refinement takes over the Dinkelbach steps
                 f, _ = self._run(first, self._first)
-                iterates.append(_Iterate(f, self._first))
+                iterates.append(Iterate(f, self._first))
             elif not iterates:
-                iterates.append(self._solve_fixed(first, base, self._start(warm_f, base)))
+                iterates.append(self._solve_fixed(
+                    first, base, dinkelbach_start(self.spec, warm_f, base)))
             if self.refine and self._proven is None:
-                iterates += self._refine(iterates[0], w)
-        except _Failure as failure:
+                refinement = Refinement(self, w)
+                iterates += refinement.run(iterates[0])
+                self._rounds, self._proven = refinement.rounds, refinement.proven
+        except Failure as failure:
             if not iterates:
                 return self._finish(w, None, failure.result.status, base, started)
         best = self._select(iterates, w)
@@ -327,7 +274,7 @@ class ForceOptimizer:
                 method = "refine-unproven"
         return self._finish(w, best, "solved", base, started, method)
 
-    def _optimistic_solve(self, step: Step, w) -> _Iterate | None:
+    def _optimistic_solve(self, step: Step, w) -> Iterate | None:
         """The optimistic program's answer (:func:`_optimistic_parameters`) if it is optimal.
 
         That program is a relaxation of max_margin's: on the feasible set A(f_n) ≥ A(f_max),
@@ -341,9 +288,9 @@ class ForceOptimizer:
         assert params is not None
         try:
             f, t = self._run(step, params)
-        except _Failure:
+        except Failure:
             return None
-        it = _Iterate(f, params)
+        it = Iterate(f, params)
         checked = it.check(self.verifier, w)
         if checked.problems or not checked.value <= t + self._noise * max(1.0, abs(t)):
             return None
@@ -355,187 +302,7 @@ class ForceOptimizer:
             self._lin_step = self._make_step(self.spec.linearized_copy(), params, w_ext)
         return self._lin_step
 
-    def _refine(self, start: _Iterate, w) -> list[_Iterate]:
-        """Soft-contact refinement from the conservative answer ``start``; the candidates.
-
-        The start itself is first offered to the dual certificate (:meth:`_dual_certified`):
-        stationary already, it is the answer after one round. Each round solves the
-        first-order model at the anchor (A(f_n)|m_n| replaced by its tangent model, see
-        :mod:`~grasp_planner.optimize.spec`; for min_alpha one Dinkelbach step with λ and D at
-        the anchor). If the model cannot improve on the anchor by more
-        than the solver's noise (10 tol, at least REFINE_TOL, relative), the anchor is
-        stationary: stop, proven. If it can and its answer is valid and better, that answer
-        is the next anchor (proven stationary at once if the step's repaired dual bounds the
-        model there within the noise: :meth:`_dual_certified`); if it realised less than RHO
-        of the promised gain, the next round is a majorisation round
-        (:meth:`_majorized_round`, whose answer is never worse than the anchor), which keeps
-        the model steps from crawling. A promise that does not hold up at all, or a negative
-        promise (an inaccurate solve), also gets a majorisation round. A round that gains no
-        more than the noise is a fixed point of the bound: with model steps, the next
-        round's model step then proves it (or moves on); a gain promised there and not
-        delivered ends the loop unproven. Values here are the program's
-        own criterion with each contact's own A(f_n) (:meth:`_program_value`): the one the
-        model and the bound are exact for. min_force (whose answers must keep α ≤ target,
-        which a model step need not) uses majorisation rounds only.
-        """
-        spec = self.spec
-        out: list[_Iterate] = []
-        current, params = start, spec.linearization(start.forces)
-        value = self._program_value(start, params, w)
-        models = self.options.model_steps and spec.objective != "min_force"
-        trust = True  # whether the last model step kept its promise (the ratio test)
-        settled = False  # the last majorisation round gained nothing: a model step must prove it
-        if np.isfinite(value) and self._dual_certified(params, w, value):
-            self._rounds = 1  # the start is stationary: the certificate is this round's model
-            self._proven = start
-            return out
-        try:
-            while self._rounds < MAX_REFINE:
-                self._rounds += 1
-                scale = self._noise * max(1.0, abs(value)) if np.isfinite(value) else 0.0
-                if models and trust and np.isfinite(value):
-                    try:
-                        gain, it = self._model_step(current.forces, params, w, value)
-                    except _Failure:  # the model program failed: majorisation from here on
-                        models = False
-                    else:
-                        # a gain below −noise is an inaccurate solve, not a proof
-                        if abs(gain) <= scale:
-                            self._proven = current  # proven: the anchor is stationary
-                            break
-                        if gain > scale:
-                            out.append(it)
-                            new_params = spec.linearization(it.forces)
-                            new = self._program_value(it, new_params, w)
-                            if new < value - scale:
-                                trust = value - new >= RHO * gain
-                                current, params, value = it, new_params, new
-                                settled = False
-                                if trust and self._dual_certified(params, w, value):
-                                    self._proven = current
-                                    break
-                                continue
-                        if settled:
-                            # after a fixed point of the bound: an inaccurate model step
-                            # leaves it the proof; a gain it promises but does not deliver
-                            # leaves no proof
-                            if gain < -scale:
-                                self._proven = current
-                            break
-                trust = True
-                out.append(self._majorized_round(current.forces, w))
-                new_params = spec.linearization(out[-1].forces)
-                new = self._program_value(out[-1], new_params, w)
-                # (after an invalid start, value = inf, any valid answer is progress)
-                if not new < value - scale:  # a fixed point of the bound, if both are valid
-                    if models and np.isfinite(value):
-                        # a bound with much curvature can stall short of a stationary
-                        # point: the model step at the anchor decides
-                        settled = True
-                        continue
-                    if np.isfinite(value) and new <= value + scale:
-                        self._proven = current  # (no model step: the fixed point proves it)
-                    break
-                current, params, value = out[-1], new_params, new
-                settled = False
-        except _Failure:
-            pass  # keep the iterates so far: each is a verified, feasible answer
-        return out
-
-    def _dual_certified(self, params: Parameters, w, value: float) -> bool:
-        """Whether the model program at the anchor (``params``, its linearisation; ``value``,
-        its value) is proven unable to gain more than the noise without solving it: a dual
-        bound (:meth:`ClarabelStep.dual_bound`) within the noise of the value. max_margin
-        only, whose model steps change only the linearisation (the bound covers one
-        scenario); otherwise False."""
-        opts = self.options
-        if not (opts.dual_certificate and opts.model_steps and self.spec.objective == "max_margin"):
-            return False
-        step = self._linear_step(params, w)
-        bound = getattr(step, "dual_bound", None)
-        if bound is None:
-            return False
-        d = bound(params)
-        return d is not None and abs(value - d) <= self._noise * max(1.0, abs(value))
-
-    def _program_value(self, it: _Iterate, params: Parameters, w) -> float:
-        """The refinement's criterion at an iterate: inf unless its forces pass the checks.
-
-        max_margin/robust: τ = max_ji (N_ji − D_ji) [N] and min_alpha: max_i α_i, both with
-        the program's surfaces and κ and each contact's own A (``params``, the
-        linearisation at the iterate: the model is exact there); min_force: Σ f_n as the
-        verifier computes it. For ``exact`` the program's surface is the inscribed polygon,
-        so this differs from the verifier's value (the exact curve), which still decides
-        which candidate is returned.
-
-        When the verifier's gauge and capacity are the program's
-        (:attr:`~grasp_planner.optimize.checks.Evaluation.program_terms`) and it judged
-        with ``params.A`` itself (no A floor reached), the value is made from its numbers:
-        the same operations on the same numbers as ``model_tau`` / ``model_alpha``, so the
-        same bits (tested); otherwise it is computed again.
-        """
-        checked = it.check(self.verifier, w)
-        if checked.problems:
-            return float("inf")
-        spec = self.spec
-        if spec.objective == "min_force":
-            return checked.value
-        terms = checked.program_terms
-        # (a majorising or linearising spec's model_alpha would use its own torsion term)
-        if terms is not None and not (spec.majorize or spec.linearize) and bool(
-                (params.A == terms[2]).all()):
-            N, D, _ = terms
-            # min_alpha: the verifier's value is max_i N_0i / D_0i; max_margin/robust:
-            # model_tau's max_ji (N_ji − D_ji)
-            return checked.value if spec.objective == "min_alpha" else float((N - D).max())
-        if spec.objective == "min_alpha":
-            return float(np.max(spec.model_alpha(it.forces, params)))
-        return spec.model_tau(it.forces, params)
-
-    def _model_step(self, anchor, params: Parameters, w, value: float | None = None
-                    ) -> tuple[float, _Iterate]:
-        """Solve the first-order model at ``anchor``; (what it gains on the anchor, answer).
-
-        ``params``: :meth:`~grasp_planner.optimize.spec.ProblemSpec.linearization` at the
-        anchor (a = b = 1: max_margin's and robust's scales); ``value``: the anchor's
-        :meth:`_program_value`, if known (the model's own value there). max_margin/robust:
-        the anchor's τ under the model minus the model's optimum τ [N]; min_alpha: −t of
-        the Dinkelbach step (λ = the anchor's max α, D = its capacities), which is 0 at the
-        anchor.
-        """
-        spec = self.spec
-        if spec.objective == "min_alpha":
-            step, unit = self._dinkelbach_scales(anchor, params, value)
-            f, t = self._run(self._linear_step(step, w), step)
-            return -t / unit, _Iterate(f, step)
-        f, t = self._run(self._linear_step(params, w), params)
-        tau = spec.model_tau(anchor, params) if value is None else value
-        return tau - t, _Iterate(f, params)
-
-    def _majorized_round(self, anchor, w) -> _Iterate:
-        """One majorisation–minimisation round at ``anchor`` (its answer satisfies the true
-        criterion and is no worse than the anchor: the bound and its gradient are exact
-        there); min_alpha makes one Dinkelbach step (λ and D at the anchor)."""
-        spec = self.spec
-        base = spec.majorization(anchor, THETA_MIN)
-        step = self._majorized_step(base, w)
-        if spec.objective == "min_alpha":
-            f, _ = self._run(step, self._dinkelbach_scales(anchor, base)[0])
-            return _Iterate(f, base)
-        return self._solve_fixed(step, base, self._start(anchor, base))
-
-    def _dinkelbach_scales(self, anchor, params: Parameters, lam: float | None = None
-                           ) -> tuple[Parameters, float]:
-        """``params`` with the normalised Dinkelbach step's scales at ``anchor``, and the unit
-        of its τ: a = λ, its max α under ``params`` (if not given), and b = D̄/s, its
-        capacities in the unit s of :func:`_tau_column` (N ≤ λ D + D̄ t, τ = s t)."""
-        if lam is None:
-            lam = float(np.max(self.spec.model_alpha(anchor, params)))
-        b, unit = _tau_column(np.maximum(self.spec.capacity(anchor), 1e-12),
-                              self.spec.force_unit)
-        return params.with_scales(lam, b), unit
-
-    def _select(self, iterates: list[_Iterate], w) -> _Iterate | None:
+    def _select(self, iterates: list[Iterate], w) -> Iterate | None:
         """The valid iterate with the best objective judged by slip (own A).
 
         The last one unless an earlier one is better by more than the solver's noise; the
@@ -543,7 +310,7 @@ class ForceOptimizer:
         best (a majorisation fixed point's last answer ties with its proven anchor).
         """
         spec, ver = self.spec, self.verifier
-        valid: list[_Iterate] = []
+        valid: list[Iterate] = []
         for rtol in (checks.SELECT_TOL, checks.ALPHA_TOL):
             valid = [it for it in iterates if not it.check(ver, w).problems
                      and (spec.objective != "min_force"
@@ -567,7 +334,7 @@ class ForceOptimizer:
                 return proven
         return best
 
-    def _finish(self, w, best: _Iterate | None, kind: str, base: Parameters, started: float,
+    def _finish(self, w, best: Iterate | None, kind: str, base: Parameters, started: float,
                 method: str | None = None) -> ForceSolution:
         spec = self.spec
         status, reason, best_alpha, value = "optimal", "", None, float("nan")
@@ -615,26 +382,10 @@ class ForceOptimizer:
         return solution
 
 
-def _check_warm(warm) -> None:
+def check_warm(warm) -> None:
     if warm is not None and not isinstance(warm, ForceSolution):
         raise InputError(f"warm: must be a ForceSolution of an earlier solve or None "
                          f"(got {quote(warm)})")
-
-
-def _tau_column(D: np.ndarray, floor: float = 1.0) -> tuple[np.ndarray, float]:
-    """A Dinkelbach step's τ coefficients b (1, n) for capacities D̄ (n,) [N], and τ's unit s.
-
-    The step N ≤ λ D + D̄ t has a dimensionless t; it is solved as N ≤ λ D + (D̄/s) τ with
-    τ = s t and s = max(floor, max D̄) [N] (``floor``: the spec's
-    :attr:`~grasp_planner.optimize.spec.ProblemSpec.force_unit`, the unit the solver sees
-    forces in), so that τ's column is at most 1 in that unit, as in the max-margin program
-    (τ in newtons). With D̄ as the column, kN loads put coefficients of ~1e4 beside a t of
-    ~1e-2, and Clarabel returned "Solved" with t > 0 (impossible: the anchor gives t = 0):
-    on the grasps of ``benchmarks/force_scale.py`` at 10⁴ times their forces, α came out
-    up to 104× too large.
-    """
-    unit = max(floor, float(D.max()))
-    return D[None, :] / unit, unit
 
 
 def _optimistic_parameters(spec: ProblemSpec) -> Parameters | None:
@@ -654,122 +405,6 @@ def _optimistic_parameters(spec: ProblemSpec) -> Parameters | None:
     anchor = np.zeros(spec.m)
     anchor[spec.normal_index] = spec.max_normal
     return spec.linearization(anchor)
-
-
-def optimize_forces(grasp: Grasp, model: str | Unset = UNSET, objective: str | Unset = UNSET,
-                    backend: str | Unset = UNSET, *, options: ForceOptions | None = None,
-                    soft: str | Unset = UNSET, alpha_target: float | Unset = UNSET,
-                    norm: str | Unset = UNSET, n_facets: int | Unset = UNSET,
-                    tol: float | Unset = UNSET, parametrize: bool | Unset = UNSET,
-                    disturbances: ArrayLike | None = None, sensitivity: ArrayLike | None = None,
-                    warm: ForceSolution | None = None, cache: bool = True) -> ForceSolution:
-    """Contact forces for ``grasp`` that hold its load with the best slip objective.
-
-    With the Clarabel backend the program's structure is kept per contact layout
-    (:func:`cached_optimizer`): a grasp of a layout seen before only writes its numbers
-    (grasp matrix, joint-torque rows, load) into the kept program; ``cache=False`` builds
-    everything afresh. Either way the answer is the same.
-
-    Args:
-        grasp: a :class:`~grasp_planner.grasp.Grasp` (G, w_ext, contacts, limits, J).
-        model: limit surface, ``linear`` | ``ellipse`` | ``exact`` | ``box``.
-        objective: ``min_alpha`` | ``max_margin`` | ``min_force`` | ``robust``.
-        backend: ``clarabel`` (direct, default) or ``cvxpy`` (readable reference).
-        options: a :class:`~grasp_planner.optimize.options.ForceOptions` (None: its
-            defaults); each keyword given here and below replaces its field of that name
-            (:class:`ForceOptions` says what each means).
-        soft: ``refine`` (default) or ``conservative``.
-        alpha_target: the α bound of ``min_force``.
-        norm: ``sum`` or ``max``: the norm of the normal forces ``min_force`` minimises.
-        n_facets: facets of the ``exact`` surface's inner polygon.
-        tol: Clarabel's tolerances (gap and feasibility).
-        parametrize: cvxpy backend only: DPP parameters (True) or a rebuild per solve.
-        disturbances: (k, 6) disturbance wrenches [N, N·m] (``robust``): the vertices of
-            the disturbance polytope.
-        sensitivity: S (m, 6), force change per disturbance δf = S δw (``robust``), e.g.
-            :func:`grasp_planner.stiffness.force_sensitivity`.
-        warm: a previous solution of the same problem to start from.
-        cache: keep and reuse the solver structure per layout (Clarabel backend).
-
-    Returns:
-        a :class:`~grasp_planner.optimize.solution.ForceSolution`.
-    """
-    opts = merge(options, dict(model=model, objective=objective, backend=backend, soft=soft,
-                               alpha_target=alpha_target, norm=norm, n_facets=n_facets, tol=tol,
-                               parametrize=parametrize))
-    # the arguments make_spec does not see when respec reuses a spec, checked before use
-    check_grasp(grasp)
-    _check_warm(warm)
-    if not check_bool("cache", cache) or opts.backend != "clarabel":
-        opt = ForceOptimizer(grasp, options=opts, disturbances=disturbances,
-                             sensitivity=sensitivity)
-        return opt.solve(warm=warm)
-    # the spec from the blocks of the optimiser these options used last, when the grasp has
-    # its contact models (respec checks that, and gives make_spec's spec); the layout is then
-    # looked up by its full key as always
-    recent = _recent()
-    key = (opts.model, opts.objective, *opts.solver_key)
-    last = recent.get(key)
-    spec_options: dict[str, Any] = dict(
-        alpha_target=opts.alpha_target, norm=opts.norm, disturbances=disturbances,
-        sensitivity=sensitivity, n_facets=opts.n_facets)
-    spec = None if last is None else respec(last.spec, grasp, opts.model, opts.objective,
-                                            **spec_options)
-    if spec is None:
-        spec = make_spec(grasp, opts.model, opts.objective, **spec_options)
-    opt = cached_optimizer(spec, options=opts)
-    if len(recent) >= CACHE_SIZE:
-        recent.clear()
-    recent[key] = opt
-    return opt.solve(warm=warm, grasp=grasp)
-
-
-#: how many layouts :func:`optimize_forces` keeps a solver for, per thread
-CACHE_SIZE = 16
-_local = threading.local()
-
-
-def cached_optimizer(spec: ProblemSpec, soft: str | Unset = UNSET, tol: float | Unset = UNSET,
-                     *, options: ForceOptions | None = None) -> ForceOptimizer:
-    """The Clarabel optimiser kept for ``spec``'s layout (built on first use), per thread.
-
-    Keyed by :func:`~grasp_planner.optimize.spec.layout_key` with the options' solver
-    fields (:attr:`ForceOptions.solver_key`: ``soft``, ``tol``, the refinement switches;
-    ``soft`` and ``tol`` given here replace those of ``options``); the least recently used
-    of more than :data:`CACHE_SIZE` layouts is dropped. It does not warm-start from
-    earlier calls, so its answers are those of a fresh build.
-    """
-    opts = merge(options, dict(soft=soft, tol=tol))
-    cache: OrderedDict | None = getattr(_local, "optimizers", None)
-    if cache is None:
-        cache = _local.optimizers = OrderedDict()
-    layout = layout_key(spec)
-    key = (layout, *opts.solver_key)
-    opt = cache.get(key)
-    if opt is None:
-        opt = ForceOptimizer(spec.grasp, options=opts.replace(backend="clarabel"),
-                             warm_start=False, spec=spec)
-        cache[key] = opt
-        while len(cache) > CACHE_SIZE:
-            cache.popitem(last=False)
-    else:
-        cache.move_to_end(key)
-        opt.adopt(spec, layout)
-    return opt
-
-
-def _recent() -> dict:
-    """This thread's last optimiser per (model, objective, solver key) of optimize_forces."""
-    recent = getattr(_local, "recent", None)
-    if recent is None:
-        recent = _local.recent = {}
-    return recent
-
-
-def clear_cache() -> None:
-    """Forget this thread's kept optimisers (:func:`cached_optimizer`)."""
-    _local.optimizers = OrderedDict()
-    _local.recent = {}
 
 
 def solve_force_problem(problem: ForceProblem, backend: str | Unset = UNSET, *,
