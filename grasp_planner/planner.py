@@ -4,7 +4,8 @@
 the grasp (G, J, w_ext), optimise the contact forces (Clarabel), evaluate the slip
 ratios α_i and margins and the stability of the equilibrium (:mod:`grasp_planner.stability`),
 then, when the grasp holds, the compliant force changes under random disturbances and the
-stiffness redistribution; the report's levels and verdict follow from these
+stiffness redistribution; the report's sections are assembled from the results
+(:mod:`grasp_planner.assemble`) and its levels and verdict follow from these
 (:mod:`grasp_planner.report`). Pad stiffnesses the object
 file leaves out depend on the normal force (:mod:`grasp_planner.pad`): the disturbance
 analysis, the redistribution and the report use them at the planned forces, and the
@@ -21,6 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .assemble import force_report
 from .errors import (
     GraspPlannerError,
     InputError,
@@ -35,14 +37,9 @@ from .fingertip import contact_check
 from .grasp import Grasp, check_grasp
 from .kinematics import RobotLike, SceneLike, build_grasp, hand_notes, resolve
 from .optimize.options import DEFAULT, UNSET, ForceOptions, Unset, merge
-from .report import ContactReport, Report
+from .report import Report
 from .result import PlanResult
-from .sections import PadSection, SolverSection
 
-#: A grasp holds when max α ≤ 1 within the solver's tolerance (min_force with
-#: alpha_target = 1 puts the worst contact exactly at the onset of slip). The disturbance
-#: statistics count α ≥ 1 as slipping: a sample exactly at the onset is not safe.
-ALPHA_TOLERANCE = 1e-6
 #: robust objective with force-dependent pads: at most this many solves, stopping when
 #: no pad stiffness changes by more than PAD_RTOL between two of them (the map contracts
 #: by about ½ per solve on the Allegro ball)
@@ -206,7 +203,7 @@ def analyse_grasp(grasp: Grasp, options: ForceOptions | None = None, *,
             sensitivity, note = _sensitivity(grasp)
             if note:
                 notes.append(note)
-    report = _report(grasp, solution, opts.model, opts.objective, threshold)
+    report = force_report(grasp, solution, opts.model, opts.objective, threshold)
     if report.status == "slips" and best_alpha is None:
         best = optimize_forces(grasp, options=min_alpha)
         best_alpha = best.max_alpha if best.forces is not None else None
@@ -319,50 +316,3 @@ def _disturbance_sections(result: PlanResult, cfg, n_samples, seed, redistribute
 
         result.redistribution = redistribute_stiffness(grasp, forces, wrenches, model=model)
         report.stiffness = result.redistribution.section()
-
-
-def _status(solution, threshold: float) -> str:
-    """holds / slips / infeasible / failed of the nominal forces (see :mod:`.report`)."""
-    if solution.forces is None:
-        return "failed" if solution.status == "failed" else "infeasible"
-    return "holds" if solution.max_alpha <= threshold * (1.0 + ALPHA_TOLERANCE) else "slips"
-
-
-def _report(grasp: Grasp, solution, model: str, objective: str, threshold: float = 1.0) -> Report:
-    frames = [c.frame for c in grasp.contacts]
-    status = _status(solution, threshold)
-    has_forces = solution.forces is not None
-    contacts = []
-    forces = solution.forces if has_forces else np.full(grasp.m, np.nan)
-    for i, (c, sl) in enumerate(zip(grasp.contacts, grasp.slices, strict=True)):
-        f = forces[sl]
-        fn = float(f[2])
-        fmax = float(c.model.max_shear(fn)) if fn > 0 else 0.0
-        contacts.append(ContactReport(
-            frame=c.frame, model=c.model.name,
-            position=c.position.tolist(), normal=c.normal.tolist(),
-            tangents=c.tangents.tolist(), force=f.tolist(),
-            mu=fmax / fn if fn > 0 else float(c.model.capacity_law()[0]),
-            A=float(solution.A[i]) if c.model.has_torsion else None,
-            patch_radius=float(solution.patch_radius[i]),
-            alpha=float(solution.alpha[i]), margin=float(solution.margin[i]),
-            pad_stiffness=PadSection(**c.pad.to_dict()) if c.pad.is_complete else None,
-        ))
-    torques = {}
-    if solution.joint_torques is not None and grasp.joint_names is not None:
-        torques = dict(zip(grasp.joint_names, map(float, solution.joint_torques), strict=True))
-    internal = solution.internal.tolist() if solution.internal is not None else []
-    worst = frames[solution.worst_contact] if has_forces else None
-    return Report(
-        robot=grasp.robot, object=grasp.name, model=model, objective=objective, status=status,
-        max_alpha=float(solution.max_alpha) if has_forces else float("nan"),
-        worst_contact=worst,
-        min_margin=float(np.min(solution.margin)) if has_forces else float("nan"),
-        contacts=contacts, joint_torques=torques, internal_forces=internal,
-        solver=SolverSection(
-            backend=solution.backend, status=str(solution.solver_status),
-            iterations=int(solution.iterations), solve_time_s=float(solution.solve_time),
-            soft_contacts=solution.soft_method, cone_solves=int(solution.cone_solves)),
-        com=grasp.com.tolist(), w_ext=solution.w_ext.tolist(),
-        reason=solution.reason or None,
-    )

@@ -73,10 +73,10 @@ def test_plan_matches_its_parts():
     assert data["disturbances"] == report.disturbances.to_dict()
     assert list(data["stiffness"]["after"]) == ["scale", "slip_fraction", "alpha_max", "alpha_p95"]
     assert data["solver"]["backend"] == report.solver.backend == "clarabel"
-    # shim: dict-style access of the sections (they were dicts) reads the same values
-    assert report.disturbances["samples"] == 500
-    assert report.stiffness["after"]["alpha_max"] == report.stiffness.after.alpha_max
-    assert report.disturbances.get("no_such_key") is None
+    # no dict-style access (that shim is gone): the sections are typed objects only
+    with pytest.raises(TypeError):
+        report.disturbances["samples"]  # type: ignore[index]
+    assert not hasattr(report.disturbances, "get")
 
 
 def test_readme_python_example_runs():

@@ -34,7 +34,7 @@ LAYERS = [
     ["disturbances", "stability"],  # stability: the stiffness with the geometric terms
     ["redistribute"],
     ["optimize"],  # the subpackage: optimize and optimize.*
-    ["planner", "report", "result", "report_schema"],
+    ["planner", "assemble", "report", "result", "report_schema"],  # assemble: report sections
     ["candidates", "grasp_file", "synthesis"],  # the grasp search, over the planner
     ["tables", "progress", "plotting", "geometry3d", "html_view", "browser", "sim",
      "mujoco", "batch"],  # sim, batch: the subpackages and their modules
