@@ -53,10 +53,10 @@ def placed_document(base: dict, hand, q, position, rotation, offsets=None) -> di
 
 
 def _quaternion(R: np.ndarray) -> np.ndarray:
-    """[x, y, z, w] of a rotation matrix (w ≥ 0)."""
-    from scipy.spatial.transform import Rotation
+    """[x, y, z, w] of a rotation matrix (w ≥ 0), Pinocchio's."""
+    import pinocchio as pin
 
-    quat = Rotation.from_matrix(R).as_quat()
+    quat = np.array(pin.Quaternion(R).coeffs())
     return quat if quat[3] >= 0 else -quat
 
 

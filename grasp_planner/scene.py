@@ -32,7 +32,6 @@ the external wrench acts at the object COM.
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -261,21 +260,15 @@ class Scene:
 
 
 def _rotation(pose: PoseSpec) -> np.ndarray:
+    """The pose's R (Pinocchio's): of its unit quaternion [x, y, z, w], else of its rpy
+    (URDF: Rz(yaw) Ry(pitch) Rx(roll)), else the identity."""
+    import pinocchio as pin
+
     if pose.quaternion is not None:
         x, y, z, w = pose.quaternion  # unit: the schema normalises it (_schema._unit)
-        return np.array([
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ])
+        return np.array(pin.Quaternion(w, x, y, z).toRotationMatrix())
     roll, pitch, yaw = pose.rpy if pose.rpy is not None else (0.0, 0.0, 0.0)
-    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
-                              math.cos(yaw), math.sin(yaw))
-    return np.array([  # Rz(yaw) @ Ry(pitch) @ Rx(roll)
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ])
+    return np.array(pin.rpy.rpyToMatrix(roll, pitch, yaw))
 
 
 def _friction(spec: CoulombSpec | PowerSpec | ConstantSpec) -> FrictionLaw:

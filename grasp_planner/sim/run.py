@@ -71,15 +71,15 @@ class PhaseResult:
         }
 
 
-def _rotation_angle(R: np.ndarray) -> float:
-    return float(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
-
-
 def _rotation_vector(R: np.ndarray) -> np.ndarray:
-    angle = _rotation_angle(R)
-    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    s = np.linalg.norm(axis)
-    return axis / s * angle if s > 1e-12 else np.zeros(3)
+    """The rotation vector (axis × angle [rad]) of R: Pinocchio's log3."""
+    import pinocchio as pin
+
+    return np.asarray(pin.log3(np.asarray(R, dtype=float)))
+
+
+def _rotation_angle(R: np.ndarray) -> float:
+    return float(np.linalg.norm(_rotation_vector(R)))
 
 
 class Simulation:

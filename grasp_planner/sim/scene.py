@@ -129,11 +129,11 @@ def _resolve_mesh(urdf: Path, name: str) -> Path:
 
 
 def _quat_wxyz(R: np.ndarray) -> np.ndarray:
-    import mujoco
+    """MuJoCo's [w, x, y, z] of a rotation matrix (w ≥ 0), from Pinocchio's quaternion."""
+    import pinocchio as pin
 
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).reshape(9))
-    return q
+    x, y, z, w = np.array(pin.Quaternion(np.asarray(R, dtype=float)).coeffs())
+    return np.array([w, x, y, z]) if w >= 0 else -np.array([w, x, y, z])
 
 
 #: The object shapes with a MuJoCo geom (:func:`_shape_geom`); a mesh has none yet
