@@ -36,6 +36,7 @@ def _assert_not_blank(img) -> None:
     assert np.mean(rgb.min(axis=-1) < 0.9) > 0.03  # some ink, not only white
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", EXAMPLES)
 def test_report_figure_for_every_example(results, name, tmp_path):
     out = tmp_path / f"{name}.png"
@@ -45,6 +46,7 @@ def test_report_figure_for_every_example(results, name, tmp_path):
     _assert_not_blank(img)
 
 
+@pytest.mark.slow
 def test_figure_formats_and_a_run_without_disturbances(tmp_path):
     result = analyse(None, bundled_examples()["tri_hand_sphere"], disturbances=False)
     assert not result.has_disturbances and result.worst_alpha() is None
@@ -55,6 +57,7 @@ def test_figure_formats_and_a_run_without_disturbances(tmp_path):
     _assert_not_blank(_image(tmp_path / "f.png"))
 
 
+@pytest.mark.slow
 def test_infeasible_run_still_draws(tmp_path):
     import yaml
 
@@ -135,6 +138,7 @@ def test_skeleton_ends_at_the_finger_frames(results):
     assert len(sk.segments) == grasp.hand.model.njoints - 1 + len(frames)
 
 
+@pytest.mark.slow
 def test_hand_meshes_touch_the_contact_points(results):
     """At the planned q every contact point is on the URDF's fingertip mesh; not at q0."""
     trimesh = pytest.importorskip("trimesh")
@@ -154,6 +158,7 @@ def test_hand_meshes_touch_the_contact_points(results):
     assert distance(grasp.hand.neutral()).min() > 0.02
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", EXAMPLES)
 def test_html_page_for_every_example(results, name, tmp_path):
     """Offline page; its hover text gives each contact's α and f_n (checked against slip.alpha)."""
@@ -194,6 +199,7 @@ def test_html_without_the_extra_says_how_to_install(monkeypatch):
         require_viz()
 
 
+@pytest.mark.slow
 def test_html_renders_in_headless_chromium(results, tmp_path):
     """Open the page in a real browser: it draws (non-blank WebGL scene) without console errors."""
     pytest.importorskip("plotly")

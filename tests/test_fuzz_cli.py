@@ -48,6 +48,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -762,7 +763,7 @@ def api_cases() -> list[Case]:
         f"gp.plan({urdf}, {tri}, alpha_target=0, objective='min_force')",
         f"gp.plan({urdf}, {tri}, alpha_target=float('nan'), objective='min_force')",
         f"gp.plan({urdf}, {tri}, robust_set='sphere')",
-        f"gp.plan({urdf}, {tri}, bogus_option=1)",
+        f"gp.plan({urdf}, {tri}, options={{'model': 'linear'}})",
         f"gp.plan({urdf}, 'missing.yaml')",
         f"gp.plan({urdf}, 42)",
         f"gp.plan({urdf}, {{'robot': 1}})",
@@ -956,6 +957,7 @@ def summary(outcomes: list[Outcome]) -> str:
             f"{MEMORY_LIMIT / 2**30:g} GiB address-space limit")
 
 
+@pytest.mark.slow
 def test_hostile_corpus(tmp_path):
     outcomes = run_corpus(fixed_cases() + random_cases(12, seed=8), tmp_path)
     assert stat.S_ISCHR(os.stat(os.devnull).st_mode)
@@ -965,6 +967,7 @@ def test_hostile_corpus(tmp_path):
     assert codes[2] >= 30 and codes[0] >= 2 and codes[1] >= 1  # the corpus covers the classes
 
 
+@pytest.mark.slow
 def test_surfaces_corpus(tmp_path):
     """The second round's fixed search and mesh cases and a few random searches; the batch
     and API cases (their classes are tested in-process by test_batch_hardening.py and

@@ -91,6 +91,7 @@ def test_fingers_pushing_too_little_drop_the_object(planned):
     assert "agreement not applicable" in result.summary()
 
 
+@pytest.mark.slow
 def test_cli_simulate_reports_and_prints_the_comparison(tmp_path, capsys, monkeypatch):
     from grasp_planner.sim import handoff
 
@@ -159,6 +160,7 @@ def test_per_model_predictions_and_the_sign_of_the_torsional_moment(planned):
     assert predicted["linear"] == 2 and predicted["ellipse"] == 0
 
 
+@pytest.mark.slow
 def test_point_contacts_simulate_and_report():
     """tri_hand: three point contacts (condim 3) through the whole report section."""
     scene = gp.load_scene(SPHERE.parent / "tri_hand_sphere.yaml")

@@ -137,7 +137,8 @@ def test_programs_it_does_not_cover_get_no_bound():
         assert DualRepair(problem).bound(z, TOL) is None
 
 
-@pytest.mark.parametrize("model", ["linear", "exact", "ellipse"])
+@pytest.mark.parametrize("model", ["linear", pytest.param("exact", marks=pytest.mark.slow),
+                                   "ellipse"])
 def test_certified_answers_are_those_of_solving(model):
     """With and without the certificate (from the conservative start): the same forces bit
     for bit and the same method on fresh Allegro ball grasps; with it, fewer solves (linear:

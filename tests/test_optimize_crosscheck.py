@@ -44,6 +44,7 @@ def grasp_for(seed):
     return random_grasp(rng, power_law=seed % 3 == 2, torque_limits=seed % 4 == 1)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", range(10))
 def test_backends_agree(seed):
     grasp = grasp_for(seed)

@@ -55,7 +55,8 @@ def model_gain(sol, model: str) -> float:
     return (value - result.tau) / max(1.0, abs(value))
 
 
-@pytest.mark.parametrize("model", ["linear", "ellipse", "exact", "box"])
+@pytest.mark.parametrize("model", ["linear", "ellipse",
+                                   pytest.param("exact", marks=pytest.mark.slow), "box"])
 def test_refine_answers_are_stationary(model):
     """Every answer labelled ``refine`` on 30 random grasps: the model gains ≤ 1e-8."""
     labelled = 0
