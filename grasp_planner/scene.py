@@ -409,12 +409,20 @@ def load_scene(source: str | os.PathLike | Mapping | Scene) -> Scene:
                          f"Scene (got {quote(source)})")
     name = printable(os.fspath(source))
     path = Path(os.fspath(source)).expanduser()
-    text = read_input(path, "object file", MAX_OBJECT_FILE)
-    data = parse_yaml(text, name)
+    return Scene.from_dict(read_object_file(path), source=name, base_dir=path.resolve().parent,
+                           path=path.resolve())
+
+
+def read_object_file(path: str | os.PathLike) -> Any:
+    """The YAML data of the object file at ``path`` (not validated: :meth:`Scene.from_dict`
+    does that): a regular file of at most :data:`~grasp_planner.files.MAX_OBJECT_FILE`
+    bytes, parsed by :func:`parse_yaml`; InputError if it is missing, unreadable, too large,
+    bad YAML or empty."""
+    name = printable(os.fspath(path))
+    data = parse_yaml(read_input(Path(path), "object file", MAX_OBJECT_FILE), name)
     if data is None:
         raise InputError(f"{name}: the object file is empty")
-    return Scene.from_dict(data, source=name, base_dir=path.resolve().parent,
-                           path=path.resolve())
+    return data
 
 
 #: URDF mesh references read by :func:`run_inputs` (a hand has a few dozen)

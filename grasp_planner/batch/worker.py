@@ -62,7 +62,7 @@ def run_task(units: list[Unit]) -> list[dict[str, Any]]:
 def plan_unit(unit: GraspUnit) -> dict[str, Any]:
     """Plan one object file as its job says; the row, with status ``error`` on failure."""
     from ..planner import plan
-    from ..scene import Scene
+    from ..scene import Scene, read_object_file
 
     job = unit.job
     start = time.perf_counter()
@@ -71,7 +71,7 @@ def plan_unit(unit: GraspUnit) -> dict[str, Any]:
     try:
         if glob.has_magic(unit.path) and not path.exists():
             raise InputError(f"{printable(unit.path)}: no file matches this pattern")
-        data = _read_yaml(path)
+        data = read_object_file(path)
         scene = Scene.from_dict(data, source=printable(str(path)), base_dir=path.resolve().parent,
                                 path=path.resolve())
         robot = (robot_ref(job) if job.hand is not None else scene.robot)
@@ -97,11 +97,13 @@ def referenced_files(unit: GraspUnit) -> list[Path]:
     the file's robot) and the mesh it names; those that cannot be told (an unreadable
     file, an unknown robot) are left out: the plan would fail before reading them.
     """
+    from ..scene import read_object_file
+
     path = Path(unit.job.base_dir, os.path.expanduser(unit.path))
     files = [path]
     data = None
     with contextlib.suppress(Exception):
-        data = _read_yaml(path)
+        data = read_object_file(path)
     if not isinstance(data, Mapping):
         data = {}
     robot = unit.job.hand if unit.job.hand is not None else data.get("robot")
@@ -126,18 +128,6 @@ def _mesh_path(data: Mapping, path: Path) -> Path | None:
     if not isinstance(mesh, Mapping) or not isinstance(mesh.get("path"), str):
         return None
     return (path.resolve().parent / Path(mesh["path"]).expanduser()).resolve()
-
-
-def _read_yaml(path: Path) -> Any:
-    """An object file's YAML, read and parsed once (as :func:`~grasp_planner.load_scene`)."""
-    from ..files import MAX_OBJECT_FILE, read_input
-    from ..scene import parse_yaml
-
-    name = printable(str(path))
-    data = parse_yaml(read_input(path, "object file", MAX_OBJECT_FILE), name)
-    if data is None:
-        raise InputError(f"{name}: the object file is empty")
-    return data
 
 
 def _planned_yaml(data: Any, path: Path, robot: str | Path, job: Job) -> str:
