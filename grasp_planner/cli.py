@@ -27,20 +27,11 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from .errors import ExitCode, OneLineParser, UsageError
 from .progress import ProgressBar
 
-EXIT_HOLDS, EXIT_FAILS, EXIT_BAD_INPUT, EXIT_FAILED = 0, 1, 2, 3
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (no usage block): ``plan-grasp: error: ...``, exit 2."""
-
-    def error(self, message: str):  # type: ignore[override]
-        raise _UsageError(message)
-
-
-class _UsageError(Exception):
-    pass
+EXIT_HOLDS, EXIT_FAILS, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED = (
+    ExitCode.OK, ExitCode.FAILS, ExitCode.BAD_INPUT, ExitCode.FAILED, ExitCode.INTERRUPTED)
 
 
 def _say(line: str) -> None:
@@ -59,7 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .limit_surface import MODELS
     from .optimize import BACKENDS, OBJECTIVES
 
-    parser = _Parser(
+    parser = OneLineParser(
         prog="plan-grasp",
         description="Contact forces with the largest margin against slip for a multi-finger "
                     "grasp with soft fingertips (Howe-Kao-Cutkosky criterion).",
@@ -136,7 +127,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _main(argv)
     except KeyboardInterrupt:
         _say("plan-grasp: interrupted")
-        return 130
+        return EXIT_INTERRUPTED
     except MemoryError:
         _say("plan-grasp: error: out of memory; lower --samples or the number of contacts")
         return EXIT_BAD_INPUT
@@ -175,7 +166,7 @@ def _main(argv: Sequence[str] | None) -> int:
         return batch_main(argv[1:])
     try:
         args = build_parser().parse_args(argv)
-    except _UsageError as exc:
+    except UsageError as exc:
         _say(f"plan-grasp: error: {exc}")
         return EXIT_BAD_INPUT
     if args.list_hands or args.list_examples:

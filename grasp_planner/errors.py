@@ -7,13 +7,15 @@ one line naming the argument.
 
 from __future__ import annotations
 
+import argparse
 import difflib
+import enum
 import math
 import numbers
 import os
 import reprlib
 from collections.abc import Iterable
-from typing import Any
+from typing import Any, NoReturn
 
 #: The longest value quoted in a message [characters]; longer ones are cut with "...".
 QUOTE_LIMIT = 60
@@ -76,6 +78,28 @@ class UnknownNameError(InputError, KeyError):
 
 class ResourceError(InputError):
     """An input that would need more memory or time than this machine can give (a count)."""
+
+
+class UsageError(InputError):
+    """A command line its parser refused (:class:`OneLineParser`): the message is argparse's."""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse whose errors raise :class:`UsageError` (the CLI prints one line,
+    ``PROG: error: message``, and exits 2) instead of printing the usage block and exiting."""
+
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(message)
+
+
+class ExitCode(enum.IntEnum):
+    """The exit codes of ``plan-grasp`` and ``plan-grasp batch`` (docs/cli.md): one table."""
+
+    OK = 0  # plan-grasp: the gate passes; batch: every grasp has its row
+    FAILS = 1  # plan-grasp: the gate fails (the grasp slips, is infeasible or falls short)
+    BAD_INPUT = 2  # one line on standard error, nothing computed or written
+    FAILED = 3  # the solver (plan-grasp) or the cluster (batch) failed
+    INTERRUPTED = 130  # Ctrl-C or SIGTERM
 
 
 class SingularGraspError(GraspPlannerError):

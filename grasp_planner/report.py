@@ -34,6 +34,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Any
 
+from .errors import ExitCode
 from .sections import (
     DisturbanceSection,
     LevelSection,
@@ -48,7 +49,8 @@ from .sections import (
 
 #: The exit codes by status under the ``nominal`` gate (2 is bad input); other gates can
 #: turn a ``holds`` into 1 (:meth:`Report.judge`).
-EXIT_CODES = {"holds": 0, "slips": 1, "infeasible": 1, "failed": 3}
+EXIT_CODES = {"holds": int(ExitCode.OK), "slips": int(ExitCode.FAILS),
+              "infeasible": int(ExitCode.FAILS), "failed": int(ExitCode.FAILED)}
 #: The levels of the verdict, weakest first; a gate requires its level and all before it.
 LEVELS = ("nominal", "stable", "robust", "simulated")
 #: The gate of the exit code unless one is chosen (``plan-grasp --require``).

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 
+from .errors import ExitCode
 from .progress import ProgressBar
 
 #: The search options (only with --search) and their defaults; --workers: the cores
@@ -154,7 +155,7 @@ def run(args, scene, out, err, plan) -> int:
         out.print(f"best grasp (candidate {best.index}) re-planned with "
                   f"{' '.join(options)}:", markup=False)
         print_report(replan, out)
-    return 0 if best is not None else 1
+    return ExitCode.OK if best is not None else ExitCode.FAILS
 
 
 def best_header(args, result) -> str:

@@ -14,26 +14,24 @@ from __future__ import annotations
 import argparse
 import os
 import signal
+import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from ..errors import ExitCode, OneLineParser, UsageError
 from ..progress import ProgressBar
 
-EXIT_DONE, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED = 0, 2, 3, 130
+EXIT_DONE, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED = (
+    ExitCode.OK, ExitCode.BAD_INPUT, ExitCode.FAILED, ExitCode.INTERRUPTED)
 _STOPS = (signal.SIGINT, signal.SIGTERM)
 PROG = "plan-grasp batch"
 INSTALL_HINT = "pip install 'grasp-planner[batch]'"
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:  # one line, not usage + error
-        self.exit(EXIT_BAD_INPUT, f"{PROG}: error: {message}\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``plan-grasp batch``."""
-    parser = _Parser(
+    parser = OneLineParser(
         prog=PROG,
         description="Plan every grasp of a manifest on a Dask cluster (local by default), "
                     "streaming one row per grasp to a Parquet dataset; re-running the same "
@@ -55,7 +53,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``plan-grasp batch``; returns the exit code."""
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except UsageError as exc:
+        sys.stderr.write(f"{PROG}: error: {exc}\n")
+        return EXIT_BAD_INPUT
     from rich.console import Console
 
     from ..errors import GraspPlannerError, InputError
