@@ -21,9 +21,7 @@ joints are locked (``locked_joints``) is still found.
 
 from __future__ import annotations
 
-import contextlib
 import functools
-import os
 from pathlib import Path
 
 import numpy as np
@@ -131,8 +129,7 @@ def known_hands() -> dict[str, list[str]]:
     hands = {}
     for robot in names:
         try:
-            with _quiet_stderr():  # urdfdom prints its parse errors straight to fd 2
-                hand = load_hand(robot)
+            hand = load_hand(robot)  # (it captures what urdfdom prints to fd 2)
         except GraspPlannerError:  # a URDF Pinocchio cannot read is not a hand we can plan for
             continue
         tips = finger_tips(hand)
@@ -154,22 +151,6 @@ def catalog_text(hands: bool = True, examples: bool = True) -> str:
         lines += [f"  {name}" for name in bundled_examples()]
         lines += [f"  {name} (with --search N)" for name in search_examples()]
     return "\n".join(lines) + "\n"
-
-
-@contextlib.contextmanager
-def _quiet_stderr():
-    try:
-        saved = os.dup(2)
-    except OSError:  # no file descriptor 2: nothing to silence
-        yield
-        return
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 2)
-            yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
 
 
 __all__ = ["MAX_SPAN", "MIN_FINGERS", "bundled_examples", "catalog_text", "examples_dir",

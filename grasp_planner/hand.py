@@ -283,22 +283,29 @@ def _parse_urdf(path: Path) -> tuple[pin.Model, dict[str, Mimic]]:
 
 
 class _captured_stderr:
-    """Capture what native code writes to file descriptor 2 (urdfdom's ``Error:`` lines).
+    """Capture what native code writes to file descriptor 2 (urdfdom's ``Error:`` lines):
+    the package's one redirection of fd 2 (nothing is captured without an fd 2).
 
     ``lines``: the messages, without urdfdom's "at line N in file.cpp" locations.
     """
 
     def __init__(self) -> None:
         self.lines: list[str] = []
+        self._saved: int | None = None
 
     def __enter__(self):
         sys.stderr.flush()
+        try:
+            self._saved = os.dup(2)
+        except OSError:  # no file descriptor 2: nothing to capture
+            return self
         self._file = tempfile.TemporaryFile()
-        self._saved = os.dup(2)
         os.dup2(self._file.fileno(), 2)
         return self
 
     def __exit__(self, *exc):
+        if self._saved is None:
+            return
         os.dup2(self._saved, 2)
         os.close(self._saved)
         self._file.seek(0)
