@@ -63,7 +63,7 @@ class Candidate:
     @property
     def slip_fraction(self) -> float:
         dist = self.report.disturbances if self.report is not None else None
-        return float(dist["slip_fraction"]) if dist else math.nan
+        return float(dist.slip_fraction) if dist is not None else math.nan
 
     @property
     def peak_normal_force(self) -> float:
