@@ -32,8 +32,10 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field, fields, replace
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import InputError, UnknownNameError, check_array, check_choice, check_real, quote
 from .friction import Coulomb, FrictionLaw
@@ -57,31 +59,31 @@ class ContactModel(ABC):
     def capacity_law(self) -> tuple[float, float]:
         """(κ, γ) with f_max(f_n) = κ f_n^γ [N]."""
 
-    def max_shear(self, f_n) -> np.ndarray:
+    def max_shear(self, f_n: ArrayLike) -> np.ndarray:
         """Shear capacity f_max [N] at normal force f_n [N]; 0 where f_n ≤ 0."""
         kappa, gamma = self.capacity_law()
         f_n = np.asarray(f_n, dtype=float)
         return kappa * np.clip(f_n, 0.0, None) ** gamma
 
-    def max_shear_derivative(self, f_n) -> np.ndarray:
+    def max_shear_derivative(self, f_n: ArrayLike) -> np.ndarray:
         """d f_max / d f_n [-] (for f_n > 0)."""
         kappa, gamma = self.capacity_law()
         f_n = np.asarray(f_n, dtype=float)
         return kappa * gamma * np.clip(f_n, 1e-300, None) ** (gamma - 1.0)
 
-    def patch_radius(self, f_n) -> np.ndarray:
+    def patch_radius(self, f_n: ArrayLike) -> np.ndarray:
         """Contact patch radius a [m] at normal force f_n [N]."""
         return np.zeros_like(np.asarray(f_n, dtype=float))
 
-    def torsion_shear_ratio(self, f_n) -> np.ndarray:
+    def torsion_shear_ratio(self, f_n: ArrayLike) -> np.ndarray:
         """A = f_max / m_max [1/m] at f_n [N]; inf for a contact without torsion."""
         return np.full_like(np.asarray(f_n, dtype=float), np.inf)
 
-    def torsion_shear_ratio_derivative(self, f_n) -> np.ndarray:
+    def torsion_shear_ratio_derivative(self, f_n: ArrayLike) -> np.ndarray:
         """dA / df_n [1/(m·N)]."""
         return np.zeros_like(np.asarray(f_n, dtype=float))
 
-    def max_torsion(self, f_n) -> np.ndarray:
+    def max_torsion(self, f_n: ArrayLike) -> np.ndarray:
         """Torsion capacity m_max = f_max / A [N·m]."""
         return self.max_shear(f_n) / self.torsion_shear_ratio(f_n)
 
@@ -181,7 +183,7 @@ class SoftContact(_PatchContact):
         """E* = E / (1 − ν²) [Pa] against a rigid object."""
         return self.modulus / (1.0 - self.poisson**2)
 
-    def patch_radius(self, f_n) -> np.ndarray:
+    def patch_radius(self, f_n: ArrayLike) -> np.ndarray:
         f_n = np.clip(np.asarray(f_n, dtype=float), 0.0, None)
         return np.cbrt(3.0 * f_n * self.effective_radius / (4.0 * self.effective_modulus))
 
@@ -191,7 +193,7 @@ class SoftContact(_PatchContact):
         kappa = float(self.friction.patch_capacity(1.0, self.patch_radius(1.0), self.pressure))
         return kappa, (2.0 + self.friction.exponent) / 3.0
 
-    def torsion_shear_ratio(self, f_n) -> np.ndarray:
+    def torsion_shear_ratio(self, f_n: ArrayLike) -> np.ndarray:
         f_n = np.asarray(f_n, dtype=float)
         if self.A is not None:
             return np.full_like(f_n, self.A)
@@ -199,7 +201,7 @@ class SoftContact(_PatchContact):
         with np.errstate(divide="ignore"):
             return 1.0 / (self.zeta * a)
 
-    def torsion_shear_ratio_derivative(self, f_n) -> np.ndarray:
+    def torsion_shear_ratio_derivative(self, f_n: ArrayLike) -> np.ndarray:
         f_n = np.asarray(f_n, dtype=float)
         if self.A is not None:
             return np.zeros_like(f_n)
@@ -239,7 +241,7 @@ class VerySoftContact(_PatchContact):
     def __post_init__(self) -> None:
         self._check("radius", "thickness")
 
-    def patch_radius(self, f_n) -> np.ndarray:
+    def patch_radius(self, f_n: ArrayLike) -> np.ndarray:
         return np.full_like(np.asarray(f_n, dtype=float), self.radius)
 
     def capacity_law(self) -> tuple[float, float]:
@@ -248,7 +250,7 @@ class VerySoftContact(_PatchContact):
         kappa = float(self.friction.patch_capacity(1.0, self.radius, self.pressure))
         return kappa, self.friction.exponent
 
-    def torsion_shear_ratio(self, f_n) -> np.ndarray:
+    def torsion_shear_ratio(self, f_n: ArrayLike) -> np.ndarray:
         f_n = np.asarray(f_n, dtype=float)
         return np.full_like(f_n, self.A if self.A is not None else 1.0 / (self.zeta * self.radius))
 
@@ -260,7 +262,7 @@ CONTACT_TYPES: dict[str, type[ContactModel]] = {
 }
 
 
-def make_contact(kind: str, **params) -> ContactModel:
+def make_contact(kind: str, **params: Any) -> ContactModel:
     """Build a contact model by name: ``point``, ``soft`` or ``very_soft``."""
     check_choice("contact model", kind, CONTACT_TYPES)
     cls = CONTACT_TYPES[kind]

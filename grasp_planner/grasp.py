@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .contact import ContactModel
 from .errors import InputError, check_array, check_int, check_real, quote
@@ -297,13 +298,13 @@ class Grasp:
         """Indices of the f_n components in the stacked force vector, shape (n_contacts,)."""
         return np.array([s.start + 2 for s in self.slices])
 
-    def joint_torques(self, forces) -> np.ndarray:
+    def joint_torques(self, forces: ArrayLike) -> np.ndarray:
         """τ = Jᵀ f (nv,) [N·m]: the joint torques that apply ``forces`` (m,)."""
         if self.J is None:
             raise InputError("this grasp has no hand Jacobian (built from contacts only)")
         return self.J.T @ np.asarray(forces, dtype=float)
 
-    def equilibrium_residual(self, forces) -> np.ndarray:
+    def equilibrium_residual(self, forces: ArrayLike) -> np.ndarray:
         """G f + w_ext (6,): zero when ``forces`` (m,) hold the object."""
         return self.G @ np.asarray(forces, dtype=float) + self.w_ext
 

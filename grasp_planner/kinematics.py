@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from .contact import on_surface
 from .errors import GraspPlannerError, InputError, UnknownNameError, check_real, with_context
@@ -223,7 +224,7 @@ def _check_pads(hand: Hand, scene: Scene, q, positions, normals, tolerance: floa
                               "configuration")
 
 
-def build_grasp(hand, scene, q=None, *,
+def build_grasp(hand: RobotLike, scene: SceneLike | None, q: ArrayLike | None = None, *,
                 surface_tolerance: float = SURFACE_TOLERANCE) -> Grasp:
     """The :class:`~grasp_planner.grasp.Grasp` of a hand holding the object of a file at q.
 

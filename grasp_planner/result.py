@@ -68,7 +68,8 @@ class PlanResult:
             return np.arange(total)
         return np.sort(np.random.default_rng(seed).choice(total, n, replace=False))
 
-    def disturbed(self, index=None, after: bool = False):
+    def disturbed(self, index: Any = None, after: bool = False
+                  ) -> tuple[np.ndarray, np.ndarray] | None:
         """(forces f + S δw_k (k × m), α (k × n_contacts)) of the samples ``index`` (default all).
 
         S at nominal stiffness, or redistributed with ``after``; None when that was not

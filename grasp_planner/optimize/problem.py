@@ -35,9 +35,11 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..conic import CscMatrix
 from ..errors import check_array
+from ..grasp import Grasp
 from .entries import KINDS as _KINDS
 from .rows import Columns, build, columns
 from .spec import Parameters, ProblemSpec, initial_parameters, make_spec
@@ -274,7 +276,7 @@ class ForceProblem:
         self.b[rows] = const + np.bincount(local, value[n_entries:], minlength=len(rows))
         return pos, rows
 
-    def set_load(self, w_ext) -> None:
+    def set_load(self, w_ext: ArrayLike) -> None:
         """Equilibrium rows G f + s = −w_ext, s = 0."""
         self.w_ext = np.array(w_ext, dtype=float)
         self.b[:6] = -self.w_ext
@@ -294,11 +296,11 @@ class ForceProblem:
             self.csc.data[tpos] = t_sign * spec.torque_rows.ravel()[t_src]
         return written
 
-    def forces_of(self, x) -> np.ndarray:
+    def forces_of(self, x: np.ndarray) -> np.ndarray:
         """The stacked forces f (m,) of a solution vector x."""
         return np.asarray(x, dtype=float)[self.layout.forces].copy()
 
-    def tau_of(self, x) -> float:
+    def tau_of(self, x: np.ndarray) -> float:
         """τ of a solution vector x (nan if the problem has no τ)."""
         return float(x[self.layout.tau]) if self.layout.tau is not None else float("nan")
 
@@ -330,9 +332,11 @@ def assemble(spec: ProblemSpec, params: Parameters, w_ext) -> ForceProblem:
     return problem
 
 
-def build_force_problem(grasp, model: str = "linear", objective: str = "min_alpha", *,
-                        alpha_target: float = 1.0, norm: str = "sum", disturbances=None,
-                        sensitivity=None, n_facets: int = 16, w_ext=None) -> ForceProblem:
+def build_force_problem(grasp: Grasp, model: str = "linear", objective: str = "min_alpha", *,
+                        alpha_target: float = 1.0, norm: str = "sum",
+                        disturbances: ArrayLike | None = None,
+                        sensitivity: ArrayLike | None = None, n_facets: int = 16,
+                        w_ext: ArrayLike | None = None) -> ForceProblem:
     """The force program of ``grasp`` at its first solve's parameters, in standard form.
 
     For ``min_alpha`` this is the Dinkelbach method's first (max-margin) step; the
