@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -185,9 +186,11 @@ class Grasp:
         hand, scene: what the grasp was built from, or None.
     """
 
-    def __init__(self, contacts, com=None, w_ext=None, *, J=None,
-                 limits: ForceLimits | None = None, joint_stiffness=None, name: str = "object",
-                 robot: str = "", q=None, joint_names=None, hand=None, scene=None):
+    def __init__(self, contacts: Sequence[Contact], com: ArrayLike | None = None,
+                 w_ext: ArrayLike | None = None, *, J: ArrayLike | None = None,
+                 limits: ForceLimits | None = None, joint_stiffness: ArrayLike | None = None,
+                 name: str = "object", robot: str = "", q: ArrayLike | None = None,
+                 joint_names: Sequence[str] | None = None, hand: Any = None, scene: Any = None):
         if not _is_sequence(contacts):
             raise InputError(f"contacts: must be a list of Contact (got {quote(contacts)}); "
                              "a hand and an object file make a grasp through "

@@ -38,9 +38,11 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from .errors import InputError, UnknownNameError, check_array, check_real, printable, quote
 from .files import MAX_URDF_FILE, read_input
@@ -370,7 +372,7 @@ class Hand:
         """The hand without locked joints (``self`` when none are locked)."""
         return self._unlocked
 
-    def fixed_joint_values(self, q) -> dict[str, float]:
+    def fixed_joint_values(self, q: ArrayLike) -> dict[str, float]:
         """Positions [rad or m] at q (nq,) of the URDF joints not in q: the locked joints
         and every mimic joint (q_m = k q_p + c, its primary in q or locked)."""
         q = self.check_configuration(q)
@@ -529,7 +531,7 @@ class Hand:
                    if not np.isfinite(e)]
         return large, missing
 
-    def check_configuration(self, q) -> np.ndarray:
+    def check_configuration(self, q: Any) -> np.ndarray:
         """q as a float array (nq,); InputError if the shape is wrong or q is not finite."""
         q = check_array("q", q, finite=False)
         if q.shape != (self.nq,):

@@ -46,7 +46,7 @@ from .errors import GraspPlannerError, InputError, printable, quote, with_contex
 from .files import MAX_OBJECT_FILE, read_input
 from .friction import Coulomb, FrictionLaw, PowerLaw
 from .grasp import PadStiffness
-from .hand import _robot_index, resolve_robot
+from .hand import Hand, _robot_index, resolve_robot
 from .shapes import Shape
 
 if TYPE_CHECKING:  # the pydantic models are imported when a scene is validated
@@ -239,7 +239,7 @@ class Scene:
         """``configuration: auto``: the grasp (q and object pose) is to be searched for."""
         return self.spec is not None and self.spec.configuration == "auto"
 
-    def configuration_for(self, hand) -> np.ndarray:
+    def configuration_for(self, hand: Hand) -> np.ndarray:
         """q (nq,) of ``hand``: neutral with the file's named joints set."""
         if self.auto:
             raise InputError(f"{self.source}: configuration: auto: there is no grasp to "
