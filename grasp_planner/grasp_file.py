@@ -8,6 +8,7 @@ its object file (what the user set; robot and mesh paths absolute), and
 
 from __future__ import annotations
 
+import functools
 import os
 from typing import Any
 
@@ -63,19 +64,37 @@ def _quaternion(R: np.ndarray) -> np.ndarray:
 def write_document(doc: dict, path: str | os.PathLike, header: str = "",
                    flag: str = "--write-best") -> None:
     """Write an object file (YAML) atomically; floats keep every digit, so it re-plans exactly."""
-    import yaml
-
     from .files import write_output
 
-    class _Dumper(yaml.SafeDumper):
+    write_output(path, header + dump_document(doc), flag)
+
+
+def dump_document(doc: Any) -> str:
+    """The YAML text of an object file (or any plain data): the package's one YAML writer.
+
+    Lists of scalars in flow style (``[x, y, z]``), no aliases, lines up to 100
+    characters, floats with every digit, Unicode as is; libyaml's emitter when there is
+    one (the pure-Python one costs a quarter of a plan in a batch row).
+    """
+    import yaml
+
+    return yaml.dump(doc, Dumper=_dumper(), sort_keys=False, width=100, allow_unicode=True)
+
+
+@functools.cache
+def _dumper() -> type:
+    import yaml
+
+    base: Any = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+    class _Dumper(base):
         def ignore_aliases(self, data) -> bool:
             return True
 
     _Dumper.add_representer(list, lambda d, v: d.represent_sequence(
         "tag:yaml.org,2002:seq", v, flow_style=not any(isinstance(x, dict | list) for x in v)))
-    text = yaml.dump(doc, Dumper=_Dumper, sort_keys=False, width=100)
-    write_output(path, header + text, flag)
+    return _Dumper
 
 
 
-__all__ = ["document", "placed_document", "robot_field", "write_document"]
+__all__ = ["document", "dump_document", "placed_document", "robot_field", "write_document"]

@@ -12,8 +12,6 @@ import socket
 from collections.abc import Mapping
 from typing import Any
 
-import yaml
-
 from ..errors import GraspPlannerError, printable
 from .manifest import GraspUnit, Job, Unit
 
@@ -72,10 +70,4 @@ def error_row(unit: Unit, exc: BaseException, **fields: Any) -> dict[str, Any]:
     return row
 
 
-def dump_yaml(data: Any) -> str:
-    # libyaml's emitter when there is one: the pure-Python one costs a quarter of a plan.
-    dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
-    return yaml.dump(data, Dumper=dumper, sort_keys=False, allow_unicode=True)
-
-
-__all__ = ["base_row", "dump_yaml", "error_row", "one_line_error", "report_fields"]
+__all__ = ["base_row", "error_row", "one_line_error", "report_fields"]

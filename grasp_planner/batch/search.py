@@ -22,9 +22,10 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..grasp_file import dump_document
 from .hands import hand_for, robot_ref
 from .manifest import SearchUnit
-from .rows import base_row, dump_yaml, error_row, report_fields
+from .rows import base_row, error_row, report_fields
 
 
 def search_rows(unit: SearchUnit) -> list[dict[str, Any]]:
@@ -76,7 +77,7 @@ def _row(unit: SearchUnit, cand, elapsed: float) -> dict[str, Any]:
         if row["samples"]:
             doc["disturbances"] = {**(doc.get("disturbances") or {}),
                                    "samples": int(row["samples"])}
-        row["object_file"] = dump_yaml(doc)
+        row["object_file"] = dump_document(doc)
     return row
 
 

@@ -24,9 +24,10 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError, printable
+from ..grasp_file import dump_document
 from .hands import hand_for, robot_ref, urdf_path
 from .manifest import GraspUnit, Job, SearchUnit, Unit
-from .rows import base_row, dump_yaml, error_row, report_fields
+from .rows import base_row, error_row, report_fields
 
 
 def dask_setup(worker=None) -> None:
@@ -143,7 +144,7 @@ def _planned_yaml(data: Any, path: Path, robot: str | Path, job: Job) -> str:
                  if v is not None and not (k == "samples" and v == 0)}
     if overrides:
         data["disturbances"] = {**(data.get("disturbances") or {}), **overrides}
-    return dump_yaml(data)
+    return dump_document(data)
 
 
 def _text_or_none(path: Path) -> str | None:
