@@ -23,9 +23,15 @@ from .friction import Coulomb, PowerLaw
 from .grasp import Contact, ForceLimits, Grasp, PadStiffness
 from .hand import Hand, known_robots, load_hand
 from .kinematics import build_grasp
-from .optimize import ForceOptimizer, ForceSolution, build_force_problem, optimize_forces
+from .optimize import (
+    ForceOptimizer,
+    ForceOptions,
+    ForceSolution,
+    build_force_problem,
+    optimize_forces,
+)
 from .placement import Placement, UnreachableError, place_fingertips
-from .planner import analyse, plan
+from .planner import analyse, analyse_grasp, plan
 from .report import ContactReport, Report
 from .result import PlanResult
 from .scene import Scene, load_scene
@@ -40,6 +46,7 @@ __all__ = [
     "Coulomb",
     "ForceLimits",
     "ForceOptimizer",
+    "ForceOptions",
     "ForceSolution",
     "Grasp",
     "GraspPlannerError",
@@ -60,6 +67,7 @@ __all__ = [
     "UnreachableError",
     "VerySoftContact",
     "analyse",
+    "analyse_grasp",
     "build_force_problem",
     "build_grasp",
     "disturbances",
