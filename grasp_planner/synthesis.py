@@ -325,6 +325,7 @@ class _Searcher:
     def _analyse(self, cand: Candidate) -> Candidate:
         from .closure import force_closure
         from .kinematics import build_grasp
+        from .optimize.options import ForceOptions
         from .planner import plan
         from .scene import Scene
 
@@ -342,8 +343,8 @@ class _Searcher:
             cand.fate, cand.detail = "no_force_closure", "friction cones do not span all wrenches"
             return cand
         opts = self.options
-        report = plan(self.hand, scene, model=opts["model"], redistribute=False,
-                      samples=opts["samples"])
+        force = ForceOptions(model=opts["model"])  # the force problem's options of the search
+        report = plan(self.hand, scene, force, redistribute=False, samples=opts["samples"])
         cand.report = report
         if report.status != "holds":
             cand.fate = "slips" if report.status == "slips" else "infeasible"
@@ -356,12 +357,12 @@ class _Searcher:
             return cand
         cand.fate = "holds"
         if opts["rank"] == "margin":
-            ranked = plan(self.hand, scene, model=opts["model"], objective="max_margin",
+            ranked = plan(self.hand, scene, force.replace(objective="max_margin"),
                           disturbances=False)
             cand.score = float(ranked.min_margin) if ranked.status != "infeasible" else None
         else:
-            ranked = plan(self.hand, scene, model=opts["model"], objective="min_force",
-                          disturbances=False, alpha_target=1.0 / opts["safety"])
+            ranked = plan(self.hand, scene, force.replace(
+                objective="min_force", alpha_target=1.0 / opts["safety"]), disturbances=False)
             cand.score = (float(sum(c.force[2] for c in ranked.contacts))
                           if ranked.status == "holds" else None)
         return cand
