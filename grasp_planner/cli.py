@@ -27,22 +27,13 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from .errors import ExitCode, OneLineParser, UsageError
 from .progress import ProgressBar
 
-EXIT_HOLDS, EXIT_FAILS, EXIT_BAD_INPUT, EXIT_FAILED = 0, 1, 2, 3
+EXIT_HOLDS, EXIT_FAILS, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED = (
+    ExitCode.OK, ExitCode.FAILS, ExitCode.BAD_INPUT, ExitCode.FAILED, ExitCode.INTERRUPTED)
 #: the simulators of ``--simulate --simulator``; the first is the default
 SIMULATORS = ("mujoco", "drake")
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (no usage block): ``plan-grasp: error: ...``, exit 2."""
-
-    def error(self, message: str):  # type: ignore[override]
-        raise _UsageError(message)
-
-
-class _UsageError(Exception):
-    pass
 
 
 def _say(line: str) -> None:
@@ -60,9 +51,9 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``plan-grasp``."""
     from .errors import install_hint
     from .limit_surface import MODELS
-    from .planner import BACKENDS, OBJECTIVES
+    from .optimize import BACKENDS, OBJECTIVES
 
-    parser = _Parser(
+    parser = OneLineParser(
         prog="plan-grasp",
         description="Contact forces with the largest margin against slip for a multi-finger "
                     "grasp with soft fingertips (Howe-Kao-Cutkosky criterion).",
@@ -147,7 +138,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _main(argv)
     except KeyboardInterrupt:
         _say("plan-grasp: interrupted")
-        return 130
+        return EXIT_INTERRUPTED
     except MemoryError:
         _say("plan-grasp: error: out of memory; lower --samples or the number of contacts")
         return EXIT_BAD_INPUT
@@ -190,7 +181,7 @@ def _main(argv: Sequence[str] | None) -> int:
         return batch_main(argv[1:])
     try:
         args = build_parser().parse_args(argv)
-    except _UsageError as exc:
+    except UsageError as exc:
         _say(f"plan-grasp: error: {exc}")
         return EXIT_BAD_INPUT
     from .logs import configure
@@ -349,15 +340,16 @@ def plan_and_write(args, robot, scene, err, *, samples=None, seed=None):
 
     ``samples`` and ``seed`` override the file's disturbances (and seed the simulation).
     """
+    from .optimize.options import DEFAULT, ForceOptions
     from .planner import analyse
 
+    options = ForceOptions(model=args.model, objective=args.objective, backend=args.backend,
+                           alpha_target=(args.alpha_target if args.objective == "min_force"
+                                         else DEFAULT.alpha_target))
     with ProgressBar(err, "disturbances", min_total=100_000) as progress:
-        result = analyse(robot, scene, model=args.model, objective=args.objective,
-                         backend=args.backend, disturbances=not args.no_disturbances,
+        result = analyse(robot, scene, options, disturbances=not args.no_disturbances,
                          redistribute=not args.no_redistribute, samples=samples,
-                         seed=seed, progress=progress, robust_set=args.robust_set,
-                         **({"alpha_target": args.alpha_target} if args.objective == "min_force"
-                            else {}))
+                         seed=seed, progress=progress, robust_set=args.robust_set)
     report = result.report
     if args.plot:
         from .plotting import plot_result

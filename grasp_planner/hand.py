@@ -38,9 +38,11 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from .errors import InputError, UnknownNameError, check_array, check_real, printable, quote
 from .files import MAX_URDF_FILE, read_input
@@ -283,22 +285,29 @@ def _parse_urdf(path: Path) -> tuple[pin.Model, dict[str, Mimic]]:
 
 
 class _captured_stderr:
-    """Capture what native code writes to file descriptor 2 (urdfdom's ``Error:`` lines).
+    """Capture what native code writes to file descriptor 2 (urdfdom's ``Error:`` lines):
+    the package's one redirection of fd 2 (nothing is captured without an fd 2).
 
     ``lines``: the messages, without urdfdom's "at line N in file.cpp" locations.
     """
 
     def __init__(self) -> None:
         self.lines: list[str] = []
+        self._saved: int | None = None
 
     def __enter__(self):
         sys.stderr.flush()
+        try:
+            self._saved = os.dup(2)
+        except OSError:  # no file descriptor 2: nothing to capture
+            return self
         self._file = tempfile.TemporaryFile()
-        self._saved = os.dup(2)
         os.dup2(self._file.fileno(), 2)
         return self
 
     def __exit__(self, *exc):
+        if self._saved is None:
+            return
         os.dup2(self._saved, 2)
         os.close(self._saved)
         self._file.seek(0)
@@ -363,7 +372,7 @@ class Hand:
         """The hand without locked joints (``self`` when none are locked)."""
         return self._unlocked
 
-    def fixed_joint_values(self, q) -> dict[str, float]:
+    def fixed_joint_values(self, q: ArrayLike) -> dict[str, float]:
         """Positions [rad or m] at q (nq,) of the URDF joints not in q: the locked joints
         and every mimic joint (q_m = k q_p + c, its primary in q or locked)."""
         q = self.check_configuration(q)
@@ -535,7 +544,7 @@ class Hand:
         return joint.shortname() in ("JointModelPX", "JointModelPY", "JointModelPZ",
                                      "JointModelPrismaticUnaligned")
 
-    def check_configuration(self, q) -> np.ndarray:
+    def check_configuration(self, q: Any) -> np.ndarray:
         """q as a float array (nq,); InputError if the shape is wrong or q is not finite."""
         q = check_array("q", q, finite=False)
         if q.shape != (self.nq,):
@@ -569,7 +578,7 @@ _cache: dict[tuple[str, str, int, int], Hand] = {}
 _cache_lock = threading.Lock()
 
 
-def load_hand(robot: str | os.PathLike, *, cache: bool = True) -> Hand:
+def load_hand(robot: Hand | str | os.PathLike, *, cache: bool = True) -> Hand:
     """The :class:`Hand` of a URDF path or an example-robot-data robot name.
 
     Args:

@@ -28,11 +28,13 @@ The load is w_ext = [m g + f_ext; m_ext] about the COM c = pose · object.com.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from os import PathLike
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
-from . import grasp as _grasp
 from .contact import on_surface
 from .errors import GraspPlannerError, InputError, UnknownNameError, check_real, with_context
 from .frames import skew, tangent_basis
@@ -44,7 +46,14 @@ from .scene import Scene, load_scene
 SURFACE_TOLERANCE = 1e-3
 
 
-def resolve(robot, scene) -> tuple[Hand, Scene]:
+#: what :func:`resolve` (and the planner) take as the robot: a hand, a URDF path or an
+#: example-robot-data name, or None (the object file's)
+RobotLike = Hand | str | PathLike[str] | None
+#: ... and as the object file: a scene, its path or a mapping of its fields
+SceneLike = Scene | str | PathLike[str] | Mapping[str, Any]
+
+
+def resolve(robot: RobotLike, scene: SceneLike | None) -> tuple[Hand, Scene]:
     """The loaded hand and scene of a robot and an object file.
 
     The hand has the file's ``locked_joints`` fixed (:meth:`Hand.locked`): every q, J
@@ -218,7 +227,7 @@ def _check_pads(hand: Hand, scene: Scene, q, positions, normals, tolerance: floa
                               "configuration")
 
 
-def build_grasp(hand, scene, q=None, *,
+def build_grasp(hand: RobotLike, scene: SceneLike | None, q: ArrayLike | None = None, *,
                 surface_tolerance: float = SURFACE_TOLERANCE) -> Grasp:
     """The :class:`~grasp_planner.grasp.Grasp` of a hand holding the object of a file at q.
 
@@ -265,11 +274,5 @@ def build_grasp(hand, scene, q=None, *,
                  limits=limits, joint_stiffness=stiffness, name=scene.object.name,
                  robot=hand.name, q=q, joint_names=hand.joint_names, hand=hand, scene=scene)
 
-
-# Grasp(hand, scene, q), deprecated, builds through this module (see grasp_planner.grasp):
-# grasp.py may not import kinematics (it sits below it), so this import-time assignment is
-# what makes the shim work, and it works only once this module is imported; the package's
-# __init__ always imports it, so `import grasp_planner` (or any submodule) is enough.
-_grasp._hand_scene_builder = build_grasp
 
 __all__ = ["SURFACE_TOLERANCE", "build_grasp", "contact_kinematics", "hand_notes", "resolve"]

@@ -32,7 +32,6 @@ the external wrench acts at the object COM.
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -47,7 +46,7 @@ from .errors import GraspPlannerError, InputError, printable, quote, with_contex
 from .files import MAX_OBJECT_FILE, read_input
 from .friction import Coulomb, FrictionLaw, PowerLaw
 from .grasp import PadStiffness
-from .hand import _robot_index, resolve_robot
+from .hand import Hand, _robot_index, resolve_robot
 from .shapes import Shape
 
 if TYPE_CHECKING:  # the pydantic models are imported when a scene is validated
@@ -240,7 +239,7 @@ class Scene:
         """``configuration: auto``: the grasp (q and object pose) is to be searched for."""
         return self.spec is not None and self.spec.configuration == "auto"
 
-    def configuration_for(self, hand) -> np.ndarray:
+    def configuration_for(self, hand: Hand) -> np.ndarray:
         """q (nq,) of ``hand``: neutral with the file's named joints set."""
         if self.auto:
             raise InputError(f"{self.source}: configuration: auto: there is no grasp to "
@@ -261,21 +260,15 @@ class Scene:
 
 
 def _rotation(pose: PoseSpec) -> np.ndarray:
+    """The pose's R (Pinocchio's): of its unit quaternion [x, y, z, w], else of its rpy
+    (URDF: Rz(yaw) Ry(pitch) Rx(roll)), else the identity."""
+    import pinocchio as pin
+
     if pose.quaternion is not None:
         x, y, z, w = pose.quaternion  # unit: the schema normalises it (_schema._unit)
-        return np.array([
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ])
+        return np.array(pin.Quaternion(w, x, y, z).toRotationMatrix())
     roll, pitch, yaw = pose.rpy if pose.rpy is not None else (0.0, 0.0, 0.0)
-    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
-                              math.cos(yaw), math.sin(yaw))
-    return np.array([  # Rz(yaw) @ Ry(pitch) @ Rx(roll)
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ])
+    return np.array(pin.rpy.rpyToMatrix(roll, pitch, yaw))
 
 
 def _friction(spec: CoulombSpec | PowerSpec | ConstantSpec) -> FrictionLaw:
@@ -422,12 +415,20 @@ def load_scene(source: str | os.PathLike | Mapping | Scene) -> Scene:
                          f"Scene (got {quote(source)})")
     name = printable(os.fspath(source))
     path = Path(os.fspath(source)).expanduser()
-    text = read_input(path, "object file", MAX_OBJECT_FILE)
-    data = parse_yaml(text, name)
+    return Scene.from_dict(read_object_file(path), source=name, base_dir=path.resolve().parent,
+                           path=path.resolve())
+
+
+def read_object_file(path: str | os.PathLike) -> Any:
+    """The YAML data of the object file at ``path`` (not validated: :meth:`Scene.from_dict`
+    does that): a regular file of at most :data:`~grasp_planner.files.MAX_OBJECT_FILE`
+    bytes, parsed by :func:`parse_yaml`; InputError if it is missing, unreadable, too large,
+    bad YAML or empty."""
+    name = printable(os.fspath(path))
+    data = parse_yaml(read_input(Path(path), "object file", MAX_OBJECT_FILE), name)
     if data is None:
         raise InputError(f"{name}: the object file is empty")
-    return Scene.from_dict(data, source=name, base_dir=path.resolve().parent,
-                           path=path.resolve())
+    return data
 
 
 #: URDF mesh references read by :func:`run_inputs` (a hand has a few dozen)

@@ -15,6 +15,7 @@ import json
 import logging
 import math
 
+from .errors import ExitCode
 from .progress import ProgressBar
 
 log = logging.getLogger(__name__)
@@ -159,7 +160,7 @@ def run(args, scene, out, err, plan) -> int:
         out.print(f"best grasp (candidate {best.index}) re-planned with "
                   f"{' '.join(options)}:", markup=False)
         print_report(replan, out)
-    return 0 if best is not None else 1
+    return ExitCode.OK if best is not None else ExitCode.FAILS
 
 
 def best_header(args, result) -> str:

@@ -18,7 +18,7 @@ from scipy.linalg import null_space
 
 from grasp_planner import slip
 from grasp_planner.limit_surface import MODELS
-from grasp_planner.optimize import optimize_forces
+from grasp_planner.optimize import ForceOptions, optimize_forces
 from grasp_planner.problems import random_grasp
 
 OBJECTIVES = ("min_alpha", "max_margin", "min_force")
@@ -44,6 +44,7 @@ def grasp_for(seed):
     return random_grasp(rng, power_law=seed % 3 == 2, torque_limits=seed % 4 == 1)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", range(10))
 def test_backends_agree(seed):
     grasp = grasp_for(seed)
@@ -134,7 +135,7 @@ def test_dinkelbach_matches_bisection(seed):
         assert sol.feasible
         ref = bisection_alpha(grasp, model, hi=float(np.max(start.alpha)) + 1e-6)
         assert sol.max_alpha == pytest.approx(ref, abs=1e-6), (seed, model)
-        assert sol.outer_iterations <= 12
+        assert sol.cone_solves <= 12
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -216,13 +217,15 @@ def test_first_order_model_program_backends_agree(seed):
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_model_steps_end_at_a_proven_stationary_point(seed, monkeypatch):
+def test_model_steps_end_at_a_proven_stationary_point(seed):
     """What refinement guarantees, checked at its answer: the first-order model cannot gain
     on it and neither can a majorisation round (both by at most the noise), and it is no
     worse than the conservative answer. On these grasps it is also where plain
     majorisation from the conservative answer ends (in general two stationary points of
     the non-convex problem may differ)."""
     from grasp_planner.optimize import optimizer
+    from grasp_planner.optimize.iterate import Iterate
+    from grasp_planner.optimize.refine import Refinement
 
     rng = np.random.default_rng(800 + seed)
     grasp = random_grasp(rng, kinds=["soft", "soft", "soft", "point"][: 3 + seed % 2],
@@ -241,26 +244,26 @@ def test_model_steps_end_at_a_proven_stationary_point(seed, monkeypatch):
             w, f = grasp.w_ext, sol.forces
             noise = opt._noise * max(1.0, abs(sol.objective_value))
             opt._solves = opt._iterations = opt._rounds = 0
-            gain, _ = opt._model_step(f, opt.spec.linearization(f), w)
+            refinement = Refinement(opt, w)
+            gain, _ = refinement.model_step(f, opt.spec.linearization(f))
             assert gain <= noise, where
-            start = optimizer._Iterate(f, opt.spec.linearization(f))
-            mm = opt._majorized_round(f, w)
+            start = Iterate(f, opt.spec.linearization(f))
+            mm = refinement.majorized_round(f)
             params = opt.spec.linearization(mm.forces)
-            assert opt._program_value(start, opt.spec.linearization(f), w) <= \
-                opt._program_value(mm, params, w) + noise, where
-            monkeypatch.setattr(optimizer, "MODEL_STEPS", False)
-            plain = optimize_forces(grasp, model, objective, cache=False)
-            monkeypatch.setattr(optimizer, "MODEL_STEPS", True)
+            assert refinement.program_value(start, opt.spec.linearization(f)) <= \
+                refinement.program_value(mm, params) + noise, where
+            plain = optimize_forces(grasp, model, objective, cache=False,
+                                    options=ForceOptions(model_steps=False))
             assert plain.status == sol.status, where
             assert sol.objective_value == pytest.approx(plain.objective_value, rel=1e-6,
                                                         abs=1e-8), where
 
 
-def test_robust_model_steps_do_not_crawl(monkeypatch):
+def test_robust_model_steps_do_not_crawl():
     """A robust grasp where accepted model steps realised only 10–20 % of their promise and
     crawled to MAX_REFINE: with the ratio test the refinement ends well before the cap and
     no worse than plain majorisation."""
-    from grasp_planner.optimize import optimizer
+    from grasp_planner.optimize import refine
 
     rng = np.random.default_rng(10_017)
     n = int(rng.integers(3, 6))
@@ -269,11 +272,10 @@ def test_robust_model_steps_do_not_crawl(monkeypatch):
     S, W = random_sensitivity(grasp, rng), cross_polytope(0.1, 0.003)
     sol = optimize_forces(grasp, "linear", "robust", disturbances=W, sensitivity=S,
                           cache=False)
-    monkeypatch.setattr(optimizer, "MODEL_STEPS", False)
     plain = optimize_forces(grasp, "linear", "robust", disturbances=W, sensitivity=S,
-                            cache=False)
+                            cache=False, options=ForceOptions(model_steps=False))
     assert sol.status == plain.status and sol.forces is not None
-    assert sol.refine_iterations < optimizer.MAX_REFINE // 2
+    assert sol.refine_iterations < refine.MAX_REFINE // 2
     slack = 1e-8 * max(1.0, abs(plain.objective_value))
     assert sol.objective_value >= plain.objective_value - slack
 

@@ -99,3 +99,32 @@ def test_the_worst_contact_is_an_index_and_a_frame_that_agree():
     empty = gp.ForceSolution(grasp, None, "infeasible", "no forces", "linear", "min_alpha",
                              "clarabel")
     assert empty.worst_contact is None and empty.worst_frame is None
+
+def test_the_force_options_reach_the_solver_and_keywords_replace_them():
+    """plan(robot, scene, options): the options object decides the solve (the soft-contact
+    method the report shows); a keyword replaces its field, the others stay."""
+    from grasp_planner.optimize import ForceOptions
+
+    sphere = ROOT / "robots" / "allegro_sphere.yaml"
+    options = ForceOptions(objective="max_margin", soft="conservative")
+    report = gp.plan(None, sphere, options, disturbances=False)
+    assert report.objective == "max_margin" and report.solver.soft_contacts == "conservative"
+    refined = gp.plan(None, sphere, options, soft="refine", disturbances=False)
+    assert refined.objective == "max_margin" and refined.solver.soft_contacts == "refine"
+    assert refined.min_margin > report.min_margin  # refinement gains on the frozen A
+
+
+def test_analyse_grasp_is_the_force_analysis_of_plan():
+    """analyse_grasp(grasp, options) on the built grasp gives plan's forces and verdict."""
+    from grasp_planner.optimize import ForceOptions
+    from grasp_planner.planner import analyse_grasp
+
+    sphere = ROOT / "robots" / "allegro_sphere.yaml"
+    options = ForceOptions(objective="max_margin")
+    whole = gp.analyse(None, sphere, options, disturbances=False)
+    part = analyse_grasp(gp.build_grasp(None, sphere), options, compliance=False)
+    assert np.array_equal(part.forces, whole.forces)
+    assert part.report.status == whole.report.status == "holds"
+    assert part.report.stability == whole.report.stability
+    with pytest.raises(gp.InputError, match="vertices"):
+        analyse_grasp(gp.build_grasp(None, sphere), ForceOptions(objective="robust"))

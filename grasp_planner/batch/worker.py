@@ -24,9 +24,10 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError, printable
+from ..grasp_file import dump_document
 from .hands import hand_for, robot_ref, urdf_path
 from .manifest import GraspUnit, Job, SearchUnit, Unit
-from .rows import base_row, dump_yaml, error_row, report_fields
+from .rows import base_row, error_row, report_fields
 
 
 def dask_setup(worker=None) -> None:
@@ -62,7 +63,7 @@ def run_task(units: list[Unit]) -> list[dict[str, Any]]:
 def plan_unit(unit: GraspUnit) -> dict[str, Any]:
     """Plan one object file as its job says; the row, with status ``error`` on failure."""
     from ..planner import plan
-    from ..scene import Scene
+    from ..scene import Scene, read_object_file
 
     job = unit.job
     start = time.perf_counter()
@@ -71,7 +72,7 @@ def plan_unit(unit: GraspUnit) -> dict[str, Any]:
     try:
         if glob.has_magic(unit.path) and not path.exists():
             raise InputError(f"{printable(unit.path)}: no file matches this pattern")
-        data = _read_yaml(path)
+        data = read_object_file(path)
         scene = Scene.from_dict(data, source=printable(str(path)), base_dir=path.resolve().parent,
                                 path=path.resolve())
         robot = (robot_ref(job) if job.hand is not None else scene.robot)
@@ -80,9 +81,8 @@ def plan_unit(unit: GraspUnit) -> dict[str, Any]:
                              "nor by the job's hand")
         hand = hand_for(robot)
         samples = job.samples if job.samples is not None else int(scene.disturbances.samples)
-        report = plan(hand, scene, model=job.model, objective=job.objective,
-                      disturbances=samples > 0, redistribute=False, samples=samples,
-                      seed=job.seed)
+        report = plan(hand, scene, job.force_options, disturbances=samples > 0,
+                      redistribute=False, samples=samples, seed=job.seed)
         row.update(report_fields(report.to_dict()), level=report.level)
         row["samples"] = samples
         row["object_file"] = _planned_yaml(data, path, robot, job)
@@ -98,11 +98,13 @@ def referenced_files(unit: GraspUnit) -> list[Path]:
     the file's robot) and the mesh it names; those that cannot be told (an unreadable
     file, an unknown robot) are left out: the plan would fail before reading them.
     """
+    from ..scene import read_object_file
+
     path = Path(unit.job.base_dir, os.path.expanduser(unit.path))
     files = [path]
     data = None
     with contextlib.suppress(Exception):
-        data = _read_yaml(path)
+        data = read_object_file(path)
     if not isinstance(data, Mapping):
         data = {}
     robot = unit.job.hand if unit.job.hand is not None else data.get("robot")
@@ -129,18 +131,6 @@ def _mesh_path(data: Mapping, path: Path) -> Path | None:
     return (path.resolve().parent / Path(mesh["path"]).expanduser()).resolve()
 
 
-def _read_yaml(path: Path) -> Any:
-    """An object file's YAML, read and parsed once (as :func:`~grasp_planner.load_scene`)."""
-    from ..files import MAX_OBJECT_FILE, read_input
-    from ..scene import parse_yaml
-
-    name = printable(str(path))
-    data = parse_yaml(read_input(path, "object file", MAX_OBJECT_FILE), name)
-    if data is None:
-        raise InputError(f"{name}: the object file is empty")
-    return data
-
-
 def _planned_yaml(data: Any, path: Path, robot: str | Path, job: Job) -> str:
     """The object file as planned: robot (and a mesh path) absolute, overrides written in."""
     data = dict(data)  # the top level is replaced below, the rest copied where edited
@@ -154,7 +144,7 @@ def _planned_yaml(data: Any, path: Path, robot: str | Path, job: Job) -> str:
                  if v is not None and not (k == "samples" and v == 0)}
     if overrides:
         data["disturbances"] = {**(data.get("disturbances") or {}), **overrides}
-    return dump_yaml(data)
+    return dump_document(data)
 
 
 def _text_or_none(path: Path) -> str | None:
@@ -173,6 +163,7 @@ def replan_row(row: Mapping[str, Any]):
     Returns the :class:`~grasp_planner.report.Report`; its status, max α, worst contact,
     min margin and slip fraction equal the row's.
     """
+    from ..optimize.options import ForceOptions
     from ..planner import plan
     from ..scene import Scene
 
@@ -183,8 +174,8 @@ def replan_row(row: Mapping[str, Any]):
     name = str(row["grasp_id"])
     scene = Scene.from_dict(parse_yaml(row["object_file"], name), source=name)
     samples = row.get("samples")
-    return plan(None, scene, model=row["model"], objective=row["objective"],
-                disturbances=samples != 0, redistribute=False)
+    options = ForceOptions(model=row["model"], objective=row["objective"])
+    return plan(None, scene, options, disturbances=samples != 0, redistribute=False)
 
 
 __all__ = ["dask_setup", "plan_unit", "referenced_files", "replan_row", "run_task"]
