@@ -34,6 +34,7 @@ Needs the ``mesh`` extra (``pip install 'grasp-planner[mesh]'``: trimesh and rtr
 
 from __future__ import annotations
 
+import hashlib
 import io
 import re
 import warnings
@@ -180,8 +181,9 @@ def _check_volume(mesh: Any, what: str) -> None:
                          f"{across:.3g}): it is flat")
 
 
-def _load(path: Path, scale: np.ndarray) -> Any:
-    """The closed mesh of ``path`` scaled by ``scale``, outward (see the module docstring)."""
+def _load(path: Path, scale: np.ndarray) -> tuple[Any, str]:
+    """The closed mesh of ``path`` scaled by ``scale``, outward (see the module docstring),
+    and the SHA-256 of the file's bytes (the key of its distance field)."""
     try:
         import rtree  # noqa: F401  (trimesh's distance queries need it)
         import trimesh  # noqa: F401
@@ -200,6 +202,7 @@ def _load(path: Path, scale: np.ndarray) -> Any:
         raise with_context("path: ", exc) from None
     _check_header(data, kind, name)
     mesh = _parse(data, kind, name)
+    digest = hashlib.sha256(data).hexdigest()
     del data
     _check_count(name, len(mesh.faces), len(mesh.vertices))
     vertices, faces = np.asarray(mesh.vertices), np.asarray(mesh.faces)
@@ -234,7 +237,7 @@ def _load(path: Path, scale: np.ndarray) -> Any:
     _check_volume(mesh, f"scale: {name} scaled by {quote(scale.tolist())}")
     if mesh.volume < 0:
         mesh.invert()  # type: ignore[attr-defined]
-    return mesh
+    return mesh, digest
 
 
 @dataclass(frozen=True, eq=False)
@@ -249,6 +252,7 @@ class Mesh(Shape):
     step: ClassVar[float] = 1e-4
     mesh: Any = field(init=False, repr=False)
     convex: bool = field(init=False, repr=False)
+    digest: str = field(init=False, repr=False)  # SHA-256 of the file's bytes
     #: the faces' regions (F,), the sharp edges (S, 2, 3) grouped by region, where each
     #: region's start (R + 1,): region k's edges are _segments[_start[k]:_start[k + 1]]
     _region: np.ndarray = field(init=False, repr=False)
@@ -264,8 +268,9 @@ class Mesh(Shape):
         if scale.shape not in ((), (3,)) or not np.all(np.isfinite(scale) & (scale > 0)):
             raise InputError(f"scale: must be a finite number > 0 or 3 of them "
                              f"(got {quote(self.scale)})")
-        mesh = _load(Path(self.path), scale)
+        mesh, digest = _load(Path(self.path), scale)
         object.__setattr__(self, "mesh", mesh)
+        object.__setattr__(self, "digest", digest)
         object.__setattr__(self, "convex", bool(mesh.is_convex))
         self._find_edges()
 
@@ -379,6 +384,29 @@ class Mesh(Shape):
     def principal_axes(self) -> np.ndarray:
         return np.asarray(self.mesh.principal_inertia_vectors, dtype=float).T
 
+    @property
+    def field(self):
+        """The mesh's :class:`~grasp_planner.sdf.DistanceField` (built on first use, cached
+        in memory and on disk by the file's hash)."""
+        from .sdf import distance_field
+
+        if "_field" not in self.__dict__:  # (a frozen dataclass: kept beside its fields)
+            self.__dict__["_field"] = distance_field(self.mesh, self.digest, self.scale)
+        return self.__dict__["_field"]
+
+    def distance(self, points) -> tuple[np.ndarray, np.ndarray]:
+        """(φ (...,) [m], ∇φ (..., 3)) at points (..., 3) from the distance field: the
+        cubic spline through exact node values (:mod:`grasp_planner.sdf`)."""
+        return self.field.distance(points)
+
+    def for_search(self) -> FieldMesh:
+        """This mesh answering φ, ∇φ and ν from its distance field (:class:`FieldMesh`)."""
+        view = object.__new__(FieldMesh)
+        view.__dict__.update(self.__dict__)
+        view.__dict__.pop("_exact", None)
+        self.field  # noqa: B018  (built here, once, not inside the first placement)
+        return view
+
     def sample_surface(self, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """n points (n, 3) uniform on the surface and their outward normals (n, 3)."""
         import trimesh
@@ -406,5 +434,44 @@ class Mesh(Shape):
         return bvh, False
 
 
+class FieldMesh(Mesh):
+    """A :class:`Mesh` whose φ, ∇φ and ν come from its distance field (the grasp search's).
+
+    φ̃ is the field's spline, ∇φ̃ its gradient normalised, ν(p) = ∇φ̃(p) (the smooth
+    surface the triangles approximate, rather than the nearest triangle's normal); the
+    edges (:meth:`edge_violation`) stay exact, by coal's nearest triangle (about 50 times
+    faster than trimesh's). Made by :meth:`Mesh.for_search`; it shares the mesh's state.
+    """
+
+    def __reduce__(self):
+        return (_field_mesh, (self.path, self.scale))
+
+    def signed_distance(self, points) -> np.ndarray:
+        return self.field.distance(points)[0]
+
+    def gradient(self, points) -> np.ndarray:
+        grad = self.field.distance(points)[1]
+        norm = np.linalg.norm(grad, axis=-1, keepdims=True)
+        return grad / np.where(norm > 0.0, norm, 1.0)
+
+    def outward_normal(self, points) -> np.ndarray:
+        return self.gradient(points)
+
+    def _closest(self, points):
+        if "_exact" not in self.__dict__:
+            from .sdf import ExactDistance
+
+            self.__dict__["_exact"] = ExactDistance(self.mesh)
+        p = np.asarray(points, dtype=float)
+        flat = p.reshape(-1, 3)
+        phi, closest, triangle = self.__dict__["_exact"].query(flat)
+        return p, flat, closest, np.abs(phi), triangle
+
+
+def _field_mesh(path: str, scale) -> FieldMesh:
+    return Mesh(path, scale).for_search()
+
+
 __all__ = ["MAX_MESH_DIAMETER", "MAX_MESH_FACES", "MAX_MESH_FILE", "MAX_MESH_VERTICES",
-           "MESH_FORMATS", "MIN_MESH_DIAMETER", "MIN_MESH_VOLUME_RATIO", "SHARP_EDGE", "Mesh"]
+           "MESH_FORMATS", "MIN_MESH_DIAMETER", "MIN_MESH_VOLUME_RATIO", "SHARP_EDGE", "FieldMesh",
+           "Mesh"]

@@ -57,6 +57,16 @@ class Shape(ABC):
         nearest surface point outside (rounded about edges), the outward normal inside."""
         return self.outward_normal(points)
 
+    def distance(self, points) -> tuple[np.ndarray, np.ndarray]:
+        """(φ (...,) [m], ∇φ (..., 3)) at points (..., 3) in one call, negative inside: the
+        search's query (a primitive's closed forms; a mesh's distance field)."""
+        return self.signed_distance(points), self.gradient(points)
+
+    def for_search(self) -> Shape:
+        """The shape a grasp search places fingers on: itself for a primitive, a mesh
+        backed by its distance field (:class:`~grasp_planner.mesh.FieldMesh`)."""
+        return self
+
     def principal_axes(self) -> np.ndarray:
         """Unit axes (3, 3) (columns) a grasp may squeeze along: the axes of inertia."""
         return np.eye(3)

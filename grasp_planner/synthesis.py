@@ -243,7 +243,8 @@ class _Searcher:
             raise scene.error("object.shape", "a grasp search needs the object's shape")
         self.hand, self.scene, self.options = hand, scene, options
         self.tips = fingertips(hand, scene)
-        self.placer = Placer(hand, scene.object.shape, self.tips)
+        # a mesh answers the placement from its distance field (grasp_planner.sdf)
+        self.placer = Placer(hand, scene.object.shape.for_search(), self.tips)
         self.collisions = CollisionChecker(hand, scene.object.shape)
         self.sampler = StartSampler(hand, scene, self.placer)
         self.base = document(hand, scene)
