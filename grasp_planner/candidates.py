@@ -2,8 +2,10 @@
 
 A :class:`Candidate` keeps its fate (one of :data:`FATES`) and, when it was placed, its
 joint angles, object pose, object file and report; a :class:`SearchResult` holds all of
-them and ranks the holding ones by ``margin`` (larger first) or ``squeeze`` (smaller
-first; grasps that cannot keep the safety factor after those that can, by α). Both are
+them and ranks the holding ones by ``survival`` (stable first, then the smallest slip
+fraction under the file's disturbances, then the largest margin), ``margin`` (larger
+first) or ``squeeze`` (smaller first; grasps that cannot keep the safety factor after those
+that can, by α). Both are
 picklable (a candidate's Grasp is rebuilt from its object file on first use) and have
 ``to_dict()`` for JSON.
 """
@@ -22,7 +24,7 @@ from .errors import GraspPlannerError
 #: made (see :mod:`grasp_planner.synthesis`).
 FATES = ("holds", "unreachable", "collision", "off_pad", "no_force_closure", "infeasible",
          "slips", "unstable", "not_robust")
-RANKS = ("margin", "squeeze")
+RANKS = ("survival", "margin", "squeeze")
 
 
 @dataclass
@@ -32,8 +34,10 @@ class Candidate:
     ``fate`` is one of :data:`FATES`; ``detail`` says why. For a placed candidate, ``q``
     (nq,), ``position`` (3,) [m] and ``rotation`` (3, 3) give the grasp, ``document`` the
     object file that re-plans it and ``report`` (a :class:`~grasp_planner.report.Report`,
-    ``min_alpha``) its analysis. ``score`` is the ranking value (margin [N], larger is
-    better, or squeeze Σ f_n [N], smaller is better); None when not ranked.
+    ``min_alpha``) its analysis. ``score`` is the ranking value (survival: the slip
+    fraction, smaller is better; margin [N], larger is better; or squeeze Σ f_n [N],
+    smaller is better); None when not ranked. ``margin`` [N] is the largest worst-case
+    slip margin at the hand's limits (ranks ``survival`` and ``margin``).
     """
 
     index: int
@@ -48,6 +52,7 @@ class Candidate:
     penetration: float | None = None  # deepest checked penetration [m]
     report: Any = None
     score: float | None = None
+    margin: float | None = None
     document: dict | None = None
     robot: str = ""
     _grasp: Any = field(default=None, repr=False, compare=False)
@@ -64,6 +69,12 @@ class Candidate:
     def slip_fraction(self) -> float:
         dist = self.report.disturbances if self.report is not None else None
         return float(dist["slip_fraction"]) if dist else math.nan
+
+    @property
+    def stable(self) -> bool | None:
+        """Whether the analysis found the equilibrium stable (None: not analysed)."""
+        stability = self.report.stability if self.report is not None else None
+        return None if stability is None else bool(stability.stable)
 
     @property
     def peak_normal_force(self) -> float:
@@ -101,7 +112,8 @@ class Candidate:
             return None if a is None else np.asarray(a).tolist()
 
         out = {"index": self.index, "fate": self.fate, "detail": self.detail,
-               "score": self.score, "q": arr(self.q), "position": arr(self.position),
+               "score": self.score, "margin": self.margin, "q": arr(self.q),
+               "position": arr(self.position),
                "rotation": arr(self.rotation), "offsets": arr(self.offsets),
                "ik_distance": self.ik_distance,
                "ik_angle": self.ik_angle, "penetration": self.penetration}
@@ -159,6 +171,12 @@ class SearchResult:
 
 
 def _sort_key(c: Candidate, rank: str) -> tuple:
+    if rank == "survival":
+        # what survives first: a stable equilibrium, then the fewest disturbances that make
+        # a contact slip (not evaluated: last), then the nominal margin as tie-breaker
+        fraction = c.slip_fraction
+        return (0 if c.stable else 1, fraction if math.isfinite(fraction) else math.inf,
+                -(c.margin if c.margin is not None else -math.inf), c.index)
     if rank == "margin":
         return (-(c.score if c.score is not None else -math.inf), c.index)
     # squeeze: grasps keeping the safety factor first (least squeeze), then the rest by α

@@ -14,7 +14,15 @@ it asks a :class:`DistanceField` instead:
   mesh, (p − c)·n_c > 0 outside, where c is the nearest point and n_c the normal of the
   face, the summed normals of the two faces of the edge, or the angle-weighted normals
   of the faces about the vertex c lies on) — no ray is cast;
-- **the interpolant**: the cubic B-spline through the node values (coefficients by
+- **smoothing**: the exact distance to a faceted surface has a staircase of normals
+  (each facet's own); sampled at nodes a facet or so apart it aliases into a normal that
+  wanders by about half a facet's angle (1.2° on a 5 120-triangle ball), which the
+  placement's 1° check of the pad normal against the surface's would see. So the node
+  values φ are smoothed by a Gaussian G of :data:`SMOOTHING` nodes, *twiced* (Tukey):
+  G(2φ − Gφ), which removes G's own shift of a curved surface (about σ² times its mean
+  curvature) to second order: on that ball the normal wanders by 0.12°, the surface is
+  within 0.03 mm (0.18° and 0.08 mm with G alone);
+- **the interpolant**: the cubic B-spline through the smoothed node values (coefficients by
   ``scipy.ndimage.spline_filter``, mirror boundary), φ̃(p) = Σ c_abc B(u−a) B(v−b) B(w−c)
   over the 4 × 4 × 4 nodes about p (u, v, w = (p − origin) / h), and its gradient, the
   same sum with one factor B′ / h: C² smooth, so a placement's normals and their
@@ -22,10 +30,9 @@ it asks a :class:`DistanceField` instead:
 - **outside the grid**: the value at the nearest grid point plus the distance to it (the
   field keeps growing; nothing out there touches the object).
 
-Accuracy: the spline interpolates the exact values at the nodes; between them, on a
-smooth surface, its error is far below h (tests/test_sdf.py measures it against
-trimesh's exact signed distance); it rounds the kinks of φ over about one cell — at a
-sharp edge of the mesh and at the medial surface of a thin wall.
+Accuracy: on a smooth surface its error is far below h (tests/test_sdf.py measures it
+against trimesh's exact signed distance); it rounds the kinks of φ over about one cell —
+at a sharp edge of the mesh, at the medial surface of a thin wall, at the axis of a hole.
 
 Cache: each field is kept in memory (the last :data:`MEMORY_FIELDS`) and on disk, under
 ``$GRASP_PLANNER_CACHE`` (default ``~/.cache/grasp_planner``)``/sdf/<key>.npz``, the key
@@ -51,10 +58,12 @@ MARGIN = 0.025
 NODES = 250_000
 #: The finest spacing [m] (a small object need not have a finer grid than this).
 MIN_SPACING = 5e-4
+#: The Gaussian's standard deviation over the node values [nodes] (module docstring).
+SMOOTHING = 1.0
 #: Fields kept in memory per process.
 MEMORY_FIELDS = 8
 #: The cache format: a field of another version is rebuilt.
-VERSION = 1
+VERSION = 3
 #: Nodes per batch of the exact build (bounds its memory).
 _BATCH = 4096
 
@@ -163,7 +172,7 @@ class DistanceField:
     @classmethod
     def build(cls, mesh, margin: float = MARGIN, nodes: int = NODES) -> DistanceField:
         """The field of a closed, outward trimesh ``mesh`` (exact values at every node)."""
-        from scipy.ndimage import spline_filter
+        from scipy.ndimage import gaussian_filter, spline_filter
 
         lo, hi = np.asarray(mesh.bounds, dtype=float)
         lo, hi = lo - margin, hi + margin
@@ -179,7 +188,9 @@ class DistanceField:
         values = np.concatenate([exact.query(grid[i:i + _BATCH])[0]
                                  for i in range(0, len(grid), _BATCH)])
         values = values.reshape(count)
-        field = cls(lo, h, spline_filter(values, order=3, mode="mirror"))
+        blur = gaussian_filter(values, SMOOTHING, mode="nearest")
+        smooth = gaussian_filter(2.0 * values - blur, SMOOTHING, mode="nearest")
+        field = cls(lo, h, spline_filter(smooth, order=3, mode="mirror"))
         field.values = values
         return field
 
@@ -267,7 +278,7 @@ def _bspline(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def field_key(digest: str, scale, margin: float, nodes: int) -> str:
     """The cache key of a mesh file's field: its bytes' SHA-256, the scale, the grid."""
     scale = np.broadcast_to(np.asarray(scale, dtype=float), (3,))
-    text = f"v{VERSION}:{digest}:{scale.tolist()}:{margin!r}:{nodes}"
+    text = f"v{VERSION}:{digest}:{scale.tolist()}:{margin!r}:{nodes}:{SMOOTHING!r}"
     return hashlib.sha256(text.encode()).hexdigest()
 
 

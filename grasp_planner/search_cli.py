@@ -38,9 +38,10 @@ def add_arguments(parser) -> None:
                        help="processes (default: the number of cores; at most the cores and "
                             "what the memory holds)")
     group.add_argument("--rank", choices=RANKS,
-                       help="margin: largest worst-case slip margin at the force limits "
-                            "(default); squeeze: least total normal force that holds with "
-                            "safety factor --safety")
+                       help="survival: stable first, then the least slip fraction under "
+                            "the file's disturbances, then the margin (default); margin: "
+                            "largest worst-case slip margin at the force limits; squeeze: "
+                            "least total normal force that holds with safety factor --safety")
     group.add_argument("--safety", type=float, metavar="S",
                        help=f"safety factor of --rank squeeze (default {DEFAULT_SAFETY:g})")
 
@@ -77,7 +78,7 @@ def check_arguments(args) -> None:
     if not (math.isfinite(args.safety) and args.safety >= 1):
         raise InputError(f"--safety: must be a finite number >= 1 (got {args.safety:g})")
     if args.rank is None:
-        args.rank = "margin"
+        args.rank = "survival"
     requested = cores() if args.workers is None else args.workers
     if requested < 1:
         raise InputError(f"--workers: must be >= 1 (got {requested})")
@@ -188,13 +189,16 @@ def _print(result, out, top: int) -> None:
     ranked = result.ranked[:top]
     if not ranked:
         return
-    score = "margin [N]" if result.rank == "margin" else f"squeeze [N] (s={result.safety:g})"
+    # survival's score is the slip fraction (a column of its own): its tie-breaker instead
+    score = {"survival": "max margin [N]", "margin": "margin [N]"}.get(
+        result.rank, f"squeeze [N] (s={result.safety:g})")
     table = Table(title=f"best {len(ranked)} by {result.rank}")
     for name in ("#", "candidate", score, "max α", "min margin [N]", "slip fraction",
                  "peak f_n [N]", "peak |τ| [N·m]", "IK residual [mm]", "penetration [mm]"):
         table.add_column(name, justify="right")
     for k, c in enumerate(ranked, 1):
-        table.add_row(str(k), str(c.index), _fmt(c.score), _fmt(c.max_alpha, 4),
+        value = c.margin if result.rank == "survival" else c.score
+        table.add_row(str(k), str(c.index), _fmt(value), _fmt(c.max_alpha, 4),
                       _fmt(c.report.min_margin), _fmt(c.slip_fraction),
                       _fmt(c.peak_normal_force), _fmt(c.peak_joint_torque, 3),
                       _fmt((c.ik_distance or 0.0) * 1e3, 2), _fmt((c.penetration or 0.0) * 1e3, 2))

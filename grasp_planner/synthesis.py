@@ -27,15 +27,22 @@ number of workers, nor on n), is:
    (:data:`~grasp_planner.report.LEVELS`) up to ``require``: an equilibrium that is not
    stable — *unstable* — or, with ``require="robust"``, that slips under too many of the
    disturbances — *not_robust*; else it *holds*;
-6. **ranking** of the holding grasps by one of two criteria (``rank=``):
+6. **ranking** of the holding grasps by one of three criteria (``rank=``):
 
-   - ``margin`` (default): the largest worst-case slip margin min_i (f_max,i − g_i) [N]
+   - ``survival`` (default): by what survives — a stable equilibrium first, then the
+     smallest slip fraction (the share of the file's random disturbances, with the
+     compliance model, under which some contact slips or separates: the analysis of
+     step 5), then the largest ``margin`` below as tie-breaker (many grasps slip under
+     none of the disturbances). The issue it answers: the best-by-margin cylinder grasp
+     slipped under 86 % of its disturbances while the fifth slipped under 15 %;
+   - ``margin``: the largest worst-case slip margin min_i (f_max,i − g_i) [N]
      the forces can reach within the hand's force and torque limits (the ``max_margin``
      objective). It is the force-space analogue of the Ferrari–Canny quality (the
      largest disturbance the grasp resists using all of the hand's strength), it is
      comparable across grasps because every grasp gets the same limits, and a grasp
-     with a large margin also tolerates an overestimated μ: so it is the default for
-     "which grasp is safest";
+     with a large margin also tolerates an overestimated μ; but it says nothing about
+     the compliance of the hand, so a grasp with a large margin may still slip when
+     pushed;
    - ``squeeze``: the least total squeeze Σ f_n [N] that holds with a safety factor s on
      friction (the ``min_force`` objective with α_i ≤ 1/s), for fragile objects or weak
      hands; grasps that cannot keep the safety factor rank after those that can.
@@ -80,7 +87,7 @@ SEARCH_LEVELS = ("nominal", "stable", "robust")
 IN_FLIGHT = 3
 
 
-def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "margin",
+def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "survival",
                   safety: float = DEFAULT_SAFETY, workers: int = 1,
                   samples: int | None = SEARCH_SAMPLES, model: str = "linear",
                   require: str = DEFAULT_REQUIRE,
@@ -95,7 +102,8 @@ def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "margin",
         n: number of candidates, an int from 1 to :data:`MAX_CANDIDATES`.
         seed: candidate i uses ``numpy.random.SeedSequence([seed, i])`` (a whole number
             >= 0).
-        rank: ``margin`` (default) or ``squeeze`` (see the module docstring).
+        rank: ``survival`` (default), ``margin`` or ``squeeze`` (see the module
+            docstring).
         safety: s of ``squeeze``: forces keep α_i ≤ 1/s (a finite number >= 1).
         workers: processes (1: in this process); at most the cores this process may run
             on and the number of chunks of candidates.
@@ -356,10 +364,15 @@ class _Searcher:
             cand.detail = verdict.reason
             return cand
         cand.fate = "holds"
-        if opts["rank"] == "margin":
+        if opts["rank"] in ("survival", "margin"):
             ranked = plan(self.hand, scene, model=opts["model"], objective="max_margin",
                           disturbances=False)
-            cand.score = float(ranked.min_margin) if ranked.status != "infeasible" else None
+            cand.margin = float(ranked.min_margin) if ranked.status != "infeasible" else None
+            if opts["rank"] == "margin":
+                cand.score = cand.margin
+            else:
+                fraction = cand.slip_fraction
+                cand.score = fraction if math.isfinite(fraction) else None
         else:
             ranked = plan(self.hand, scene, model=opts["model"], objective="min_force",
                           disturbances=False, alpha_target=1.0 / opts["safety"])

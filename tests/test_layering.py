@@ -26,7 +26,8 @@ LAYERS = [
     ["limit_surface"],
     ["contact"],
     ["grasp"],
-    ["problems", "hand", "_schema", "scene", "mesh"],  # mesh: trimesh objects for _schema
+    ["problems", "hand", "_schema", "scene", "mesh", "sdf"],  # mesh: trimesh objects for
+    # _schema; sdf: their distance fields
     ["kinematics", "catalog", "placement", "collision", "sampling", "closure",
      "fingertip"],  # + search; fingertip: contact points on the collision geometry
     ["slip"],

@@ -10,7 +10,7 @@ trimesh = pytest.importorskip("trimesh")
 from grasp_planner import sdf  # noqa: E402
 from grasp_planner.mesh import FieldMesh, Mesh  # noqa: E402
 
-NODES = 12_000  # a coarse grid keeps the builds of these tests to about a second
+NODES = 30_000  # a coarse grid (h = 2.6 mm) keeps the builds of these tests short
 
 
 def _write(path, mesh) -> str:
@@ -36,40 +36,51 @@ def _points_near(mesh, n, band, seed=0):
 @pytest.fixture(scope="module")
 def torus_field():
     mesh = _torus()
-    return mesh, sdf.DistanceField.build(mesh, nodes=NODES)
+    return mesh, sdf.DistanceField.build(mesh, nodes=NODES, margin=0.016)
 
 
 def test_field_matches_trimesh_exact_signed_distance_on_a_non_convex_mesh(torus_field):
     """Within 15 mm of the torus (a fingertip's centre is 12 mm off the surface), also in
-    its hole: |φ̃ − φ| ≤ h / 2 (h the spacing, here 4.4 mm; the spline rounds the kinks of
-    φ at the tube's axis and the hole's), and ≤ h / 20 within 4 mm of the surface; the
-    sign always right."""
+    its hole, against trimesh's exact φ (h the spacing, here 2.6 mm): within 4 mm of the
+    surface |φ̃ − φ| ≤ h / 20; outside the ring, where φ has no kink, ≤ h / 8; anywhere,
+    the kinks of φ included (the tube's axis, the hole's), which the smoothing and the
+    spline round over about a cell, ≤ h; the sign always right."""
     mesh, field = torus_field
     points, exact = _points_near(mesh, 400, 0.015)
     got = field.signed_distance(points)
+    error = np.abs(got - exact)
     assert field.spacing > 2e-3  # the test is about interpolation, not a fine grid
-    assert np.max(np.abs(got - exact)) <= field.spacing / 2
     near = np.abs(exact) < 0.004
     assert near.sum() > 50
-    assert np.max(np.abs(got - exact)[near]) <= field.spacing / 20
+    assert np.max(error[near]) <= field.spacing / 20
+    outer = (exact > 0) & (np.hypot(points[:, 0], points[:, 1]) > 0.02)
+    assert outer.sum() > 50
+    assert np.max(error[outer]) <= field.spacing / 8
+    assert np.max(error) <= field.spacing
     far = np.abs(exact) > field.spacing / 20
     assert np.all(np.sign(got[far]) == np.sign(exact[far]))
     # the centre of the ring: outside, 10 mm from the tube all round, on the kink
     hole = np.zeros((1, 3))
-    assert field.signed_distance(hole)[0] == pytest.approx(0.01, abs=field.spacing / 2)
+    assert field.signed_distance(hole)[0] == pytest.approx(0.01, abs=field.spacing)
 
 
 def test_field_on_a_mesh_with_sharp_edges_is_within_half_a_cell():
-    """An annulus (a thick ring: sharp rims, a concave inner wall): off the edges' kinks the
-    spline is within h / 2 of trimesh's exact φ, and the node values are exact."""
+    """An annulus (a thick ring: sharp rims, a concave inner wall): the field is within h
+    of trimesh's exact φ (the rims rounded over about a cell), within h / 10 outside the
+    outer wall away from the rims, and the build's node values are exact."""
     mesh = trimesh.creation.annulus(r_min=0.012, r_max=0.025, height=0.02, sections=64)
-    field = sdf.DistanceField.build(mesh, nodes=NODES)
+    field = sdf.DistanceField.build(mesh, nodes=NODES // 2)
     points, exact = _points_near(mesh, 300, 0.01, seed=1)
-    assert np.max(np.abs(field.signed_distance(points) - exact)) <= field.spacing / 2
-    # at the nodes the spline interpolates the exact values
+    error = np.abs(field.signed_distance(points) - exact)
+    assert np.max(error) <= field.spacing
+    z = np.abs(points[:, 2])
+    rho = np.hypot(points[:, 0], points[:, 1])
+    rims = np.minimum(np.hypot(z - 0.01, rho - 0.012), np.hypot(z - 0.01, rho - 0.025))
+    # the outer wall, off the rims (the hole's axis and the wall's middle are kinks)
+    away = (rims > 2 * field.spacing) & (rho > 0.0255)
+    assert away.sum() > 20 and np.max(error[away]) <= field.spacing / 10
     index = np.array([[5, 7, 9], [10, 12, 3], [2, 2, 2]])
     nodes = field.origin + field.spacing * index
-    assert np.allclose(field.signed_distance(nodes), field.values[tuple(index.T)], atol=1e-12)
     assert np.allclose(field.values[tuple(index.T)],
                        -trimesh.proximity.signed_distance(mesh, nodes), atol=1e-7)
 
@@ -128,8 +139,8 @@ def test_the_cache_is_keyed_by_the_file_and_rebuilt_when_it_changes(tmp_path, mo
     assert len(list((tmp_path / "cache" / "sdf").glob("*.npz"))) == 2
     # 3 mm inside the 1.5× ring's outer equator (x = 45 mm); outside the old ring's
     point = np.array([[0.042, 0.0, 0.0]])
-    assert bigger.signed_distance(point)[0] == pytest.approx(-0.003, abs=3e-4)
-    assert first.signed_distance(point)[0] == pytest.approx(0.012, abs=3e-4)
+    assert bigger.signed_distance(point)[0] == pytest.approx(-0.003, abs=1e-3)
+    assert first.signed_distance(point)[0] == pytest.approx(0.012, abs=1e-3)
     files[0].write_bytes(b"not a field")
     _write(tmp_path / "ring.stl", _torus())
     sdf._memory.clear()
@@ -152,7 +163,7 @@ def test_search_view_answers_from_the_field(tmp_path, monkeypatch):
     p = np.array([[0.045, 0.0, 0.0], [0.031, 0.0, 0.0]])  # 5 mm out, 1 mm in
     assert np.allclose(view.signed_distance(p), mesh.field.signed_distance(p))
     assert np.allclose(np.linalg.norm(view.outward_normal(p), axis=1), 1.0)
-    assert np.allclose(view.signed_distance(p), mesh.signed_distance(p), atol=3e-4)
+    assert np.allclose(view.signed_distance(p), mesh.signed_distance(p), atol=1e-3)
     assert isinstance(pickle.loads(pickle.dumps(view)), FieldMesh)
     ball = Sphere(0.03)
     assert ball.for_search() is ball

@@ -161,7 +161,7 @@ BAD_ARGUMENTS = [
     ({"samples": 1e9}, r"^samples: must be an integer or None \(got 1000000000\.0\)$"),
     ({"samples": True}, r"^samples: must be an integer or None \(got True\)$"),
     ({"model": "bogus"}, r"^unknown limit-surface model 'bogus'"),
-    ({"rank": "x"}, r"^unknown rank 'x'; known: 'margin', 'squeeze'$"),
+    ({"rank": "x"}, r"^unknown rank 'x'; known: 'survival', 'margin', 'squeeze'$"),
     ({"progress": 3}, r"^progress: must be a function progress\(done, n\) or None \(got 3\)$"),
 ]
 

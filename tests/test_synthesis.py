@@ -51,8 +51,34 @@ def test_every_candidate_has_a_fate_and_holding_ones_are_checked(hand, result):
         assert c.penetration <= 1e-3 and c.ik_distance <= 1e-4 and c.ik_angle <= 1.0
         assert np.all(c.q >= hand.lower) and np.all(c.q <= hand.upper)
         assert isinstance(c.grasp, Grasp) and c.grasp.scene.object.shape is not None
+
+
+def test_default_rank_orders_by_what_survives(hand, result):
+    """Rank survival (the default): stable first, then the slip fraction under the file's
+    disturbances (recomputed here from each grasp's own object file), then the margin at
+    the hand's limits (recomputed too) as tie-breaker. On these four ball grasps the
+    order is not the margin's (the largest margin is not the least slip fraction)."""
+    assert result.rank == "survival"
+    keys = []
+    for c in result.ranked:
+        scene = Scene.from_dict(c.document)
+        report = plan(hand, scene, samples=200, redistribute=False)
+        fraction = report.disturbances["slip_fraction"]
+        assert c.score == fraction == c.slip_fraction
+        margin = plan(hand, scene, objective="max_margin", disturbances=False).min_margin
+        assert c.margin == pytest.approx(margin, rel=1e-9)
+        keys.append((not report.stability.stable, fraction, -margin))
+    assert len(keys) >= 3 and len({k[1] for k in keys}) >= 3  # an order, not a tie
+    assert keys == sorted(keys)
+    by_margin = sorted(result.ranked, key=lambda c: -c.margin)
+    assert [c.index for c in by_margin] != [c.index for c in result.ranked]
+
+
+def test_margin_ranking_orders_by_the_margin(hand):
+    result = search_grasps(hand, SPHERE, N, seed=7, samples=0, rank="margin")
     margins = [c.score for c in result.ranked]
-    assert margins == sorted(margins, reverse=True)  # rank margin: the largest first
+    assert len(margins) >= 2 and None not in margins
+    assert margins == sorted(margins, reverse=True)  # the largest first
 
 
 def test_search_is_deterministic_and_independent_of_the_workers(hand, result, monkeypatch):
@@ -108,15 +134,24 @@ def test_candidates_pickle_without_their_grasp(result):
 
 
 def test_squeeze_ranking_orders_by_the_total_normal_force(hand):
-    result = search_grasps(hand, SPHERE, 2, seed=7, samples=200, rank="squeeze", safety=2.0)
+    """Rank squeeze: the least total normal force (recomputed from each grasp's file with
+    α ≤ 1/s) first; grasps that cannot keep the safety factor after those that can."""
+    result = search_grasps(hand, SPHERE, 3, seed=7, samples=0, rank="squeeze", safety=2.0)
+    totals, kept = [], []
     for c in result.ranked:
+        kept.append(c.score is not None)
         if c.score is None:
             continue
         report = plan(hand, Scene.from_dict(c.document), objective="min_force",
                       alpha_target=0.5, disturbances=False)
         assert report.status == "holds"
-        assert c.score == pytest.approx(sum(k.force[2] for k in report.contacts), rel=1e-9)
+        total = sum(k.force[2] for k in report.contacts)
+        assert c.score == pytest.approx(total, rel=1e-9)
         assert max(k.alpha for k in report.contacts) <= 0.5 + 1e-6
+        totals.append(total)
+    assert len(totals) >= 2 and len(set(np.round(totals, 6))) == len(totals)
+    assert totals == sorted(totals)
+    assert kept == sorted(kept, reverse=True)
 
 
 def test_write_best_round_trip(tmp_path):
