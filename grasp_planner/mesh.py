@@ -403,7 +403,7 @@ class Mesh(Shape):
         """This mesh answering φ, ∇φ and ν from its distance field (:class:`FieldMesh`)."""
         view = object.__new__(FieldMesh)
         view.__dict__.update(self.__dict__)
-        view.__dict__.pop("_exact", None)
+        view.__dict__.pop("_edges", None)
         self.field  # noqa: B018  (built here, once, not inside the first placement)
         return view
 
@@ -439,8 +439,10 @@ class FieldMesh(Mesh):
 
     φ̃ is the field's spline, ∇φ̃ its gradient normalised, ν(p) = ∇φ̃(p) (the smooth
     surface the triangles approximate, rather than the nearest triangle's normal); the
-    edges (:meth:`edge_violation`) stay exact, by coal's nearest triangle (about 50 times
-    faster than trimesh's). Made by :meth:`Mesh.for_search`; it shares the mesh's state.
+    edge violation (margin − d_e(p))₊ from a second field on the same grid, d_e the
+    distance to the nearest sharp edge of *any* region (the exact mesh takes those of
+    the point's own region: near a thin wall's far rim this is the stricter). Made by
+    :meth:`Mesh.for_search`; it shares the mesh's state.
     """
 
     def __reduce__(self):
@@ -457,15 +459,12 @@ class FieldMesh(Mesh):
     def outward_normal(self, points) -> np.ndarray:
         return self.gradient(points)
 
-    def _closest(self, points):
-        if "_exact" not in self.__dict__:
-            from .sdf import ExactDistance
-
-            self.__dict__["_exact"] = ExactDistance(self.mesh)
-        p = np.asarray(points, dtype=float)
-        flat = p.reshape(-1, 3)
-        phi, closest, triangle = self.__dict__["_exact"].query(flat)
-        return p, flat, closest, np.abs(phi), triangle
+    def edge_violation(self, points, margin: float) -> np.ndarray:
+        if len(self._sharp) == 0:
+            return np.zeros(np.shape(points)[:-1])
+        if "_edges" not in self.__dict__:
+            self.__dict__["_edges"] = self.field.edge_field(self._sharp)
+        return np.clip(margin - self.__dict__["_edges"].signed_distance(points), 0.0, None)
 
 
 def _field_mesh(path: str, scale) -> FieldMesh:

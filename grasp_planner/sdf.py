@@ -233,6 +233,28 @@ class DistanceField:
     def signed_distance(self, points) -> np.ndarray:
         return self.distance(points)[0]
 
+    def edge_field(self, segments: np.ndarray, step: float = 1e-4) -> DistanceField:
+        """A field on this one's grid of the distance [m] to the segments (S, 2, 3): a
+        mesh's sharp edges. Node values: the distance to points every ``step`` along the
+        segments (a KD-tree; at most step / 2 over), not smoothed (a distance to lines has
+        no facets), interpolated by the same spline."""
+        from scipy.ndimage import spline_filter
+        from scipy.spatial import cKDTree
+
+        count = tuple(int(c) for c in self.shape)
+        if len(segments) == 0:
+            return DistanceField(self.origin, self.spacing, np.full(count, np.inf))
+        a, b = segments[:, 0], segments[:, 1]
+        pieces = np.maximum(1, np.ceil(np.linalg.norm(b - a, axis=1) / step).astype(int))
+        owner = np.repeat(np.arange(len(a)), pieces + 1)
+        t = np.concatenate([np.linspace(0.0, 1.0, k + 1) for k in pieces])
+        points = a[owner] + t[:, None] * (b - a)[owner]
+        axes = [self.origin[k] + self.spacing * np.arange(count[k]) for k in range(3)]
+        grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        values = cKDTree(points).query(grid)[0].reshape(count)
+        return DistanceField(self.origin, self.spacing,
+                             spline_filter(values, order=3, mode="mirror"))
+
     # ------------------------------------------------------------ cache
     def save(self, path: Path, key: str) -> None:
         """Write atomically (a temporary file in the same folder, then renamed)."""

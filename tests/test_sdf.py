@@ -169,3 +169,21 @@ def test_search_view_answers_from_the_field(tmp_path, monkeypatch):
     assert ball.for_search() is ball
     d, g = ball.distance(p)
     assert np.allclose(d, [0.015, 0.001]) and np.allclose(g[1], [1.0, 0.0, 0.0])
+
+
+def test_search_view_keeps_contacts_off_the_sharp_edges(tmp_path, monkeypatch):
+    """The view's edge violation (margin − distance to the nearest sharp edge)₊, from its
+    edge field, against the exact mesh's on a box's faces (where every nearest edge is one
+    of the face's own), away from the edges' own kink (a cell)."""
+    monkeypatch.setenv("GRASP_PLANNER_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(sdf, "NODES", 20_000)
+    mesh = Mesh(_write(tmp_path / "box.stl", trimesh.creation.box(extents=(0.05, 0.04,
+                                                                           0.03))))
+    view = mesh.for_search()
+    points, _ = trimesh.sample.sample_surface(mesh.mesh, 300, seed=5)
+    exact = mesh.edge_violation(points, 0.005)
+    got = view.edge_violation(points, 0.005)
+    assert np.sum(exact > 0) > 50 and np.sum(exact == 0) > 20
+    off = exact < 0.005 - view.field.spacing
+    assert np.max(np.abs(got - exact)[off]) < 5e-4  # a tenth of the margin (corners: kinks)
+    assert np.all(got[~off] > 0.0015)  # at the edges (rounded by the spline): pushed away

@@ -65,6 +65,10 @@ class SimOptions:
     solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)
     joint_damping: float = 0.02
     spin: float | None = None
+    #: also let every collision geometry of the hand (the URDF's ``<collision>``) touch
+    #: the object, except those of the fingertip links the pads stand for (a grasp
+    #: benchmark's check that no link rests on or pushes into the object)
+    hand_collisions: bool = False
     feed_forward: bool = True
     force_scale: float = 1.0  # multiplies the feed-forward torques (tests: too little squeeze)
 
@@ -136,11 +140,13 @@ def _quat_wxyz(R: np.ndarray) -> np.ndarray:
     return q
 
 
-#: The object shapes with a MuJoCo geom (:func:`_shape_geom`); a mesh has none yet
+#: The object shapes ``--simulate`` hands to MuJoCo. :func:`build_scene` also builds a mesh
+#: (benchmarks/synthesis.py), but MuJoCo collides it as its convex hull: exact only for a
+#: convex mesh, so the hand-off refuses meshes
 GEOM_SHAPES = ("sphere", "box", "cylinder")
 
 
-def _shape_geom(body, shape, mass: float, com: np.ndarray) -> None:
+def _shape_geom(spec, body, shape, mass: float, com: np.ndarray) -> None:
     """Add the object's geom and set its explicit inertial (uniform solid about the COM)."""
     import mujoco
 
@@ -158,6 +164,23 @@ def _shape_geom(body, shape, mass: float, com: np.ndarray) -> None:
         geom = body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r, length / 2, 0])
         side = mass * (3 * r**2 + length**2) / 12.0
         inertia = np.array([side, side, 0.5 * mass * r**2])
+    elif kind == "mesh":
+        # MuJoCo's collisions of a mesh are those of its convex hull; the inertia of the
+        # uniform solid, from trimesh, about the COM (the mesh frame's axes)
+        mesh = shape.mesh
+        name = f"{OBJECT_GEOM}_mesh"
+        spec.add_mesh(name=name, uservert=np.asarray(
+            mesh.vertices, dtype=float).ravel().tolist(),
+            userface=np.asarray(mesh.faces, dtype=int).ravel().tolist())
+        geom = body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name)
+        solid = mesh.copy()
+        solid.density = mass / float(mesh.volume)
+        shift = np.asarray(com, dtype=float) - np.asarray(solid.center_mass, dtype=float)
+        tensor = np.asarray(solid.moment_inertia, dtype=float)
+        tensor = tensor + mass * (float(shift @ shift) * np.eye(3) - np.outer(shift, shift))
+        body.fullinertia = [tensor[0, 0], tensor[1, 1], tensor[2, 2], tensor[0, 1],
+                            tensor[0, 2], tensor[1, 2]]
+        inertia = None
     else:  # pragma: no cover - every shape of grasp_planner.shapes is handled
         raise InputError(f"object.shape: {kind} has no MuJoCo geom")
     geom.name = OBJECT_GEOM
@@ -165,7 +188,8 @@ def _shape_geom(body, shape, mass: float, com: np.ndarray) -> None:
     body.explicitinertial = True
     body.mass = mass
     body.ipos = com
-    body.inertia = inertia
+    if inertia is not None:
+        body.inertia = inertia
 
 
 def build_scene(grasp, forces, options: SimOptions | None = None) -> SimScene:
@@ -198,6 +222,8 @@ def build_scene(grasp, forces, options: SimOptions | None = None) -> SimScene:
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.gravity = np.asarray(scene.gravity, dtype=float)
 
+    # the URDF's collision geoms are the ones MuJoCo's import lets collide
+    hand_geoms = [(g, g.parent.name) for g in spec.geoms if g.contype or g.conaffinity]
     for geom in spec.geoms:
         geom.contype = geom.conaffinity = 0
     for body in spec.bodies:
@@ -258,7 +284,7 @@ def build_scene(grasp, forces, options: SimOptions | None = None) -> SimScene:
     body = spec.worldbody.add_body(name=OBJECT_BODY, pos=obj.pose.position,
                                    quat=_quat_wxyz(obj.pose.rotation))
     body.add_freejoint(name="object_free")
-    _shape_geom(body, obj.shape, obj.mass, np.asarray(obj.com, dtype=float))
+    _shape_geom(spec, body, obj.shape, obj.mass, np.asarray(obj.com, dtype=float))
     body.first_geom().contype = body.first_geom().conaffinity = 0
     for pad, p in zip(pads, params, strict=True):
         pair = spec.add_pair(geomname1=pad, geomname2=OBJECT_GEOM, condim=p.condim,
@@ -266,6 +292,19 @@ def build_scene(grasp, forces, options: SimOptions | None = None) -> SimScene:
         pair.friction = p.friction
         pair.solref = list(opts.solref)
         pair.solimp = list(opts.solimp)
+    if opts.hand_collisions:
+        tips = {c.frame for c in grasp.contacts}  # the pads stand for these links
+        mu = float(np.mean([p.mu for p in params]))
+        for k, (geom, link) in enumerate(hand_geoms):
+            if link in tips:
+                continue
+            if not geom.name:
+                geom.name = f"hand_collision_{k}"
+            pair = spec.add_pair(geomname1=geom.name, geomname2=OBJECT_GEOM, condim=3,
+                                 name=f"hand_{geom.name}")
+            pair.friction = [mu, mu, 0.0, 0.0, 0.0]
+            pair.solref = list(opts.solref)
+            pair.solimp = list(opts.solimp)
 
     qpos = np.zeros(model0.nq + 7)
     qpos[hand_qpos] = data0.qpos[hand_qpos]
