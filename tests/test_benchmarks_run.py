@@ -54,3 +54,22 @@ def test_verdict_agreement_row_is_the_docs_row():
     assert got[:-1] == want[:-1]  # grasp, max α, stable (λ_min), slip fraction, hold
     lost = float(want[-1].rstrip(" |"))
     assert abs(row["sim_lost"] - lost) <= 2 / row["sim_disturbances"] + 0.005
+
+
+def test_standard_set_objects_are_the_issues():
+    """benchmarks/synthesis.py --set standard: the eight objects, the three everyday ones
+    closed, non-convex meshes of at least 20 000 triangles, every one a search form of the
+    Allegro hand's four pads (no configuration: the grasp is searched for)."""
+    pytest.importorskip("trimesh")
+    bench = _load("synthesis")
+    assert set(bench.STANDARD) == {"ball", "cube", "box", "cylinder", "hex_prism", "mug",
+                                   "banana", "bottle"}
+    for name in ("mug", "banana", "bottle"):
+        scene = bench.standard_scene(name)
+        shape = scene.object.shape
+        assert shape.kind == "mesh" and len(shape.mesh.faces) >= 20_000
+        assert not shape.convex and shape.mesh.is_watertight
+        assert scene.object.mass == bench.STANDARD[name][1]
+        assert len(scene.spec.contacts) == 4 and scene.spec.configuration == "auto"
+    cube = bench.standard_scene("cube").object.shape
+    assert cube.size == (0.05, 0.05, 0.05)

@@ -169,3 +169,54 @@ def test_point_contacts_simulate_and_report():
     assert result.holds and np.max(result.force_error()) < 0.05
     data = json.loads(json.dumps(result.to_dict()))
     assert len(data["disturbances"]) == 13 and data["force_change_error"]["disturbances"] >= 0
+
+
+def test_hand_collisions_pair_every_link_but_the_pads_with_the_object(planned):
+    """SimOptions(hand_collisions=True): one contact pair per collision geom of the URDF
+    (palm and finger boxes), none for the fingertip links the pads stand for; without it,
+    only the pads touch the object; the scene compiles with those pairs and steps."""
+    from grasp_planner.mujoco import build_scene
+    from grasp_planner.sim import SimOptions
+    from grasp_planner.sim.run import Simulation
+
+    grasp, forces = planned
+    plain = build_scene(grasp, forces).spec
+    every = build_scene(grasp, forces, SimOptions(hand_collisions=True)).spec
+    pads = {p.name for p in plain.pairs}
+    assert len(pads) == len(grasp.contacts)
+    links = [p for p in every.pairs if p.name not in pads]
+    tips = {c.frame for c in grasp.contacts}
+    owners = {every.geom(p.geomname1).parent.name for p in links}
+    assert "palm_link" in owners and not owners & tips
+    # the Allegro URDF has one collision geom per link: every link but the four tips
+    assert len(links) == sum(1 for g in plain.geoms if g.group == 0
+                             and not g.name.startswith("pad_")) - len(tips) - 1
+    sim = Simulation(grasp, forces, SimOptions(hand_collisions=True))
+    assert sim.model.npair == len(every.pairs)
+    assert np.isfinite(sim.run(0.05).drift)
+
+
+def test_a_mesh_object_builds_with_its_mass_and_inertia(tmp_path):
+    """build_scene takes a mesh object (its convex hull collides): the body has the file's
+    mass and the uniform solid's inertia about the COM, that of the same box primitive."""
+    import trimesh
+    import yaml
+
+    from grasp_planner.mujoco import build_scene
+
+    path = tmp_path / "box.stl"
+    doc = yaml.safe_load((SPHERE.parent / "allegro_box.yaml").read_text())
+    size = doc["object"]["shape"]["box"]["size"]
+    path.write_bytes(trimesh.exchange.stl.export_stl(trimesh.creation.box(extents=size)))
+    grasp = gp.build_grasp(None, gp.load_scene(SPHERE.parent / "allegro_box.yaml"))
+    forces = gp.optimize_forces(grasp, model="linear", objective="min_alpha").forces
+    box = build_scene(grasp, forces).spec.compile()
+    doc["object"]["shape"] = {"mesh": {"path": str(path)}}
+    from grasp_planner.scene import Scene
+
+    scene = Scene.from_dict(doc, source=str(tmp_path / "mesh.yaml"))
+    meshed = gp.build_grasp(None, scene)
+    model = build_scene(meshed, forces).spec.compile()
+    a, b = box.body("object"), model.body("object")
+    assert b.mass[0] == pytest.approx(a.mass[0])
+    np.testing.assert_allclose(np.sort(b.inertia), np.sort(a.inertia), rtol=1e-6)
