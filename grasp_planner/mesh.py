@@ -391,7 +391,9 @@ class Mesh(Shape):
         from .sdf import distance_field
 
         if "_field" not in self.__dict__:  # (a frozen dataclass: kept beside its fields)
-            self.__dict__["_field"] = distance_field(self.mesh, self.digest, self.scale)
+            # a flat-faced mesh has no facets' staircase to smooth (grasp_planner.sdf)
+            self.__dict__["_field"] = distance_field(self.mesh, self.digest, self.scale,
+                                                     smooth=self.facet_width is not None)
         return self.__dict__["_field"]
 
     def distance(self, points) -> tuple[np.ndarray, np.ndarray]:

@@ -21,7 +21,10 @@ it asks a :class:`DistanceField` instead:
   values φ are smoothed by a Gaussian G of :data:`SMOOTHING` nodes, *twiced* (Tukey):
   G(2φ − Gφ), which removes G's own shift of a curved surface (about σ² times its mean
   curvature) to second order: on that ball the normal wanders by 0.12°, the surface is
-  within 0.03 mm (0.18° and 0.08 mm with G alone);
+  within 0.03 mm (0.18° and 0.08 mm with G alone). It also spreads the kinks of φ (the
+  medial surface under a sharp edge, 3 mm below a hex prism's face 5 mm from its edge)
+  up to the surface: so a flat-faced mesh, whose faces have no staircase (no smooth
+  edges, ``Mesh.facet_width`` None), is not smoothed;
 - **the interpolant**: the cubic B-spline through the smoothed node values (coefficients by
   ``scipy.ndimage.spline_filter``, mirror boundary), φ̃(p) = Σ c_abc B(u−a) B(v−b) B(w−c)
   over the 4 × 4 × 4 nodes about p (u, v, w = (p − origin) / h), and its gradient, the
@@ -170,8 +173,10 @@ class DistanceField:
         self.values: np.ndarray | None = None  # the exact node values, when just built
 
     @classmethod
-    def build(cls, mesh, margin: float = MARGIN, nodes: int = NODES) -> DistanceField:
-        """The field of a closed, outward trimesh ``mesh`` (exact values at every node)."""
+    def build(cls, mesh, margin: float = MARGIN, nodes: int = NODES,
+              smooth: bool = True) -> DistanceField:
+        """The field of a closed, outward trimesh ``mesh`` (exact values at every node),
+        smoothed unless ``smooth`` is False (a flat-faced mesh has no staircase to hide)."""
         from scipy.ndimage import gaussian_filter, spline_filter
 
         lo, hi = np.asarray(mesh.bounds, dtype=float)
@@ -188,9 +193,12 @@ class DistanceField:
         values = np.concatenate([exact.query(grid[i:i + _BATCH])[0]
                                  for i in range(0, len(grid), _BATCH)])
         values = values.reshape(count)
-        blur = gaussian_filter(values, SMOOTHING, mode="nearest")
-        smooth = gaussian_filter(2.0 * values - blur, SMOOTHING, mode="nearest")
-        field = cls(lo, h, spline_filter(smooth, order=3, mode="mirror"))
+        if smooth:
+            blur = gaussian_filter(values, SMOOTHING, mode="nearest")
+            values_used = gaussian_filter(2.0 * values - blur, SMOOTHING, mode="nearest")
+        else:
+            values_used = values
+        field = cls(lo, h, spline_filter(values_used, order=3, mode="mirror"))
         field.values = values
         return field
 
@@ -297,21 +305,23 @@ def _bspline(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return w, dw
 
 
-def field_key(digest: str, scale, margin: float, nodes: int) -> str:
+def field_key(digest: str, scale, margin: float, nodes: int, smooth: bool = True) -> str:
     """The cache key of a mesh file's field: its bytes' SHA-256, the scale, the grid."""
     scale = np.broadcast_to(np.asarray(scale, dtype=float), (3,))
-    text = f"v{VERSION}:{digest}:{scale.tolist()}:{margin!r}:{nodes}:{SMOOTHING!r}"
+    smoothing = SMOOTHING if smooth else 0.0
+    text = f"v{VERSION}:{digest}:{scale.tolist()}:{margin!r}:{nodes}:{smoothing!r}"
     return hashlib.sha256(text.encode()).hexdigest()
 
 
 def distance_field(mesh, digest: str, scale, margin: float | None = None,
-                   nodes: int | None = None) -> DistanceField:
+                   nodes: int | None = None, smooth: bool = True) -> DistanceField:
     """The field of ``mesh`` (read from a file of SHA-256 ``digest``, scaled by ``scale``):
     from memory, else from the disk cache, else built (and cached). ``margin`` and
-    ``nodes`` default to :data:`MARGIN` and :data:`NODES`."""
+    ``nodes`` default to :data:`MARGIN` and :data:`NODES`; ``smooth`` see
+    :meth:`DistanceField.build`."""
     margin = MARGIN if margin is None else margin
     nodes = NODES if nodes is None else nodes
-    key = field_key(digest, scale, margin, nodes)
+    key = field_key(digest, scale, margin, nodes, smooth)
     field = _memory.get(key)
     if field is not None:
         _memory.move_to_end(key)
@@ -319,7 +329,7 @@ def distance_field(mesh, digest: str, scale, margin: float | None = None,
     path = cache_dir() / f"{key}.npz"
     field = DistanceField.load(path, key) if path.is_file() else None
     if field is None:
-        field = DistanceField.build(mesh, margin, nodes)
+        field = DistanceField.build(mesh, margin, nodes, smooth)
         try:
             field.save(path, key)
         except OSError:

@@ -187,3 +187,24 @@ def test_search_view_keeps_contacts_off_the_sharp_edges(tmp_path, monkeypatch):
     off = exact < 0.005 - view.field.spacing
     assert np.max(np.abs(got - exact)[off]) < 5e-4  # a tenth of the margin (corners: kinks)
     assert np.all(got[~off] > 0.0015)  # at the edges (rounded by the spline): pushed away
+
+
+def test_a_flat_faced_mesh_keeps_its_faces(tmp_path, monkeypatch):
+    """The shipped hex prism (flat faces, sharp edges only): its field is not smoothed, so
+    on the faces 8 mm or more from an edge φ̃ is within 0.1 mm of 0 and ν̃ within 3° of the
+    face's normal (smoothed, the medial kinks under the edges reach the faces: 0.8 mm)."""
+    from pathlib import Path
+
+    monkeypatch.setenv("GRASP_PLANNER_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(sdf, "NODES", 40_000)
+    path = Path(__file__).resolve().parent.parent / "robots" / "meshes" / "hex_prism.stl"
+    mesh = Mesh(str(path))
+    assert mesh.facet_width is None
+    view = mesh.for_search()
+    points, faces = trimesh.sample.sample_surface(mesh.mesh, 600, seed=6)
+    inner = mesh.edge_violation(points, 0.008) == 0
+    assert inner.sum() > 100
+    assert np.max(np.abs(view.signed_distance(points[inner]))) < 1e-4
+    cosine = np.einsum("ij,ij->i", view.outward_normal(points[inner]),
+                       mesh.mesh.face_normals[faces[inner]])
+    assert np.degrees(np.arccos(np.min(cosine))) < 3.0  # the spline's ringing at the kinks
