@@ -39,6 +39,8 @@ file's external wrench), then from the held state a push of 10 m g along each of
 push the object is within 2 cm and 15° of its planned pose. A mesh collides in MuJoCo as
 its convex hull (exact for the hex prism; for the mug, banana and bottle only where the
 pads touch the hull). ``--quick``: 6 candidates of the ball and the mug, the top 2.
+``--require nominal|stable|robust``: the level a holding grasp must reach (default the
+search's, stable).
 """
 
 from __future__ import annotations
@@ -159,8 +161,9 @@ def standard(args) -> int:
     top = 2 if args.quick else args.top
     hand = load_hand("allegro_right_hand")
     print(f"standard set: {os.cpu_count()} cores, {args.workers} workers, n = {n}, seed "
-          f"{args.seed}, MuJoCo check of the top {0 if args.no_sim else top}; anchor BODex "
-          f"~{BODEX_GRASPS_PER_S:g} grasps/s (RTX 3090)")
+          f"{args.seed}, holding = reaching {args.require}, MuJoCo check of the top "
+          f"{0 if args.no_sim else top}; anchor BODex ~{BODEX_GRASPS_PER_S:g} grasps/s "
+          "(RTX 3090)")
     rows = []
     for name in names:
         load0 = load()
@@ -171,7 +174,8 @@ def standard(args) -> int:
         if triangles is not None:
             shape.field  # noqa: B018  (built or read once, before the clock of the search)
         prepare = time.perf_counter() - t0
-        result = search_grasps(hand, scene, n, seed=args.seed, workers=args.workers)
+        result = search_grasps(hand, scene, n, seed=args.seed, workers=args.workers,
+                               require=args.require)
         load1 = load()
         counts = result.counts()
         holds = counts["holds"]
@@ -240,6 +244,8 @@ def main(argv=None) -> int:
     parser.add_argument("--no-sim", action="store_true", help="no MuJoCo check")
     parser.add_argument("--quick", action="store_true", help="a smoke run of the set")
     parser.add_argument("--json", help="write the standard set's rows to this file")
+    parser.add_argument("--require", choices=("nominal", "stable", "robust"),
+                        default="stable", help="the standard set's gate (default stable)")
     args = parser.parse_args(argv)
     if args.set == "standard":
         return standard(args)
