@@ -212,8 +212,8 @@ def test_plan_uses_and_reports_the_pads_at_the_planned_forces(sphere_plan):
     stats = gp.disturbances.evaluate_disturbances(
         held, forces, gp.stiffness.force_sensitivity(held),
         gp.disturbances.sample_wrenches(1.0, 0.05, 400, 0))
-    assert report.disturbances["slip_fraction"] == stats.slip_fraction
-    assert report.disturbances["alpha_max"] == pytest.approx(stats.alpha_max, rel=1e-9)
+    assert report.disturbances.slip_fraction == stats.slip_fraction
+    assert report.disturbances.alpha_max == pytest.approx(stats.alpha_max, rel=1e-9)
     assert report.to_dict()["contacts"][0]["pad_stiffness"]["source"] == "hertz"
 
 

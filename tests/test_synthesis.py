@@ -63,7 +63,7 @@ def test_default_rank_orders_by_what_survives(hand, result):
     for c in result.ranked:
         scene = Scene.from_dict(c.document)
         report = plan(hand, scene, samples=200, redistribute=False)
-        fraction = report.disturbances["slip_fraction"]
+        fraction = report.disturbances.slip_fraction
         assert c.score == fraction == c.slip_fraction
         margin = plan(hand, scene, objective="max_margin", disturbances=False).min_margin
         assert c.margin == pytest.approx(margin, rel=1e-9)

@@ -165,8 +165,6 @@ def _shape_geom(spec, body, shape, mass: float, com: np.ndarray) -> None:
     elif kind == "cylinder":
         r, length = shape.radius, shape.length
         geom = body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r, length / 2, 0])
-        side = mass * (3 * r**2 + length**2) / 12.0
-        inertia = np.array([side, side, 0.5 * mass * r**2])
     elif kind == "mesh":
         # MuJoCo's collisions of a mesh are those of its convex hull; the inertia of the
         # uniform solid, from trimesh, about the COM (the mesh frame's axes)
@@ -183,10 +181,9 @@ def _shape_geom(spec, body, shape, mass: float, com: np.ndarray) -> None:
         tensor = tensor + mass * (float(shift @ shift) * np.eye(3) - np.outer(shift, shift))
         body.fullinertia = [tensor[0, 0], tensor[1, 1], tensor[2, 2], tensor[0, 1],
                             tensor[0, 2], tensor[1, 2]]
-        inertia = None
     else:  # pragma: no cover - every shape of grasp_planner.shapes is handled
         raise InputError(f"object.shape: {kind} has no MuJoCo geom")
-    inertia = shape_inertia(shape, mass)
+    inertia = shape_inertia(shape, mass) if kind != "mesh" else None
     geom.name = OBJECT_GEOM
     geom.rgba = [0.85, 0.55, 0.2, 1.0]
     body.explicitinertial = True
