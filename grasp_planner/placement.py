@@ -92,7 +92,11 @@ class Fingertip:
 
 
 def fingertips(hand, scene) -> list[Fingertip]:
-    """The pads of a scene's contacts on ``hand`` (spherical unless ``pad_normal`` is given)."""
+    """The pads of a scene's contacts on ``hand`` (spherical unless ``pad_normal`` is given;
+    a contact without ``offset`` gets the pad found from the collision geometry,
+    :func:`grasp_planner.pad_geometry.find_pads`)."""
+    from .pad_geometry import require_pad
+
     tips = []
     for c, spec in zip(scene.contacts, scene.spec.contacts, strict=True):
         try:
@@ -107,10 +111,11 @@ def fingertips(hand, scene) -> list[Fingertip]:
             tips.append(Fingertip(c.frame, fid, offset, 0.0, axis / np.linalg.norm(axis)))
             continue
         radius = float(np.linalg.norm(offset))
-        if not radius > 1e-6:
-            raise scene.error(f"{c.field}.offset", "a grasp search needs the pad: the offset "
-                              "from the fingertip sphere's centre (the frame) to the pad's "
-                              "centre, or pad_normal for a flat pad")
+        if not radius > 1e-6:  # no offset: the pad found from the collision geometry
+            pad = require_pad(hand, c.frame, f"{scene.source}: {c.field}.offset")
+            tips.append(Fingertip(c.frame, fid, pad.centre, 0.0 if pad.flat else pad.radius,
+                                  pad.normal))
+            continue
         tips.append(Fingertip(c.frame, fid, np.zeros(3), radius, offset / radius))
     return tips
 
