@@ -156,6 +156,28 @@ def catalog_text(hands: bool = True, examples: bool = True) -> str:
     return "\n".join(lines) + "\n"
 
 
+def hand_text(robot) -> str:
+    """The text of ``plan-grasp --list-hands ROBOT``: the hand's file, its fingertip frames
+    and the pad found on each (:func:`grasp_planner.pad_geometry.find_pads`, in the
+    fingertip frame). Raises the loading's InputError / UnknownNameError."""
+    from .hand import load_hand
+    from .pad_geometry import find_pads
+
+    with _quiet_stderr():
+        hand = load_hand(robot)
+    tips = finger_tips(hand)
+    lines = [f"{hand.name} ({hand.file_format.upper()} {hand.urdf_path}): {hand.nv} joints, "
+             f"{len(tips)} fingertips (frame: pad in the fingertip frame)"]
+    if not tips:
+        lines.append(f"  no fingers found (a hand has at least {MIN_FINGERS} branches of two "
+                     f"joints, tips within {MAX_SPAN:g} m of the palm)")
+    for frame, pad in find_pads(hand, tips).items():
+        lines.append(f"  {frame}: " + (pad.describe() if pad is not None else
+                                       "no pad found (no collision geometry facing the "
+                                       "flexion of its joint)"))
+    return "\n".join(lines) + "\n"
+
+
 @contextlib.contextmanager
 def _quiet_stderr():
     try:
@@ -173,4 +195,5 @@ def _quiet_stderr():
 
 
 __all__ = ["MAX_SPAN", "MIN_FINGERS", "bundled_examples", "catalog_text", "examples_dir",
-           "find_example", "finger_tips", "known_hands", "looks_like_name", "search_examples"]
+           "find_example", "finger_tips", "hand_text", "known_hands", "looks_like_name",
+           "search_examples"]

@@ -111,7 +111,13 @@ def build_parser() -> argparse.ArgumentParser:
                         help="write the planned grasp as a MuJoCo MJCF scene to PATH ('-' for "
                              "standard output)")
     parser.add_argument("--list-hands", action="store_true",
-                        help="list the known robots that are hands, with their fingertip frames")
+                        help="list the known robots that are hands, with their fingertip "
+                             "frames; with a ROBOT (a name, URDF or MJCF file): that hand's "
+                             "fingertip frames and the pads found on them")
+    parser.add_argument("--package-path", action="append", metavar="DIR", default=[],
+                        help="a folder of ROS packages for package:// mesh files, searched "
+                             "before ROS_PACKAGE_PATH and the URDF's folder and its parents "
+                             "(repeatable)")
     parser.add_argument("--list-examples", action="store_true",
                         help="list the bundled example object files")
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
@@ -178,6 +184,18 @@ def _main(argv: Sequence[str] | None) -> int:
     except _UsageError as exc:
         _say(f"plan-grasp: error: {exc}")
         return EXIT_BAD_INPUT
+    if args.package_path or (args.list_hands and (args.robot or args.object)):
+        from .catalog import hand_text
+        from .mesh_paths import set_package_path
+
+        try:
+            set_package_path(args.package_path)
+            if args.list_hands and (args.robot or args.object):
+                sys.stdout.write(hand_text(args.robot or args.object))
+                return EXIT_HOLDS
+        except GraspPlannerError as exc:
+            _say(f"plan-grasp: error: {exc}")
+            return EXIT_BAD_INPUT
     if args.list_hands or args.list_examples:
         from .catalog import catalog_text
 

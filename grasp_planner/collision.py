@@ -63,14 +63,10 @@ def hand_geometry(hand) -> pin.GeometryModel:
     """The hand's URDF collision geometry (one ``GeometryObject`` per ``<collision>``),
     read once per hand and cached, heavy meshes replaced by convex stand-ins (see the
     module docstring); callers that add objects work on a copy."""
-    import coal  # noqa: F401  (coal's types must be registered before building)
-
     with _geometry_lock:
         model = _geometry.get(hand)
         if model is None:
-            dirs = [str(p) for p in list(hand.urdf_path.parents)[:4]]
-            model = pin.buildGeomFromUrdf(hand.model, str(hand.urdf_path),
-                                          pin.GeometryType.COLLISION, package_dirs=dirs)
+            model = hand.geometry("collision")  # mesh files: grasp_planner.mesh_paths
             _simplified[hand] = _convexify(model)
             _geometry[hand] = model
     return model

@@ -96,7 +96,8 @@ def resolve_robot(robot: str | os.PathLike,
     base = Path(base_dir) if base_dir is not None else Path.cwd()
     text = os.fspath(robot)
     index = _robot_index()
-    is_path = (isinstance(robot, os.PathLike) or text.endswith(".urdf") or "/" in text
+    is_path = (isinstance(robot, os.PathLike) or text.endswith((".urdf", ".xml", ".mjcf"))
+               or "/" in text
                or os.sep in text or (text not in index and (base / text).is_file()))
     if not is_path and text not in index and (base / text).is_dir():
         raise InputError(f"{printable(text)}: is a folder, not a URDF file or a robot name")
@@ -236,19 +237,48 @@ def _primaries_first(root: ET.Element, mimics) -> dict[str, str]:
     return renamed
 
 
-def _parse_urdf(path: Path) -> tuple[pin.Model, dict[str, Mimic]]:
-    """The Pinocchio model of a URDF file and its mimic joints; InputError (one line) for
-    anything unusable.
+def _parse_hand(path: Path) -> tuple[pin.Model, dict[str, Mimic], str]:
+    """The Pinocchio model of a URDF or MJCF file, its mimic joints and its format
+    (``urdf`` or ``mjcf``, from the root element, whatever the suffix)."""
+    name = printable(str(path))
+    text = read_input(path, "robot file", MAX_URDF_FILE)
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise InputError(f"{name}: not valid XML ({exc})") from None
+    if root.tag == "mujoco":
+        return _parse_mjcf(path), {}, "mjcf"
+    if root.tag != "robot":
+        raise InputError(f"{name}: neither a URDF (<robot>) nor an MJCF (<mujoco>) file "
+                         f"(root element <{printable(root.tag)[:40]}>)")
+    model, mimics = _parse_urdf(path, text, root)
+    return model, mimics, "urdf"
+
+
+def _parse_mjcf(path: Path) -> pin.Model:
+    """The Pinocchio model of an MJCF file (``pinocchio.buildModelFromMJCF``); InputError
+    (one line) for anything unusable. MJCF joint equalities (couplings) are not read: such
+    joints stay independent."""
+    name = printable(str(path))
+    with _captured_stderr() as captured:
+        try:
+            model = pin.buildModelFromMJCF(str(path))
+        except (ValueError, RuntimeError) as exc:
+            detail = "; ".join(captured.lines) or printable(str(exc))
+            raise InputError(f"{name}: not a valid MJCF model ({detail[:300]})") from None
+    if model.njoints <= 1:
+        raise InputError(f"{name}: the MJCF has no movable joints (a hand needs at least one)")
+    return model
+
+
+def _parse_urdf(path: Path, text: str, root: ET.Element) -> tuple[pin.Model, dict[str, Mimic]]:
+    """The Pinocchio model of a URDF file (its ``text``, parsed as ``root``) and its mimic
+    joints; InputError (one line) for anything unusable.
 
     urdfdom prints its complaints ("Error: ... at line 607 in joint.cpp") on file
     descriptor 2; they are captured around the parse and folded into the message.
     """
     name = printable(str(path))
-    text = read_input(path, "URDF file", MAX_URDF_FILE)
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise InputError(f"{name}: not valid XML ({exc})") from None
     mimics = _mimics(root)
     with _captured_stderr() as captured:
         try:
@@ -329,10 +359,11 @@ class Hand:
 
     def __init__(self, model: pin.Model, name: str, urdf_path: Path,
                  mimic: Mapping[str, Mimic] | None = None,
-                 locked_joints: Mapping[str, float] | None = None):
+                 locked_joints: Mapping[str, float] | None = None, file_format: str = "urdf"):
         self.model = model
         self.name = name
         self.urdf_path = Path(urdf_path)
+        self.file_format = file_format
         self.mimic: dict[str, Mimic] = {n: m for n, m in (mimic or {}).items()
                                         if model.existJointName(n)}
         self.locked_joints: dict[str, float] = dict(locked_joints or {})
@@ -504,11 +535,32 @@ class Hand:
         ids += [base.model.getJointId(m.joint) for m in base.mimic.values()
                 if m.primary in values]  # (Pinocchio cannot keep a mimic of a fixed joint)
         model = pin.buildReducedModel(base.model, sorted(set(ids)), q)
-        hand = Hand(model, base.name, base.urdf_path, base.mimic, values)
+        hand = Hand(model, base.name, base.urdf_path, base.mimic, values, base.file_format)
         hand._unlocked = base
         with _cache_lock:
             hand = base._reduced.setdefault(key, hand)
         return hand
+
+    def geometry(self, kind: str = "collision") -> pin.GeometryModel:
+        """A new ``pinocchio.GeometryModel`` of the hand's ``collision`` or ``visual``
+        geometry: a URDF's with its mesh files resolved by
+        :func:`grasp_planner.mesh_paths.resolved_urdf` (one InputError line for a mesh not
+        found), an MJCF's by Pinocchio's MJCF parser (MuJoCo's ``meshdir`` rules)."""
+        import coal  # noqa: F401  (coal's types must be registered before building)
+
+        from .mesh_paths import resolved_urdf
+
+        kinds = {"collision": pin.GeometryType.COLLISION, "visual": pin.GeometryType.VISUAL}
+        path = self.urdf_path
+        text = None if self.file_format == "mjcf" else resolved_urdf(
+            path, read_input(path, "URDF file", MAX_URDF_FILE), (kind,))
+        try:
+            if text is None:
+                return pin.buildGeomFromMJCF(self.model, str(path), kinds[kind])
+            return pin.buildGeomFromUrdfString(self.model, text, kinds[kind])
+        except (ValueError, RuntimeError) as exc:
+            raise InputError(f"{printable(str(path))}: cannot read the {kind} geometry "
+                             f"({printable(str(exc))[:200]})") from None
 
     def effort_problems(self, largest: float = 50.0) -> tuple[list[str], list[str]]:
         """(joints whose URDF effort limit exceeds ``largest`` [N·m or N], joints with none).
@@ -569,8 +621,8 @@ def load_hand(robot: str | os.PathLike, *, cache: bool = True) -> Hand:
             hand = _cache.get(key)
         if hand is not None:
             return hand
-    model, mimic = _parse_urdf(path)
-    hand = Hand(model, name, path, mimic)
+    model, mimic, file_format = _parse_hand(path)
+    hand = Hand(model, name, path, mimic, file_format=file_format)
     if cache:
         with _cache_lock:
             _cache[key] = hand

@@ -65,17 +65,13 @@ def _primitive(geometry) -> Mesh | None:
 def hand_meshes(hand, q) -> list[tuple[str, Mesh, tuple[float, ...]]]:
     """(name, mesh in the hand frame, RGB in [0, 1]) of every visual geometry of the hand at q.
 
-    Mesh files are looked up with every ancestor folder of the URDF as a package
-    directory (``package://`` URIs). Empty when the URDF has no visual geometry.
+    Mesh files are found as for the planner (:mod:`grasp_planner.mesh_paths`: the
+    ``--package-path`` folders, ``ROS_PACKAGE_PATH``, the URDF's folder and its parents).
+    Empty when the hand has no visual geometry.
     """
     import pinocchio as pin
 
-    dirs = [str(p) for p in Path(hand.urdf_path).parents]
-    try:
-        geom = pin.buildGeomFromUrdf(hand.model, str(hand.urdf_path), pin.GeometryType.VISUAL,
-                                     package_dirs=dirs)
-    except (ValueError, RuntimeError) as exc:
-        raise InputError(f"{hand.urdf_path}: cannot read the visual geometry ({exc})") from exc
+    geom = hand.geometry("visual")
     data = geom.createData()
     pin.forwardKinematics(hand.model, hand.data, np.asarray(q, dtype=float))
     pin.updateGeometryPlacements(hand.model, hand.data, geom, data)

@@ -105,9 +105,10 @@ class Pad:
 
     def describe(self) -> str:
         mm = np.round(1e3 * self.point, 1) + 0.0
+        n = np.round(self.normal, 2) + 0.0  # + 0.0: no "-0.00"
         shape = "flat" if self.flat else f"radius {1e3 * self.radius:.3g} mm"
         return (f"pad at [{mm[0]:g}, {mm[1]:g}, {mm[2]:g}] mm, normal "
-                f"[{self.normal[0]:.2f}, {self.normal[1]:.2f}, {self.normal[2]:.2f}], {shape}, "
+                f"[{n[0]:.2f}, {n[1]:.2f}, {n[2]:.2f}], {shape}, "
                 f"cap {np.rad2deg(self.half_angle):.0f}°")
 
 

@@ -469,16 +469,15 @@ def _urdf_meshes(urdf: Path) -> list[Path]:
         text = read_input(urdf, "URDF file", MAX_URDF_FILE)
     except InputError:
         return []
+    from .mesh_paths import resolve_mesh
+
     names = re.findall(r"""<mesh\s[^>]*filename\s*=\s*["']([^"']+)["']""", text)
     out = []
     for name in dict.fromkeys(names[:MAX_URDF_MESHES]):
-        if name.startswith("package://"):
-            rest = name.removeprefix("package://")
-            candidates = [folder / rest for folder in urdf.parents]
-        else:
-            path = Path(name.removeprefix("file://"))
-            candidates = [path if path.is_absolute() else urdf.parent / path]
-        out += [p for p in candidates if p.is_file()][:1]
+        try:
+            out.append(resolve_mesh(urdf, name))  # the planner's resolver
+        except InputError:
+            continue
     return out
 
 

@@ -2,10 +2,12 @@
 
 - The hand comes from its URDF through MuJoCo's own URDF import, with the compiler
   options it needs (``balanceinertia``: the Allegro URDF's inertias violate the triangle
-  inequality; ``fusestatic`` off so the fingertip links keep their bodies). Every mesh
-  file name (``package://`` in example-robot-data, or relative to the URDF) is resolved
-  to an absolute path before the import, so meshes may sit in any number of folders
-  (dex-urdf's hands keep visual and collision meshes apart). The hand's own geoms stay
+  inequality; ``fusestatic`` off so the fingertip links keep their bodies), or from its
+  MJCF file as it is. Every URDF mesh file name (``package://``, relative or absolute) is
+  resolved to an absolute path before the import by the planner's resolver
+  (:mod:`grasp_planner.mesh_paths`), so meshes may sit in any number of folders
+  (dex-urdf's hands keep visual and collision meshes apart). The exported file is
+  portable: :func:`export_mjcf` copies the mesh files beside it. The hand's own geoms stay
   as visuals (``contype = conaffinity = 0``).
 - Joints not in q: MuJoCo's URDF import turns each ``<mimic>`` into a joint equality
   q_m = c + k q_p; each locked joint (``locked_joints``) gets one holding it at its
@@ -36,7 +38,6 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
@@ -82,27 +83,19 @@ class SimScene:
     options: SimOptions = field(default_factory=SimOptions)
 
 
-#: a URDF ``<mesh filename="...">`` attribute: (prefix, quote, file name)
-_MESH_FILE = re.compile(r"""(<mesh\s[^>]*?filename\s*=\s*)(["'])(.*?)\2""", re.S)
-
-
 def _urdf_with_compiler(urdf: Path) -> str:
     """The URDF text with a ``<mujoco><compiler .../></mujoco>`` extension element and
-    every mesh file name resolved to its absolute path (:func:`_resolve_mesh`).
+    every mesh file name resolved to its absolute path
+    (:func:`grasp_planner.mesh_paths.resolved_urdf`, as for the planner and ``--html``).
 
     MuJoCo's URDF import takes one ``meshdir`` for every mesh; dex-urdf's hands keep
     their visual and collision meshes in two folders, so each file is named in full
     instead (``strippath`` off).
     """
-    text = urdf.read_text()
+    from ..files import MAX_URDF_FILE, read_input
+    from ..mesh_paths import resolved_urdf
 
-    def absolute(match: re.Match) -> str:
-        path = _resolve_mesh(urdf, match.group(3))
-        if not path.is_file():
-            raise InputError(f"{urdf}: mesh {match.group(3)} not found ({path})")
-        return f"{match.group(1)}{quoteattr(str(path))}"
-
-    text = _MESH_FILE.sub(absolute, text)
+    text = resolved_urdf(urdf, read_input(urdf, "URDF file", MAX_URDF_FILE))
     attrs = 'balanceinertia="true" discardvisual="false" fusestatic="false" strippath="false"'
     element = f"<mujoco><compiler {attrs}/></mujoco>"
     text, n = re.subn(r"(<robot\b[^>]*>)", lambda m: m.group(1) + element, text, count=1)
@@ -111,21 +104,17 @@ def _urdf_with_compiler(urdf: Path) -> str:
     return text
 
 
-def _resolve_mesh(urdf: Path, name: str) -> Path:
-    if name.startswith("package://"):
-        import importlib.metadata
+def _hand_spec(hand):
+    """The MjSpec of the hand: MuJoCo's URDF import of its URDF, or its MJCF file."""
+    import mujoco
 
-        rest = name.removeprefix("package://")
-        try:
-            files = importlib.metadata.files("example-robot-data") or []
-        except importlib.metadata.PackageNotFoundError:
-            files = []
-        for f in files:
-            if str(f).endswith(rest):
-                return Path(str(f.locate())).resolve()
-        raise InputError(f"{urdf}: mesh {name} not found (example-robot-data)")
-    path = Path(name.removeprefix("file://"))
-    return path if path.is_absolute() else (urdf.parent / path).resolve()
+    try:
+        if hand.file_format == "mjcf":
+            return mujoco.MjSpec.from_file(str(hand.urdf_path))
+        return mujoco.MjSpec.from_string(_urdf_with_compiler(hand.urdf_path))
+    except ValueError as exc:
+        raise InputError(f"{hand.urdf_path}: MuJoCo cannot read the hand "
+                         f"({str(exc).splitlines()[0][:200]})") from None
 
 
 def _quat_wxyz(R: np.ndarray) -> np.ndarray:
@@ -189,7 +178,7 @@ def build_scene(grasp, forces, options: SimOptions | None = None) -> SimScene:
         raise InputError(f"cone: must be 'elliptic' or 'pyramidal' (got {opts.cone!r})")
     forces = np.asarray(forces, dtype=float)
     params = contact_params(grasp, forces, opts.spin)
-    spec = mujoco.MjSpec.from_string(_urdf_with_compiler(hand.urdf_path))
+    spec = _hand_spec(hand)
     spec.modelname = f"{grasp.robot}_{grasp.name}"
     spec.option.timestep = opts.timestep
     spec.option.cone = (mujoco.mjtCone.mjCONE_ELLIPTIC if opts.cone == "elliptic"
@@ -307,15 +296,64 @@ def _hand_qpos(model, hand, names: list[str], q) -> np.ndarray:
 def export_mjcf(grasp, forces, path, options: SimOptions | None = None) -> SimScene:
     """Write the scene's MJCF to ``path`` (atomically) and return the scene.
 
-    The file loads with ``mujoco.MjModel.from_xml_path(path)``; its mesh paths are
-    absolute (the hand's own files), so it can be moved, but not to another machine
-    without the hand's meshes at the same place.
+    The file loads with ``mujoco.MjModel.from_xml_path(path)``. It is portable: the
+    hand's mesh (and texture) files are copied into the folder ``<stem>_meshes/`` beside
+    it and named relative to it, so the scene and that folder can be moved together.
     """
     from ..files import write_output
 
     built = build_scene(grasp, forces, options)
-    write_output(path, mjcf_text(built), flag="--export-mujoco")
+    text = _relative_assets(mjcf_text(built), _copy_assets(built.spec, Path(path), grasp.hand))
+    write_output(path, text, flag="--export-mujoco")
     return built
+
+
+def _copy_assets(spec, path: Path, hand) -> dict[str, str]:
+    """Copy the spec's mesh and texture files into ``<stem>_meshes/`` beside ``path``;
+    their new names relative to path's folder, by name in the spec (each file once; two
+    files of one name get a suffix)."""
+    import shutil
+
+    base = hand.urdf_path.parent
+    meshdir = Path(spec.compiler.meshdir or "")
+    texturedir = Path(spec.compiler.texturedir or "")
+    folder = path.parent / f"{path.stem}_meshes"
+    renamed: dict[str, str] = {}
+    used: dict[str, Path] = {}
+    for assets, where in ((spec.meshes, meshdir), (spec.textures, texturedir)):
+        for asset in assets:
+            name = asset.file
+            if not name or name in renamed:
+                continue
+            source = Path(name) if Path(name).is_absolute() else base / where / name
+            if not source.is_file():
+                raise InputError(f"{hand.urdf_path}: mesh {name} not found ({source})")
+            target = source.name
+            k = 1
+            while target in used and used[target] != source.resolve():
+                target, k = f"{source.stem}_{k}{source.suffix}", k + 1
+            if target not in used:
+                folder.mkdir(exist_ok=True)
+                shutil.copyfile(source, folder / target)
+                used[target] = source.resolve()
+            renamed[name] = f"{folder.name}/{target}"
+    return renamed
+
+
+def _relative_assets(text: str, renamed: dict[str, str]) -> str:
+    """The MJCF ``text`` with its asset files renamed (``file`` attributes) and no
+    ``meshdir``/``texturedir``: the names are relative to the scene file's folder."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(text)
+    for element in root.iter():
+        name = element.get("file")
+        if name in renamed:
+            element.set("file", renamed[name])
+        if element.tag == "compiler":
+            for key in ("meshdir", "texturedir", "assetdir"):
+                element.attrib.pop(key, None)
+    return ET.tostring(root, encoding="unicode")
 
 
 def mjcf_text(built: SimScene) -> str:
