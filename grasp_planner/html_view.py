@@ -2,7 +2,8 @@
 
 Drawn from a :class:`~grasp_planner.result.PlanResult`: the hand from its URDF visual
 geometry at the planned configuration q (Pinocchio ``buildGeomFromUrdf(VISUAL)``,
-meshes read with ``trimesh``, placed at oMg(q)), the object's shape, each contact's
+meshes read with ``trimesh``, placed at oMg(q)), the pads found from the collision
+geometry (:mod:`grasp_planner.pad_geometry`), the object's shape, each contact's
 frame (t1 red, t2 green, n blue), friction cone and force arrow, with hover text
 giving α, f_n, ‖f_t‖, m_n, A and the margin. A hand without visual geometry is drawn
 as its skeleton (:func:`grasp_planner.geometry3d.hand_skeleton`).
@@ -177,6 +178,11 @@ def figure(result: PlanResult):
                               sizeref=0.08 * size, colorscale=[[0, "rgb(200,20,20)"],
                                                               [1, "rgb(200,20,20)"]],
                               showscale=False, name="force heads", hoverinfo="skip"))
+    if grasp.hand is not None and grasp.q is not None:
+        pad_trace = _pads_trace(go, grasp.hand, grasp.q, [c.frame for c in grasp.contacts],
+                                0.1 * size)
+        if pad_trace is not None:
+            traces.append(pad_trace)
     traces.append(go.Scatter3d(x=P[:, 0], y=P[:, 1], z=P[:, 2], mode="markers+text",
                                marker=dict(size=6, color=[c.alpha for c in report.contacts],
                                            colorscale="RdYlGn_r", cmin=0.0, cmax=1.0,
@@ -191,6 +197,40 @@ def figure(result: PlanResult):
                       legend=dict(itemsizing="constant", font=dict(size=11)),
                       margin=dict(l=0, r=0, t=50, b=0), template="plotly_white")
     return fig
+
+
+def _pads_trace(go, hand, q, frames: list[str], length: float):
+    """The pads found from the collision geometry on the contacts' frames
+    (:func:`grasp_planner.pad_geometry.find_pads`): each its centre and a segment of
+    ``length`` [m] along its normal, at q; None when no frame has a pad."""
+    import pinocchio as pin
+
+    from .pad_geometry import find_pads
+
+    data = hand.model.createData()
+    pin.framesForwardKinematics(hand.model, data, np.asarray(q, dtype=float))
+    xs: list[float | None] = []
+    ys: list[float | None] = []
+    zs: list[float | None] = []
+    for frame, pad in find_pads(hand, list(dict.fromkeys(frames))).items():
+        if pad is None:
+            continue
+        M = data.oMf[hand.frame_id(frame)]
+        R, t = np.asarray(M.rotation), np.asarray(M.translation)
+        a = R @ pad.point + t
+        b = a + length * (R @ pad.normal)
+        for x in (a, b):
+            xs.append(float(x[0]))
+            ys.append(float(x[1]))
+            zs.append(float(x[2]))
+        xs.append(None)
+        ys.append(None)
+        zs.append(None)
+    if not xs:
+        return None
+    return go.Scatter3d(x=xs, y=ys, z=zs, mode="lines+markers", name="pads found (normal)",
+                        line=dict(color="rgb(30,140,60)", width=4),
+                        marker=dict(size=3, color="rgb(30,140,60)"), hoverinfo="skip")
 
 
 def write_html(result: PlanResult, path: str | os.PathLike) -> None:

@@ -1,7 +1,7 @@
 """Fingertip pads found from a hand's collision geometry (no offsets in the object file).
 
-For each fingertip frame f (:func:`grasp_planner.catalog.finger_tips`, or any frame
-given), the *distal body* is the joint j that carries f; its collision geometries
+For each fingertip frame f given (e.g. :func:`grasp_planner.catalog.finger_tips`), the
+*distal body* is the joint j that carries f; its collision geometries
 (URDF/MJCF spheres, capsules, cylinders and boxes sampled on their surface, meshes by
 their vertices) are taken in j's frame, and the pad lies on the *tip geometry*, the one
 whose centroid is farthest along the finger (the Allegro's 12 mm tip sphere, not the
@@ -26,8 +26,10 @@ face), leaves H. Shape, from the hull vertices within :data:`PATCH` of p (at lea
 - *sphere* when the principal curvatures agree within :data:`SPHERE_RATIO` and a sphere
   fits the vertices within :data:`FIT_TOLERANCE` (rms): ρ its radius, n = d and p the
   sphere's point facing d (c + ρ d);
-- otherwise *curved*: ρ = 1/k₁ (the most curved direction, so that contacts rolling on
-  the sphere stay inside the real pad), n = d (p is the support point along d).
+- otherwise *curved*: ρ = 1/k₁ (the most curved direction), no larger than the largest
+  sphere tangent at p that leaves H by at most :data:`POKE_TOLERANCE` (the Shadow's
+  distal pad curves at 16 mm across its middle but is only 18 mm wide: a contact rolling
+  on a 16 mm sphere leaves the finger), n = d (p is the support point along d).
 
 The *pad region* is the part of H facing d within :data:`REGION_ANGLE` (facet normal ν
 with ν·d ≥ cos REGION_ANGLE): its hull vertices (``points``) and its cap half-angle (the
@@ -59,11 +61,13 @@ PATCH_POINTS = 12
 #: a planar face of the hull (facets within FACE_ANGLE [rad]) at least this wide [m] in
 #: every direction under the pad centre is a flat pad
 FACE_ANGLE = np.deg2rad(0.5)
-FLAT_WIDTH = 3e-3
+FLAT_WIDTH = 6e-3
 #: [m] a fitted radius above this is a flat pad
 FLAT_RADIUS = 0.05
 #: [m] largest rms distance of the cap's vertices from the fitted sphere
 FIT_TOLERANCE = 0.2e-3
+#: [m] a curved pad's sphere may leave the hull by this much (its radius is capped so)
+POKE_TOLERANCE = 0.5e-3
 #: principal curvatures within this ratio (and a sphere fit within FIT_TOLERANCE): a sphere
 SPHERE_RATIO = 1.25
 #: [m] hull vertices this close to the highest along d make the support set (a flat face)
@@ -204,6 +208,18 @@ def _width(points: np.ndarray) -> float:
     return float(np.ptp(rel @ axes[1]))
 
 
+def _inscribed_radius(normals: np.ndarray, offsets: np.ndarray, p: np.ndarray,
+                      n: np.ndarray) -> float:
+    """The radius of the largest sphere tangent to the hull {x: ν_k·x + o_k ≤ 0} at p
+    (outward normal n) that pokes out of no facet plane by more than
+    :data:`POKE_TOLERANCE`: centre p − ρ n, ρ (1 − ν_k·n) ≤ POKE_TOLERANCE − (ν_k·p + o_k).
+    The tolerance keeps the facets next to p (a few degrees apart) from binding."""
+    slack = POKE_TOLERANCE - (normals @ p + offsets)
+    tilt = 1.0 - normals @ n
+    mask = tilt > 1e-9
+    return float(np.min(slack[mask] / tilt[mask])) if mask.any() else np.inf
+
+
 def _sphere_fit(points: np.ndarray) -> tuple[np.ndarray, float, float]:
     """Least-squares sphere (centre (3,), radius, rms distance) through points (m, 3)."""
     A = np.column_stack([2.0 * points, np.ones(len(points))])
@@ -273,7 +289,8 @@ def pad_of_frame(hand, frame: str) -> Pad | None:
         elif k2 >= k1 / SPHERE_RATIO and rms <= FIT_TOLERANCE:
             radius, normal, p = rho, d, c + rho * d  # a sphere: its point facing the flexion
         else:  # p is the support point along d: its normal is d
-            radius, normal = 1.0 / k1, d
+            radius = min(1.0 / k1, _inscribed_radius(normals, offsets, p, n_facet))
+            normal = d
     half_angle = float(np.arccos(np.clip((normals[region] @ normal).min(), -1.0, 1.0)))
     region_points = np.unique(points[hull.simplices[region]].reshape(-1, 3), axis=0)
     # joint frame → fingertip frame
@@ -283,16 +300,13 @@ def pad_of_frame(hand, frame: str) -> Pad | None:
                _moved(fMj, region_points), R @ d)
 
 
-def find_pads(hand, frames=None) -> dict[str, Pad | None]:
-    """The pad of each fingertip frame (default: every finger's tip frame), cached per
-    hand; None for a frame whose body has no usable collision geometry."""
-    from .catalog import finger_tips
-
+def find_pads(hand, frames) -> dict[str, Pad | None]:
+    """The pad of each of the fingertip ``frames`` (e.g. ``catalog.finger_tips(hand)``),
+    cached per hand; None for a frame whose body has no usable collision geometry."""
     with _lock:
         cached = _cache.setdefault(hand, {})
-    names = list(frames) if frames is not None else finger_tips(hand)
     out = {}
-    for name in names:
+    for name in frames:
         if name not in cached:
             pad = pad_of_frame(hand, name)
             with _lock:

@@ -69,7 +69,8 @@ def test_mjcf_hand_gives_the_urdf_grasp(tmp_path):
     # the collision geometry and the pads found on it are the same too
     from grasp_planner.pad_geometry import find_pads
 
-    pa, pb = find_pads(urdf_hand), find_pads(mjcf_hand)
+    tips = ["f1_tip", "f2_tip", "f3_tip"]
+    pa, pb = find_pads(urdf_hand, tips), find_pads(mjcf_hand, tips)
     assert sorted(pb) == sorted(pa)
     for frame in pa:
         np.testing.assert_allclose(pb[frame].point, pa[frame].point, atol=1e-6)
@@ -172,3 +173,23 @@ def test_list_hands_of_a_file(tmp_path, capsys):
     assert "missing.urdf: URDF file not found" in capsys.readouterr().err
     assert main(["--list-hands", "--package-path", str(tmp_path / "nope")]) == 2
     assert "--package-path:" in capsys.readouterr().err
+
+
+def test_html_shows_the_pads():
+    pytest.importorskip("plotly")
+    pytest.importorskip("trimesh")
+    import pinocchio as pin
+
+    from grasp_planner.html_view import figure
+    from grasp_planner.planner import analyse
+
+    result = analyse(scene=load_scene(_ball(TRI)), samples=0)
+    (pads,) = [t for t in figure(result).data if t.name == "pads found (normal)"]
+    hand, q = result.grasp.hand, result.grasp.q
+    data = hand.model.createData()
+    pin.framesForwardKinematics(hand.model, data, q)
+    for k, frame in enumerate(("f1_tip", "f2_tip", "f3_tip")):
+        M = data.oMf[hand.frame_id(frame)]  # the pad: 10 mm along the tip frame's −x
+        expected = M.translation - 0.010 * M.rotation[:, 0]
+        got = np.array([pads.x[3 * k], pads.y[3 * k], pads.z[3 * k]])
+        np.testing.assert_allclose(got, expected, atol=3e-4)

@@ -22,13 +22,15 @@ PACKAGE = ROOT / "grasp_planner"
 LAYERS = [
     ["errors", "version", "resources"],  # resources: cores and memory for workers
     ["linalg", "conic", "sqp", "frames", "pressure", "friction", "shapes", "files",
-     "sections"],  # conic: Clarabel plumbing (CSC, settings) of optimize and sqp
+     "sections", "mesh_paths"],  # conic: Clarabel plumbing (CSC, settings) of optimize and sqp
+    # mesh_paths: a URDF's mesh files
     ["limit_surface"],
     ["contact"],
     ["grasp"],
     ["problems", "hand", "_schema", "scene", "mesh"],  # mesh: trimesh objects for _schema
     ["kinematics", "catalog", "placement", "collision", "sampling", "closure",
-     "fingertip"],  # + search; fingertip: contact points on the collision geometry
+     "fingertip", "pad_geometry"],  # + search; fingertip: contact points on the collision
+    # geometry; pad_geometry: the pads found on it
     ["slip"],
     ["stiffness", "pad"],  # pad: the pads' stiffness at the planned forces
     ["disturbances", "stability"],  # stability: the stiffness with the geometric terms

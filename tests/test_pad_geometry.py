@@ -16,6 +16,7 @@ import pytest
 import yaml
 
 from grasp_planner import load_hand, load_scene
+from grasp_planner.catalog import finger_tips
 from grasp_planner.errors import InputError
 from grasp_planner.pad_geometry import find_pads
 from grasp_planner.placement import fingertips
@@ -50,7 +51,8 @@ def _write(tmp_path: Path, tip_geometry: str | None = None, flip: bool = False) 
 
 
 def test_sphere_tip_pad_faces_the_flexion():
-    pads = find_pads(load_hand(TRI))
+    hand = load_hand(TRI)
+    pads = find_pads(hand, finger_tips(hand))
     assert sorted(pads) == ["f1_tip", "f2_tip", "f3_tip"]
     for pad in pads.values():
         assert np.allclose(pad.point, [-0.010, 0.0, 0.0], atol=2e-4)
@@ -64,7 +66,8 @@ def test_sphere_tip_pad_faces_the_flexion():
 
 
 def test_flexion_sign_follows_the_joint_range(tmp_path):
-    pad = find_pads(load_hand(_write(tmp_path, '<sphere radius="0.01"/>', flip=True)))["f1_tip"]
+    pad = find_pads(load_hand(_write(tmp_path, '<sphere radius="0.01"/>', flip=True)),
+                    ["f1_tip"])["f1_tip"]
     assert np.allclose(pad.normal, [1.0, 0.0, 0.0], atol=1e-6)
     assert pad.point[0] == pytest.approx(0.010, abs=2e-4)
 
@@ -74,7 +77,7 @@ def test_flexion_sign_follows_the_joint_range(tmp_path):
     ('<cylinder radius="0.007" length="0.02"/>', -0.007, 0.007),  # along z: curved across
 ])
 def test_primitive_tips(tmp_path, geometry, point_x, radius):
-    pad = find_pads(load_hand(_write(tmp_path, geometry)))["f2_tip"]
+    pad = find_pads(load_hand(_write(tmp_path, geometry)), ["f2_tip"])["f2_tip"]
     assert pad.point[0] == pytest.approx(point_x, abs=3e-4)
     assert np.allclose(pad.normal, [-1.0, 0.0, 0.0], atol=1e-6)
     if np.isinf(radius):
@@ -86,7 +89,8 @@ def test_primitive_tips(tmp_path, geometry, point_x, radius):
 def test_mesh_tip(tmp_path):
     trimesh = pytest.importorskip("trimesh")
     trimesh.creation.icosphere(subdivisions=3, radius=0.011).export(tmp_path / "tip.stl")
-    pad = find_pads(load_hand(_write(tmp_path, '<mesh filename="tip.stl"/>')))["f3_tip"]
+    pad = find_pads(load_hand(_write(tmp_path, '<mesh filename="tip.stl"/>')),
+                    ["f3_tip"])["f3_tip"]
     assert pad.point[0] == pytest.approx(-0.011, abs=3e-4)
     assert pad.radius == pytest.approx(0.011, rel=0.05)
 

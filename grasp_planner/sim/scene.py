@@ -298,12 +298,15 @@ def export_mjcf(grasp, forces, path, options: SimOptions | None = None) -> SimSc
 
     The file loads with ``mujoco.MjModel.from_xml_path(path)``. It is portable: the
     hand's mesh (and texture) files are copied into the folder ``<stem>_meshes/`` beside
-    it and named relative to it, so the scene and that folder can be moved together.
+    it and named relative to it, so the scene and that folder can be moved together
+    (``path`` ``-``, standard output: the absolute paths of the hand's files).
     """
     from ..files import write_output
 
     built = build_scene(grasp, forces, options)
-    text = _relative_assets(mjcf_text(built), _copy_assets(built.spec, Path(path), grasp.hand))
+    text = mjcf_text(built)
+    if str(path) != "-":  # standard output keeps the absolute paths: no folder to copy to
+        text = _relative_assets(text, _copy_assets(built.spec, Path(path), grasp.hand))
     write_output(path, text, flag="--export-mujoco")
     return built
 
