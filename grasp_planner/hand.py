@@ -1,7 +1,9 @@
-"""Robot hands: the kinematic model of a URDF (Pinocchio), by path or by name.
+"""Robot hands: the kinematic model of a URDF or MJCF file (Pinocchio), by path or by name.
 
-A :class:`Hand` holds the Pinocchio model of a URDF (kinematics only: no meshes
-are read), its joint names and limits, and its frames. The *hand frame* is the
+A :class:`Hand` holds the Pinocchio model of a URDF or an MJCF file (kinematics only: no
+meshes are read; :meth:`Hand.geometry` reads them), its joint names and limits, and its
+frames. The format comes from the file's root element (``<robot>`` or ``<mujoco>``), not
+its suffix; an MJCF's linear joint equalities are its mimic joints (below). The *hand frame* is the
 URDF root frame (Pinocchio's world). Joint positions q (nq,) [rad or m] and
 joint velocities v (nv,) are in Pinocchio's order; for the revolute and
 prismatic joints of a hand nq = nv and q_j is the joint angle.
@@ -247,7 +249,8 @@ def _parse_hand(path: Path) -> tuple[pin.Model, dict[str, Mimic], str]:
     except ET.ParseError as exc:
         raise InputError(f"{name}: not valid XML ({exc})") from None
     if root.tag == "mujoco":
-        return _parse_mjcf(path), {}, "mjcf"
+        model, mimics = _parse_mjcf(path, root)
+        return model, mimics, "mjcf"
     if root.tag != "robot":
         raise InputError(f"{name}: neither a URDF (<robot>) nor an MJCF (<mujoco>) file "
                          f"(root element <{printable(root.tag)[:40]}>)")
@@ -255,10 +258,34 @@ def _parse_hand(path: Path) -> tuple[pin.Model, dict[str, Mimic], str]:
     return model, mimics, "urdf"
 
 
-def _parse_mjcf(path: Path) -> pin.Model:
-    """The Pinocchio model of an MJCF file (``pinocchio.buildModelFromMJCF``); InputError
-    (one line) for anything unusable. MJCF joint equalities (couplings) are not read: such
-    joints stay independent."""
+def _mjcf_mimics(root: ET.Element, name: str) -> list[Mimic]:
+    """The MJCF's joint couplings ``<equality><joint joint1="b" joint2="a"
+    polycoef="c k 0 0 0"/>``: q_b = c + k q_a (MuJoCo's URDF import writes each URDF
+    ``<mimic>`` so). A polynomial of higher degree is refused (one line); an equality
+    without joint2 (b held at c) is left out."""
+    found = []
+    for eq in root.iter("equality"):
+        for joint in eq.iter("joint"):
+            b, a = joint.get("joint1"), joint.get("joint2")
+            if not b or not a or joint.get("active", "true") == "false":
+                continue
+            try:
+                coef = [float(x) for x in (joint.get("polycoef") or "0 1 0 0 0").split()]
+            except ValueError:
+                coef = []
+            if len(coef) < 2 or any(c != 0.0 for c in coef[2:]):
+                raise InputError(f"{name}: equality joint {printable(b)} = f("
+                                 f"{printable(a)}): polycoef {joint.get('polycoef')!r} is not "
+                                 "linear (only q_b = c + k q_a is modelled)")
+            found.append(Mimic(b, a, coef[1], coef[0]))
+    return found
+
+
+def _parse_mjcf(path: Path, root: ET.Element) -> tuple[pin.Model, dict[str, Mimic]]:
+    """The Pinocchio model of an MJCF file (``pinocchio.buildModelFromMJCF``) and its
+    joint couplings (:func:`_mjcf_mimics`, made mimic joints by
+    ``pinocchio.transformJointIntoMimic``, the primary's limits narrowed as for a URDF);
+    InputError (one line) for anything unusable."""
     name = printable(str(path))
     with _captured_stderr() as captured:
         try:
@@ -268,7 +295,24 @@ def _parse_mjcf(path: Path) -> pin.Model:
             raise InputError(f"{name}: not a valid MJCF model ({detail[:300]})") from None
     if model.njoints <= 1:
         raise InputError(f"{name}: the MJCF has no movable joints (a hand needs at least one)")
-    return model
+    mimics: dict[str, tuple[Mimic, float | None, float | None]] = {}
+    for mimic in _mjcf_mimics(root, name):
+        ids = [model.getJointId(n) if model.existJointName(n) else 0
+               for n in (mimic.primary, mimic.joint)]
+        if 0 in ids or any(model.joints[j].nq != 1 for j in ids):
+            raise InputError(f"{name}: equality joint {mimic.describe()}: both must be "
+                             "1-dof joints of the model")
+        i = model.joints[ids[1]].idx_q
+        mimics[mimic.joint] = (mimic, float(model.lowerPositionLimit[i]),
+                               float(model.upperPositionLimit[i]))
+        try:
+            model = pin.transformJointIntoMimic(model, ids[0], ids[1], mimic.multiplier,
+                                                mimic.offset)
+        except (ValueError, RuntimeError) as exc:
+            raise InputError(f"{name}: equality joint {mimic.describe()}: Pinocchio cannot "
+                             f"make it a mimic joint ({printable(str(exc))[:200]})") from None
+    _narrow_to_mimics(model, mimics, name)
+    return model, {n: m for n, (m, _, _) in mimics.items()}
 
 
 def _parse_urdf(path: Path, text: str, root: ET.Element) -> tuple[pin.Model, dict[str, Mimic]]:

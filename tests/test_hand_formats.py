@@ -77,9 +77,41 @@ def test_mjcf_hand_gives_the_urdf_grasp(tmp_path):
         assert pb[frame].radius == pytest.approx(pa[frame].radius, rel=1e-5)
 
 
+def test_mjcf_couplings_are_mimic_joints(tmp_path):
+    """tri_hand with every f*_pip = 0.5 f*_mcp + 0.1: MuJoCo writes the couplings as joint
+    equalities; the MJCF hand has the URDF hand's mimic joints, limits and Jacobians."""
+    from grasp_planner.kinematics import contact_kinematics
+
+    tree = ET.parse(TRI)
+    for joint in tree.getroot().iter("joint"):
+        name = joint.get("name", "")
+        if name.endswith("_pip"):
+            ET.SubElement(joint, "mimic", joint=name.replace("_pip", "_mcp"),
+                          multiplier="0.5", offset="0.1")
+    tree.write(tmp_path / "mimic.urdf")
+    urdf = load_hand(tmp_path / "mimic.urdf")
+    mjcf = load_hand(write_mjcf(tmp_path / "mimic.urdf", tmp_path / "mimic.xml"))
+    assert (mjcf.nq, mjcf.joint_names) == (6, urdf.joint_names)
+    assert mjcf.mimic == urdf.mimic
+    np.testing.assert_allclose(mjcf.lower, urdf.lower)  # the primaries' narrowed limits
+    np.testing.assert_allclose(mjcf.upper, urdf.upper)
+    q = urdf.configuration({"f1_mcp": 0.6, "f2_mcp": -0.2, "f3_abd": 0.1})
+    frames, offsets = ["f1_tip", "f2_tip"], np.array([[-0.01, 0.0, 0.0], [-0.01, 0, 0]])
+    for a, b in zip(contact_kinematics(urdf, q, frames, offsets),
+                    contact_kinematics(mjcf, q, frames, offsets), strict=True):
+        np.testing.assert_allclose(b, a, atol=1e-6)
+
+
 def test_unknown_format_is_one_line(tmp_path):
     path = tmp_path / "hand.sdf"
     path.write_text("<sdf version='1.6'><model name='x'/></sdf>")
+    nonlinear = tmp_path / "quadratic.xml"
+    nonlinear.write_text(write_mjcf(TRI, tmp_path / "t.xml").read_text().replace(
+        "</mujoco>", '<equality><joint joint1="f1_pip" joint2="f1_mcp" '
+                     'polycoef="0 1 2 0 0"/></equality></mujoco>'))
+    with pytest.raises(InputError, match=r"quadratic\.xml: equality joint f1_pip = "
+                                         r"f\(f1_mcp\): polycoef '0 1 2 0 0' is not linear"):
+        load_hand(nonlinear)
     with pytest.raises(InputError, match=r"hand\.sdf: neither a URDF \(<robot>\) nor an MJCF "
                                          r"\(<mujoco>\) file \(root element <sdf>\)"):
         load_hand(path)
