@@ -1,7 +1,8 @@
 """Collision checks of a grasp with coal, on the URDF's collision geometry.
 
-The hand's collision geometry comes from ``pinocchio.buildGeomFromUrdf`` (one
-``GeometryObject`` per URDF ``<collision>``); the object is one more geometry, a coal
+The hand's collision geometry comes from :meth:`grasp_planner.hand.Hand.geometry` (one
+``GeometryObject`` per URDF ``<collision>`` or MJCF ``<geom>``, the URDF's mesh files
+found by :mod:`grasp_planner.mesh_paths`); the object is one more geometry, a coal
 shape (``coal.Sphere``, ``coal.Box``, ``coal.Cylinder``, or the mesh's ``coal.Convex``
 / ``coal.BVHModelOBBRSS``, see :meth:`grasp_planner.shapes.Shape.coal_geometry`), on
 the universe joint at the object pose. coal gives the signed distance of each pair

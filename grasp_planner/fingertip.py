@@ -19,7 +19,7 @@ d(p) = min_g d_g(p), and the check is
 
 A frame whose joint carries no collision geometry cannot be checked: the caller says
 so (``contact_check`` in the report), it never passes silently. The geometry is read
-once per hand (``pinocchio.buildGeomFromUrdf``, see :func:`hand_geometry`).
+once per hand (:func:`~grasp_planner.collision.hand_geometry`).
 """
 
 from __future__ import annotations
