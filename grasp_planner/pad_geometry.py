@@ -13,7 +13,9 @@ origin to the fingertip frame (to the geometry's centroid if the frame is within
 :data:`TIP_DISTANCE` of the joint), a positive joint velocity moves the tip along a × r;
 the flexion sign s is the sign of the middle of the joint's range (a finger flexes
 further than it extends: Allegro, LEAP and Shadow distal joints have ranges like
-[−0.2, 1.6] rad), so d = s (a × r)/|a × r| (a prismatic last joint: its axis).
+[−0.2, 1.6] rad), so d = s (a × r)/|a × r|. A prismatic last joint closes toward
+its lower limit (the Franka's fingers: 0 closed, 0.04 m open): d = −a_lin. A mimic
+last joint (no coordinate of its own, the Franka's second finger) gets no pad yet.
 
 Pad centre p: where the ray along d, from just under the support set of H along d (the
 hull vertices within :data:`SUPPORT_BAND` of the highest, a face's centroid for a flat
@@ -171,10 +173,12 @@ def _flexion(hand, joint: int, r: np.ndarray) -> np.ndarray | None:
     S = pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.LOCAL)[:, jm.idx_v]
     lin, ang = np.asarray(S[:3]), np.asarray(S[3:])
     lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
-    sign = -1.0 if np.isfinite(lo + hi) and lo + hi < 0.0 else 1.0
-    d = np.cross(ang, r) if np.linalg.norm(ang) > 1e-9 else lin
+    if np.linalg.norm(ang) <= 1e-9:  # prismatic: a finger closes toward its lower limit
+        d = -lin
+    else:  # revolute: flexion is the way of the larger part of the range
+        d = (-1.0 if np.isfinite(lo + hi) and lo + hi < 0.0 else 1.0) * np.cross(ang, r)
     norm = np.linalg.norm(d)
-    return sign * d / norm if norm > 1e-9 else None
+    return d / norm if norm > 1e-9 else None
 
 
 def _curvatures(points: np.ndarray, p: np.ndarray, n: np.ndarray) -> tuple[float, float]:

@@ -92,3 +92,21 @@ def test_allegro_pads_match_the_measured_offsets():
         np.testing.assert_allclose(pad.point, offset, atol=3e-4)
         np.testing.assert_allclose(pad.centre, 0.0, atol=3e-4)
         assert _flexes_along_normal(hand, frame, pad) > np.cos(np.deg2rad(45.0))
+
+
+def test_franka_finger_pad_faces_the_other_finger():
+    """A prismatic finger closes toward its lower limit: the Franka's left finger's pad is
+    its inner face, facing the right finger (which mimics it: no pad of its own yet)."""
+    hand = load_hand("panda")
+    pads = find_pads(hand, ["panda_leftfinger", "panda_rightfinger"])
+    pad = pads["panda_leftfinger"]
+    assert pad is not None and pad.flat
+    data = hand.model.createData()
+    q = hand.configuration({"panda_finger_joint1": 0.02})
+    pin.framesForwardKinematics(hand.model, data, q)
+    left = data.oMf[hand.frame_id("panda_leftfinger")]
+    right = data.oMf[hand.frame_id("panda_rightfinger")]
+    n = left.rotation @ pad.normal
+    gap = right.translation - left.translation  # the finger frames: at one height
+    assert n @ gap / np.linalg.norm(gap) > 0.99  # toward the other finger
+    assert pads["panda_rightfinger"] is None
