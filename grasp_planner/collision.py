@@ -1,7 +1,8 @@
 """Collision checks of a grasp with coal, on the URDF's collision geometry.
 
-The hand's collision geometry comes from ``pinocchio.buildGeomFromUrdf`` (one
-``GeometryObject`` per URDF ``<collision>``); the object is one more geometry, a coal
+The hand's collision geometry comes from :meth:`grasp_planner.hand.Hand.geometry` (one
+``GeometryObject`` per URDF ``<collision>`` or MJCF ``<geom>``, the URDF's mesh files
+found by :mod:`grasp_planner.mesh_paths`); the object is one more geometry, a coal
 shape (``coal.Sphere``, ``coal.Box``, ``coal.Cylinder``, or the mesh's ``coal.Convex``
 / ``coal.BVHModelOBBRSS``, see :meth:`grasp_planner.shapes.Shape.coal_geometry`), on
 the universe joint at the object pose. coal gives the signed distance of each pair
@@ -63,16 +64,10 @@ def hand_geometry(hand) -> pin.GeometryModel:
     """The hand's URDF collision geometry (one ``GeometryObject`` per ``<collision>``),
     read once per hand and cached, heavy meshes replaced by convex stand-ins (see the
     module docstring); callers that add objects work on a copy."""
-    import coal  # noqa: F401  (coal's types must be registered before building)
-
     with _geometry_lock:
         model = _geometry.get(hand)
         if model is None:
-            # five folders up: example-robot-data's package://example-robot-data/robots/...
-            # meshes (the panda's) resolve from share/, robots/X/urdf/X.urdf's fifth parent
-            dirs = [str(p) for p in list(hand.urdf_path.parents)[:5]]
-            model = pin.buildGeomFromUrdf(hand.model, str(hand.urdf_path),
-                                          pin.GeometryType.COLLISION, package_dirs=dirs)
+            model = hand.geometry("collision")  # mesh files: grasp_planner.mesh_paths
             _simplified[hand] = _convexify(model)
             _geometry[hand] = model
     return model

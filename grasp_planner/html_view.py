@@ -2,7 +2,8 @@
 
 Drawn from a :class:`~grasp_planner.result.PlanResult`: the hand from its URDF visual
 geometry at the planned configuration q (Pinocchio ``buildGeomFromUrdf(VISUAL)``,
-meshes read with ``trimesh``, placed at oMg(q)), the object's shape, each contact's
+meshes read with ``trimesh``, placed at oMg(q)), the pads found from the collision
+geometry (:mod:`grasp_planner.pad_geometry`), the object's shape, each contact's
 frame (t1 red, t2 green, n blue), friction cone and force arrow, with hover text
 giving α, f_n, ‖f_t‖, m_n, A and the margin. A hand without visual geometry is drawn
 as its skeleton (:func:`grasp_planner.geometry3d.hand_skeleton`).
@@ -71,17 +72,13 @@ def _bvh_mesh(geometry) -> Mesh | None:
 def hand_meshes(hand, q) -> list[tuple[str, Mesh, tuple[float, ...]]]:
     """(name, mesh in the hand frame, RGB in [0, 1]) of every visual geometry of the hand at q.
 
-    Mesh files are looked up with every ancestor folder of the URDF as a package
-    directory (``package://`` URIs). Empty when the URDF has no visual geometry.
+    Mesh files are found as for the planner (:mod:`grasp_planner.mesh_paths`: the
+    ``--package-path`` folders, ``ROS_PACKAGE_PATH``, the URDF's folder and its parents).
+    Empty when the hand has no visual geometry.
     """
     import pinocchio as pin
 
-    dirs = [str(p) for p in Path(hand.urdf_path).parents]
-    try:
-        geom = pin.buildGeomFromUrdf(hand.model, str(hand.urdf_path), pin.GeometryType.VISUAL,
-                                     package_dirs=dirs)
-    except (ValueError, RuntimeError) as exc:
-        raise InputError(f"{hand.urdf_path}: cannot read the visual geometry ({exc})") from exc
+    geom = hand.geometry("visual")
     data = geom.createData()
     pin.forwardKinematics(hand.model, hand.data, np.asarray(q, dtype=float))
     pin.updateGeometryPlacements(hand.model, hand.data, geom, data)
@@ -196,6 +193,11 @@ def figure(result: PlanResult):
                               sizeref=0.08 * size, colorscale=[[0, "rgb(200,20,20)"],
                                                               [1, "rgb(200,20,20)"]],
                               showscale=False, name="force heads", hoverinfo="skip"))
+    if grasp.hand is not None and grasp.q is not None:
+        pad_trace = _pads_trace(go, grasp.hand, grasp.q, [c.frame for c in grasp.contacts],
+                                0.1 * size)
+        if pad_trace is not None:
+            traces.append(pad_trace)
     traces.append(go.Scatter3d(x=P[:, 0], y=P[:, 1], z=P[:, 2], mode="markers+text",
                                marker=dict(size=6, color=[c.alpha for c in report.contacts],
                                            colorscale="RdYlGn_r", cmin=0.0, cmax=1.0,
@@ -210,6 +212,40 @@ def figure(result: PlanResult):
                       legend=dict(itemsizing="constant", font=dict(size=11)),
                       margin=dict(l=0, r=0, t=50, b=0), template="plotly_white")
     return fig
+
+
+def _pads_trace(go, hand, q, frames: list[str], length: float):
+    """The pads found from the collision geometry on the contacts' frames
+    (:func:`grasp_planner.pad_geometry.find_pads`): each its centre and a segment of
+    ``length`` [m] along its normal, at q; None when no frame has a pad."""
+    import pinocchio as pin
+
+    from .pad_geometry import find_pads
+
+    data = hand.model.createData()
+    pin.framesForwardKinematics(hand.model, data, np.asarray(q, dtype=float))
+    xs: list[float | None] = []
+    ys: list[float | None] = []
+    zs: list[float | None] = []
+    for frame, pad in find_pads(hand, list(dict.fromkeys(frames))).items():
+        if pad is None:
+            continue
+        M = data.oMf[hand.frame_id(frame)]
+        R, t = np.asarray(M.rotation), np.asarray(M.translation)
+        a = R @ pad.point + t
+        b = a + length * (R @ pad.normal)
+        for x in (a, b):
+            xs.append(float(x[0]))
+            ys.append(float(x[1]))
+            zs.append(float(x[2]))
+        xs.append(None)
+        ys.append(None)
+        zs.append(None)
+    if not xs:
+        return None
+    return go.Scatter3d(x=xs, y=ys, z=zs, mode="lines+markers", name="pads found (normal)",
+                        line=dict(color="rgb(30,140,60)", width=4),
+                        marker=dict(size=3, color="rgb(30,140,60)"), hoverinfo="skip")
 
 
 def write_html(result: PlanResult, path: str | os.PathLike) -> None:

@@ -22,14 +22,16 @@ PACKAGE = ROOT / "grasp_planner"
 LAYERS = [
     ["errors", "version", "resources", "logs"],  # resources: cores and memory for workers
     ["linalg", "conic", "sqp", "frames", "pressure", "friction", "shapes", "files",
-     "sections"],  # conic: Clarabel plumbing (CSC, settings) of optimize and sqp
+     "sections", "mesh_paths"],  # conic: Clarabel plumbing (CSC, settings) of optimize and sqp
+    # mesh_paths: a URDF's mesh files
     ["limit_surface"],
     ["contact"],
     ["grasp"],
     ["problems", "hand", "_schema", "scene", "mesh", "sdf"],  # mesh: trimesh objects for
     # _schema; sdf: their distance fields
     ["kinematics", "catalog", "placement", "collision", "sampling", "closure",
-     "fingertip"],  # + search; fingertip: contact points on the collision geometry
+     "fingertip", "pad_geometry"],  # + search; fingertip: contact points on the collision
+    # geometry; pad_geometry: the pads found on it
     ["slip", "gripper"],  # gripper: the closed forms of a two-pad pinch
     ["stiffness", "pad"],  # pad: the pads' stiffness at the planned forces
     ["disturbances", "stability"],  # stability: the stiffness with the geometric terms

@@ -4,7 +4,7 @@ The scene (:class:`DrakeSimulation`, needs the optional ``drake`` package):
 
 - The hand from its URDF through Drake's ``Parser``, every mesh file name resolved to an
   absolute ``file://`` path by the MuJoCo hand-off's resolver
-  (:func:`grasp_planner.sim.scene.resolved_urdf`); the root link welded to the world (the
+  (:func:`grasp_planner.mesh_paths.resolved_urdf`); the root link welded to the world (the
   hand frame). Its joint damping is replaced by ``joint_damping`` (the URDF's friction loss
   is ignored by Drake), the hand's gravity is off (MuJoCo's ``gravcomp``).
 - Each contact's fingertip is the URDF collision sphere of its link that passes through
@@ -204,13 +204,18 @@ class DrakeSimulation:
         from pydrake.systems.framework import DiagramBuilder
 
         from .params import contact_params, pad_radius
-        from .scene import _refuse_floating_pads, resolved_urdf
+        from ..files import MAX_URDF_FILE, read_input
+        from ..mesh_paths import resolved_urdf
+        from .scene import _refuse_floating_pads
 
         o, grasp, hand, scene = self.options, self.grasp, self.grasp.hand, self.grasp.scene
         if o.approximation not in ("lagged", "similar", "sap"):
             raise InputError(f"approximation: must be 'lagged', 'similar' or 'sap' (got "
                              f"{o.approximation!r})")
         _refuse_floating_pads(grasp)
+        if hand.file_format != "urdf":
+            raise InputError(f"{hand.urdf_path}: the Drake check reads the hand from a URDF "
+                             f"(this hand is {hand.file_format.upper()})")
         self.params = contact_params(grasp, self.forces, None)
         builder = DiagramBuilder()
         config = MultibodyPlantConfig(time_step=o.timestep, contact_model=
@@ -222,8 +227,9 @@ class DrakeSimulation:
         level = drake_log.level
         drake_log.setLevel(logging.ERROR)  # the URDF's joint friction: ignored, said above
         try:
-            hand_model = Parser(plant).AddModelsFromString(resolved_urdf(hand.urdf_path,
-                                                                         "file://"), "urdf")[0]
+            text = resolved_urdf(hand.urdf_path, read_input(hand.urdf_path, "URDF file",
+                                                            MAX_URDF_FILE), prefix="file://")
+            hand_model = Parser(plant).AddModelsFromString(text, "urdf")[0]
         except RuntimeError as exc:
             raise InputError(f"{hand.urdf_path}: Drake cannot parse it: "
                              f"{str(exc).splitlines()[0]}") from None
