@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError, install_hint, require_modules
+from .errors import install_hint, require_modules
 from .geometry3d import Mesh, cone_mesh, force_arrows, hand_skeleton, object_mesh, scene_size
 from .result import PlanResult
 

@@ -149,8 +149,8 @@ def test_at_forces_resolves_missing_components_only():
     assert K[2, 2] == pytest.approx(p0.normal) and K[1, 1] == pytest.approx(p0.tangential)
 
 
-def _close(reported: dict, pad: PadStiffness) -> bool:
-    expected = pad.to_dict()
+def _close(section, pad: PadStiffness) -> bool:
+    reported, expected = section.to_dict(), pad.to_dict()
     return reported["source"] == expected["source"] and all(
         reported[k] == pytest.approx(expected[k], rel=1e-9)
         for k in ("normal", "tangential", "torsional"))
@@ -246,4 +246,4 @@ def test_table_shows_the_pad_stiffness(sphere_plan):
     text = console.export_text()
     k = sphere_plan[1].contacts[0].pad_stiffness
     assert "pad stiffness at the planned forces" in text
-    assert f"{k['normal'] / 1e3:.3g}" in text and "hertz" in text
+    assert f"{k.normal / 1e3:.3g}" in text and "hertz" in text

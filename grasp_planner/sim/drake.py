@@ -203,9 +203,9 @@ class DrakeSimulation:
         from pydrake.systems.analysis import Simulator
         from pydrake.systems.framework import DiagramBuilder
 
-        from .params import contact_params, pad_radius
         from ..files import MAX_URDF_FILE, read_input
         from ..mesh_paths import resolved_urdf
+        from .params import contact_params, pad_radius
         from .scene import _refuse_floating_pads
 
         o, grasp, hand, scene = self.options, self.grasp, self.grasp.hand, self.grasp.scene

@@ -419,4 +419,4 @@ def mjcf_text(built: SimScene) -> str:
 
 
 __all__ = ["OBJECT_BODY", "OBJECT_GEOM", "SimOptions", "SimScene", "build_scene",
-           "export_mjcf", "mjcf_text", "resolved_urdf", "shape_inertia"]
+           "export_mjcf", "mjcf_text", "shape_inertia"]
