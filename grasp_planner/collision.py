@@ -43,8 +43,6 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .frames import skew
-
 #: Largest penetration accepted between hand links and the object or between fingers [m].
 COLLISION_TOLERANCE = 1e-3
 
@@ -148,6 +146,7 @@ class CollisionChecker:
         self.object_id = self.geom_model.addGeometryObject(
             pin.GeometryObject("object", 0, 0, pin.SE3.Identity(), geometry))
         finger = self._fingers(hand.model, hand.palm_joint)
+        self._avoided_cache: dict = {}
         self._object_pairs, self._hand_pairs = [], []
         for a in range(self.n_hand):
             self._object_pairs.append(self._add(a, self.object_id))
@@ -256,36 +255,54 @@ class CollisionChecker:
         model, data = self.hand.model, self.hand.data
         self.geom_model.geometryObjects[self.object_id].placement = pin.SE3(R, t)
         pin.updateGeometryPlacements(model, data, self.geom_model, self.geom_data)
-        objects = self.geom_model.geometryObjects
-        pairs = ([k for k in self._object_pairs
-                  if objects[self.geom_model.collisionPairs[k].first].parentFrame
-                  not in skip_frames] + self._hand_pairs)
+        pairs, sides = self._avoided(skip_frames)
+        nv = self.hand.nv
         rows = np.zeros(len(pairs))
-        jac = np.zeros((len(pairs), self.hand.nv + 6))
+        jac = np.zeros((len(pairs), nv + 6))
         pin.computeDistances(self.geom_model, self.geom_data)  # every pair, in one call
         results = self.geom_data.distanceResults
+        jacobians: dict[int, np.ndarray] = {}  # joint → J (6, nv), once per call
         for r, k in enumerate(pairs):
             result = results[k]
             d = float(result.min_distance)
             if d >= clearance:
                 continue
-            pair = self.geom_model.collisionPairs[k]
             normal = np.asarray(result.normal, float)
             rows[r] = clearance - d
-            for sign, gid, x in ((-1.0, pair.first, result.getNearestPoint1()),
-                                 (1.0, pair.second, result.getNearestPoint2())):
+            for sign, joint, x in ((-1.0, sides[r][0], result.getNearestPoint1()),
+                                   (1.0, sides[r][1], result.getNearestPoint2())):
                 x = np.asarray(x, float)
-                if gid == self.object_id:
-                    jac[r, self.hand.nv:self.hand.nv + 3] -= sign * normal
-                    jac[r, self.hand.nv + 3:] -= sign * np.cross(x - t, normal)
+                if joint < 0:  # the object
+                    jac[r, nv:nv + 3] -= sign * normal
+                    jac[r, nv + 3:] -= sign * np.cross(x - t, normal)
                     continue
-                joint = objects[gid].parentJoint
                 if joint == 0:
                     continue
-                J = pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-                lin = J[:3] - skew(x - data.oMi[joint].translation) @ J[3:]
-                jac[r, :self.hand.nv] -= sign * normal @ lin
+                J = jacobians.get(joint)
+                if J is None:
+                    J = jacobians[joint] = pin.getJointJacobian(
+                        model, data, joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+                # dd = νᵀ(J_v − [x − o_j]^ J_ω) q̇ = νᵀJ_v q̇ + ((x − o_j) × ν)ᵀ J_ω q̇
+                lever = np.cross(x - data.oMi[joint].translation, normal)
+                jac[r, :nv] -= sign * (normal @ J[:3] + lever @ J[3:])
         return rows, jac
+
+    def _avoided(self, skip_frames: frozenset[int]) -> tuple[list[int], list[tuple[int, int]]]:
+        """The pairs of :meth:`avoidance` without those on ``skip_frames``, and each pair's
+        two parent joints (−1 for the object), once per set of frames."""
+        cached = self._avoided_cache.get(skip_frames)
+        if cached is None:
+            objects = self.geom_model.geometryObjects
+            pairs = ([k for k in self._object_pairs
+                      if objects[self.geom_model.collisionPairs[k].first].parentFrame
+                      not in skip_frames] + self._hand_pairs)
+            def joint(g: int) -> int:
+                return -1 if g == self.object_id else int(objects[g].parentJoint)
+
+            sides = [(joint(self.geom_model.collisionPairs[k].first),
+                      joint(self.geom_model.collisionPairs[k].second)) for k in pairs]
+            cached = self._avoided_cache[skip_frames] = (pairs, sides)
+        return cached
 
     def collides(self, collisions: Collisions) -> bool:
         """Whether any checked pair penetrates more than the tolerance."""

@@ -65,7 +65,9 @@ FACE_MARGIN = 0.005
 EDGE_WEIGHT = 1.0
 TARGET_TOLERANCE = 1e-3  # [m] pad point to its target contact point
 NORMAL_WEIGHT = 0.01  # [m] per unit of normal residual: 1° weighs like 0.17 mm
-LIMIT_MARGIN = 1e-9  # [rad] least_squares needs a start strictly inside the bounds
+LIMIT_MARGIN = 1e-9  # [rad] the start is kept strictly inside the joint limits
+#: Accepted steps of < 1 % progress in a row after which a placement gives up.
+STALL_STEPS = 6
 
 
 class UnreachableError(GraspPlannerError):
@@ -133,13 +135,14 @@ class Placement:
     angle: np.ndarray
     target_error: np.ndarray | None
     evaluations: int
+    pad_cone: float = PAD_CONE  # [rad] the pad cap's half-angle the placement was held to
 
     @property
     def ok(self) -> bool:
         """All residuals within :data:`DISTANCE_TOLERANCE`, :data:`ANGLE_TOLERANCE` (targets)."""
         good = (float(np.max(self.distance)) <= DISTANCE_TOLERANCE
                 and float(np.max(self.angle)) <= ANGLE_TOLERANCE
-                and float(np.max(self.pad_angle)) <= np.degrees(PAD_CONE) + 1e-6)
+                and float(np.max(self.pad_angle)) <= np.degrees(self.pad_cone) + 1e-6)
         if self.target_error is not None:
             good = good and float(np.max(self.target_error)) <= TARGET_TOLERANCE
         return good
@@ -156,12 +159,13 @@ class Placement:
 class Placer:
     """The placement problem of one hand, shape and set of pads, solved from many starts."""
 
-    def __init__(self, hand, shape, tips: list[Fingertip]):
+    def __init__(self, hand, shape, tips: list[Fingertip], pad_cone: float = PAD_CONE):
         if hand.nq != hand.nv:
             raise InputError(f"{hand.name}: placement needs nq == nv (no continuous joints)")
         if shape is None:
             raise InputError("placement needs object.shape")
         self.hand, self.shape, self.tips = hand, shape, tips
+        self.pad_cone = float(pad_cone)
         self.lower = hand.lower + LIMIT_MARGIN
         self.upper = hand.upper - LIMIT_MARGIN
         self.radii = np.array([tip.radius for tip in tips])
@@ -303,7 +307,7 @@ class Placer:
             # the angle the normal turns over the step h (a facet's width), h ‖H‖ / 2
             slack = CONE_SLACK + (0.5 * self.steps * np.linalg.norm(H, ord=2, axis=(1, 2))
                                   if self.bent else 0.0)
-            gap = np.cos(PAD_CONE - slack) + np.einsum("ij,ij->i", cone, n)
+            gap = np.cos(self.pad_cone - slack) + np.einsum("ij,ij->i", cone, n)
             on = (gap > 0.0)[:, None]
             rows.append(w * np.clip(gap, 0.0, None)[~flat])
             jac_q.append((w * on * (np.einsum("ij,ijk->ik", n, dnu_q)
@@ -362,14 +366,9 @@ class Placer:
         x0 = np.clip(x0, lo + 1e-12 * (hi > lo), hi - 1e-12 * (hi > lo))
         self._q_ref = x0[:nq].copy()
         self._key = None
-        from scipy.optimize import least_squares  # (scipy: imported when placing)
-
         try:
-            sol = least_squares(lambda x: self._evaluate(x, rotation0, targets)[0], x0,
-                                jac=lambda x: self._evaluate(x, rotation0, targets)[1],
-                                bounds=(lo, hi), method="trf", x_scale="jac", ftol=1e-12,
-                                xtol=1e-12, gtol=1e-12, max_nfev=max_nfev)
-            x, nfev = sol.x, int(sol.nfev)
+            x, nfev = levenberg_marquardt(lambda x: self._evaluate(x, rotation0, targets)[:2],
+                                          x0, lo, hi, max_nfev)
         except (ValueError, np.linalg.LinAlgError):
             x, nfev = x0, 0
         return self.measure(x, rotation0, targets, nfev)
@@ -397,7 +396,56 @@ class Placer:
                          distance=np.abs(phi - self.radii) + np.abs(
                              self.shape.signed_distance((contacts - t) @ R)) * ~self.flat,
                          angle=np.degrees(np.arccos(cosine)),
-                         target_error=error, evaluations=evaluations)
+                         target_error=error, evaluations=evaluations,
+                         pad_cone=self.pad_cone)
+
+
+def levenberg_marquardt(residuals, x0, lower, upper, max_evaluations: int = 60,
+                        stall: int = STALL_STEPS) -> tuple[np.ndarray, int]:
+    """min ½‖r(x)‖² over lower ≤ x ≤ upper by projected Levenberg–Marquardt; (x, evaluations).
+
+    ``residuals(x)`` returns (r (m,), J (m, n)). A step solves
+    (JᵀJ + λ D) δ = −Jᵀr over the free variables (those not at a bound that the gradient
+    Jᵀr pushes them against), D = diag(JᵀJ) floored at 10⁻⁹ of its largest entry
+    (Marquardt's scaling: the step does not depend on the units of q [rad] and t [m]), and
+    x + δ is clipped into the bounds. A step that lowers the cost is taken and λ shrinks
+    3×, else λ grows 4× (the trial costs one evaluation). It stops at a cost below 10⁻¹⁸
+    (every residual ~10⁻⁹), a step below 10⁻¹² in every variable, ``max_evaluations``,
+    or — the early exit of a hopeless start — when ``stall`` accepted steps in a row have
+    each lowered the cost by less than 1 % while it is still above 10⁻⁸ (residuals of
+    0.1 mm): a start that converges does so quadratically near the end, one that stalls
+    is in a local minimum with a pad off the surface or a link in the object.
+    """
+    x = np.asarray(x0, float).copy()
+    r, J = residuals(x)
+    cost = 0.5 * float(r @ r)
+    lam, evaluations, slow = 1e-3, 1, 0
+    while evaluations < max_evaluations and cost > 1e-18:
+        g = J.T @ r
+        A = J.T @ J
+        free = ~(((x <= lower) & (g > 0.0)) | ((x >= upper) & (g < 0.0)))
+        d = np.diag(A)
+        d = np.maximum(d, 1e-9 * max(float(d.max()), 1e-30))
+        step = np.zeros_like(x)
+        Af = A[np.ix_(free, free)] + lam * np.diag(d[free])
+        step[free] = -np.linalg.solve(Af, g[free])
+        trial = np.clip(x + step, lower, upper)
+        if np.all(np.abs(trial - x) <= 1e-12 * (1.0 + np.abs(x))):
+            break
+        r_new, J_new = residuals(trial)
+        evaluations += 1
+        cost_new = 0.5 * float(r_new @ r_new)
+        if cost_new < cost:
+            slow = slow + 1 if cost_new > 0.99 * cost and cost_new > 1e-8 else 0
+            x, r, J, cost = trial, r_new, J_new, cost_new
+            lam = max(lam / 3.0, 1e-12)
+            if slow >= stall:
+                break
+        else:
+            lam = min(lam * 4.0, 1e12)
+            if lam >= 1e12:
+                break
+    return x, evaluations
 
 
 def place_fingertips(hand, scene, targets=None, q0=None, pose0=None) -> Placement:

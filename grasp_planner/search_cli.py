@@ -17,13 +17,15 @@ import math
 from .progress import ProgressBar
 
 #: The search options (only with --search) and their defaults; --workers: the cores
-SEARCH_OPTIONS = ("--top", "--write-best", "--workers", "--rank", "--safety")
+SEARCH_OPTIONS = ("--top", "--write-best", "--workers", "--rank", "--safety", "--start",
+                  "--pad-cap")
 TOP = 5
 
 
 def add_arguments(parser) -> None:
     """The search options of ``plan-grasp``."""
-    from .synthesis import DEFAULT_SAFETY, RANKS
+    from .sampling import STRATEGIES
+    from .synthesis import DEFAULT_PAD_CAP, DEFAULT_SAFETY, DEFAULT_STRATEGY, RANKS
 
     group = parser.add_argument_group("grasp search (object files with configuration: auto)")
     group.add_argument("--search", type=int, metavar="N",
@@ -43,6 +45,14 @@ def add_arguments(parser) -> None:
                             "safety factor --safety")
     group.add_argument("--safety", type=float, metavar="S",
                        help=f"safety factor of --rank squeeze (default {DEFAULT_SAFETY:g})")
+    group.add_argument("--start", choices=STRATEGIES,
+                       help="object: the object where the posed pads meet; hand: the palm "
+                            "approaches the object, pre-shaped, fingers closed onto it "
+                            f"(default {DEFAULT_STRATEGY})")
+    group.add_argument("--pad-cap", type=float, metavar="DEG",
+                       help="half-angle of the cap of a fingertip sphere the contact may "
+                            "roll over, about the pad direction (the offset) (default "
+                            f"{DEFAULT_PAD_CAP:g})")
 
 
 def check_arguments(args) -> None:
@@ -78,6 +88,10 @@ def check_arguments(args) -> None:
         raise InputError(f"--safety: must be a finite number >= 1 (got {args.safety:g})")
     if args.rank is None:
         args.rank = "margin"
+    if args.pad_cap is not None and not (math.isfinite(args.pad_cap)
+                                         and 0.0 < args.pad_cap <= 180.0):
+        raise InputError(f"--pad-cap: must be an angle in degrees, > 0 and <= 180 (got "
+                         f"{args.pad_cap:g})")
     requested = cores() if args.workers is None else args.workers
     if requested < 1:
         raise InputError(f"--workers: must be >= 1 (got {requested})")
@@ -121,7 +135,9 @@ def run(args, scene, out, err, plan) -> int:
                                samples=args.samples if args.samples is not None
                                else SEARCH_SAMPLES,
                                model=args.model, require=args.require or DEFAULT_REQUIRE,
-                               progress=progress)
+                               progress=progress, **{k: v for k, v in (
+                                   ("strategy", args.start), ("pad_cap", args.pad_cap))
+                                   if v is not None})
     _print(result, out, args.top)
     best = result.best
     doc = best.document if best is not None else None  # a holding candidate has one

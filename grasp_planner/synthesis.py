@@ -68,6 +68,12 @@ DEFAULT_SAFETY = 2.0
 SEARCH_SAMPLES = 1000
 #: Separation the collision-avoiding placement aims for [m] (the check allows −1 mm).
 AVOID_CLEARANCE = 0.002
+#: Separation the final placement keeps [m]: half the tolerance of the check.
+FINAL_CLEARANCE = 0.0005
+#: Evaluations of the residuals the two placement solves may take (the first, pulled
+#: towards the start posture, only brings the pads near the surface).
+FIRST_EVALUATIONS = 30
+FINAL_EVALUATIONS = 100
 #: Weight of the pull of q towards the sampled posture in the first solve [m/rad].
 POSTURE_PULL = 0.002
 #: Most candidates one search tries: each takes about a second, so 10⁶ are days of work,
@@ -76,6 +82,11 @@ MAX_CANDIDATES = 10**6
 #: The levels a candidate can be required to reach (``simulated`` would need a simulation
 #: of every candidate).
 SEARCH_LEVELS = ("nominal", "stable", "robust")
+#: Half-angle [deg] of the cap of a spherical fingertip the contact may roll over, about
+#: the pad direction (the file's ``offset``): 90, the pad's half of the sphere.
+DEFAULT_PAD_CAP = 90.0
+#: The start of a candidate (:data:`~grasp_planner.sampling.STRATEGIES`).
+DEFAULT_STRATEGY = "object"
 #: Chunks of candidates submitted per worker at a time (the next when one completes).
 IN_FLIGHT = 3
 
@@ -84,7 +95,9 @@ def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "margin",
                   safety: float = DEFAULT_SAFETY, workers: int = 1,
                   samples: int | None = SEARCH_SAMPLES, model: str = "linear",
                   require: str = DEFAULT_REQUIRE,
-                  progress: Callable[[int, int], None] | None = None) -> SearchResult:
+                  progress: Callable[[int, int], None] | None = None,
+                  strategy: str = DEFAULT_STRATEGY,
+                  pad_cap: float = DEFAULT_PAD_CAP) -> SearchResult:
     """Search ``n`` candidate grasps of ``scene``'s object by ``hand``; ranked, all kept.
 
     Args:
@@ -107,6 +120,12 @@ def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "margin",
             ``samples`` > 0); one that reaches nominal but not this level is ``unstable``
             or ``not_robust``. ``simulated`` is refused (no simulation per candidate).
         progress: called as ``progress(done, n)``.
+        strategy: the starts, ``object`` (default: the object where the posed pads meet)
+            or ``hand`` (the palm approaches, pre-shaped, the fingers closed onto the
+            surface); :mod:`grasp_planner.sampling`.
+        pad_cap: half-angle [deg] of the cap of a spherical fingertip the contact may
+            roll over, about the pad direction (the contact's ``offset``), in (0, 180];
+            default :data:`DEFAULT_PAD_CAP`.
 
     Returns:
         a :class:`SearchResult`; iterate it for the holding candidates, best first.
@@ -120,7 +139,7 @@ def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "margin",
     from .kinematics import resolve
 
     options = _check_arguments(n, seed, rank, safety, workers, samples, model, require,
-                               progress)
+                               progress, strategy, pad_cap)
     hand, scene = resolve(hand, scene)
     start = time.perf_counter()
     searcher = _Searcher(hand, scene, options)  # validates the scene before any worker starts
@@ -159,7 +178,8 @@ def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "margin",
 
 
 def _check_arguments(n, seed, rank, safety, workers, samples, model, require,
-                     progress) -> dict:
+                     progress, strategy: str = DEFAULT_STRATEGY,
+                     pad_cap: float = DEFAULT_PAD_CAP) -> dict:
     """The search's options from its arguments, each checked (InputError naming it)."""
     from .limit_surface import MODELS
     from .planner import check_samples, check_seed
@@ -190,8 +210,17 @@ def _check_arguments(n, seed, rank, safety, workers, samples, model, require,
     if progress is not None and not callable(progress):
         raise InputError(f"progress: must be a function progress(done, n) or None "
                          f"(got {quote(progress)})")
+    from .sampling import STRATEGIES
+
+    check_choice("start strategy", strategy, STRATEGIES)
+    if isinstance(pad_cap, bool) or not isinstance(pad_cap, int | float | np.integer
+                                                   | np.floating) \
+            or not (math.isfinite(pad_cap) and 0.0 < pad_cap <= 180.0):
+        raise InputError(f"pad_cap: must be an angle in degrees, > 0 and <= 180 (got "
+                         f"{quote(pad_cap)})")
     return {"rank": rank, "safety": float(safety), "samples": samples, "model": model,
-            "seed": seed, "require": require}
+            "seed": seed, "require": require, "strategy": strategy,
+            "pad_cap": float(pad_cap)}
 
 
 def _is_int(value) -> bool:
@@ -243,9 +272,11 @@ class _Searcher:
             raise scene.error("object.shape", "a grasp search needs the object's shape")
         self.hand, self.scene, self.options = hand, scene, options
         self.tips = fingertips(hand, scene)
-        self.placer = Placer(hand, scene.object.shape, self.tips)
+        self.placer = Placer(hand, scene.object.shape, self.tips,
+                             np.radians(options["pad_cap"]))
         self.collisions = CollisionChecker(hand, scene.object.shape)
-        self.sampler = StartSampler(hand, scene, self.placer)
+        self.sampler = StartSampler(hand, scene, self.placer, self.collisions,
+                                    options["strategy"])
         self.base = document(hand, scene)
         targets = [c.target for c in scene.spec.contacts]
         self.targets = (np.array(targets, dtype=float)
@@ -295,27 +326,22 @@ class _Searcher:
         return next((problem for problem in problems if problem), None)
 
     def _place(self, q0, t0, R0):
-        """Placement: first with a pull towards the start posture and the collision penalty
-        (coal distances as penalty rows, so fingers do not pass through each other on the
-        way), then from there with neither (exact pads, small motion); if that collides,
-        once more with the penalty alone."""
+        """Placement: first with a pull towards the start posture, then from there without
+        it; both with the collision rows (coal distances of every hand geometry but the
+        pad spheres from the object, and of the fingers from each other, as penalty rows
+        (c − d)₊, c = :data:`AVOID_CLEARANCE` then :data:`FINAL_CLEARANCE`), so the hand is
+        placed, not only its pads."""
         placer = self.placer
         bounds = {"position_bounds": self.sampler.position_bounds,
                   "max_rotation": self.sampler.max_angle}
         try:
             placer.avoid, placer.regularize = self.collisions, POSTURE_PULL
             placer.clearance = AVOID_CLEARANCE
-            first = placer.solve(q0, t0, R0, self.targets, **bounds)
-            placer.avoid, placer.regularize = None, 0.0
-            place = placer.solve(first.q, first.position, first.rotation, self.targets,
-                                 max_nfev=100, **bounds)
-            if not place.ok or not self.collisions.collides(
-                    self.collisions.check(place.q, place.position, place.rotation)):
-                return place
-            placer.avoid, placer.clearance = self.collisions, 0.0
-            retry = placer.solve(place.q, place.position, place.rotation, self.targets,
+            first = placer.solve(q0, t0, R0, self.targets, max_nfev=FIRST_EVALUATIONS,
                                  **bounds)
-            return retry if retry.ok else place
+            placer.regularize, placer.clearance = 0.0, FINAL_CLEARANCE
+            return placer.solve(first.q, first.position, first.rotation, self.targets,
+                                max_nfev=FINAL_EVALUATIONS, **bounds)
         finally:
             placer.regularize, placer.avoid = 0.0, None
 
