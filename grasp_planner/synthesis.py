@@ -74,6 +74,7 @@ FINAL_CLEARANCE = 0.0005
 #: towards the start posture, only brings the pads near the surface).
 FIRST_EVALUATIONS = 30
 FINAL_EVALUATIONS = 100
+PADS_EVALUATIONS = 40  # the pads alone, when the hand could not be placed
 #: Weight of the pull of q towards the sampled posture in the first solve [m/rad].
 POSTURE_PULL = 0.002
 #: Most candidates one search tries: each takes about a second, so 10⁶ are days of work,
@@ -85,6 +86,10 @@ SEARCH_LEVELS = ("nominal", "stable", "robust")
 #: Half-angle [deg] of the cap of a spherical fingertip the contact may roll over, about
 #: the pad direction (the file's ``offset``): 90, the pad's half of the sphere.
 DEFAULT_PAD_CAP = 90.0
+#: The placement first holds a contact this close [deg] to its pad's centre, and widens
+#: to the whole pad cap only when that fails (a contact near the cap's rim on a ball or a
+#: cylinder often leaves the grasp without force closure; a flat face needs the rim).
+PREFERRED_CAP = 50.0
 #: The start of a candidate (:data:`~grasp_planner.sampling.STRATEGIES`).
 DEFAULT_STRATEGY = "object"
 #: Chunks of candidates submitted per worker at a time (the next when one completes).
@@ -330,20 +335,36 @@ class _Searcher:
         it; both with the collision rows (coal distances of every hand geometry but the
         pad spheres from the object, and of the fingers from each other, as penalty rows
         (c − d)₊, c = :data:`AVOID_CLEARANCE` then :data:`FINAL_CLEARANCE`), so the hand is
-        placed, not only its pads."""
+        placed, not only its pads; when that fails, the pads alone, from where it ended
+        (placed so, the candidate fails the collision check)."""
         placer = self.placer
         bounds = {"position_bounds": self.sampler.position_bounds,
                   "max_rotation": self.sampler.max_angle}
+        cap = placer.pad_cone
         try:
             placer.avoid, placer.regularize = self.collisions, POSTURE_PULL
             placer.clearance = AVOID_CLEARANCE
+            placer.pad_cone = min(cap, np.radians(PREFERRED_CAP))
             first = placer.solve(q0, t0, R0, self.targets, max_nfev=FIRST_EVALUATIONS,
                                  **bounds)
             placer.regularize, placer.clearance = 0.0, FINAL_CLEARANCE
-            return placer.solve(first.q, first.position, first.rotation, self.targets,
-                                max_nfev=FINAL_EVALUATIONS, **bounds)
+            place = placer.solve(first.q, first.position, first.rotation, self.targets,
+                                 max_nfev=FINAL_EVALUATIONS, **bounds)
+            if place.ok:
+                return place
+            if placer.pad_cone < cap:  # the whole pad cap, from there
+                placer.pad_cone = cap
+                place = placer.solve(place.q, place.position, place.rotation, self.targets,
+                                     max_nfev=FINAL_EVALUATIONS, **bounds)
+                if place.ok:
+                    return place
+            # the pads alone: placed, the candidate is a collision (the hand cannot touch
+            # there without entering the object), else unreachable
+            placer.avoid, placer.pad_cone = None, cap
+            return placer.solve(place.q, place.position, place.rotation, self.targets,
+                                max_nfev=PADS_EVALUATIONS, **bounds)
         finally:
-            placer.regularize, placer.avoid = 0.0, None
+            placer.regularize, placer.avoid, placer.pad_cone = 0.0, None, cap
 
     def _robot(self) -> str:
         return robot_field(self.hand)
