@@ -43,7 +43,8 @@ around the object instead, in the hand frame (the object moves, the palm does no
   pre-shape is ``STAND_OFF`` (uniform) clear of the object (coal distances);
 - *closing*: every pad finger's closing joints move together from the pre-shape to
   ``CLOSED`` of the way to their closing limit, and stop where its pad sphere first
-  touches the surface (``CLOSING_STEPS`` steps, the touch interpolated linearly); a finger
+  touches the surface (``CLOSING_STEPS`` steps, the touch refined by ``CLOSING_REFINE`` bisection
+  steps, keeping the last point outside); a finger
   that never touches stops where its sphere came closest.
 
 The placement starts from there, with every pad on or near the surface and the links
@@ -72,6 +73,7 @@ OPEN_SPAN = (0.05, 0.35)  # pre-shape: share of the way from the open limit to t
 CLOSED = 0.95  # closing stops this share of the way to the closing limit at the latest
 CLOSING_SHARE = 0.3  # closing joints: pad speed along its axis ≥ this × the finger's best
 CLOSING_STEPS = 12
+CLOSING_REFINE = 4  # bisection steps on the touch (1/16 of a step)
 STAND_OFF = (0.01, 0.04)  # [m] clearance of the pre-shaped hand from the object
 MAX_STAND_OFF = 0.3  # [m] farthest the object centre is put from the palm centre
 
@@ -184,18 +186,38 @@ class StartSampler:
         for k, s in enumerate(steps):
             p, _, _, _ = self.placer._pads(q_open + s * (q_closed - q_open))
             gaps[k] = self.shape.signed_distance((p - t) @ R) - self.placer.radii
-        q = q_open.copy()
-        for i, chain in enumerate(self.finger_joints):
+        k = len(self.placer.tips)
+        s = np.empty(k)
+        bracket = np.full((k, 2), np.nan)  # (s above the surface, s inside), to refine
+        for i in range(k):
             g = gaps[:, i]
             touch = np.flatnonzero(g <= 0.0)
             if len(touch) == 0:
-                s = steps[int(np.argmin(g))]
+                s[i] = steps[int(np.argmin(g))]
             elif touch[0] == 0:
-                s = 0.0
+                s[i] = 0.0
             else:
-                k = touch[0]
-                s = steps[k - 1] + (steps[k] - steps[k - 1]) * g[k - 1] / (g[k - 1] - g[k])
-            q = np.where(chain, q_open + s * (q_closed - q_open), q)
+                bracket[i] = steps[touch[0] - 1], steps[touch[0]]
+        refine = np.isfinite(bracket[:, 0])
+        for _ in range(CLOSING_REFINE if refine.any() else 0):
+            # bisection of every bracketed finger at once (one FK for all)
+            guess = bracket.mean(axis=1)
+            s = np.where(refine, guess, s)
+            p, _, _, _ = self.placer._pads(self._blend(q_open, q_closed, s))
+            g = self.shape.signed_distance((p - t) @ R) - self.placer.radii
+            above = refine & (g > 0.0)
+            below = refine & ~above
+            bracket[above, 0] = s[above]
+            bracket[below, 1] = s[below]
+        # the last point outside the surface (within the refined bracket of the touch)
+        s = np.where(refine, bracket[:, 0], s)
+        return self._blend(q_open, q_closed, s)
+
+    def _blend(self, q_open, q_closed, s) -> np.ndarray:
+        """Each pad finger i's joints s_i of the way from q_open to q_closed."""
+        q = q_open.copy()
+        for chain, si in zip(self.finger_joints, s, strict=True):
+            q = np.where(chain, q_open + si * (q_closed - q_open), q)
         return q
 
     def sample(self, rng: np.random.Generator):

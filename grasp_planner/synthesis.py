@@ -90,6 +90,9 @@ DEFAULT_PAD_CAP = 90.0
 #: to the whole pad cap only when that fails (a contact near the cap's rim on a ball or a
 #: cylinder often leaves the grasp without force closure; a flat face needs the rim).
 PREFERRED_CAP = 50.0
+#: Fates of a grasp placed within PREFERRED_CAP that get a second placement from the same
+#: start with the whole cap (on a ball, contacts near the pads' centres are rarely stable).
+WIDEN_ON = ("no_force_closure", "unstable")
 #: The start of a candidate (:data:`~grasp_planner.sampling.STRATEGIES`).
 DEFAULT_STRATEGY = "object"
 #: Chunks of candidates submitted per worker at a time (the next when one completes).
@@ -292,7 +295,19 @@ class _Searcher:
         rng = np.random.default_rng(np.random.SeedSequence([self.options["seed"], index]))
         self.collisions.reset()  # so that candidate i does not depend on the ones before
         q0, t0, R0 = self.sampler.sample(rng)
-        place = self._place(q0, t0, R0)
+        cand = self._attempt(index, q0, t0, R0, narrow=True)
+        if cand.fate in WIDEN_ON and self.placer.pad_cone > np.radians(PREFERRED_CAP):
+            # placed near the pads' centres, but the grasp does not hold there: once more
+            # from the same start with the whole pad cap (contacts towards the rim)
+            self.collisions.reset()
+            wide = self._attempt(index, q0, t0, R0, narrow=False)
+            if wide.holds:
+                return wide
+        return cand
+
+    def _attempt(self, index: int, q0, t0, R0, narrow: bool) -> Candidate:
+        """Place from (q0, t0, R0), check and analyse (``narrow``: see :meth:`_place`)."""
+        place = self._place(q0, t0, R0, narrow)
         cand = Candidate(index=index, fate="unreachable", robot=self._robot(),
                          ik_distance=float(np.max(place.distance)),
                          ik_angle=float(np.max(place.angle)))
@@ -330,13 +345,15 @@ class _Searcher:
         problems = (pad_problem(check, SURFACE_TOLERANCE) for check in checks)
         return next((problem for problem in problems if problem), None)
 
-    def _place(self, q0, t0, R0):
+    def _place(self, q0, t0, R0, narrow: bool = True):
         """Placement: first with a pull towards the start posture, then from there without
         it; both with the collision rows (coal distances of every hand geometry but the
         pad spheres from the object, and of the fingers from each other, as penalty rows
         (c − d)₊, c = :data:`AVOID_CLEARANCE` then :data:`FINAL_CLEARANCE`), so the hand is
-        placed, not only its pads; when that fails, the pads alone, from where it ended
-        (placed so, the candidate fails the collision check)."""
+        placed, not only its pads. ``narrow``: the contacts held within
+        :data:`PREFERRED_CAP` of the pads' centres first, the whole pad cap when that
+        fails; else the whole cap at once. When that fails too, the pads alone, from where
+        it ended (placed so, the candidate fails the collision check)."""
         placer = self.placer
         bounds = {"position_bounds": self.sampler.position_bounds,
                   "max_rotation": self.sampler.max_angle}
@@ -344,7 +361,8 @@ class _Searcher:
         try:
             placer.avoid, placer.regularize = self.collisions, POSTURE_PULL
             placer.clearance = AVOID_CLEARANCE
-            placer.pad_cone = min(cap, np.radians(PREFERRED_CAP))
+            if narrow:
+                placer.pad_cone = min(cap, np.radians(PREFERRED_CAP))
             first = placer.solve(q0, t0, R0, self.targets, max_nfev=FIRST_EVALUATIONS,
                                  **bounds)
             placer.regularize, placer.clearance = 0.0, FINAL_CLEARANCE
