@@ -15,10 +15,16 @@ the frame of its finger link (``contacts[i]`` of the object file):
   surface's, a + ν = 0.
 
 All fingertips at once, the residuals are φ(Rᵀ(c_i − t)) − r_i, w_n (a_i + ν_i) (flat),
-w_n (cos PAD_CONE + ν_i·a_i)₊ (spherical) and c_i − r_i ν_i − (R g_i + t) for a target
-contact point g_i, solved by ``scipy.optimize.least_squares`` (trust-region
-reflective) with q inside the joint limits as hard bounds (and t inside the workspace
-box, if any). The Jacobian is analytic: Pinocchio's frame Jacobians J_f = [J_v; J_ω]
+w_n (cos θ_cap + ν_i·a_i)₊ (spherical: the contact rolls freely over the pad's cap of
+half-angle θ_cap, :attr:`Placer.pad_cone`) and c_i − r_i ν_i − (R g_i + t) for a target
+contact point g_i; with :attr:`Placer.avoid` set, also one row (c − d)₊ per pair of
+collision geometries (every hand geometry but the pad spheres against the object, and the
+fingers against each other), d coal's signed distance and c the clearance
+(:meth:`~grasp_planner.collision.CollisionChecker.avoidance`), so the whole hand is placed
+outside the object, not only its pads. They are solved by :func:`levenberg_marquardt`
+(bounded, projected) with q inside the joint limits as hard bounds (and t inside the
+workspace box, if any). The Jacobian is analytic: Pinocchio's frame Jacobians
+J_f = [J_v; J_ω]
 (LOCAL_WORLD_ALIGNED) give dc/dq = J_v − [c − o_f]^ J_ω and da/dq = −[a]^ J_ω; for the
 object, dφ/dt = −νᵀ, dφ/dω = (ν × (c − t))ᵀ, dν/dt = −H, dν/dω = −[ν]^ + H [c − t]^ for
 a rotation ω of the object about t (H = R (∂ν/∂p_obj) Rᵀ, the shape's normal
@@ -36,16 +42,20 @@ a spherical pad's H is taken over the facets' width (``Mesh.curvature_step``), a
 cone row uses the matching smooth normal, so the solver sees the curvature the mesh
 approximates.
 
-Why scipy rather than ``pin-pink``: pink solves differential IK for frame *tasks* with
-targets fixed in advance, but here the targets (the surface point under each pad and
-its normal) move with q and with the object pose, which are unknowns too; a bounded
-nonlinear least-squares over (q, pose) states that directly and converges
-quadratically near a solution. It is also already a dependency.
+Why a least-squares solver of its own rather than ``pin-pink`` or scipy: pink solves
+differential IK for frame *tasks* with targets fixed in advance, but here the targets (the
+surface point under each pad and its normal) move with q and with the object pose, which
+are unknowns too; a bounded nonlinear least-squares over (q, pose) states that directly
+and converges quadratically near a solution. scipy's ``least_squares`` (trust-region
+reflective, an SVD per step and about 60 evaluations per solve) was 84 % of a search;
+the projected Levenberg–Marquardt here takes one 22 × 22 solve per step and gives up on
+a start that stalls.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -182,7 +192,7 @@ class Placer:
         step = getattr(shape, "step", 1e-6)
         self.steps = np.where(self.flat, step, getattr(shape, "curvature_step", step))
         self._key: bytes | None = None
-        self.avoid = None  # a CollisionChecker while collisions are being pushed apart
+        self.avoid: Any = None  # a CollisionChecker while collisions are being pushed apart
         self.clearance = 0.0
         self.regularize = 0.0  # weight [m/rad] of a pull of q towards the start posture
         self._q_ref = np.zeros(hand.nq)

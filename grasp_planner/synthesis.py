@@ -13,8 +13,17 @@ number of workers, nor on n), is:
    This puts the object where the fingers, as posed, would squeeze it from all sides,
    which is far more often reachable and in opposition than a blind random pose;
 2. **placement** (:mod:`grasp_planner.placement`): q and the pose move together until
-   every pad touches the surface with its normal against the surface's — or the
-   candidate is *unreachable*;
+   every pad touches the surface with its normal against the surface's, the contact of a
+   spherical pad free to roll over its cap (``pad_cap``, default
+   :data:`DEFAULT_PAD_CAP` = 90°, the pad's half of the sphere; held within
+   :data:`PREFERRED_CAP` of the pad's centre first), and with every other collision
+   geometry of the hand kept out of the object and the fingers out of each other by coal
+   distance rows in the same solve — or the candidate is *unreachable* (the pads cannot
+   touch at all) or, when the pads alone can be placed but not the hand, *collision*. A
+   grasp placed near the pads' centres that then lacks force closure or is unstable is
+   placed once more from its start with the whole cap. With ``strategy="hand"`` the
+   start is hand-first instead (:mod:`grasp_planner.sampling`: approach, pre-shape,
+   fingers closed onto the surface);
 3. **collisions** (:mod:`grasp_planner.collision`, coal): a hand link in the object or
    two fingers in each other beyond 1 mm — *collision*; then the pads
    (:mod:`grasp_planner.fingertip`): a contact point more than 1 mm off its fingertip's
@@ -355,7 +364,7 @@ class _Searcher:
         fails; else the whole cap at once. When that fails too, the pads alone, from where
         it ended (placed so, the candidate fails the collision check)."""
         placer = self.placer
-        bounds = {"position_bounds": self.sampler.position_bounds,
+        bounds: dict[str, Any] = {"position_bounds": self.sampler.position_bounds,
                   "max_rotation": self.sampler.max_angle}
         cap = placer.pad_cone
         try:
