@@ -147,6 +147,15 @@ class CollisionChecker:
             pin.GeometryObject("object", 0, 0, pin.SE3.Identity(), geometry))
         finger = self._fingers(hand.model, hand.palm_joint)
         self._avoided_cache: dict = {}
+        self._sphere_cache: dict = {}
+        # each geometry's bounding sphere (centre in its frame, radius [m]), for the
+        # broad phase of avoidance
+        for g in self.geom_model.geometryObjects:
+            g.geometry.computeLocalAABB()
+        self._centres = [np.array(g.geometry.aabb_center, float)
+                         for g in self.geom_model.geometryObjects]
+        self._radii = np.array([float(g.geometry.aabb_radius)
+                                for g in self.geom_model.geometryObjects])
         self._object_pairs, self._hand_pairs = [], []
         for a in range(self.n_hand):
             self._object_pairs.append(self._add(a, self.object_id))
@@ -259,10 +268,17 @@ class CollisionChecker:
         nv = self.hand.nv
         rows = np.zeros(len(pairs))
         jac = np.zeros((len(pairs), nv + 6))
-        pin.computeDistances(self.geom_model, self.geom_data)  # every pair, in one call
+        # broad phase: a pair whose bounding spheres are apart by the clearance has d ≥ it
+        # (a zero row); coal computes the others only
+        centres = np.array([np.asarray(M.act(c)) for M, c in zip(
+            self.geom_data.oMg, self._centres, strict=True)])
+        first, second, reach = self._spheres(skip_frames)
+        gap = np.linalg.norm(centres[first] - centres[second], axis=1) - reach
         results = self.geom_data.distanceResults
         jacobians: dict[int, np.ndarray] = {}  # joint → J (6, nv), once per call
-        for r, k in enumerate(pairs):
+        for r in np.flatnonzero(gap < clearance):
+            k = pairs[r]
+            pin.computeDistance(self.geom_model, self.geom_data, k)
             result = results[k]
             d = float(result.min_distance)
             if d >= clearance:
@@ -302,6 +318,19 @@ class CollisionChecker:
             sides = [(joint(self.geom_model.collisionPairs[k].first),
                       joint(self.geom_model.collisionPairs[k].second)) for k in pairs]
             cached = self._avoided_cache[skip_frames] = (pairs, sides)
+        return cached
+
+    def _spheres(self, skip_frames: frozenset[int]) -> tuple[np.ndarray, np.ndarray,
+                                                             np.ndarray]:
+        """Geometry indices (p,), (p,) of the pairs of :meth:`_avoided` and the sums of
+        their bounding-sphere radii (p,) [m]."""
+        cached = self._sphere_cache.get(skip_frames)
+        if cached is None:
+            pairs, _ = self._avoided(skip_frames)
+            first = np.array([self.geom_model.collisionPairs[k].first for k in pairs], int)
+            second = np.array([self.geom_model.collisionPairs[k].second for k in pairs], int)
+            cached = (first, second, self._radii[first] + self._radii[second])
+            self._sphere_cache[skip_frames] = cached
         return cached
 
     def collides(self, collisions: Collisions) -> bool:
