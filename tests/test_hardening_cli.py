@@ -183,7 +183,10 @@ def test_an_output_on_standard_output_moves_the_table_to_stderr(folder):
 def test_search_applies_the_analysis_options_to_the_best_grasp(capsys, folder):
     pytest.importorskip("mujoco")
     pytest.importorskip("plotly")
+    # (--pad-cap 30: the tri_hand's tip geometry is not its pad sphere, and the pad check
+    # allows 30° of tilt; the default cap, 90°, is the Allegro tip sphere's pad half)
     code, out, err = plan_grasp(capsys, "tri.yaml", "--search", 3, "--workers", 1,
+                                "--pad-cap", 30,
                                 "--samples", 50, "--objective", "max_margin",
                                 "--no-disturbances", "--plot", "best.png", "--html", "best.html",
                                 "--export-mujoco", "best.xml", "--json", "search.json",
@@ -306,7 +309,7 @@ def test_search_workers_are_capped_with_one_line(capsys, folder, monkeypatch):
 
     monkeypatch.setattr(synthesis, "search_grasps", recording)
     code, out, err = plan_grasp(capsys, "tri.yaml", "--search", 3, "--workers", 40,
-                                "--samples", 20)
+                                "--samples", 20, "--pad-cap", 30)  # (see above)
     assert code == 0 and asked == [2]
     assert err.strip().splitlines() == ["plan-grasp: --workers 40 capped at 2 (cores)"]
     code, out, err = plan_grasp(capsys, "tri.yaml", "--search", 3, "--samples", 20)
