@@ -13,8 +13,17 @@ number of workers, nor on n), is:
    This puts the object where the fingers, as posed, would squeeze it from all sides,
    which is far more often reachable and in opposition than a blind random pose;
 2. **placement** (:mod:`grasp_planner.placement`): q and the pose move together until
-   every pad touches the surface with its normal against the surface's — or the
-   candidate is *unreachable*;
+   every pad touches the surface with its normal against the surface's, the contact of a
+   spherical pad free to roll over its cap (``pad_cap``, default
+   :data:`DEFAULT_PAD_CAP` = 90°, the pad's half of the sphere; held within
+   :data:`PREFERRED_CAP` of the pad's centre first), and with every other collision
+   geometry of the hand kept out of the object and the fingers out of each other by coal
+   distance rows in the same solve — or the candidate is *unreachable* (the pads cannot
+   touch at all) or, when the pads alone can be placed but not the hand, *collision*. A
+   grasp placed near the pads' centres that then lacks force closure or is unstable is
+   placed once more from its start with the whole cap. With ``strategy="hand"`` the
+   start is hand-first instead (:mod:`grasp_planner.sampling`: approach, pre-shape,
+   fingers closed onto the surface);
 3. **collisions** (:mod:`grasp_planner.collision`, coal): a hand link in the object or
    two fingers in each other beyond 1 mm — *collision*; then the pads
    (:mod:`grasp_planner.fingertip`): a contact point more than 1 mm off its fingertip's
@@ -75,6 +84,13 @@ DEFAULT_SAFETY = 2.0
 SEARCH_SAMPLES = 1000
 #: Separation the collision-avoiding placement aims for [m] (the check allows −1 mm).
 AVOID_CLEARANCE = 0.002
+#: Separation the final placement keeps [m]: half the tolerance of the check.
+FINAL_CLEARANCE = 0.0005
+#: Evaluations of the residuals the two placement solves may take (the first, pulled
+#: towards the start posture, only brings the pads near the surface).
+FIRST_EVALUATIONS = 30
+FINAL_EVALUATIONS = 100
+PADS_EVALUATIONS = 40  # the pads alone, when the hand could not be placed
 #: Weight of the pull of q towards the sampled posture in the first solve [m/rad].
 POSTURE_PULL = 0.002
 #: Most candidates one search tries: each takes about a second, so 10⁶ are days of work,
@@ -83,6 +99,18 @@ MAX_CANDIDATES = 10**6
 #: The levels a candidate can be required to reach (``simulated`` would need a simulation
 #: of every candidate).
 SEARCH_LEVELS = ("nominal", "stable", "robust")
+#: Half-angle [deg] of the cap of a spherical fingertip the contact may roll over, about
+#: the pad direction (the file's ``offset``): 90, the pad's half of the sphere.
+DEFAULT_PAD_CAP = 90.0
+#: The placement first holds a contact this close [deg] to its pad's centre, and widens
+#: to the whole pad cap only when that fails (a contact near the cap's rim on a ball or a
+#: cylinder often leaves the grasp without force closure; a flat face needs the rim).
+PREFERRED_CAP = 50.0
+#: Fates of a grasp placed within PREFERRED_CAP that get a second placement from the same
+#: start with the whole cap (on a ball, contacts near the pads' centres are rarely stable).
+WIDEN_ON = ("no_force_closure", "unstable")
+#: The start of a candidate (:data:`~grasp_planner.sampling.STRATEGIES`).
+DEFAULT_STRATEGY = "object"
 #: Chunks of candidates submitted per worker at a time (the next when one completes).
 IN_FLIGHT = 3
 
@@ -91,7 +119,9 @@ def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "survival",
                   safety: float = DEFAULT_SAFETY, workers: int = 1,
                   samples: int | None = SEARCH_SAMPLES, model: str = "linear",
                   require: str = DEFAULT_REQUIRE,
-                  progress: Callable[[int, int], None] | None = None) -> SearchResult:
+                  progress: Callable[[int, int], None] | None = None,
+                  strategy: str = DEFAULT_STRATEGY,
+                  pad_cap: float = DEFAULT_PAD_CAP) -> SearchResult:
     """Search ``n`` candidate grasps of ``scene``'s object by ``hand``; ranked, all kept.
 
     Args:
@@ -115,6 +145,12 @@ def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "survival",
             ``samples`` > 0); one that reaches nominal but not this level is ``unstable``
             or ``not_robust``. ``simulated`` is refused (no simulation per candidate).
         progress: called as ``progress(done, n)``.
+        strategy: the starts, ``object`` (default: the object where the posed pads meet)
+            or ``hand`` (the palm approaches, pre-shaped, the fingers closed onto the
+            surface); :mod:`grasp_planner.sampling`.
+        pad_cap: half-angle [deg] of the cap of a spherical fingertip the contact may
+            roll over, about the pad direction (the contact's ``offset``), in (0, 180];
+            default :data:`DEFAULT_PAD_CAP`.
 
     Returns:
         a :class:`SearchResult`; iterate it for the holding candidates, best first.
@@ -128,7 +164,7 @@ def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "survival",
     from .kinematics import resolve
 
     options = _check_arguments(n, seed, rank, safety, workers, samples, model, require,
-                               progress)
+                               progress, strategy, pad_cap)
     hand, scene = resolve(hand, scene)
     start = time.perf_counter()
     searcher = _Searcher(hand, scene, options)  # validates the scene before any worker starts
@@ -167,7 +203,8 @@ def search_grasps(hand, scene, n: int, seed: int = 0, *, rank: str = "survival",
 
 
 def _check_arguments(n, seed, rank, safety, workers, samples, model, require,
-                     progress) -> dict:
+                     progress, strategy: str = DEFAULT_STRATEGY,
+                     pad_cap: float = DEFAULT_PAD_CAP) -> dict:
     """The search's options from its arguments, each checked (InputError naming it)."""
     from .limit_surface import MODELS
     from .planner import check_samples, check_seed
@@ -198,8 +235,17 @@ def _check_arguments(n, seed, rank, safety, workers, samples, model, require,
     if progress is not None and not callable(progress):
         raise InputError(f"progress: must be a function progress(done, n) or None "
                          f"(got {quote(progress)})")
+    from .sampling import STRATEGIES
+
+    check_choice("start strategy", strategy, STRATEGIES)
+    if isinstance(pad_cap, bool) or not isinstance(pad_cap, int | float | np.integer
+                                                   | np.floating) \
+            or not (math.isfinite(pad_cap) and 0.0 < pad_cap <= 180.0):
+        raise InputError(f"pad_cap: must be an angle in degrees, > 0 and <= 180 (got "
+                         f"{quote(pad_cap)})")
     return {"rank": rank, "safety": float(safety), "samples": samples, "model": model,
-            "seed": seed, "require": require}
+            "seed": seed, "require": require, "strategy": strategy,
+            "pad_cap": float(pad_cap)}
 
 
 def _is_int(value) -> bool:
@@ -252,9 +298,11 @@ class _Searcher:
         self.hand, self.scene, self.options = hand, scene, options
         self.tips = fingertips(hand, scene)
         # a mesh answers the placement from its distance field (grasp_planner.sdf)
-        self.placer = Placer(hand, scene.object.shape.for_search(), self.tips)
+        self.placer = Placer(hand, scene.object.shape.for_search(), self.tips,
+                             np.radians(options["pad_cap"]))
         self.collisions = CollisionChecker(hand, scene.object.shape)
-        self.sampler = StartSampler(hand, scene, self.placer)
+        self.sampler = StartSampler(hand, scene, self.placer, self.collisions,
+                                    options["strategy"])
         self.base = document(hand, scene)
         targets = [c.target for c in scene.spec.contacts]
         self.targets = (np.array(targets, dtype=float)
@@ -265,7 +313,19 @@ class _Searcher:
         rng = np.random.default_rng(np.random.SeedSequence([self.options["seed"], index]))
         self.collisions.reset()  # so that candidate i does not depend on the ones before
         q0, t0, R0 = self.sampler.sample(rng)
-        place = self._place(q0, t0, R0)
+        cand = self._attempt(index, q0, t0, R0, narrow=True)
+        if cand.fate in WIDEN_ON and self.placer.pad_cone > np.radians(PREFERRED_CAP):
+            # placed near the pads' centres, but the grasp does not hold there: once more
+            # from the same start with the whole pad cap (contacts towards the rim)
+            self.collisions.reset()
+            wide = self._attempt(index, q0, t0, R0, narrow=False)
+            if wide.holds:
+                return wide
+        return cand
+
+    def _attempt(self, index: int, q0, t0, R0, narrow: bool) -> Candidate:
+        """Place from (q0, t0, R0), check and analyse (``narrow``: see :meth:`_place`)."""
+        place = self._place(q0, t0, R0, narrow)
         cand = Candidate(index=index, fate="unreachable", robot=self._robot(),
                          ik_distance=float(np.max(place.distance)),
                          ik_angle=float(np.max(place.angle)))
@@ -303,30 +363,44 @@ class _Searcher:
         problems = (pad_problem(check, SURFACE_TOLERANCE) for check in checks)
         return next((problem for problem in problems if problem), None)
 
-    def _place(self, q0, t0, R0):
-        """Placement: first with a pull towards the start posture and the collision penalty
-        (coal distances as penalty rows, so fingers do not pass through each other on the
-        way), then from there with neither (exact pads, small motion); if that collides,
-        once more with the penalty alone."""
+    def _place(self, q0, t0, R0, narrow: bool = True):
+        """Placement: first with a pull towards the start posture, then from there without
+        it; both with the collision rows (coal distances of every hand geometry but the
+        pad spheres from the object, and of the fingers from each other, as penalty rows
+        (c − d)₊, c = :data:`AVOID_CLEARANCE` then :data:`FINAL_CLEARANCE`), so the hand is
+        placed, not only its pads. ``narrow``: the contacts held within
+        :data:`PREFERRED_CAP` of the pads' centres first, the whole pad cap when that
+        fails; else the whole cap at once. When that fails too, the pads alone, from where
+        it ended (placed so, the candidate fails the collision check)."""
         placer = self.placer
-        bounds = {"position_bounds": self.sampler.position_bounds,
+        bounds: dict[str, Any] = {"position_bounds": self.sampler.position_bounds,
                   "max_rotation": self.sampler.max_angle}
+        cap = placer.pad_cone
         try:
             placer.avoid, placer.regularize = self.collisions, POSTURE_PULL
             placer.clearance = AVOID_CLEARANCE
-            first = placer.solve(q0, t0, R0, self.targets, **bounds)
-            placer.avoid, placer.regularize = None, 0.0
-            place = placer.solve(first.q, first.position, first.rotation, self.targets,
-                                 max_nfev=100, **bounds)
-            if not place.ok or not self.collisions.collides(
-                    self.collisions.check(place.q, place.position, place.rotation)):
-                return place
-            placer.avoid, placer.clearance = self.collisions, 0.0
-            retry = placer.solve(place.q, place.position, place.rotation, self.targets,
+            if narrow:
+                placer.pad_cone = min(cap, np.radians(PREFERRED_CAP))
+            first = placer.solve(q0, t0, R0, self.targets, max_nfev=FIRST_EVALUATIONS,
                                  **bounds)
-            return retry if retry.ok else place
+            placer.regularize, placer.clearance = 0.0, FINAL_CLEARANCE
+            place = placer.solve(first.q, first.position, first.rotation, self.targets,
+                                 max_nfev=FINAL_EVALUATIONS, **bounds)
+            if place.ok:
+                return place
+            if placer.pad_cone < cap:  # the whole pad cap, from there
+                placer.pad_cone = cap
+                place = placer.solve(place.q, place.position, place.rotation, self.targets,
+                                     max_nfev=FINAL_EVALUATIONS, **bounds)
+                if place.ok:
+                    return place
+            # the pads alone: placed, the candidate is a collision (the hand cannot touch
+            # there without entering the object), else unreachable
+            placer.avoid, placer.pad_cone = None, cap
+            return placer.solve(place.q, place.position, place.rotation, self.targets,
+                                max_nfev=PADS_EVALUATIONS, **bounds)
         finally:
-            placer.regularize, placer.avoid = 0.0, None
+            placer.regularize, placer.avoid, placer.pad_cone = 0.0, None, cap
 
     def _robot(self) -> str:
         return robot_field(self.hand)
