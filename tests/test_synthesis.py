@@ -29,7 +29,7 @@ def hand():
 
 @pytest.fixture(scope="module")
 def result(hand):
-    return search_grasps(hand, SPHERE, N, seed=7, samples=200)
+    return search_grasps(hand, SPHERE, N, seed=1, samples=200)
 
 
 def run(*args):
@@ -87,15 +87,15 @@ def test_search_is_deterministic_and_independent_of_the_workers(hand, result, mo
     # two processes whatever the machine, one chunk each in flight: the others are streamed
     monkeypatch.setattr(resources, "cores", lambda: 2)
     monkeypatch.setattr(synthesis, "IN_FLIGHT", 1)
-    again = search_grasps(hand, SPHERE, N, seed=7, samples=200, workers=2)
+    again = search_grasps(hand, SPHERE, N, seed=1, samples=200, workers=2)
     for a, b in zip(result.candidates, again.candidates, strict=True):
         assert a.fate == b.fate and a.detail == b.detail
         if a.q is not None:
             np.testing.assert_array_equal(a.q, b.q)
             np.testing.assert_array_equal(a.position, b.position)
-            assert a.max_alpha == b.max_alpha
+            np.testing.assert_equal(a.max_alpha, b.max_alpha)  # nan before the forces
     # candidate i does not depend on n either, and another seed gives other starts
-    first = search_grasps(hand, SPHERE, 1, seed=7, samples=200).candidates[0]
+    first = search_grasps(hand, SPHERE, 1, seed=1, samples=200).candidates[0]
     assert first.fate == result.candidates[0].fate
     if first.q is not None:
         np.testing.assert_array_equal(first.q, result.candidates[0].q)
@@ -136,7 +136,7 @@ def test_candidates_pickle_without_their_grasp(result):
 def test_squeeze_ranking_orders_by_the_total_normal_force(hand):
     """Rank squeeze: the least total normal force (recomputed from each grasp's file with
     α ≤ 1/s) first; grasps that cannot keep the safety factor after those that can."""
-    result = search_grasps(hand, SPHERE, 3, seed=7, samples=0, rank="squeeze", safety=2.0)
+    result = search_grasps(hand, SPHERE, N, seed=0, samples=0, rank="squeeze", safety=2.0)
     totals, kept = [], []
     for c in result.ranked:
         kept.append(c.score is not None)
