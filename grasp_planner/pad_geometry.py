@@ -170,7 +170,9 @@ def _flexion(hand, joint: int, r: np.ndarray) -> np.ndarray | None:
     data = model.createData()
     q = hand.neutral()
     pin.computeJointJacobians(model, data, q)
-    S = pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.LOCAL)[:, jm.idx_v]
+    # (6, nv) even when nv = 1: Pinocchio then returns a vector
+    S = np.reshape(pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.LOCAL),
+                   (6, -1))[:, jm.idx_v]
     lin, ang = np.asarray(S[:3]), np.asarray(S[3:])
     lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
     if np.linalg.norm(ang) <= 1e-9:  # prismatic: a finger closes toward its lower limit
