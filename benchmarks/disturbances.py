@@ -8,7 +8,7 @@ is not importable, a least-squares squeeze: f = f₀ − G⁺(G f₀ + w_ext)), 
   distribution of the per-sample worst α, with the forces optimised under that model
   and with the linear-model forces judged by every model;
 - rigid (δf = −G⁺ δw) against compliant (δf = −K Gᵀ K_g⁻¹ δw) force changes, the pads'
-  stiffness evaluated at each set of nominal forces (grasp_planner.pad.at_forces);
+  stiffness evaluated at each set of nominal forces (grasp_planner.mechanics.pad.at_forces);
 - before/after the stiffness redistribution (per finger and per joint);
 - timings, including 10⁶ disturbances × 4 contacts.
 
@@ -27,20 +27,20 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from grasp_planner.contact import SoftContact  # noqa: E402
-from grasp_planner.disturbances import (  # noqa: E402
+from grasp_planner.analysis.disturbances import (  # noqa: E402
     evaluate_disturbances,
     rigid_sensitivity,
     sample_wrenches,
 )
+from grasp_planner.analysis.redistribute import redistribute  # noqa: E402
 from grasp_planner.errors import GraspPlannerError  # noqa: E402
-from grasp_planner.friction import Coulomb  # noqa: E402
-from grasp_planner.grasp import Grasp, PadStiffness  # noqa: E402
-from grasp_planner.limit_surface import MODELS  # noqa: E402
-from grasp_planner.pad import at_forces  # noqa: E402
-from grasp_planner.redistribute import redistribute  # noqa: E402
-from grasp_planner.slip import alpha  # noqa: E402
-from grasp_planner.stiffness import force_sensitivity  # noqa: E402
+from grasp_planner.mechanics.contact import SoftContact  # noqa: E402
+from grasp_planner.mechanics.friction import Coulomb  # noqa: E402
+from grasp_planner.mechanics.grasp import Grasp, PadStiffness  # noqa: E402
+from grasp_planner.mechanics.limit_surface import MODELS  # noqa: E402
+from grasp_planner.mechanics.pad import at_forces  # noqa: E402
+from grasp_planner.mechanics.slip import alpha  # noqa: E402
+from grasp_planner.mechanics.stiffness import force_sensitivity  # noqa: E402
 
 ORDER = ("box", "ellipse", "linear", "exact")
 
@@ -64,8 +64,8 @@ def synthetic_grasp():
 
 
 def load_examples(paths):
-    from grasp_planner.kinematics import build_grasp
-    from grasp_planner.scene import load_scene
+    from grasp_planner.analysis.kinematics import build_grasp
+    from grasp_planner.io.object_file import load_scene
 
     out = []
     for p in paths:
@@ -167,7 +167,7 @@ def numpy_worst_alpha(grasp, forces, S, W, model, chunk=8192):
     Per chunk and contact the rows F = S_i δwᵀ + f_i (d_i, k), u = √(f_l² + f_m²),
     v = A(f_n)|m_n| and the library's gauge g(u, v) / f_max(f_n): no checks, no generality.
     """
-    from grasp_planner.slip import surface_of
+    from grasp_planner.mechanics.slip import surface_of
 
     n, nc = len(W), len(grasp.contacts)
     worst = np.empty(n)

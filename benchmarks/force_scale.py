@@ -2,10 +2,11 @@
 
 Usage: ``python benchmarks/force_scale.py [--grasps N] [--backend clarabel|cvxpy]``
 
-Random grasps of point contacts and very soft pads (``grasp_planner.problems.random_grasp``:
+Random grasps of point contacts and very soft pads (``reference_grasps.random_grasp``:
 loads 0.3–3 N, f_max 8–20 N, a third with joint-torque limits), each optimised under the
 linear, ellipse and box models for min_alpha, max_margin and min_force, and again after
-:func:`grasp_planner.problems.force_scaled` (load and limits × s). The optimum must be the
+:func:`~grasp_planner.io.reference_grasps.force_scaled`
+(load and limits × s). The optimum must be the
 same α (min_alpha) or s times the margin / Σ f_n; printed per s: the worst relative
 error per objective over the cases with an optimum at s = 1, how many were not
 ``optimal`` at s, and why. The docs' "Force range" paragraph (docs/conventions.md) quotes
@@ -22,8 +23,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from grasp_planner.io.reference_grasps import force_scaled, random_grasp  # noqa: E402
 from grasp_planner.optimize import optimize_forces  # noqa: E402
-from grasp_planner.problems import force_scaled, random_grasp  # noqa: E402
 
 SCALES = (1e-3, 1e-2, 1e-1, 1e3, 1e4, 1e5)
 

@@ -46,10 +46,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from grasp_planner.contact import SoftContact, VerySoftContact  # noqa: E402
-from grasp_planner.friction import Coulomb  # noqa: E402
-from grasp_planner.limit_surface import get_surface, linear_A, paper_A  # noqa: E402
-from grasp_planner.pad import contact_moduli  # noqa: E402
+from grasp_planner.mechanics.contact import SoftContact, VerySoftContact  # noqa: E402
+from grasp_planner.mechanics.friction import Coulomb  # noqa: E402
+from grasp_planner.mechanics.limit_surface import get_surface, linear_A, paper_A  # noqa: E402
+from grasp_planner.mechanics.pad import contact_moduli  # noqa: E402
 from grasp_planner.sim.hydroelastic import (  # noqa: E402
     PARABOLOID,
     PARABOLOID_ZETA,

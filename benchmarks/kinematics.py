@@ -21,10 +21,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from grasp_planner.frames import grasp_matrix  # noqa: E402
-from grasp_planner.hand import load_hand  # noqa: E402
-from grasp_planner.kinematics import build_grasp, contact_kinematics  # noqa: E402
-from grasp_planner.scene import load_scene  # noqa: E402
+from grasp_planner.analysis.kinematics import build_grasp, contact_kinematics  # noqa: E402
+from grasp_planner.geometry.frames import grasp_matrix  # noqa: E402
+from grasp_planner.io.object_file import load_scene  # noqa: E402
+from grasp_planner.robot.hand import load_hand  # noqa: E402
 
 EXAMPLE = ROOT / "robots" / "allegro_sphere.yaml"
 

@@ -24,9 +24,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from grasp_planner.contact import SoftContact, VerySoftContact  # noqa: E402
-from grasp_planner.friction import Coulomb  # noqa: E402
-from grasp_planner.limit_surface import (  # noqa: E402
+from grasp_planner.mechanics.contact import SoftContact, VerySoftContact  # noqa: E402
+from grasp_planner.mechanics.friction import Coulomb  # noqa: E402
+from grasp_planner.mechanics.limit_surface import (  # noqa: E402
     ellipse_overestimate,
     exact_curve,
     get_surface,

@@ -5,7 +5,7 @@ slip fraction of random disturbances (compliant δf = −K Gᵀ K_g⁻¹ δw, li
 the pads replaced by
 
 - the former constant defaults (2000 N/m, 1000 N/m, 0.05 N·m/rad);
-- the contact-mechanics pads at the planned forces (grasp_planner.pad);
+- the contact-mechanics pads at the planned forces (grasp_planner.mechanics.pad);
 - the contact-mechanics normal/tangential with the default torsion, and the reverse;
 - 8 × the defaults (the same ratios, stiffer) and 1000 × the contact-mechanics pads
   (the joints alone);
@@ -29,8 +29,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import grasp_planner as gp  # noqa: E402
-from grasp_planner.grasp import PadStiffness  # noqa: E402
-from grasp_planner.pad import at_forces  # noqa: E402
+from grasp_planner.mechanics.grasp import PadStiffness  # noqa: E402
+from grasp_planner.mechanics.pad import at_forces  # noqa: E402
 
 
 def with_pads(grasp, pads):
@@ -69,8 +69,8 @@ def run(path: Path, objective: str, wrenches) -> None:
     yaw = np.array([0, 0, 0, 0, 0, 0.05])
     for name, pads in variants.items():
         g = with_pads(grasp, pads)
-        S = gp.stiffness.force_sensitivity(g)
-        st = gp.disturbances.evaluate_disturbances(g, forces, S, wrenches)
+        S = gp.mechanics.stiffness.force_sensitivity(g)
+        st = gp.analysis.disturbances.evaluate_disturbances(g, forces, S, wrenches)
         df = S @ yaw
         m_n = [abs(df[sl][3]) * 1e3 if sl.stop - sl.start == 4 else 0.0 for sl in g.slices]
         print(f"  {name:34} slip {st.slip_fraction:.4f}  α p95 {st.alpha_p95:.3f}  "
@@ -82,7 +82,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=20_000)
     args = parser.parse_args(argv)
-    wrenches = gp.disturbances.sample_wrenches(1.0, 0.05, args.samples, 0)
+    wrenches = gp.analysis.disturbances.sample_wrenches(1.0, 0.05, args.samples, 0)
     for name in ("allegro_sphere.yaml", "allegro_box.yaml"):
         for objective in ("min_alpha", "max_margin"):
             run(ROOT / "robots" / name, objective, wrenches)

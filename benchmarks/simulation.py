@@ -44,7 +44,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import grasp_planner as gp  # noqa: E402
-from grasp_planner.limit_surface import MODELS  # noqa: E402
+from grasp_planner.mechanics.limit_surface import MODELS  # noqa: E402
 from grasp_planner.sim import DEXGRASPBENCH_SPIN, SimOptions, held, simulate  # noqa: E402
 
 
@@ -91,13 +91,13 @@ def _counts(result, n: int) -> str:
 
 def three_way(samples: int) -> int:
     """The planner vs MuJoCo (matched, 0.02 m) vs Drake table (module docstring)."""
-    from grasp_planner import slip
-    from grasp_planner.pad import at_forces
+    from grasp_planner.mechanics import slip
+    from grasp_planner.mechanics.pad import at_forces
+    from grasp_planner.mechanics.stiffness import force_sensitivity
     from grasp_planner.sim import disturbance_set
     from grasp_planner.sim.drake import DrakeOptions
     from grasp_planner.sim.drake import simulate as drake_simulate
     from grasp_planner.sim.scene import GEOM_SHAPES
-    from grasp_planner.stiffness import force_sensitivity
 
     rows = []
     for label, path in THREE_WAY:

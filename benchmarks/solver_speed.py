@@ -49,9 +49,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from grasp_planner.grasp import Grasp  # noqa: E402
+from grasp_planner.io.reference_grasps import sphere_grasp  # noqa: E402
+from grasp_planner.mechanics.grasp import Grasp  # noqa: E402
 from grasp_planner.optimize import ForceOptimizer, optimize_forces  # noqa: E402
-from grasp_planner.problems import sphere_grasp  # noqa: E402
 
 
 def load_example(path: Path = ROOT / "robots" / "allegro_sphere.yaml") -> tuple[Grasp, str]:
@@ -59,7 +59,7 @@ def load_example(path: Path = ROOT / "robots" / "allegro_sphere.yaml") -> tuple[
     be built."""
     path = path.resolve()
     try:
-        from grasp_planner.kinematics import build_grasp
+        from grasp_planner.analysis.kinematics import build_grasp
 
         return build_grasp(None, path), f"Allegro example ({path.relative_to(ROOT)})"
     except Exception as exc:  # any failure: say so and fall back
@@ -96,7 +96,7 @@ def bare_clarabel(grasp: Grasp, objective: str, model: str = "linear"):
     """
     import clarabel
 
-    from grasp_planner.conic import CscMatrix
+    from grasp_planner.numerics.conic import CscMatrix
     from grasp_planner.optimize.clarabel_backend import ClarabelStep, clarabel_cones
     from grasp_planner.optimize.dinkelbach import tau_column  # the optimiser's τ unit
     from grasp_planner.optimize.entries import KINDS

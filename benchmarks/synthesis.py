@@ -107,7 +107,7 @@ def standard_scene(name: str):
     """The standard set's object file ``name`` as a Scene (the template with its shape)."""
     import yaml
 
-    from grasp_planner.scene import Scene
+    from grasp_planner.io.object_file import Scene
 
     data = yaml.safe_load(TEMPLATE.read_text())
     shape, mass = STANDARD[name]

@@ -25,9 +25,9 @@ axis pushes and 20 Monte Carlo disturbances at the file's radii and seed). Print
   the protocol's hold) and the fraction of the 32 disturbances after which MuJoCo no
   longer holds the object (``—``: the hold failed, so no disturbance was run);
 - ``stable`` against MuJoCo's holds (2 × 2 each), and ``robust`` (the planner's gate
-  :data:`~grasp_planner.report.ROBUST_SLIP_FRACTION`, with every level before it)
+  :data:`~grasp_planner.report.document.ROBUST_SLIP_FRACTION`, with every level before it)
   against ``simulated`` (MuJoCo holds and loses the object under at most
-  :data:`~grasp_planner.report.SIMULATED_LOST_FRACTION` of the disturbances) (2 × 2);
+  :data:`~grasp_planner.report.document.SIMULATED_LOST_FRACTION` of the disturbances) (2 × 2);
 - every grasp on which planner and simulator disagree; the machine load and wall time.
 
     python benchmarks/verdict_agreement.py [--quick] [--only NAMES] [--workers W] [--json PATH]
@@ -56,8 +56,8 @@ sys.path.insert(0, str(ROOT))
 from grasp_planner import analyse, load_scene, search_grasps  # noqa: E402
 from grasp_planner.errors import InputError  # noqa: E402
 from grasp_planner.files import check_outputs, write_output  # noqa: E402
-from grasp_planner.report import ROBUST_SLIP_FRACTION, SIMULATED_LOST_FRACTION  # noqa: E402
-from grasp_planner.scene import Scene  # noqa: E402
+from grasp_planner.io.object_file import Scene  # noqa: E402
+from grasp_planner.report.document import ROBUST_SLIP_FRACTION, SIMULATED_LOST_FRACTION  # noqa: E402
 from grasp_planner.sim.handoff import hand_off  # noqa: E402
 
 SHIPPED = ("allegro_sphere", "allegro_box", "allegro_cylinder", "tri_hand_sphere")
@@ -104,7 +104,7 @@ def _holds_long(scene, report) -> bool:
     alone (the protocol's scene and settle; held: every contact kept, drift ≤ 10 mm and
     turn ≤ 15°, :func:`grasp_planner.sim.verify.held`). A slowly diverging grasp (e-folding
     time of a second or so) passes the protocol's 2 s hold and drops later."""
-    from grasp_planner.kinematics import build_grasp
+    from grasp_planner.analysis.kinematics import build_grasp
     from grasp_planner.sim.handoff import planned_forces
     from grasp_planner.sim.run import Simulation
     from grasp_planner.sim.verify import held

@@ -37,11 +37,11 @@ def main(argv=None) -> int:
 
     import limit_surfaces  # benchmarks/limit_surfaces.py
 
-    from grasp_planner import browser
-    from grasp_planner.catalog import find_example
-    from grasp_planner.html_view import write_html
-    from grasp_planner.planner import analyse
-    from grasp_planner.plotting import plot_result
+    from grasp_planner.analysis.planner import analyse
+    from grasp_planner.io.catalog import find_example
+    from grasp_planner.viz import browser
+    from grasp_planner.viz.html_view import write_html
+    from grasp_planner.viz.plotting import plot_result
 
     limit_surfaces.figure(DOCS / "limit_surfaces.png")
     limit_surfaces.figure2(DOCS / "limit_curves_forces.png")

@@ -16,7 +16,7 @@ print("equilibrium residual:", np.abs(grasp.equilibrium_residual(solution.forces
 
 # Which push on the object drives each finger toward slip fastest (δV per unit disturbance)?
 # The pads' stiffness follows from the Hertz contact at the planned normal forces.
-held = gp.pad.at_forces(grasp, solution.forces)
-S = gp.stiffness.force_sensitivity(held, gp.stiffness.contact_stiffness(held))
-dV = gp.slip.potential_change(solution.forces, S @ [0, 0, -1.0, 0, 0, 0], held.contacts)
+held = gp.mechanics.pad.at_forces(grasp, solution.forces)
+S = gp.mechanics.stiffness.force_sensitivity(held, gp.mechanics.stiffness.contact_stiffness(held))
+dV = gp.mechanics.slip.potential_change(solution.forces, S @ [0, 0, -1.0, 0, 0, 0], held.contacts)
 print("δV for a 1 N downward push [N]:", np.round(dV, 4))

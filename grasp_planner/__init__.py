@@ -10,33 +10,41 @@ per-finger slip ratio α_i, the potential V and its change δV, and Kao & Cutkos
 stiffness model for disturbances.
 """
 
-from . import disturbances, limit_surface, pad, problems, redistribute, slip, stiffness
-from .contact import ContactModel, PointContact, SoftContact, VerySoftContact, make_contact
-from .errors import (
+from grasp_planner.analysis import disturbances, redistribute
+from grasp_planner.analysis.kinematics import build_grasp
+from grasp_planner.analysis.planner import analyse, analyse_grasp, plan
+from grasp_planner.analysis.result import PlanResult
+from grasp_planner.errors import (
     GraspPlannerError,
     InputError,
     SingularGraspError,
     SolverError,
     UnknownNameError,
 )
-from .friction import Coulomb, PowerLaw
-from .grasp import Contact, ForceLimits, Grasp, PadStiffness
-from .hand import Hand, known_robots, load_hand
-from .kinematics import build_grasp
-from .optimize import (
+from grasp_planner.io import reference_grasps
+from grasp_planner.io.object_file import Scene, load_scene
+from grasp_planner.mechanics import limit_surface, pad, slip, stiffness
+from grasp_planner.mechanics.contact import (
+    ContactModel,
+    PointContact,
+    SoftContact,
+    VerySoftContact,
+    make_contact,
+)
+from grasp_planner.mechanics.friction import Coulomb, PowerLaw
+from grasp_planner.mechanics.grasp import Contact, ForceLimits, Grasp, PadStiffness
+from grasp_planner.optimize import (
     ForceOptimizer,
     ForceOptions,
     ForceSolution,
     build_force_problem,
     optimize_forces,
 )
-from .placement import Placement, UnreachableError, place_fingertips
-from .planner import analyse, analyse_grasp, plan
-from .report import ContactReport, Report
-from .result import PlanResult
-from .scene import Scene, load_scene
-from .synthesis import Candidate, SearchResult, search_grasps
-from .version import __version__ as __version__
+from grasp_planner.report.document import ContactReport, Report
+from grasp_planner.robot.hand import Hand, known_robots, load_hand
+from grasp_planner.search.placement import Placement, UnreachableError, place_fingertips
+from grasp_planner.search.synthesis import Candidate, SearchResult, search_grasps
+from grasp_planner.version import __version__ as __version__
 
 __all__ = [
     "Candidate",
@@ -80,8 +88,8 @@ __all__ = [
     "pad",
     "place_fingertips",
     "plan",
-    "problems",
     "redistribute",
+    "reference_grasps",
     "search_grasps",
     "slip",
     "stiffness",

@@ -305,7 +305,7 @@ def available_memory() -> int:
     worker caps read it), and the address-space limit if set."""
     import resource
 
-    from .resources import memory_available
+    from grasp_planner.resources import memory_available
 
     free = memory_available() or 0
     soft, _ = resource.getrlimit(resource.RLIMIT_AS)

@@ -24,7 +24,7 @@ import tempfile
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from .errors import InputError, printable
+from grasp_planner.errors import InputError, printable
 
 #: The largest object file read [bytes]: the shipped ones are 3 KB.
 MAX_OBJECT_FILE = 4 * 2**20

@@ -1,7 +1,7 @@
 """Logging: the package logs through ``logging.getLogger("grasp_planner")``; the CLI sets it.
 
 Every module logs to its own child logger (``logging.getLogger(__name__)``:
-``grasp_planner.planner``, ``grasp_planner.batch.runner``, ...), at ``INFO`` what a run
+``grasp_planner.analysis.planner``, ``grasp_planner.batch.runner``, ...), at ``INFO`` what a run
 did (the grasp planned, the search run, the cluster used) and at ``DEBUG`` the steps and
 their times. The library adds no handler (Python's last-resort handler prints warnings
 and errors only), so an application configures logging as it likes. The command line
@@ -72,7 +72,7 @@ class _OneLine(logging.Formatter):
     """Lower-case level names, control characters escaped, no traceback: one line."""
 
     def format(self, record: logging.LogRecord) -> str:
-        from .errors import printable
+        from grasp_planner.errors import printable
 
         line = logging.makeLogRecord(record.__dict__)  # the record other handlers see stays
         line.levelname = record.levelname.lower()

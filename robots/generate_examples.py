@@ -45,12 +45,12 @@ from scipy.spatial.transform import Rotation
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-from grasp_planner import closure  # noqa: E402
-from grasp_planner.grasp import Grasp  # noqa: E402
-from grasp_planner.hand import Hand, load_hand  # noqa: E402
-from grasp_planner.kinematics import build_grasp  # noqa: E402
-from grasp_planner.scene import load_scene  # noqa: E402
-from grasp_planner.shapes import Box, Cylinder, Shape, Sphere  # noqa: E402
+from grasp_planner.analysis import closure  # noqa: E402
+from grasp_planner.analysis.kinematics import build_grasp  # noqa: E402
+from grasp_planner.geometry.shapes import Box, Cylinder, Shape, Sphere  # noqa: E402
+from grasp_planner.io.object_file import load_scene  # noqa: E402
+from grasp_planner.mechanics.grasp import Grasp  # noqa: E402
+from grasp_planner.robot.hand import Hand, load_hand  # noqa: E402
 
 PAD_CONE = math.radians(50.0)  # largest angle between the contact direction and the pad axis
 FACE_MARGIN = 0.008  # [m] distance of a contact point from a face's edges
@@ -363,7 +363,7 @@ _Dumper.add_representer(list, lambda d, v: d.represent_sequence(
 def holdable(grasp: Grasp, wrench=None, mu: float = 0.5, f_min: float = 1.0,
              f_max: float | None = 20.0) -> bool:
     """Whether some f with G f + w = 0 has f_min ≤ f_n ≤ f_max, |f_t| ≤ μ f_n, no torsion
-    (the package's linear program, :func:`grasp_planner.closure.holdable`)."""
+    (the package's linear program, :func:`grasp_planner.analysis.closure.holdable`)."""
     return closure.holdable(grasp, wrench=wrench, mu=mu, f_min=f_min, f_max=f_max)
 
 

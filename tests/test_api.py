@@ -20,7 +20,7 @@ def test_every_public_name_is_what_it_says(name):
     """Each name of ``__all__`` is the package's own object under its own name."""
     obj = getattr(gp, name)
     if isinstance(obj, types.ModuleType):
-        assert obj.__name__ == f"grasp_planner.{name}"
+        assert obj.__name__.startswith("grasp_planner.") and obj.__name__.endswith(f".{name}")
     else:
         assert obj.__name__ == name and obj.__module__.startswith("grasp_planner.")
         assert getattr(sys.modules[obj.__module__], name) is obj  # defined where it claims
@@ -61,9 +61,9 @@ def test_plan_matches_its_parts():
     forces = np.concatenate([c.force for c in report.contacts])
     assert np.allclose(forces, solution.forces, atol=1e-6)
     assert np.allclose([c.alpha for c in report.contacts],
-                       gp.slip.alpha(forces, grasp.contacts), rtol=1e-6)
-    assert report.min_margin == pytest.approx(gp.slip.margin(forces, grasp.contacts).min(),
-                                              rel=1e-6)
+                       gp.mechanics.slip.alpha(forces, grasp.contacts), rtol=1e-6)
+    margin = gp.mechanics.slip.margin(forces, grasp.contacts).min()
+    assert report.min_margin == pytest.approx(margin, rel=1e-6)
     tau = grasp.joint_torques(forces)
     assert np.allclose([report.joint_torques[j] for j in grasp.joint_names], tau)
     assert report.disturbances.samples == 500

@@ -24,8 +24,10 @@ import numpy as np
 import pytest
 
 import grasp_planner as gp
-from grasp_planner import disturbances, limit_surface, pad, problems, redistribute, slip, stiffness
+from grasp_planner.analysis import disturbances, redistribute
 from grasp_planner.errors import GraspPlannerError, InputError, ResourceError, UnknownNameError
+from grasp_planner.io import reference_grasps as problems
+from grasp_planner.mechanics import limit_surface, pad, slip, stiffness
 from grasp_planner.optimize import (
     ForceOptimizer,
     ForceOptions,

@@ -35,7 +35,7 @@ def test_verdict_agreement_row_is_the_docs_row():
     MuJoCo lost fraction within two of the 32 disturbances (it moves by that much when the
     planned forces change in the solver's last digits; the note under the table)."""
     pytest.importorskip("mujoco")
-    from grasp_planner.report import ROBUST_SLIP_FRACTION, SIMULATED_LOST_FRACTION
+    from grasp_planner.report.document import ROBUST_SLIP_FRACTION, SIMULATED_LOST_FRACTION
     from grasp_planner.sim.handoff import CLI_SAMPLES
     from grasp_planner.sim.verify import AXES
 
@@ -76,7 +76,7 @@ def test_hydroelastic_limit_fit_recovers_a_line_and_the_intercepts():
 def test_hydroelastic_limit_tables_and_figure_from_onsets_on_the_exact_curve(tmp_path):
     """Onsets placed on the planner's exact Hertz curve (Drake's patch = the planner's): every
     α exact is 1, α linear ≥ 1, and the tables and the figure are written."""
-    from grasp_planner.limit_surface import get_surface
+    from grasp_planner.mechanics.limit_surface import get_surface
 
     bench = _load("hydroelastic_limit")
     contact = bench.PADS["soft"]

@@ -11,9 +11,15 @@ import pytest
 import yaml
 from pydantic import BaseModel
 
-from grasp_planner import _schema
-from grasp_planner.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_FAILS, EXIT_HOLDS, build_parser
-from grasp_planner.scene import Scene, schema_defaults
+from grasp_planner.cli.command import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILED,
+    EXIT_FAILS,
+    EXIT_HOLDS,
+    build_parser,
+)
+from grasp_planner.io import object_schema as _schema
+from grasp_planner.io.object_file import Scene, schema_defaults
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -206,8 +212,8 @@ def test_batch_page_lists_every_manifest_field_and_where_it_may_be():
 
 
 def test_batch_page_and_help_list_every_batch_option():
-    from grasp_planner.batch.cli import build_parser as batch_parser
     from grasp_planner.batch.manifest import JobSpec
+    from grasp_planner.cli.batch import build_parser as batch_parser
 
     rows = table_rows(_batch_section())
     options = {s for action in batch_parser()._actions for s in action.option_strings

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from grasp_planner import cli
+from grasp_planner.cli import command as cli
 from grasp_planner.errors import EXTRAS, InputError, MissingExtraError, install_hint
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -71,7 +71,7 @@ def test_a_missing_cvxpy_is_refused_by_the_optimizer_too(monkeypatch):
 
 def test_a_missing_cvxpy_stops_a_search_before_it_runs(monkeypatch, capsys):
     """--backend applies to the re-plan after the search: refused before the search."""
-    import grasp_planner.synthesis as synthesis
+    import grasp_planner.search.synthesis as synthesis
 
     def never(*args, **kwargs):
         raise AssertionError("the search ran")
@@ -84,7 +84,7 @@ def test_a_missing_cvxpy_stops_a_search_before_it_runs(monkeypatch, capsys):
 
 
 def test_report_validation_without_jsonschema_says_how_to_install(monkeypatch):
-    from grasp_planner.report_schema import schema, validate
+    from grasp_planner.report.schema import schema, validate
 
     monkeypatch.setitem(sys.modules, "jsonschema", None)
     with pytest.raises(ImportError, match=r"report_schema.validate needs jsonschema.*"

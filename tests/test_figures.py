@@ -10,10 +10,11 @@ import pytest
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-from grasp_planner import geometry3d, slip  # noqa: E402
-from grasp_planner.catalog import bundled_examples  # noqa: E402
-from grasp_planner.planner import analyse  # noqa: E402
-from grasp_planner.plotting import normalised_points, plot_result  # noqa: E402
+from grasp_planner.analysis.planner import analyse  # noqa: E402
+from grasp_planner.io.catalog import bundled_examples  # noqa: E402
+from grasp_planner.mechanics import slip  # noqa: E402
+from grasp_planner.viz import geometry3d
+from grasp_planner.viz.plotting import normalised_points, plot_result  # noqa: E402
 
 EXAMPLES = sorted(bundled_examples())
 
@@ -128,7 +129,7 @@ def test_cone_half_angle_and_force_arrows():
 
 
 def test_skeleton_ends_at_the_finger_frames(results):
-    from grasp_planner.kinematics import contact_kinematics
+    from grasp_planner.analysis.kinematics import contact_kinematics
 
     grasp = results["allegro_sphere"].grasp
     frames = [c.frame for c in grasp.contacts]
@@ -142,7 +143,7 @@ def test_skeleton_ends_at_the_finger_frames(results):
 def test_hand_meshes_touch_the_contact_points(results):
     """At the planned q every contact point is on the URDF's fingertip mesh; not at q0."""
     trimesh = pytest.importorskip("trimesh")
-    from grasp_planner.html_view import hand_meshes
+    from grasp_planner.viz.html_view import hand_meshes
 
     grasp = results["allegro_sphere"].grasp
     P = np.array([c.position for c in grasp.contacts])
@@ -166,7 +167,7 @@ def test_html_page_for_every_example(results, name, tmp_path):
     pytest.importorskip("trimesh")
     import re
 
-    from grasp_planner.html_view import figure, write_html
+    from grasp_planner.viz.html_view import figure, write_html
 
     result = results[name]
     out = tmp_path / f"{name}.html"
@@ -190,7 +191,7 @@ def test_html_without_the_extra_says_how_to_install(monkeypatch):
     import importlib.util
 
     from grasp_planner.errors import InputError
-    from grasp_planner.html_view import require_viz
+    from grasp_planner.viz.html_view import require_viz
 
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec",
@@ -204,11 +205,11 @@ def test_html_renders_in_headless_chromium(results, tmp_path):
     """Open the page in a real browser: it draws (non-blank WebGL scene) without console errors."""
     pytest.importorskip("plotly")
     pytest.importorskip("websockets")
-    from grasp_planner import browser as _browser
+    from grasp_planner.viz import browser as _browser
 
     if _browser.chromium() is None:
         pytest.skip("no chromium (CI installs it)")
-    from grasp_planner.html_view import write_html
+    from grasp_planner.viz.html_view import write_html
 
     out = tmp_path / "grasp.html"
     write_html(results["allegro_sphere"], out)

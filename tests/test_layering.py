@@ -17,31 +17,23 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "grasp_planner"
 
-#: Layers from the bottom: a module may import modules of its own layer or below. Inside a
-#: layer only the cycle test applies. A new module needs a line here.
+#: Layers from the bottom, one entry per package (or top-level module): a module may import
+#: modules of its own package, of its layer or below. docs/architecture.md lists the same
+#: layers (a test checks it). A new package needs a line here.
 LAYERS = [
-    ["errors", "version", "resources", "logs"],  # resources: cores and memory for workers
-    ["linalg", "conic", "sqp", "frames", "pressure", "friction", "shapes", "files",
-     "sections", "mesh_paths"],  # conic: Clarabel plumbing (CSC, settings) of optimize and sqp
-    # mesh_paths: a URDF's mesh files
-    ["limit_surface"],
-    ["contact"],
-    ["grasp"],
-    ["problems", "hand", "_schema", "scene", "mesh", "sdf"],  # mesh: trimesh objects for
-    # _schema; sdf: their distance fields
-    ["kinematics", "catalog", "placement", "collision", "sampling", "closure",
-     "fingertip", "pad_geometry"],  # + search; fingertip: contact points on the collision
-    # geometry; pad_geometry: the pads found on it
-    ["slip", "gripper"],  # gripper: the closed forms of a two-pad pinch
-    ["stiffness", "pad"],  # pad: the pads' stiffness at the planned forces
-    ["disturbances", "stability"],  # stability: the stiffness with the geometric terms
-    ["redistribute"],
-    ["optimize"],  # the subpackage: optimize and optimize.*
-    ["planner", "assemble", "report", "result", "report_schema"],  # assemble: report sections
-    ["candidates", "grasp_file", "synthesis"],  # the grasp search, over the planner
-    ["tables", "progress", "plotting", "geometry3d", "html_view", "browser", "sim",
-     "mujoco", "batch"],  # sim, batch: the subpackages and their modules
-    ["cli", "search_cli"],
+    ["errors", "version", "resources", "files", "logs"],  # the base: errors, machine, files, logs
+    ["numerics"],
+    ["report"],  # the report's typed sections: analysis modules fill them
+    ["geometry"],
+    ["mechanics"],
+    ["robot"],
+    ["io"],
+    ["optimize"],
+    ["analysis"],
+    ["search"],
+    ["viz"],
+    ["sim", "batch"],
+    ["cli"],
     ["__init__"],
 ]
 RANK = {name: i for i, layer in enumerate(LAYERS) for name in layer}
@@ -138,10 +130,11 @@ def test_cycle_finder_finds_cycles():
 def test_import_reader_sees_lazy_and_relative_imports():
     # known edges of the real package: a function-level import and a parent-relative one
     assert "optimize.cvxpy_backend" in GRAPH["optimize.optimizer"]  # inside a method
-    assert "grasp" in GRAPH["optimize.spec"]  # from ..grasp import Grasp
-    assert "optimize.checks" in GRAPH["optimize.optimizer"]  # from . import checks
-    assert "kinematics" in GRAPH["planner"]
-    assert {"slip", "disturbances", "stiffness", "kinematics"} <= GRAPH["__init__"]
+    assert "mechanics.grasp" in GRAPH["optimize.spec"]
+    assert "optimize.checks" in GRAPH["optimize.optimizer"]  # a module from its package
+    assert "analysis.kinematics" in GRAPH["analysis.planner"]
+    assert {"mechanics.slip", "analysis.disturbances", "mechanics.stiffness",
+            "analysis.kinematics"} <= GRAPH["__init__"]
 
 
 def test_no_import_cycle():
@@ -157,9 +150,10 @@ def test_imports_go_down_the_layers():
 
 
 def test_grasp_is_data_below_its_construction():
-    assert GRAPH["grasp"] <= {"contact", "frames", "errors"}
-    users = {name for name, deps in GRAPH.items() if "hand" in deps and "scene" in deps}
-    assert users <= {"kinematics", "__init__"}, users  # one place resolves robot and scene
+    assert GRAPH["mechanics.grasp"] <= {"mechanics.contact", "geometry.frames", "errors"}
+    users = {name for name, deps in GRAPH.items()
+             if "robot.hand" in deps and "io.object_file" in deps}
+    assert users <= {"analysis.kinematics", "__init__"}, users  # one place resolves robot and scene
 
 
 def test_heavy_libraries_are_imported_where_used():
@@ -186,12 +180,23 @@ def test_default_cli_run_imports_no_scipy(tmp_path):
     assert stiffness["after"]["alpha_max"] < stiffness["before"]["alpha_max"]
 
 
-def test_docs_layout_lists_the_layers_in_order():
-    """docs/development.md's layout paragraph names every layer's modules, bottom first."""
+def test_architecture_page_lists_the_layers_and_their_modules():
+    """docs/architecture.md's table names every layer's packages, bottom first, and each
+    package's modules."""
     import re
 
-    text = (ROOT / "docs" / "development.md").read_text()
-    paragraph = text[text.index("Layout: `grasp_planner/`"):text.index("Also `robots/`")]
-    steps = [re.findall(r"`([a-z_0-9]+)/?`", part) for part in paragraph.split("→")]
-    steps[0] = [m for m in steps[0] if m != "grasp_planner"]
-    assert [set(s) for s in steps] == [set(layer) for layer in LAYERS[:-1]], steps
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    layers: dict[int, set[str]] = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) < 3 or not cells[0].isdigit():
+            continue
+        names = re.findall(r"`([a-z_0-9]+)/?`", cells[1])
+        layers.setdefault(int(cells[0]), set()).update(names)
+        if cells[1].endswith("/`"):  # a package: the third column lists its modules
+            (package,) = names
+            modules = set(re.findall(r"`([a-z_0-9]+)`", cells[2]))
+            actual = {m.split(".", 1)[1] for m in MODULES
+                      if m.startswith(package + ".") and not m.endswith("__main__")}
+            assert modules == actual, (package, sorted(modules ^ actual))
+    assert [layers[i] for i in sorted(layers)] == [set(x) for x in LAYERS[:-1]], layers

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 import grasp_planner as gp
-from grasp_planner import cli
+from grasp_planner.cli import command as cli
 
 ROOT = Path(__file__).resolve().parents[1]
 SPHERE = ROOT / "robots" / "tri_hand_sphere.yaml"
@@ -42,7 +42,7 @@ def test_verbose_logs_info_on_stderr_and_very_verbose_debug(capsys):
     assert any("ball with tri_hand: holds" in line for line in lines)
     assert cli.main([*RUN, "-vv"]) == 0
     debug = capsys.readouterr().err.splitlines()
-    assert any(line.startswith("plan-grasp: debug: grasp_planner.planner: forces: optimal")
+    assert any(line.startswith("plan-grasp: debug: grasp_planner.analysis.planner: forces: optimal")
                for line in debug)
     assert len(debug) > len(lines)
 

@@ -12,8 +12,8 @@ Python API::
     stats = run_batch(load_manifest("batch.yaml"), "results.parquet", workers=2)
 """
 
-from .manifest import Manifest, expand, load_manifest
-from .runner import RunStats, run_batch
-from .worker import replan_row
+from grasp_planner.batch.manifest import Manifest, expand, load_manifest
+from grasp_planner.batch.runner import RunStats, run_batch
+from grasp_planner.batch.worker import replan_row
 
 __all__ = ["Manifest", "RunStats", "expand", "load_manifest", "replan_row", "run_batch"]

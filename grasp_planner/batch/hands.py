@@ -2,7 +2,7 @@
 
 A module-level dict keyed by robot name or absolute URDF path lives as long as the
 worker process, so a Dask worker parses a hand on its first task that needs it and
-reuses it afterwards (a :class:`~grasp_planner.hand.Hand` is read-only and thread-safe:
+reuses it afterwards (a :class:`~grasp_planner.robot.hand.Hand` is read-only and thread-safe:
 each thread gets its own Pinocchio data). :data:`HAND_LOADS` counts the parses.
 """
 
@@ -14,8 +14,8 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from ..errors import GraspPlannerError, InputError
-from .manifest import Job
+from grasp_planner.batch.manifest import Job
+from grasp_planner.errors import GraspPlannerError, InputError
 
 _HANDS: dict[str, Any] = {}
 _HANDS_LOCK = threading.Lock()
@@ -24,8 +24,8 @@ HAND_LOADS: Counter[str] = Counter()
 
 
 def hand_for(robot: str | Path):
-    """This process's :class:`~grasp_planner.hand.Hand` for a robot name or URDF path."""
-    from ..hand import load_hand
+    """This process's :class:`~grasp_planner.robot.hand.Hand` for a robot name or URDF path."""
+    from grasp_planner.robot.hand import load_hand
 
     key = os.fspath(robot)
     with _HANDS_LOCK:
@@ -43,14 +43,14 @@ def hand_loads() -> dict[str, int]:
 
 def urdf_path(robot: str, base_dir: str | os.PathLike) -> Path:
     """The URDF file of a robot name or of a URDF path (relative to ``base_dir``)."""
-    from ..hand import resolve_robot
+    from grasp_planner.robot.hand import resolve_robot
 
     return resolve_robot(robot, base_dir)[1]
 
 
 def robot_ref(job: Job) -> str | Path:
     """The job's hand: a known robot name as it is, anything else an absolute URDF path."""
-    from ..hand import known_robots, resolve_robot
+    from grasp_planner.robot.hand import known_robots, resolve_robot
 
     assert job.hand is not None
     try:

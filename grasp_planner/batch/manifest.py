@@ -53,12 +53,12 @@ from pydantic import (
     model_validator,
 )
 
-from .._schema import _FieldError, _Strict, one_line
-from ..errors import InputError, UnknownNameError, printable, quote
-from ..synthesis import MAX_CANDIDATES
+from grasp_planner.errors import InputError, UnknownNameError, printable, quote
+from grasp_planner.io.object_schema import _FieldError, _Strict, one_line
+from grasp_planner.search.synthesis import MAX_CANDIDATES
 
 if TYPE_CHECKING:
-    from ..optimize.options import ForceOptions
+    from grasp_planner.optimize.options import ForceOptions
 
 #: The largest manifest read [bytes] (globs keep real ones small: a job per line or two).
 MAX_MANIFEST = 64 * 2**20
@@ -70,8 +70,8 @@ MAX_SEARCH = MAX_CANDIDATES
 
 def _choice(kind: str, options_of: str):
     def check(value: Any) -> Any:
-        from ..limit_surface import MODELS
-        from ..optimize import OBJECTIVES
+        from grasp_planner.mechanics.limit_surface import MODELS
+        from grasp_planner.optimize import OBJECTIVES
 
         options = {"MODELS": MODELS, "OBJECTIVES": OBJECTIVES}[options_of]
         if not isinstance(value, str):
@@ -171,7 +171,7 @@ class Job:
     @property
     def force_options(self) -> ForceOptions:
         """The force problem's options of this job's analyses."""
-        from ..optimize.options import ForceOptions
+        from grasp_planner.optimize.options import ForceOptions
 
         return ForceOptions(model=self.model, objective=self.objective)
 
@@ -224,7 +224,7 @@ Unit = GraspUnit | SearchUnit
 
 def load_manifest(path: str | os.PathLike) -> Manifest:
     """Read and validate a manifest; :class:`InputError` (one line, file and field) if bad."""
-    from ..files import read_input
+    from grasp_planner.files import read_input
 
     name = printable(os.fspath(path))
     p = Path(os.fspath(path)).expanduser()
@@ -243,12 +243,12 @@ def load_manifest(path: str | os.PathLike) -> Manifest:
 
 
 def _parse(text: str, name: str) -> Any:
-    """The YAML of a manifest: :func:`~grasp_planner.scene.parse_yaml`, aliases bounded.
+    """The YAML of a manifest: :func:`~grasp_planner.io.object_file.parse_yaml`, aliases bounded.
 
     Without aliases a document has fewer nodes than its text has characters; more than
     that (plus a margin) means aliases expanding it, as in a "billion laughs" file.
     """
-    from ..scene import parse_yaml
+    from grasp_planner.io.object_file import parse_yaml
 
     return parse_yaml(text, name, max_nodes=len(text) + 1000,
                       hint="write the jobs out or use defaults")

@@ -12,8 +12,8 @@ import socket
 from collections.abc import Mapping
 from typing import Any
 
-from ..errors import GraspPlannerError, printable
-from .manifest import GraspUnit, Job, Unit
+from grasp_planner.batch.manifest import GraspUnit, Job, Unit
+from grasp_planner.errors import GraspPlannerError, printable
 
 
 def base_row(job: Job, grasp_id: str, *, source: str) -> dict[str, Any]:

@@ -44,12 +44,12 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..errors import GraspPlannerError, InputError, printable, quote
-from .manifest import GraspUnit, Manifest, SearchUnit, Unit, expand
-from .rows import base_row, one_line_error
-from .store import ResultStore
-from .worker import __name__ as worker_module
-from .worker import run_task
+from grasp_planner.batch.manifest import GraspUnit, Manifest, SearchUnit, Unit, expand
+from grasp_planner.batch.rows import base_row, one_line_error
+from grasp_planner.batch.store import ResultStore
+from grasp_planner.batch.worker import __name__ as worker_module
+from grasp_planner.batch.worker import run_task
+from grasp_planner.errors import GraspPlannerError, InputError, printable, quote
 
 log = logging.getLogger(__name__)
 
@@ -164,7 +164,8 @@ def _pending(manifest: Manifest, store: ResultStore,
     return todo, done
 
 
-def run_batch(manifest: Manifest, out, *, client=None, scheduler: str | None = None,
+def run_batch(manifest: Manifest, out: str | os.PathLike[str], *, client: Any = None,
+              scheduler: str | None = None,
               workers: int | None = None, chunk: int | None = None,
               progress: Callable[[RunStats], None] | None = None,
               exclude: Iterable[str | os.PathLike] = (),
@@ -241,8 +242,8 @@ def local_workers(requested: int | None, tasks: int) -> tuple[int, list[str]]:
     (a worker more than there are tasks would idle) and the free memory over
     :data:`WORKER_MEMORY`; at least 1.
     """
-    from ..resources import cores as usable_cores
-    from ..resources import memory_available
+    from grasp_planner.resources import cores as usable_cores
+    from grasp_planner.resources import memory_available
 
     cores = usable_cores()
     free = memory_available()

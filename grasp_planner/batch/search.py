@@ -1,6 +1,6 @@
 """Synthesis jobs on a worker: one grasp search, one row per candidate.
 
-A job with ``search: N`` calls :func:`grasp_planner.synthesis.search_grasps` (``hand``,
+A job with ``search: N`` calls :func:`grasp_planner.search.synthesis.search_grasps` (``hand``,
 the object file, N candidates, ``seed``, the job's ``model`` and ``samples``) in the
 worker, serially (``workers=1``: Dask already spreads the jobs). Every candidate becomes
 a row, the holding ones first in rank order, then the rejected ones in index order, so
@@ -21,11 +21,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError
-from ..grasp_file import dump_document
-from .hands import hand_for, robot_ref
-from .manifest import SearchUnit
-from .rows import base_row, error_row, report_fields
+from grasp_planner.batch.hands import hand_for, robot_ref
+from grasp_planner.batch.manifest import SearchUnit
+from grasp_planner.batch.rows import base_row, error_row, report_fields
+from grasp_planner.errors import InputError
+from grasp_planner.search.grasp_file import dump_document
 
 
 def search_rows(unit: SearchUnit) -> list[dict[str, Any]]:
@@ -33,8 +33,8 @@ def search_rows(unit: SearchUnit) -> list[dict[str, Any]]:
     job = unit.job
     start = time.perf_counter()
     try:
-        from ..scene import load_scene
-        from ..synthesis import search_grasps
+        from grasp_planner.io.object_file import load_scene
+        from grasp_planner.search.synthesis import search_grasps
 
         scene = load_scene(Path(job.base_dir, os.path.expanduser(job.object)))
         robot = robot_ref(job) if job.hand is not None else scene.robot

@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..errors import GraspPlannerError, InputError, printable
+from grasp_planner.errors import GraspPlannerError, InputError, printable
 
 _STRING_COLUMNS = ("job_id", "grasp_id", "kind", "job_digest", "source", "hand", "object",
                    "model", "objective")

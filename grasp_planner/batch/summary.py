@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import printable
-from ..report import LEVELS
-from .runner import RunStats
+from grasp_planner.batch.runner import RunStats
+from grasp_planner.errors import printable
+from grasp_planner.report.document import LEVELS
 
 #: The statuses counted on the summary's first line, in order; others follow them.
 MAIN_STATUSES = ("holds", "slips", "infeasible", "failed", "error")

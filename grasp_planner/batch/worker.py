@@ -23,11 +23,11 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError, printable
-from ..grasp_file import dump_document
-from .hands import hand_for, robot_ref, urdf_path
-from .manifest import GraspUnit, Job, SearchUnit, Unit
-from .rows import base_row, error_row, report_fields
+from grasp_planner.batch.hands import hand_for, robot_ref, urdf_path
+from grasp_planner.batch.manifest import GraspUnit, Job, SearchUnit, Unit
+from grasp_planner.batch.rows import base_row, error_row, report_fields
+from grasp_planner.errors import InputError, printable
+from grasp_planner.search.grasp_file import dump_document
 
 
 def dask_setup(worker=None) -> None:
@@ -50,7 +50,7 @@ def run_task(units: list[Unit]) -> list[dict[str, Any]]:
     for unit in units:
         try:
             if isinstance(unit, SearchUnit):
-                from .search import search_rows
+                from grasp_planner.batch.search import search_rows
 
                 rows.extend(search_rows(unit))
             else:
@@ -62,8 +62,8 @@ def run_task(units: list[Unit]) -> list[dict[str, Any]]:
 
 def plan_unit(unit: GraspUnit) -> dict[str, Any]:
     """Plan one object file as its job says; the row, with status ``error`` on failure."""
-    from ..planner import plan
-    from ..scene import Scene, read_object_file
+    from grasp_planner.analysis.planner import plan
+    from grasp_planner.io.object_file import Scene, read_object_file
 
     job = unit.job
     start = time.perf_counter()
@@ -98,7 +98,7 @@ def referenced_files(unit: GraspUnit) -> list[Path]:
     the file's robot) and the mesh it names; those that cannot be told (an unreadable
     file, an unknown robot) are left out: the plan would fail before reading them.
     """
-    from ..scene import read_object_file
+    from grasp_planner.io.object_file import read_object_file
 
     path = Path(unit.job.base_dir, os.path.expanduser(unit.path))
     files = [path]
@@ -149,7 +149,7 @@ def _planned_yaml(data: Any, path: Path, robot: str | Path, job: Job) -> str:
 
 def _text_or_none(path: Path) -> str | None:
     """The file's text, kept in an error row to show what failed; None if unreadable."""
-    from ..files import MAX_OBJECT_FILE, read_input
+    from grasp_planner.files import MAX_OBJECT_FILE, read_input
 
     try:
         return read_input(path, "object file", MAX_OBJECT_FILE)
@@ -160,16 +160,16 @@ def _text_or_none(path: Path) -> str | None:
 def replan_row(row: Mapping[str, Any]):
     """Plan a result row's ``object_file`` again, alone, with the row's model and objective.
 
-    Returns the :class:`~grasp_planner.report.Report`; its status, max α, worst contact,
+    Returns the :class:`~grasp_planner.report.document.Report`; its status, max α, worst contact,
     min margin and slip fraction equal the row's.
     """
-    from ..optimize.options import ForceOptions
-    from ..planner import plan
-    from ..scene import Scene
+    from grasp_planner.analysis.planner import plan
+    from grasp_planner.io.object_file import Scene
+    from grasp_planner.optimize.options import ForceOptions
 
     if not row.get("object_file"):
         raise InputError(f"{row.get('grasp_id')}: the row has no object file to re-plan")
-    from ..scene import parse_yaml
+    from grasp_planner.io.object_file import parse_yaml
 
     name = str(row["grasp_id"])
     scene = Scene.from_dict(parse_yaml(row["object_file"], name), source=name)

@@ -5,7 +5,7 @@ keeps
 
     G f + w_ext = 0,   f_min ≤ f_n,i ≤ f_max,   |Jᵀ f| ≤ τ_max (finite entries, if J),
 
-and measures slip with g_i(f) (:mod:`grasp_planner.limit_surface`; u = ‖f_t‖, v = |m_n|,
+and measures slip with g_i(f) (:mod:`grasp_planner.mechanics.limit_surface`; u = ‖f_t‖, v = |m_n|,
 A_i [1/m] the torsion–shear ratio) against the capacity D_i = κ_i f_n^γ_i (Coulomb:
 μ f_n; power-law friction γ < 1, concave, a power cone): α_i = g_i / D_i with
 
@@ -120,13 +120,13 @@ a new grasp of the same contact layout only the entries of G and Jᵀ
 (a cross-check), optionally with DPP parameters.
 """
 
-from .cache import cached_optimizer, clear_cache
-from .forces import optimize_forces
-from .optimizer import ForceOptimizer, solve_force_problem
-from .options import BACKENDS, ForceOptions
-from .problem import ForceProblem, VariableLayout, build_force_problem
-from .solution import ForceSolution
-from .spec import OBJECTIVES, SOFT_METHODS
+from grasp_planner.optimize.cache import cached_optimizer, clear_cache
+from grasp_planner.optimize.forces import optimize_forces
+from grasp_planner.optimize.optimizer import ForceOptimizer, solve_force_problem
+from grasp_planner.optimize.options import BACKENDS, ForceOptions
+from grasp_planner.optimize.problem import ForceProblem, VariableLayout, build_force_problem
+from grasp_planner.optimize.solution import ForceSolution
+from grasp_planner.optimize.spec import OBJECTIVES, SOFT_METHODS
 
 __all__ = ["BACKENDS", "OBJECTIVES", "SOFT_METHODS", "ForceOptimizer", "ForceOptions",
            "ForceProblem", "ForceSolution", "VariableLayout", "build_force_problem",

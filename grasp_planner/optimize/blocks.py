@@ -13,10 +13,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..contact import ContactModel, SoftContact
-from ..errors import InputError
-from ..limit_surface import EllipseSurface
-from ..slip import surface_of
+from grasp_planner.errors import InputError
+from grasp_planner.mechanics.contact import ContactModel, SoftContact
+from grasp_planner.mechanics.limit_surface import EllipseSurface
+from grasp_planner.mechanics.slip import surface_of
 
 #: the largest capacity coefficient κ [N^(1−γ)] the program uses (μ for Coulomb friction).
 #: Beyond it friction is "infinite" for any grasp force: with μ = 1e12 the friction rows'
@@ -34,7 +34,7 @@ class ContactBlock:
     ``ellipse``; ``kappa``, ``gamma``: capacity D = κ f_n^γ [N] as the program uses it (κ
     at most :data:`KAPPA_PROGRAM_MAX`); ``true_kappa``: the model's own κ (what the
     verifier judges with); ``variable_A``: A depends on f_n (a Hertz
-    :class:`~grasp_planner.contact.SoftContact` without an explicit A).
+    :class:`~grasp_planner.mechanics.contact.SoftContact` without an explicit A).
     """
 
     index: int

@@ -10,9 +10,9 @@ from __future__ import annotations
 import threading
 from collections import OrderedDict
 
-from .optimizer import ForceOptimizer
-from .options import UNSET, ForceOptions, Unset, merge
-from .spec import ProblemSpec, layout_key
+from grasp_planner.optimize.optimizer import ForceOptimizer
+from grasp_planner.optimize.options import UNSET, ForceOptions, Unset, merge
+from grasp_planner.optimize.spec import ProblemSpec, layout_key
 
 #: how many layouts :func:`optimize_forces` keeps a solver for, per thread
 CACHE_SIZE = 16

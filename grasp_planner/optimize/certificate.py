@@ -37,8 +37,8 @@ from functools import cached_property
 
 import numpy as np
 
-from .entries import KINDS
-from .problem import ForceProblem
+from grasp_planner.optimize.entries import KINDS
+from grasp_planner.optimize.problem import ForceProblem
 
 
 class DualRepair:

@@ -2,7 +2,7 @@
 
 The optimiser freezes each soft contact's A and, for the ``exact`` model, replaces
 the curve by inscribed facets; these functions judge forces with
-:mod:`grasp_planner.slip` (each contact's own A(f_n), the model's own gauge) and the
+:mod:`grasp_planner.mechanics.slip` (each contact's own A(f_n), the model's own gauge) and the
 grasp itself (G f + w_ext, bounds, Jᵀ f), never with the solver's numbers.
 """
 
@@ -12,8 +12,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .. import slip
-from .spec import Parameters, ProblemSpec
+from grasp_planner.mechanics import slip
+from grasp_planner.optimize.spec import Parameters, ProblemSpec
 
 #: slack allowed on α (relative) and on force bounds (relative to the bound) in the checks
 ALPHA_TOL = 1e-6

@@ -21,12 +21,12 @@ import time
 import clarabel
 import numpy as np
 
-from ..conic import CscMatrix, clarabel_settings, classify
-from ..errors import SolverError
-from .certificate import DualRepair
-from .problem import ForceProblem
-from .spec import Parameters
-from .step import StepResult
+from grasp_planner.errors import SolverError
+from grasp_planner.numerics.conic import CscMatrix, clarabel_settings, classify
+from grasp_planner.optimize.certificate import DualRepair
+from grasp_planner.optimize.problem import ForceProblem
+from grasp_planner.optimize.spec import Parameters
+from grasp_planner.optimize.step import StepResult
 
 #: statuses that need no second attempt
 _DEFINITE = {"Solved", "PrimalInfeasible", "DualInfeasible"}

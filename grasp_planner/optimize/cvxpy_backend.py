@@ -15,9 +15,9 @@ import warnings
 
 import numpy as np
 
-from ..errors import SolverError
-from .spec import Parameters, ProblemSpec
-from .step import StepResult
+from grasp_planner.errors import SolverError
+from grasp_planner.optimize.spec import Parameters, ProblemSpec
+from grasp_planner.optimize.step import StepResult
 
 _STATUS = {"optimal": "solved", "optimal_inaccurate": "solved", "infeasible": "infeasible",
            "infeasible_inaccurate": "infeasible", "unbounded": "unbounded",

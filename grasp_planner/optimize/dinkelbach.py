@@ -11,9 +11,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .iterate import Iterate
-from .spec import Parameters, ProblemSpec
-from .step import Step
+from grasp_planner.optimize.iterate import Iterate
+from grasp_planner.optimize.spec import Parameters, ProblemSpec
+from grasp_planner.optimize.step import Step
 
 MAX_DINKELBACH = 50
 

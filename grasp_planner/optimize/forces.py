@@ -6,13 +6,13 @@ from typing import Any
 
 from numpy.typing import ArrayLike
 
-from ..errors import check_bool
-from ..grasp import Grasp, check_grasp
-from .cache import CACHE_SIZE, cached_optimizer, recent
-from .optimizer import ForceOptimizer, check_warm
-from .options import UNSET, ForceOptions, Unset, merge
-from .solution import ForceSolution
-from .spec import make_spec, respec
+from grasp_planner.errors import check_bool
+from grasp_planner.mechanics.grasp import Grasp, check_grasp
+from grasp_planner.optimize.cache import CACHE_SIZE, cached_optimizer, recent
+from grasp_planner.optimize.optimizer import ForceOptimizer, check_warm
+from grasp_planner.optimize.options import UNSET, ForceOptions, Unset, merge
+from grasp_planner.optimize.solution import ForceSolution
+from grasp_planner.optimize.spec import make_spec, respec
 
 
 def optimize_forces(grasp: Grasp, model: str | Unset = UNSET, objective: str | Unset = UNSET,
@@ -30,7 +30,7 @@ def optimize_forces(grasp: Grasp, model: str | Unset = UNSET, objective: str | U
     everything afresh. Either way the answer is the same.
 
     Args:
-        grasp: a :class:`~grasp_planner.grasp.Grasp` (G, w_ext, contacts, limits, J).
+        grasp: a :class:`~grasp_planner.mechanics.grasp.Grasp` (G, w_ext, contacts, limits, J).
         model: limit surface, ``linear`` | ``ellipse`` | ``exact`` | ``box``.
         objective: ``min_alpha`` | ``max_margin`` | ``min_force`` | ``robust``.
         backend: ``clarabel`` (direct, default) or ``cvxpy`` (readable reference).
@@ -46,7 +46,7 @@ def optimize_forces(grasp: Grasp, model: str | Unset = UNSET, objective: str | U
         disturbances: (k, 6) disturbance wrenches [N, N·m] (``robust``): the vertices of
             the disturbance polytope.
         sensitivity: S (m, 6), force change per disturbance δf = S δw (``robust``), e.g.
-            :func:`grasp_planner.stiffness.force_sensitivity`.
+            :func:`grasp_planner.mechanics.stiffness.force_sensitivity`.
         warm: a previous solution of the same problem to start from.
         cache: keep and reuse the solver structure per layout (Clarabel backend).
 

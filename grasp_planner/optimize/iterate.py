@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import checks
-from .spec import Parameters
-from .step import StepResult
+from grasp_planner.optimize import checks
+from grasp_planner.optimize.spec import Parameters
+from grasp_planner.optimize.step import StepResult
 
 
 @dataclass

@@ -18,17 +18,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import InputError, check_array, check_bool, quote, require_modules
-from ..grasp import Grasp, check_grasp
-from . import checks
-from .clarabel_backend import ClarabelStep
-from .dinkelbach import dinkelbach, dinkelbach_start
-from .iterate import Failure, Iterate
-from .options import UNSET, ForceOptions, Unset, merge
-from .problem import ForceProblem, assemble
-from .refine import REFINE_TOL, Refinement
-from .solution import ForceSolution
-from .spec import (
+from grasp_planner.errors import InputError, check_array, check_bool, quote, require_modules
+from grasp_planner.mechanics.grasp import Grasp, check_grasp
+from grasp_planner.optimize import checks
+from grasp_planner.optimize.clarabel_backend import ClarabelStep
+from grasp_planner.optimize.dinkelbach import dinkelbach, dinkelbach_start
+from grasp_planner.optimize.iterate import Failure, Iterate
+from grasp_planner.optimize.options import UNSET, ForceOptions, Unset, merge
+from grasp_planner.optimize.problem import ForceProblem, assemble
+from grasp_planner.optimize.refine import REFINE_TOL, Refinement
+from grasp_planner.optimize.solution import ForceSolution
+from grasp_planner.optimize.spec import (
     Parameters,
     ProblemSpec,
     initial_parameters,
@@ -36,7 +36,7 @@ from .spec import (
     make_spec,
     respec,
 )
-from .step import Step
+from grasp_planner.optimize.step import Step
 
 
 class ForceOptimizer:
@@ -180,7 +180,7 @@ class ForceOptimizer:
         if self.backend == "clarabel":
             return ClarabelStep(problem if problem is not None else assemble(spec, params, w_ext),
                                 self.tol)
-        from .cvxpy_backend import CvxpyStep
+        from grasp_planner.optimize.cvxpy_backend import CvxpyStep
 
         return CvxpyStep(spec, params, w_ext, self.tol, self.parametrize)
 

@@ -2,7 +2,7 @@
 
 :class:`ForceOptions` is what :func:`~grasp_planner.optimize.optimize_forces`,
 :class:`~grasp_planner.optimize.ForceOptimizer`, the planner
-(:func:`~grasp_planner.planner.analyse_grasp`), the batch jobs and the grasp search share:
+(:func:`~grasp_planner.analysis.planner.analyse_grasp`), the batch jobs and the grasp search share:
 the limit-surface model, the objective, the backend and the soft-contact method, the α
 target and the refinement's switches. The problem's data (the grasp, its load, the robust
 objective's disturbances and sensitivity) are not options: they are arguments of the solve.
@@ -15,9 +15,9 @@ import enum
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import InputError, check_bool, check_choice, check_int, check_real, quote
-from ..limit_surface import MAX_FACETS, MODELS
-from .spec import NORMS, OBJECTIVES, SOFT_METHODS
+from grasp_planner.errors import InputError, check_bool, check_choice, check_int, check_real, quote
+from grasp_planner.mechanics.limit_surface import MAX_FACETS, MODELS
+from grasp_planner.optimize.spec import NORMS, OBJECTIVES, SOFT_METHODS
 
 BACKENDS = ("clarabel", "cvxpy")
 

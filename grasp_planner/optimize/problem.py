@@ -37,12 +37,12 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..conic import CscMatrix
-from ..errors import check_array
-from ..grasp import Grasp
-from .entries import KINDS as _KINDS
-from .rows import Columns, build, columns
-from .spec import Parameters, ProblemSpec, initial_parameters, make_spec
+from grasp_planner.errors import check_array
+from grasp_planner.mechanics.grasp import Grasp
+from grasp_planner.numerics.conic import CscMatrix
+from grasp_planner.optimize.entries import KINDS as _KINDS
+from grasp_planner.optimize.rows import Columns, build, columns
+from grasp_planner.optimize.spec import Parameters, ProblemSpec, initial_parameters, make_spec
 
 
 class VariableLayout:

@@ -13,12 +13,12 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from . import checks
-from .dinkelbach import dinkelbach_scales, dinkelbach_start
-from .iterate import Failure, Iterate
-from .options import ForceOptions
-from .spec import Parameters, ProblemSpec
-from .step import Step
+from grasp_planner.optimize import checks
+from grasp_planner.optimize.dinkelbach import dinkelbach_scales, dinkelbach_start
+from grasp_planner.optimize.iterate import Failure, Iterate
+from grasp_planner.optimize.options import ForceOptions
+from grasp_planner.optimize.spec import Parameters, ProblemSpec
+from grasp_planner.optimize.step import Step
 
 MAX_REFINE = 30
 REFINE_TOL = 1e-9

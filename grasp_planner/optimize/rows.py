@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .entries import Built, Entries, finish
-from .spec import ProblemSpec, torque_pattern
+from grasp_planner.optimize.entries import Built, Entries, finish
+from grasp_planner.optimize.spec import ProblemSpec, torque_pattern
 
 
 @dataclass

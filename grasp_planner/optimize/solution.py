@@ -1,6 +1,6 @@
 """The result of a force optimisation: forces, slip measures, status, and self-checks.
 
-Every slip measure here is recomputed from the forces by :mod:`grasp_planner.slip`
+Every slip measure here is recomputed from the forces by :mod:`grasp_planner.mechanics.slip`
 with each contact's own A(f_n) (not the A the solver froze), so a solution checks
 itself independently of the solver: :meth:`ForceSolution.equilibrium_residual`
 (G f + w_ext) and :meth:`ForceSolution.cone_residuals` (by how much each contact
@@ -14,9 +14,9 @@ from functools import cached_property
 
 import numpy as np
 
-from .. import slip
-from ..grasp import Grasp
-from ..sections import to_jsonable
+from grasp_planner.mechanics import slip
+from grasp_planner.mechanics.grasp import Grasp
+from grasp_planner.report.sections import to_jsonable
 
 
 @dataclass
@@ -90,14 +90,16 @@ class ForceSolution:
 
     @cached_property
     def alpha(self) -> np.ndarray:
-        """Slip ratio α_i (n,) by :func:`grasp_planner.slip.alpha`, own A(f_n); NaN if no forces."""
+        """Slip ratio α_i (n,) by :func:`~grasp_planner.mechanics.slip.alpha`, own A(f_n); NaN if
+        no forces."""
         if self.forces is None:
             return self._per_contact(None)
         return slip.alpha(self.forces, self.grasp.contacts, self.model, self.n_facets)
 
     @cached_property
     def margin(self) -> np.ndarray:
-        """Slip margin f_max − g (n,) [N] by :func:`grasp_planner.slip.margin`; NaN if no forces."""
+        """Slip margin f_max − g (n,) [N] by :func:`~grasp_planner.mechanics.slip.margin`; NaN if
+        no forces."""
         if self.forces is None:
             return self._per_contact(None)
         return slip.margin(self.forces, self.grasp.contacts, self.model, self.n_facets)

@@ -19,7 +19,7 @@ friction constraint is
 
 where A_ji [1/m] is the torsion–shear ratio frozen for this solve and τ the scalar
 the objective minimises. N_i / D_i is the slip ratio α of the model (with the
-contact's own A(f_n) it is :func:`grasp_planner.slip.alpha`).
+contact's own A(f_n) it is :func:`grasp_planner.mechanics.slip.alpha`).
 
 With ``majorize`` (soft-contact refinement), a Hertz contact's torsion term
 A(f_n)|m_n| = x y, x = (f_n / f̄)^(−1/3), y = Ā |m_n|, Ā = A(f̄), is replaced by a convex
@@ -58,10 +58,17 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..errors import InputError, check_array, check_choice, check_int, check_real, check_shape
-from ..grasp import Grasp, check_grasp
-from ..limit_surface import MAX_FACETS, MODELS
-from .blocks import ContactBlock, Parameters, contact_block
+from grasp_planner.errors import (
+    InputError,
+    check_array,
+    check_choice,
+    check_int,
+    check_real,
+    check_shape,
+)
+from grasp_planner.mechanics.grasp import Grasp, check_grasp
+from grasp_planner.mechanics.limit_surface import MAX_FACETS, MODELS
+from grasp_planner.optimize.blocks import ContactBlock, Parameters, contact_block
 
 OBJECTIVES = ("min_alpha", "max_margin", "min_force", "robust")
 SOFT_METHODS = ("refine", "conservative")

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 if TYPE_CHECKING:
-    from .spec import Parameters, ProblemSpec
+    from grasp_planner.optimize.spec import Parameters, ProblemSpec
 
 
 @dataclass

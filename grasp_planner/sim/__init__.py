@@ -2,7 +2,7 @@
 
 ``grasp_planner.sim.params`` (the contact-parameter formulas) needs nothing beyond numpy;
 everything else needs the optional ``mujoco`` package (the ``sim`` extra),
-imported only when a scene is built. ``grasp_planner.mujoco`` is the same API.
+imported only when a scene is built. ``grasp_planner.sim`` is the same API.
 
 - :func:`contact_params`: condim, friction μ μ_spin μ_roll per contact, μ_spin = μ / A(f_n)
   = ζ μ a (MuJoCo's torque limit μ_spin f_n is the patch's m_max at the planned force);
@@ -14,11 +14,11 @@ imported only when a scene is built. ``grasp_planner.mujoco`` is the same API.
 fingertips (optional ``drake`` package; not imported here).
 """
 
-from ..errors import install_hint, require_modules
-from .params import DEXGRASPBENCH_SPIN, ContactParams, contact_params
-from .run import PhaseResult, Simulation
-from .scene import SimOptions, SimScene, build_scene, export_mjcf
-from .verify import SimulationResult, disturbance_set, held, simulate
+from grasp_planner.errors import install_hint, require_modules
+from grasp_planner.sim.params import DEXGRASPBENCH_SPIN, ContactParams, contact_params
+from grasp_planner.sim.run import PhaseResult, Simulation
+from grasp_planner.sim.scene import SimOptions, SimScene, build_scene, export_mjcf
+from grasp_planner.sim.verify import SimulationResult, disturbance_set, held, simulate
 
 INSTALL_HINT = install_hint("sim")
 

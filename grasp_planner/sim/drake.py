@@ -4,11 +4,11 @@ The scene (:class:`DrakeSimulation`, needs the optional ``drake`` package):
 
 - The hand from its URDF through Drake's ``Parser``, every mesh file name resolved to an
   absolute ``file://`` path by the MuJoCo hand-off's resolver
-  (:func:`grasp_planner.mesh_paths.resolved_urdf`); the root link welded to the world (the
+  (:func:`grasp_planner.robot.mesh_paths.resolved_urdf`); the root link welded to the world (the
   hand frame). Its joint damping is replaced by ``joint_damping`` (the URDF's friction loss
   is ignored by Drake), the hand's gravity is off (MuJoCo's ``gravcomp``).
 - Each contact's fingertip is the URDF collision sphere of its link that passes through
-  the planned contact point (within :data:`~grasp_planner.fingertip.FINGERTIP_TOLERANCE`);
+  the planned contact point (within :data:`~grasp_planner.robot.fingertip.FINGERTIP_TOLERANCE`);
   a link without one gets a sphere of the object file's fingertip radius at p − R n, as in
   the MuJoCo scene. A pad with a patch (``soft``, ``very_soft``) becomes a *compliant
   hydroelastic* sphere whose hydroelastic modulus E_H makes its patch radius the planned
@@ -63,10 +63,10 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
-from .hydroelastic import INSTALL_HINT, matched_modulus, require_drake
-from .run import PhaseResult, _rotation_angle, _rotation_vector
-from .verify import SimulationResult
+from grasp_planner.errors import InputError
+from grasp_planner.sim.hydroelastic import INSTALL_HINT, matched_modulus, require_drake
+from grasp_planner.sim.run import PhaseResult, _rotation_angle, _rotation_vector
+from grasp_planner.sim.verify import SimulationResult
 
 #: The object shapes Drake builds here (a mesh as a rigid hydroelastic surface mesh)
 DRAKE_SHAPES = ("sphere", "box", "cylinder", "mesh")
@@ -147,7 +147,7 @@ def _shape(shape, tmpdir: Path):
 def _inertia(shape, mass: float) -> np.ndarray:
     """Inertia tensor (3, 3) [kg·m²] of the uniform solid about its centre, in its frame (a
     mesh: trimesh's about its centre of mass, scaled to ``mass``)."""
-    from .scene import shape_inertia
+    from grasp_planner.sim.scene import shape_inertia
 
     if shape.kind == "mesh":
         m = shape.mesh
@@ -203,10 +203,10 @@ class DrakeSimulation:
         from pydrake.systems.analysis import Simulator
         from pydrake.systems.framework import DiagramBuilder
 
-        from ..files import MAX_URDF_FILE, read_input
-        from ..mesh_paths import resolved_urdf
-        from .params import contact_params, pad_radius
-        from .scene import _refuse_floating_pads
+        from grasp_planner.files import MAX_URDF_FILE, read_input
+        from grasp_planner.robot.mesh_paths import resolved_urdf
+        from grasp_planner.sim.params import contact_params, pad_radius
+        from grasp_planner.sim.scene import _refuse_floating_pads
 
         o, grasp, hand, scene = self.options, self.grasp, self.grasp.hand, self.grasp.scene
         if o.approximation not in ("lagged", "similar", "sap"):
@@ -375,7 +375,7 @@ class DrakeSimulation:
         the contact point (pinocchio's kinematics at the planned q), or None."""
         from pydrake.geometry import Sphere
 
-        from ..fingertip import FINGERTIP_TOLERANCE
+        from grasp_planner.robot.fingertip import FINGERTIP_TOLERANCE
 
         X_WL = self._link_pose(link)
         best = None
@@ -600,7 +600,7 @@ DrakeSimulation.result_type = DrakeSimulationResult
 
 def simulate(grasp, forces, *, options: DrakeOptions | None = None, **kwargs):
     """:func:`grasp_planner.sim.verify.simulate` (same protocol, same arguments) in Drake."""
-    from .verify import simulate as run
+    from grasp_planner.sim.verify import simulate as run
 
     return run(grasp, forces, options=options or DrakeOptions(),  # type: ignore[arg-type]
                engine=DrakeSimulation, **kwargs)

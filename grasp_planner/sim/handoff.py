@@ -16,8 +16,8 @@ def planned_forces(report) -> np.ndarray:
 def check_handoff(scene, flag: str) -> None:
     """InputError, before any work, if MuJoCo cannot build ``scene``'s object (no shape, or
     a shape without a MuJoCo geom: :data:`~grasp_planner.sim.scene.GEOM_SHAPES`)."""
-    from ..errors import InputError
-    from .scene import GEOM_SHAPES
+    from grasp_planner.errors import InputError
+    from grasp_planner.sim.scene import GEOM_SHAPES
 
     shape = scene.object.shape
     if shape is None:
@@ -39,10 +39,10 @@ def hand_off(report, robot, scene, *, simulate: bool = True, export=None,
     ``engine``: the simulator, ``mujoco`` or ``drake`` (:mod:`grasp_planner.sim.drake`;
     the export is MuJoCo's either way).
     """
-    from ..kinematics import build_grasp
-    from .drake import simulate as drake_simulation
-    from .scene import export_mjcf
-    from .verify import simulate as mujoco_simulation
+    from grasp_planner.analysis.kinematics import build_grasp
+    from grasp_planner.sim.drake import simulate as drake_simulation
+    from grasp_planner.sim.scene import export_mjcf
+    from grasp_planner.sim.verify import simulate as mujoco_simulation
 
     run_simulation = drake_simulation if engine == "drake" else mujoco_simulation
 

@@ -36,7 +36,7 @@ m = μ ∫ p ρ dA = μ 2π p₀ a³ (1/3 − 1/5), against f_max = μ f = μ 2�
 against Hertz's (3π/16) μ f a = 0.589 μ f a for the same patch radius: Drake's sphere
 carries 9.5 % less torsion than the planner's Hertz contact with the same a, because its
 pressure is not √(1 − r²) but 1 − r² (:data:`PARABOLOID`, usable as a ``pressure`` in
-:mod:`grasp_planner.limit_surface`). Shear is μ f for either. On the bench below, pure
+:mod:`grasp_planner.mechanics.limit_surface`). Shear is μ f for either. On the bench below, pure
 shear slips at 1.006–1.015 μ f and pure torsion at 1.02–1.05 (8/15) μ f a with Drake's a
 (benchmarks/hydroelastic_limit.py, docs/hydroelastic.md).
 
@@ -49,7 +49,7 @@ face, so p(ρ) = (E_h/H) min(δ, R − ρ): uniform except a rim of width δ, an
 
 the patch radius is the disc's whatever E_h (as for the planner's ``very_soft`` contact),
 and E_h only sets the stiffness: :func:`flat_pad_modulus` gives the E_h whose k_n is the
-planner's pad stiffness (e.g. the flat punch 2E*R of :mod:`grasp_planner.pad`). Its limits
+planner's pad stiffness (e.g. the flat punch 2E*R of :mod:`grasp_planner.mechanics.pad`). Its limits
 are the uniform ones, f_max = μ f and m_max = (2/3) μ f R (1 − O(δ/R)).
 
 :func:`pad_scene` builds the bench on which these are measured: one pad on a carriage
@@ -68,9 +68,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..errors import InputError, check_choice, check_real, install_hint
-from ..pad import hertz_radius
-from ..pressure import PressureProfile
+from grasp_planner.errors import InputError, check_choice, check_real, install_hint
+from grasp_planner.mechanics.pad import hertz_radius
+from grasp_planner.mechanics.pressure import PressureProfile
 
 INSTALL_HINT = install_hint("drake")
 

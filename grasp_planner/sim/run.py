@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scene import OBJECT_BODY, SimOptions, build_scene
+from grasp_planner.sim.scene import OBJECT_BODY, SimOptions, build_scene
 
 SLIP_TOL = 1e-3  # [m] net tangential slip that counts as slipping
 # [rad] net relative spin that counts as slipping: MuJoCo's soft torsion lets a stuck

@@ -5,7 +5,7 @@
   inequality; ``fusestatic`` off so the fingertip links keep their bodies), or from its
   MJCF file as it is. Every URDF mesh file name (``package://``, relative or absolute) is
   resolved to an absolute path before the import by the planner's resolver
-  (:mod:`grasp_planner.mesh_paths`), so meshes may sit in any number of folders
+  (:mod:`grasp_planner.robot.mesh_paths`), so meshes may sit in any number of folders
   (dex-urdf's hands keep visual and collision meshes apart). The exported file is
   portable: :func:`export_mjcf` copies the mesh files beside it. The hand's own geoms stay
   as visuals (``contype = conaffinity = 0``).
@@ -17,7 +17,7 @@
   than the torques of a grasp (≈ 0.1 N·m) and would hold the fingers by themselves;
   they are replaced by a small damping (``joint_damping``) and no friction loss.
 - Each contact point must lie on its link's collision surface (within 1 mm, facing n:
-  :mod:`grasp_planner.fingertip`), else the export is refused: a pad off its link
+  :mod:`grasp_planner.robot.fingertip`), else the export is refused: a pad off its link
   would float in the air. Each contact's fingertip becomes a sphere of the object
   file's fingertip radius R on the finger's body, centred at p − R n (p the planned
   contact point, n the inward normal), so it touches the object at p. An explicit
@@ -41,8 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
-from .params import ContactParams, contact_params
+from grasp_planner.errors import InputError
+from grasp_planner.sim.params import ContactParams, contact_params
 
 OBJECT_BODY = "object"
 OBJECT_GEOM = "object_geom"
@@ -90,14 +90,14 @@ class SimScene:
 def _urdf_with_compiler(urdf: Path) -> str:
     """The URDF text with a ``<mujoco><compiler .../></mujoco>`` extension element and
     every mesh file name resolved to its absolute path
-    (:func:`grasp_planner.mesh_paths.resolved_urdf`, as for the planner and ``--html``).
+    (:func:`grasp_planner.robot.mesh_paths.resolved_urdf`, as for the planner and ``--html``).
 
     MuJoCo's URDF import takes one ``meshdir`` for every mesh; dex-urdf's hands keep
     their visual and collision meshes in two folders, so each file is named in full
     instead (``strippath`` off).
     """
-    from ..files import MAX_URDF_FILE, read_input
-    from ..mesh_paths import resolved_urdf
+    from grasp_planner.files import MAX_URDF_FILE, read_input
+    from grasp_planner.robot.mesh_paths import resolved_urdf
 
     text = resolved_urdf(urdf, read_input(urdf, "URDF file", MAX_URDF_FILE))
     attrs = 'balanceinertia="true" discardvisual="false" fusestatic="false" strippath="false"'
@@ -164,7 +164,7 @@ def _shape_geom(spec, body, shape, mass: float, com: np.ndarray) -> None:
         tensor = tensor + mass * (float(shift @ shift) * np.eye(3) - np.outer(shift, shift))
         body.fullinertia = [tensor[0, 0], tensor[1, 1], tensor[2, 2], tensor[0, 1],
                             tensor[0, 2], tensor[1, 2]]
-    else:  # pragma: no cover - every shape of grasp_planner.shapes is handled
+    else:  # pragma: no cover - every shape of grasp_planner.geometry.shapes is handled
         raise InputError(f"object.shape: {kind} has no MuJoCo geom")
     inertia = shape_inertia(shape, mass) if kind != "mesh" else None
     geom.name = OBJECT_GEOM
@@ -322,7 +322,7 @@ def build_scene(grasp, forces, options: SimOptions | None = None) -> SimScene:
 def _refuse_floating_pads(grasp) -> None:
     """InputError when a contact point is not on its link's collision surface: its pad
     sphere would float in the air (links without collision geometry cannot be checked)."""
-    from ..fingertip import FINGERTIP_TOLERANCE, check_pads, pad_problem
+    from grasp_planner.robot.fingertip import FINGERTIP_TOLERANCE, check_pads, pad_problem
 
     checks = check_pads(grasp.hand, grasp.q, [c.frame for c in grasp.contacts],
                         [c.position for c in grasp.contacts],
@@ -351,7 +351,7 @@ def export_mjcf(grasp, forces, path, options: SimOptions | None = None) -> SimSc
     it and named relative to it, so the scene and that folder can be moved together
     (``path`` ``-``, standard output: the absolute paths of the hand's files).
     """
-    from ..files import write_output
+    from grasp_planner.files import write_output
 
     built = build_scene(grasp, forces, options)
     text = mjcf_text(built)

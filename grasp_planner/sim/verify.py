@@ -11,7 +11,7 @@ first six, forces along ±x, ±y, ±z, are DexGraspBench's six directions) and `
 of the planner's Monte Carlo disturbances (same radii and seed).
 
 Predictions per disturbance: the compliant force change f' = f + S δw,
-S = −K Gᵀ K_g⁻¹ (:mod:`grasp_planner.stiffness`), and α_i(f') under every limit-surface
+S = −K Gᵀ K_g⁻¹ (:mod:`grasp_planner.mechanics.stiffness`), and α_i(f') under every limit-surface
 model; a model predicts slip when some α_i ≥ 1 (or f'_n ≤ 0). Observed (see
 :mod:`grasp_planner.sim.run`): the onset of slip (a contact reaches MuJoCo's cone) and
 gross slip (net slip > 1 mm or spin > 0.1 rad, or separation). The object is *held*
@@ -25,10 +25,10 @@ from typing import Any
 
 import numpy as np
 
-from .. import slip
-from ..limit_surface import MODELS
-from .run import PhaseResult, Simulation
-from .scene import SimOptions
+from grasp_planner.mechanics import slip
+from grasp_planner.mechanics.limit_surface import MODELS
+from grasp_planner.sim.run import PhaseResult, Simulation
+from grasp_planner.sim.scene import SimOptions
 
 DRIFT_TOL = 0.01  # [m] object translation that counts as lost
 ROTATION_TOL = 0.26  # [rad] (15°) object rotation that counts as lost
@@ -180,7 +180,7 @@ class SimulationResult:
 
     def section(self):
         """The report's typed ``simulation`` section (a ``SimulationSection``)."""
-        from ..sections import SimulationHold, SimulationSection
+        from grasp_planner.report.sections import SimulationHold, SimulationSection
 
         return SimulationSection(
             summary=self.summary(), **self.engine_fields(),
@@ -231,7 +231,7 @@ class SimulationResult:
 
 def disturbance_set(grasp, samples: int, seed: int | None = None):
     """(labels, wrenches (k × 6)): the twelve axis pushes and ``samples`` Monte Carlo ones."""
-    from ..disturbances import sample_wrenches, vertex_wrenches
+    from grasp_planner.analysis.disturbances import sample_wrenches, vertex_wrenches
 
     cfg = grasp.scene.disturbances
     wrenches = [vertex_wrenches(cfg.force, cfg.torque, "cross")]
@@ -255,8 +255,8 @@ def simulate(grasp, forces, *, options: SimOptions | None = None, samples: int =
     ``engine``: the simulation class (default :class:`~grasp_planner.sim.run.Simulation`;
     :class:`grasp_planner.sim.drake.DrakeSimulation` runs the same protocol in Drake).
     """
-    from ..pad import at_forces
-    from ..stiffness import force_sensitivity
+    from grasp_planner.mechanics.pad import at_forces
+    from grasp_planner.mechanics.stiffness import force_sensitivity
 
     forces = np.asarray(forces, dtype=float)
     sim = (engine or Simulation)(grasp, forces, options)
@@ -280,7 +280,7 @@ def simulate(grasp, forces, *, options: SimOptions | None = None, samples: int =
     labels = list(labels) if labels is not None else [f"w{k}" for k in range(len(wrenches))]
     sim.restore(state)
     result.reference = sim.run(duration, None, ramp=ramp)
-    # the predicted change uses the pads' stiffness at the planned forces (grasp_planner.pad)
+    # the predicted change uses the pads' stiffness at the planned forces (mechanics.pad)
     S = force_sensitivity(at_forces(grasp, forces)) if sensitivity is None else sensitivity
     predicted = forces[None, :] + wrenches @ S.T
     alphas = {m: slip.alpha(predicted, grasp.contacts, model=m) for m in MODELS}

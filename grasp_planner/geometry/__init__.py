@@ -1,0 +1,1 @@
+"""Object geometry: contact frames, primitive shapes, triangle meshes, distance fields."""

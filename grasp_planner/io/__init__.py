@@ -1,0 +1,1 @@
+"""Object files, their schema, the bundled examples and reference grasps."""

@@ -1,0 +1,2 @@
+"""Contact mechanics: pressure, friction, limit surfaces, contact models, the grasp, slip
+measures, stiffness."""

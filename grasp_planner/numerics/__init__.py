@@ -1,0 +1,1 @@
+"""Numerical building blocks: dense SPD algebra, Clarabel plumbing, a small SQP."""

@@ -1,0 +1,1 @@
+"""The report's typed sections, the JSON report and its JSON Schema."""

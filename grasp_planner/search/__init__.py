@@ -1,0 +1,1 @@
+"""Grasp search: starts, placement, candidates and their ranking."""

@@ -1,0 +1,1 @@
+"""Pictures and tables: matplotlib figures, the HTML view, rich tables, progress."""
