@@ -313,7 +313,12 @@ def _prepare(args, outputs):
     if args.require == "robust" and args.search is None and samples == 0:
         raise InputError("--require robust: needs the disturbance analysis (the samples are "
                          "0: set --samples or disturbances.samples)")
-    check_outputs(outputs, run_inputs(scene, args.robot))
+    inputs = run_inputs(scene, args.robot)
+    check_outputs(outputs, inputs)
+    if args.export_mujoco not in (None, "-"):
+        from grasp_planner.sim.scene import check_mesh_folder
+
+        check_mesh_folder(args.export_mujoco, inputs)
     if args.plot:
         from grasp_planner.viz.plotting import plot_format
 

@@ -112,8 +112,12 @@ def check_arguments(args) -> None:
 
 
 def given(args, flags) -> list[str]:
-    """The options of ``flags`` set on the command line (not None, not False)."""
-    return [f for f in flags if getattr(args, f[2:].replace("-", "_")) not in (None, False)]
+    """The options of ``flags`` set on the command line (not None, not False; a 0 given is
+    given: ``0 == False``, so the test is by identity)."""
+    def set_(value) -> bool:
+        return value is not None and value is not False
+
+    return [f for f in flags if set_(getattr(args, f[2:].replace("-", "_")))]
 
 
 def run(args, scene, out, err, plan) -> int:

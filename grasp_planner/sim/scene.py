@@ -35,13 +35,15 @@
 
 from __future__ import annotations
 
+import os
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from grasp_planner.errors import InputError
+from grasp_planner.errors import InputError, printable
 from grasp_planner.sim.params import ContactParams, contact_params
 
 OBJECT_BODY = "object"
@@ -348,29 +350,74 @@ def export_mjcf(grasp, forces, path, options: SimOptions | None = None) -> SimSc
 
     The file loads with ``mujoco.MjModel.from_xml_path(path)``. It is portable: the
     hand's mesh (and texture) files are copied into the folder ``<stem>_meshes/`` beside
-    it and named relative to it, so the scene and that folder can be moved together
-    (``path`` ``-``, standard output: the absolute paths of the hand's files).
+    it (:func:`mesh_folder`) and named relative to it, so the scene and that folder can
+    be moved together (``path`` ``-``, standard output: the absolute paths of the hand's
+    files). The folder is written whole or not at all: copied into a temporary folder,
+    put in place once the MJCF is written; an earlier export's folder of that name is
+    replaced (:func:`check_mesh_folder` refuses anything else).
     """
+    import shutil
+    import tempfile
+
     from grasp_planner.files import write_output
 
+    if str(path) != "-":
+        check_mesh_folder(path)
     built = build_scene(grasp, forces, options)
     text = mjcf_text(built)
-    if str(path) != "-":  # standard output keeps the absolute paths: no folder to copy to
-        text = _relative_assets(text, _copy_assets(built.spec, Path(path), grasp.hand))
-    write_output(path, text, flag="--export-mujoco")
+    if str(path) == "-":  # standard output keeps the absolute paths: no folder to copy to
+        write_output(path, text, flag="--export-mujoco")
+        return built
+    folder = mesh_folder(path)
+    staging = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+    try:
+        text = _relative_assets(text, _copy_assets(built.spec, staging, folder, grasp.hand))
+        write_output(path, text, flag="--export-mujoco")
+        if folder.is_dir():
+            shutil.rmtree(folder)
+        os.replace(staging, folder)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
     return built
 
 
-def _copy_assets(spec, path: Path, hand) -> dict[str, str]:
-    """Copy the spec's mesh and texture files into ``<stem>_meshes/`` beside ``path``;
-    their new names relative to path's folder, by name in the spec (each file once; two
+def mesh_folder(path: str | os.PathLike[str]) -> Path:
+    """The folder ``<stem>_meshes`` beside an exported scene ``path``."""
+    path = Path(path)
+    return path.parent / f"{path.stem}_meshes"
+
+
+def check_mesh_folder(path: str | os.PathLike[str],
+                      inputs: Iterable[str | os.PathLike[str] | None] = ()) -> None:
+    """InputError (one line, naming the folder) unless the export to ``path`` may write
+    its mesh folder: absent, or an earlier export's (regular files only, none of them one
+    of ``inputs``, the files the run reads)."""
+    folder = mesh_folder(path)
+    if not folder.exists() and not folder.is_symlink():
+        return
+    shown = printable(str(folder))
+    if folder.is_symlink() or not folder.is_dir():
+        raise InputError(f"--export-mujoco: {shown} exists and is not a folder (the scene's "
+                         "meshes go there); remove it or export under another name")
+    read = {Path(p).resolve() for p in inputs if p is not None}
+    for entry in folder.iterdir():
+        if entry.is_symlink() or not entry.is_file():
+            raise InputError(f"--export-mujoco: {shown} holds {printable(entry.name)}, not "
+                             "a mesh an export wrote; remove it or export under another name")
+        if entry.resolve() in read:
+            raise InputError(f"--export-mujoco: {shown} holds {printable(entry.name)}, a "
+                             "file this run reads; export under another name")
+
+
+def _copy_assets(spec, staging: Path, folder: Path, hand) -> dict[str, str]:
+    """Copy the spec's mesh and texture files into ``staging`` (to become ``folder``);
+    their new names relative to folder's parent, by name in the spec (each file once; two
     files of one name get a suffix)."""
     import shutil
 
     base = hand.urdf_path.parent
     meshdir = Path(spec.compiler.meshdir or "")
     texturedir = Path(spec.compiler.texturedir or "")
-    folder = path.parent / f"{path.stem}_meshes"
     renamed: dict[str, str] = {}
     used: dict[str, Path] = {}
     for assets, where in ((spec.meshes, meshdir), (spec.textures, texturedir)):
@@ -385,9 +432,12 @@ def _copy_assets(spec, path: Path, hand) -> dict[str, str]:
             k = 1
             while target in used and used[target] != source.resolve():
                 target, k = f"{source.stem}_{k}{source.suffix}", k + 1
+            if source.resolve().parent == folder.resolve():
+                raise InputError(f"--export-mujoco: {printable(str(folder))} holds the hand's "
+                                 f"own mesh {printable(source.name)}; export under another "
+                                 "name")
             if target not in used:
-                folder.mkdir(exist_ok=True)
-                shutil.copyfile(source, folder / target)
+                shutil.copyfile(source, staging / target)
                 used[target] = source.resolve()
             renamed[name] = f"{folder.name}/{target}"
     return renamed
@@ -419,4 +469,5 @@ def mjcf_text(built: SimScene) -> str:
 
 
 __all__ = ["OBJECT_BODY", "OBJECT_GEOM", "SimOptions", "SimScene", "build_scene",
-           "export_mjcf", "mjcf_text", "shape_inertia"]
+           "check_mesh_folder", "export_mjcf", "mesh_folder", "mjcf_text",
+           "shape_inertia"]

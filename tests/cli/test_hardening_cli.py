@@ -218,6 +218,9 @@ def test_search_applies_the_analysis_options_to_the_best_grasp(capsys, folder):
     (["--write-best", "best.yaml"], "--write-best: only with --search N"),
     (["--workers", 2], "--workers: only with --search N"),
     (["--rank", "squeeze"], "--rank: only with --search N"),
+    (["--workers", 0], "--workers: only with --search N"),  # a 0 is given (0 == False)
+    (["--top", 0], "--top: only with --search N"),
+    (["--pad-cap", 0], "--pad-cap: only with --search N"),
     (["--robust-set", "cross"], "--robust-set: only with --objective robust"),
 ])
 def test_search_and_plain_options_are_checked_not_ignored(capsys, folder, no_analysis, args,

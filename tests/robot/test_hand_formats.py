@@ -193,6 +193,37 @@ def test_exported_scene_is_portable(tmp_path):
     assert sorted(p.name for p in (moved / "scene_meshes").iterdir()) == ["tip.stl"]
 
 
+def test_the_export_mesh_folder_is_written_whole_or_refused(tmp_path, capsys):
+    """<stem>_meshes beside the scene: a file or a foreign entry there is exit 2, one line,
+    before any work and with nothing written; an earlier export's folder is replaced
+    whole (a stale mesh goes), and no staging folder is left."""
+    pytest.importorskip("mujoco")
+    urdf, src = write_package_hand(tmp_path)
+    set_package_path([src])
+    doc = _ball(urdf)
+    scene_path = tmp_path / "ball.yaml"
+    scene_path.write_text(yaml.safe_dump(doc))
+    out = tmp_path / "export" / "scene.xml"
+    out.parent.mkdir()
+    args = [str(scene_path), "--export-mujoco", str(out), "--no-disturbances",
+            "--package-path", str(src)]
+    blocker = out.parent / "scene_meshes"
+    blocker.write_text("not a folder")
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "scene_meshes exists and is not a folder" in err[0]
+    assert not out.exists() and blocker.read_text() == "not a folder"
+    blocker.unlink()
+    blocker.mkdir()
+    (blocker / "sub").mkdir()
+    assert main(args) == 2 and "holds sub, not a mesh" in capsys.readouterr().err
+    (blocker / "sub").rmdir()
+    (blocker / "stale.stl").write_text("old")
+    assert main(args) == 0
+    assert sorted(p.name for p in blocker.iterdir()) == ["tip.stl"]
+    assert sorted(p.name for p in out.parent.iterdir()) == ["scene.xml", "scene_meshes"]
+
+
 def test_list_hands_of_a_file(tmp_path, capsys):
     mjcf = write_mjcf(TRI, tmp_path / "tri.xml")
     assert main(["--list-hands", str(mjcf)]) == 0
