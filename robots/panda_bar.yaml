@@ -1,6 +1,6 @@
 # The Franka hand (example-robot-data's panda, its arm locked at the "ready" pose) pinches
 # an aluminium bar of 20 x 20 x 200 mm, 0.2 kg, 30 mm off its centre of mass.
-# Written by hand (not by generate_examples.py); tests/test_gripper.py checks it.
+# Written by hand (not by generate_examples.py); tests/analysis/test_gripper.py checks it.
 #
 # At the ready pose the hand points down: panda_hand's axes are the base's x, -y, -z, the
 # jaws close along the base's y, and the rubber tips (the last <collision> box of each

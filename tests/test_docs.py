@@ -226,3 +226,27 @@ def test_batch_page_and_help_list_every_batch_option():
     batch_help = " ".join(batch_parser().format_help().split())
     for field in JobSpec.model_fields:  # the epilog names every manifest field
         assert re.search(rf"\b{field}\b", batch_help), field
+
+
+def test_every_repository_path_named_in_the_text_exists():
+    """A path into tests/, docs/ or the package named in any text file of the repository
+    (docs, docstrings, comments, object files) exists: a file moved (the layout step moved
+    every module and test) leaves no stale name behind."""
+    import re
+    import subprocess
+
+    files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True,
+                           check=True).stdout.split()
+    if not files:
+        pytest.skip("not a git checkout")
+    named = re.compile(r"(?<![\w/.-])((?:tests|docs|grasp_planner)/[\w./-]*\w)")
+    stale = []
+    for name in files:
+        if not name.endswith((".py", ".md", ".yaml", ".toml")) or name.startswith("tests/data/"):
+            continue
+        for match in named.finditer((ROOT / name).read_text(encoding="utf-8", errors="ignore")):
+            path = match.group(1)
+            # the installed examples are robots/ under another name (pyproject's package-dir)
+            if not path.startswith("grasp_planner/examples") and not (ROOT / path).exists():
+                stale.append(f"{name}: {path}")
+    assert not stale, stale

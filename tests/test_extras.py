@@ -87,7 +87,7 @@ def test_report_validation_without_jsonschema_says_how_to_install(monkeypatch):
     from grasp_planner.report.schema import schema, validate
 
     monkeypatch.setitem(sys.modules, "jsonschema", None)
-    with pytest.raises(ImportError, match=r"report_schema.validate needs jsonschema.*"
+    with pytest.raises(ImportError, match=r"grasp_planner.report.schema.validate needs jsonschema.*"
                                           r"pip install '\.\[schema\]'"):
         validate({})
     assert schema()["title"] == "grasp_planner report"  # the schema itself needs nothing

@@ -17,7 +17,8 @@ from grasp_planner.report.sections import PadSection, SolverSection
 
 
 def report_status(solution: ForceSolution, threshold: float = 1.0) -> str:
-    """holds / slips / infeasible / failed of the nominal forces (see :mod:`.report`): holds
+    """holds / slips / infeasible / failed of the nominal forces (see
+    :mod:`grasp_planner.report.document`): holds
     when max α ≤ ``threshold`` within :data:`~grasp_planner.optimize.checks.ALPHA_TOL`
     (relative; min_force with alpha_target = 1 puts the worst contact exactly at the onset
     of slip)."""

@@ -63,7 +63,7 @@ contact_kinematics`). A grasp with a constant J and no hand model has no hand cu
 (its fingertips translate by J); one without J has its fingertips held (the pads are the
 only compliance; then H is the 6 × 6 object block alone).
 
-**Closed forms** (tests/test_stability.py). Two opposed fingertips (radius ρ, pads only,
+**Closed forms** (tests/analysis/test_stability.py). Two opposed fingertips (radius ρ, pads only,
 tangential stiffness k_t) squeezing a sphere of radius R with N: the lateral translation
 has stiffness 2 k_t − 2 N / (R + ρ') (the normals keep pointing at the centre: the
 squeeze pushes the ball sideways), so the pinch turns unstable at N* = k_t (R + ρ) for
@@ -242,7 +242,8 @@ def indentation(contact, f_n: float) -> float:
     """δ [m]: how far the pad of ``contact``
     (complete: :func:`grasp_planner.mechanics.pad.at_forces`)
     is pressed in by the normal force f_n [N]: f_n / k_n for a linear pad, a²/R = 3 f_n /
-    (2 k_n) for a Hertz one (pad source ``hertz``: k_n = 3 f_n / (2δ), :mod:`~.pad`)."""
+    (2 k_n) for a Hertz one (pad source ``hertz``: k_n = 3 f_n / (2δ),
+    :mod:`~grasp_planner.mechanics.pad`)."""
     k_n = 1.0 / float(contact.pad.compliance(contact.dim)[2, 2])
     return (1.5 if contact.pad.source == "hertz" else 1.0) * max(float(f_n), 0.0) / k_n
 
@@ -476,7 +477,8 @@ class Stability:
                 f"elastic stiffness ({self.elastic:+.3g} {self.units})")
 
     def section(self):
-        """The report's ``stability`` section (a :class:`~.sections.StabilitySection`)."""
+        """The report's ``stability`` section (a
+        :class:`~grasp_planner.report.sections.StabilitySection`)."""
         from grasp_planner.report.sections import (
             StabilityContact,
             StabilityDriver,

@@ -1,7 +1,7 @@
 """Batch planning: many grasps on a Dask cluster, streamed to a resumable Parquet dataset.
 
-``plan-grasp batch MANIFEST --out RESULTS.parquet`` (:mod:`.cli`) reads a manifest of
-jobs (:mod:`.manifest`), plans them on Dask workers that keep their hands loaded
+``plan-grasp batch MANIFEST --out RESULTS.parquet`` (:mod:`grasp_planner.cli.batch`) reads
+a manifest of jobs (:mod:`.manifest`), plans them on Dask workers that keep their hands loaded
 (:mod:`.worker`), writes each finished task as one atomic Parquet part (:mod:`.store`)
 from the driver (:mod:`.runner`) and ends with a summary (:mod:`.summary`). Needs the
 ``batch`` extra (dask[distributed], pyarrow), imported only here.

@@ -19,7 +19,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from grasp_planner.errors import ExitCode, OneLineParser, UsageError, install_hint
+from grasp_planner.errors import ExitCode, OneLineParser, UsageError, install_hint, require_modules
 from grasp_planner.viz.progress import ProgressBar
 
 EXIT_DONE, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED = (
@@ -123,12 +123,7 @@ def _run(args, err) -> dict:
     check_outputs([("--json", args.json)], inputs=[args.manifest])
     if Path(args.out).resolve() == Path(args.manifest).resolve():
         raise InputError(f"--out: {args.out} is the manifest; give a new folder name")
-    try:
-        import dask.distributed  # noqa: F401
-        import pyarrow  # noqa: F401
-    except ImportError as exc:
-        raise InputError(f"batch planning needs dask[distributed] and pyarrow ({exc.name} "
-                         f"is missing): {INSTALL_HINT}") from None
+    require_modules("batch planning", "batch", ("dask.distributed", "pyarrow"))
     from grasp_planner.batch.manifest import load_manifest
     from grasp_planner.batch.runner import run_batch
     from grasp_planner.batch.store import ResultStore

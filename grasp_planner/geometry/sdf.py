@@ -33,7 +33,7 @@ it asks a :class:`DistanceField` instead:
 - **outside the grid**: the value at the nearest grid point plus the distance to it (the
   field keeps growing; nothing out there touches the object).
 
-Accuracy: on a smooth surface its error is far below h (tests/test_sdf.py measures it
+Accuracy: on a smooth surface its error is far below h (tests/geometry/test_sdf.py measures it
 against trimesh's exact signed distance); it rounds the kinks of φ over about one cell —
 at a sharp edge of the mesh, at the medial surface of a thin wall, at the axis of a hole.
 

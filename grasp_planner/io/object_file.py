@@ -441,9 +441,10 @@ def run_inputs(scene: Scene, robot: Any = None) -> list[Path]:
     They are: the object file; the URDF of ``robot`` (a path taken from the working
     directory, a robot name, or a loaded hand; None: the file's ``robot``, resolved
     against the file's folder); the mesh of ``object.shape.mesh``; and the URDF's
-    ``<mesh filename=...>`` files that exist (relative to the URDF, ``file://``, or
-    ``package://pkg/rest`` looked up as ``pkg/rest`` under each folder above the URDF, as
-    the hand's 3-D view does). What cannot be resolved is left out: loading it later says
+    ``<mesh filename=...>`` files that exist, found as every output finds them
+    (:func:`grasp_planner.robot.mesh_paths.resolve_mesh`: relative to the URDF,
+    ``file://``, or ``package://`` in ``--package-path``, ``ROS_PACKAGE_PATH`` and the
+    URDF's folders). What cannot be resolved is left out: loading it later says
     what is wrong. The paths are not resolved: an output is compared with them by device
     and inode (:func:`grasp_planner.files.check_outputs`), which catches links as well.
     """

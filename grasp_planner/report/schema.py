@@ -35,7 +35,7 @@ def validate(report: dict[str, Any]) -> None:
     """
     from grasp_planner.errors import require_modules
 
-    require_modules("report_schema.validate", "schema", ("jsonschema",))
+    require_modules("grasp_planner.report.schema.validate", "schema", ("jsonschema",))
     import jsonschema
 
     jsonschema.Draft202012Validator(schema()).validate(report)

@@ -68,7 +68,13 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from grasp_planner.errors import InputError, check_choice, check_real, install_hint
+from grasp_planner.errors import (
+    InputError,
+    check_choice,
+    check_real,
+    install_hint,
+    require_modules,
+)
 from grasp_planner.mechanics.pad import hertz_radius
 from grasp_planner.mechanics.pressure import PressureProfile
 
@@ -160,11 +166,9 @@ class Onset(NamedTuple):
 
 
 def require_drake() -> None:
-    """Raise :class:`~grasp_planner.errors.InputError` naming the install command if no Drake."""
-    import importlib.util
-
-    if importlib.util.find_spec("pydrake") is None:
-        raise InputError(f"Drake is not installed; {INSTALL_HINT}")
+    """Raise :class:`~grasp_planner.errors.MissingExtraError` (an InputError and an
+    ImportError) naming the install command if Drake is not installed."""
+    require_modules("Drake (--simulator drake and the pad bench)", "drake", ("pydrake",))
 
 
 @dataclass

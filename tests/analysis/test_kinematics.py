@@ -20,7 +20,7 @@ from grasp_planner.robot.hand import load_hand
 
 ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 # the generated examples, whose fingertips are spheres (robots/panda_bar.yaml's flat pads
-# are checked by tests/test_gripper.py)
+# are checked by tests/analysis/test_gripper.py)
 SHIPPED = sorted(p for p in ROBOTS.glob("*.yaml") if "GENERATED" in p.read_text())
 
 # A drawable two-finger pinch: the left finger slides along +x and rolls about x,

@@ -169,8 +169,8 @@ def test_an_output_on_standard_output_moves_the_table_to_stderr(folder):
     assert mjcf.stdout.lstrip().startswith("<mujoco") and mjcf.stdout.rstrip().endswith(
         "</mujoco>")
     assert "status: holds" in mjcf.stderr and "status" not in mjcf.stdout
-    best = run("tri.yaml", "--search", 3, "--workers", 1, "--samples", 50, "--write-best", "-",
-               cwd=folder)
+    best = run("tri.yaml", "--search", 3, "--workers", 1, "--samples", 50, "--pad-cap", 30,
+               "--write-best", "-", cwd=folder)
     assert best.returncode == 0, best.stderr
     doc = yaml.safe_load(best.stdout)  # the object file alone
     assert set(doc["configuration"]) >= {"f1_abd", "f2_mcp", "f3_pip"}

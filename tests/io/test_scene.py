@@ -20,7 +20,7 @@ from grasp_planner.mechanics.friction import Coulomb, PowerLaw
 
 ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 #: shipped object files written by hand, each with its own test (the others are generated)
-BY_HAND = {"panda_bar.yaml": "tests/test_gripper.py"}
+BY_HAND = {"panda_bar.yaml": "tests/analysis/test_gripper.py"}
 SHIPPED = sorted(p for p in ROBOTS.glob("*.yaml") if p.name not in BY_HAND)
 
 MINIMAL = {

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from grasp_planner.errors import GraspPlannerError, InputError, SingularGraspError, UnknownNameError
+from grasp_planner.errors import InputError, SingularGraspError, UnknownNameError
 from grasp_planner.io.reference_grasps import TETRA, tetra_grasp
 from grasp_planner.mechanics.contact import PointContact, SoftContact
 from grasp_planner.mechanics.friction import Coulomb
@@ -254,16 +254,11 @@ ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 
 @pytest.mark.parametrize("name", ["allegro_sphere.yaml", "allegro_box.yaml"])
 def test_allegro_sensitivity(name):
-    if not (ROBOTS / name).exists():
-        pytest.skip(f"robots/{name} not there yet")
-    try:
-        from grasp_planner.analysis.kinematics import build_grasp
-        from grasp_planner.io.object_file import load_scene
+    from grasp_planner.analysis.kinematics import build_grasp
+    from grasp_planner.io.object_file import load_scene
 
-        scene = load_scene(ROBOTS / name)
-        grasp = build_grasp(scene.robot or "allegro_right_hand", scene)
-    except (ImportError, NotImplementedError, GraspPlannerError) as exc:  # pragma: no cover
-        pytest.skip(f"real-hand example does not load (tested by its own tests): {exc}")
+    scene = load_scene(ROBOTS / name)
+    grasp = build_grasp(scene.robot or "allegro_right_hand", scene)
     from grasp_planner.mechanics.pad import at_forces
 
     f = np.zeros(grasp.m)

@@ -7,7 +7,7 @@ same program — the same CSC arrays (data, indices, indptr), b, cones, variable
 parameter slots in the same order — on every shipped example, every model and objective,
 majorised, linearised and robust specs, and mixed point / soft / power-law grasps. The
 solved answers are then compared with the cvxpy formulation elsewhere
-(tests/test_optimize_crosscheck.py), which never sees these matrices.
+(tests/optimize/test_optimize_crosscheck.py), which never sees these matrices.
 """
 
 from dataclasses import dataclass, field

@@ -93,7 +93,7 @@ def _nodes(s: dict) -> dict:
 
 def test_the_schema_has_exactly_the_fields_of_the_report_types():
     """Keys = dataclass fields; required = fields without a default. A new field of a report
-    type must be added to grasp_planner/report.schema.json (and docs/report.md updated)."""
+    type must be added to grasp_planner/report/report.schema.json (and docs/report.md updated)."""
     for cls, node in _nodes(schema()).items():
         fields = dataclasses.fields(cls)
         assert set(node["properties"]) == {f.name for f in fields}, cls.__name__

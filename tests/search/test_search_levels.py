@@ -1,5 +1,5 @@
 """The search judges a candidate by the verdict's levels, as plain plans do (the batch's
-level column: tests/test_batch.py)."""
+level column: tests/batch/test_batch.py)."""
 
 from __future__ import annotations
 

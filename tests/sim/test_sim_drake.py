@@ -31,7 +31,8 @@ def test_simulator_drake_without_drake_exits_2_with_the_install_command(monkeypa
     code = cli.main([str(SPHERE), "--simulate", "--simulator", "drake", "--no-disturbances"])
     err = capsys.readouterr().err
     assert code == 2
-    assert err.count("\n") == 1 and "plan-grasp: error: Drake is not installed" in err
+    assert err.count("\n") == 1 and err.startswith("plan-grasp: error: Drake ")
+    assert "needs pydrake, not installed" in err
     assert "pip install '.[drake]'" in err
 
 
