@@ -153,8 +153,9 @@ def test_grasp_is_data_below_its_construction():
     assert GRAPH["mechanics.grasp"] <= {"mechanics.contact", "geometry.frames", "errors"}
     users = {name for name, deps in GRAPH.items()
              if "robot.hand" in deps and "io.object_file" in deps}
-    # placement names Hand and Scene in its annotations only (a TYPE_CHECKING import)
-    assert users <= {"analysis.kinematics", "search.placement", "__init__"}, users  # one place resolves robot and scene
+    # one place resolves robot and scene; placement names Hand and Scene in its annotations
+    # only (a TYPE_CHECKING import)
+    assert users <= {"analysis.kinematics", "search.placement", "__init__"}, users
 
 
 def test_heavy_libraries_are_imported_where_used():
