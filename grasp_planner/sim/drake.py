@@ -144,17 +144,6 @@ def _shape(shape, tmpdir: Path):
                      f"(only {', '.join(DRAKE_SHAPES)})")
 
 
-def _inertia(shape, mass: float) -> np.ndarray:
-    """Inertia tensor (3, 3) [kg·m²] of the uniform solid about its centre, in its frame (a
-    mesh: trimesh's about its centre of mass, scaled to ``mass``)."""
-    from grasp_planner.sim.scene import shape_inertia
-
-    if shape.kind == "mesh":
-        m = shape.mesh
-        return np.asarray(m.moment_inertia, dtype=float) * mass / float(m.mass)
-    return np.diag(shape_inertia(shape, mass))
-
-
 class DrakeSimulation:
     """The Drake scene of ``grasp`` holding ``forces`` (module docstring): the same interface
     as :class:`~grasp_planner.sim.run.Simulation` (``run``, ``save``, ``restore``)."""
@@ -206,7 +195,7 @@ class DrakeSimulation:
         from grasp_planner.files import MAX_URDF_FILE, read_input
         from grasp_planner.robot.mesh_paths import resolved_urdf
         from grasp_planner.sim.params import contact_params, pad_radius
-        from grasp_planner.sim.scene import _refuse_floating_pads
+        from grasp_planner.sim.scene import _refuse_floating_pads, central_inertia
 
         o, grasp, hand, scene = self.options, self.grasp, self.grasp.hand, self.grasp.scene
         if o.approximation not in ("lagged", "similar", "sap"):
@@ -245,7 +234,7 @@ class DrakeSimulation:
         obj = scene.object
         inst = plant.AddModelInstance("object")
         com = np.asarray(obj.com, dtype=float)
-        I = _inertia(obj.shape, obj.mass)
+        I = central_inertia(obj.shape, obj.mass)
         inertia = SpatialInertia.MakeFromCentralInertia(obj.mass, com, RotationalInertia(  # type: ignore[arg-type]
             I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]))
         body = plant.AddRigidBody("object", inst, inertia)

@@ -151,47 +151,45 @@ def _shape_geom(spec, body, shape, mass: float, com: np.ndarray) -> None:
         r, length = shape.radius, shape.length
         geom = body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r, length / 2, 0])
     elif kind == "mesh":
-        # MuJoCo's collisions of a mesh are those of its convex hull; the inertia of the
-        # uniform solid, from trimesh, about the COM (the mesh frame's axes)
+        # MuJoCo's collisions of a mesh are those of its convex hull
         mesh = shape.mesh
         name = f"{OBJECT_GEOM}_mesh"
         spec.add_mesh(name=name, uservert=np.asarray(
             mesh.vertices, dtype=float).ravel().tolist(),
             userface=np.asarray(mesh.faces, dtype=int).ravel().tolist())
         geom = body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name)
-        solid = mesh.copy()
-        solid.density = mass / float(mesh.volume)
-        shift = np.asarray(com, dtype=float) - np.asarray(solid.center_mass, dtype=float)
-        tensor = np.asarray(solid.moment_inertia, dtype=float)
-        tensor = tensor + mass * (float(shift @ shift) * np.eye(3) - np.outer(shift, shift))
-        body.fullinertia = [tensor[0, 0], tensor[1, 1], tensor[2, 2], tensor[0, 1],
-                            tensor[0, 2], tensor[1, 2]]
-    else:  # pragma: no cover - every shape of grasp_planner.geometry.shapes is handled
+    else:  # pragma: no cover - every shape of grasp_planner.shapes is handled
         raise InputError(f"object.shape: {kind} has no MuJoCo geom")
-    inertia = shape_inertia(shape, mass) if kind != "mesh" else None
+    tensor = central_inertia(shape, mass)
     geom.name = OBJECT_GEOM
     geom.rgba = [0.85, 0.55, 0.2, 1.0]
     body.explicitinertial = True
     body.mass = mass
     body.ipos = com
-    if inertia is not None:
-        body.inertia = inertia
+    body.fullinertia = [tensor[0, 0], tensor[1, 1], tensor[2, 2], tensor[0, 1], tensor[0, 2],
+                        tensor[1, 2]]
 
 
-def shape_inertia(shape, mass: float) -> np.ndarray:
-    """Principal moments of inertia (3,) [kg·m²] of the uniform solid ``shape`` (sphere, box,
-    cylinder along z) of ``mass`` [kg] about its centre, in the shape's frame."""
+def central_inertia(shape, mass: float) -> np.ndarray:
+    """Inertia tensor (3, 3) [kg·m²] of the uniform solid ``shape`` of ``mass`` [kg] about
+    its own centre of mass, in the shape's frame: closed forms for a sphere, a box and a
+    cylinder along z, trimesh's integral for a mesh. Both simulators put it at the object
+    file's COM unshifted (a COM off the solid's centre means a non-uniform body whose
+    inertia the file does not give; the uniform solid's is the stand-in)."""
     kind = shape.kind
     if kind == "sphere":
-        return np.full(3, 0.4 * mass * shape.radius**2)
+        return np.diag(np.full(3, 0.4 * mass * shape.radius**2))
     if kind == "box":
         x, y, z = shape.size
-        return mass / 12.0 * np.array([y**2 + z**2, x**2 + z**2, x**2 + y**2])
+        return np.diag(mass / 12.0 * np.array([y**2 + z**2, x**2 + z**2, x**2 + y**2]))
     if kind == "cylinder":
         r, length = shape.radius, shape.length
         side = mass * (3 * r**2 + length**2) / 12.0
-        return np.array([side, side, 0.5 * mass * r**2])
-    raise InputError(f"object.shape: no closed-form inertia for a {kind}")
+        return np.diag([side, side, 0.5 * mass * r**2])
+    if kind == "mesh":
+        solid = shape.mesh
+        return np.asarray(solid.moment_inertia, dtype=float) * mass / float(solid.mass)
+    raise InputError(f"object.shape: no inertia for a {kind}")
 
 
 def build_scene(grasp, forces, options: SimOptions | None = None) -> SimScene:
@@ -470,4 +468,4 @@ def mjcf_text(built: SimScene) -> str:
 
 __all__ = ["OBJECT_BODY", "OBJECT_GEOM", "SimOptions", "SimScene", "build_scene",
            "check_mesh_folder", "export_mjcf", "mesh_folder", "mjcf_text",
-           "shape_inertia"]
+           "central_inertia"]
