@@ -144,6 +144,27 @@ def _shape(shape, tmpdir: Path):
                      f"(only {', '.join(DRAKE_SHAPES)})")
 
 
+def _drake_urdf(text: str, tmp: Path) -> str:
+    """The URDF text Drake's parser takes: without ``<visual>`` elements (nothing is drawn;
+    their COLLADA meshes would not load) and with each STL collision mesh written as an
+    OBJ into ``tmp`` (Drake's convex hulls read OBJ, VTK and glTF only)."""
+    import xml.etree.ElementTree as ET
+
+    import trimesh
+
+    root = ET.fromstring(text)
+    for link in root.iter("link"):
+        for visual in link.findall("visual"):
+            link.remove(visual)
+    for k, mesh in enumerate(root.iter("mesh")):
+        name = mesh.get("filename", "")
+        if name.lower().endswith(".stl"):
+            target = tmp / f"collision_{k}.obj"
+            trimesh.load_mesh(name.removeprefix("file://"), force="mesh").export(target)
+            mesh.set("filename", f"file://{target}")
+    return ET.tostring(root, encoding="unicode")
+
+
 class DrakeSimulation:
     """The Drake scene of ``grasp`` holding ``forces`` (module docstring): the same interface
     as :class:`~grasp_planner.sim.run.Simulation` (``run``, ``save``, ``restore``)."""
@@ -216,8 +237,8 @@ class DrakeSimulation:
         level = drake_log.level
         drake_log.setLevel(logging.ERROR)  # the URDF's joint friction: ignored, said above
         try:
-            text = resolved_urdf(hand.urdf_path, read_input(hand.urdf_path, "URDF file",
-                                                            MAX_URDF_FILE), prefix="file://")
+            text = _drake_urdf(resolved_urdf(hand.urdf_path, read_input(
+                hand.urdf_path, "URDF file", MAX_URDF_FILE), prefix="file://"), tmp)
             hand_model = Parser(plant).AddModelsFromString(text, "urdf")[0]
         except RuntimeError as exc:
             raise InputError(f"{hand.urdf_path}: Drake cannot parse it: "
@@ -333,7 +354,10 @@ class DrakeSimulation:
         self.plant_context = plant.GetMyMutableContextFromRoot(self.context)
         pc = self.plant_context
         for name, value in positions.items():
-            plant.GetJointByName(name, hand_model).set_angle(pc, value)
+            joint = plant.GetJointByName(name, hand_model)
+            # one coordinate each: a revolute joint's angle, a prismatic one's slide
+            setter = joint.set_angle if hasattr(joint, "set_angle") else joint.set_translation
+            setter(pc, value)
         for name in hand.locked_joints:
             plant.GetJointByName(name, hand_model).Lock(pc)
         X_WO = RigidTransform(RotationMatrix(np.asarray(obj.pose.rotation, dtype=float)),

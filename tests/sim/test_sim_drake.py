@@ -7,6 +7,7 @@ import functools
 import importlib.util
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -153,3 +154,23 @@ def test_mujoco_options_are_refused_by_drake(held_ball):
     grasp, forces, _, _ = held_ball
     with pytest.raises(InputError, match="options: Drake takes DrakeOptions"):
         DrakeSimulation(grasp, forces, SimOptions())
+
+
+def test_drake_reads_stl_collision_meshes_as_obj_and_no_visuals(tmp_path):
+    """Drake's convex hulls take no STL: each STL collision mesh is handed over as an OBJ
+    of the same triangles, and the visuals (COLLADA on the panda) are left out."""
+    import trimesh
+
+    from grasp_planner.sim.drake import _drake_urdf
+
+    stl = tmp_path / "pad.STL"
+    trimesh.creation.box(extents=[0.02, 0.01, 0.005]).export(stl)
+    text = (f'<robot name="r"><link name="a"><visual><geometry><mesh filename="file://{stl}"/>'
+            f'</geometry></visual><collision><geometry><mesh filename="file://{stl}"/>'
+            '</geometry></collision></link></robot>')
+    out = _drake_urdf(text, tmp_path)
+    assert "<visual" not in out and ".STL" not in out
+    (name,) = re.findall(r'filename="file://([^"]+)"', out)
+    obj = trimesh.load_mesh(name)
+    assert name.endswith(".obj")
+    np.testing.assert_allclose(obj.bounds, trimesh.load_mesh(stl).bounds, atol=1e-9)
