@@ -63,8 +63,9 @@ def build_parser() -> argparse.ArgumentParser:
                "every job of a manifest on Dask (plan-grasp batch --help; "
                "docs/search-and-batch.md).",
     )
-    parser.add_argument("robot", nargs="?", help="URDF path or example-robot-data name "
-                        "(e.g. allegro_right_hand); may be omitted if the object file names one")
+    parser.add_argument("robot", nargs="?", help="URDF or MJCF path or example-robot-data "
+                        "name (e.g. allegro_right_hand); may be omitted if the object file "
+                        "names one")
     parser.add_argument("object", nargs="?",
                         help="object file (YAML), or the name of a bundled example "
                              "(e.g. allegro_sphere; see --list-examples)")

@@ -45,6 +45,12 @@ def set_package_path(folders: Iterable[str | os.PathLike]) -> None:
         _package_path[:] = paths
 
 
+def package_path() -> list[Path]:
+    """The ``--package-path`` folders set by :func:`set_package_path` (a copy)."""
+    with _lock:
+        return list(_package_path)
+
+
 def package_dirs(urdf: str | os.PathLike) -> list[Path]:
     """The folders searched for ``package://`` meshes of ``urdf``, in order."""
     with _lock:
@@ -107,5 +113,5 @@ def resolved_urdf(urdf: str | os.PathLike, text: str,
     return ET.tostring(root, encoding="unicode")
 
 
-__all__ = ["mesh_elements", "package_dirs", "resolve_mesh", "resolved_urdf",
+__all__ = ["mesh_elements", "package_dirs", "package_path", "resolve_mesh", "resolved_urdf",
            "set_package_path"]

@@ -69,6 +69,7 @@ import itertools
 import math
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -76,6 +77,7 @@ import numpy as np
 from grasp_planner.errors import GraspPlannerError, InputError, ResourceError, check_choice, quote
 from grasp_planner.report.document import DEFAULT_REQUIRE
 from grasp_planner.resources import SEARCH_WORKER_BYTES, cap_workers
+from grasp_planner.robot.mesh_paths import package_path
 
 if TYPE_CHECKING:
     from grasp_planner.analysis.kinematics import RobotLike, SceneLike
@@ -187,7 +189,8 @@ def search_grasps(hand: RobotLike, scene: SceneLike, n: int, seed: int = 0, *,
         # futures (and the index lists they hold) do not grow with n
         chunks = (list(range(i, min(n, i + chunk))) for i in range(0, n, chunk))
         with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker,
-                                 initargs=(robot_field(hand), scene, options)) as pool:
+                                 initargs=(robot_field(hand), scene, options,
+                                           package_path())) as pool:
             pending = {pool.submit(_evaluate_chunk, c)
                        for c in itertools.islice(chunks, IN_FLIGHT * workers)}
             try:
@@ -270,8 +273,13 @@ def digits(n) -> str:
 _worker: Any = None
 
 
-def _init_worker(robot: str, scene, options: dict) -> None:
+def _init_worker(robot: str, scene, options: dict, packages: list[Path]) -> None:
+    """A search process's hand and searcher; ``packages``: the parent's ``--package-path``
+    folders (a spawned process does not inherit the module's state)."""
     from grasp_planner.analysis.kinematics import resolve
+    from grasp_planner.robot.mesh_paths import set_package_path
+
+    set_package_path(packages)
 
     global _worker
     _worker = _Searcher(resolve(robot, scene)[0], scene, options)
