@@ -28,7 +28,7 @@ in MuJoCo with 0.02 m and in Drake (hydroelastic pads, :mod:`grasp_planner.sim.d
 with how often the linear criterion's predicted slip (α ≥ 1 under f + S δw) agrees with
 each simulator's gross slip, and the seconds per simulated disturbance.
 
-    python benchmarks/simulation.py --three-way [--samples N]
+    python benchmarks/simulation.py --three-way [--samples N] [--drake both|pads|hand]
 """
 
 from __future__ import annotations
@@ -89,8 +89,10 @@ def _counts(result, n: int) -> str:
             f"linear agrees {agree['both'] + agree['neither']}/{n}")
 
 
-def three_way(samples: int) -> int:
-    """The planner vs MuJoCo (matched, 0.02 m) vs Drake table (module docstring)."""
+def three_way(samples: int, drake: str = "both") -> int:
+    """The planner vs MuJoCo (matched, 0.02 m) vs Drake table (module docstring);
+    ``drake``: Drake's columns to run, ``pads`` (pads only), ``hand`` (the whole hand
+    colliding) or ``both``."""
     from grasp_planner.mechanics import slip
     from grasp_planner.mechanics.pad import at_forces
     from grasp_planner.mechanics.stiffness import force_sensitivity
@@ -118,6 +120,10 @@ def three_way(samples: int) -> int:
             cells.append(_counts(r, len(r.disturbances)))
         labels, wrenches = disturbance_set(grasp, samples)
         for hand in (False, True):  # pads only (as MuJoCo), and the whole hand colliding
+            if drake != "both" and hand != (drake == "hand"):
+                cells.append(f"not run (--drake {drake})")
+                times.append(float("nan"))
+                continue
             t0 = time.perf_counter()
             r = drake_simulate(grasp, forces, samples=samples,
                                options=DrakeOptions(hand_collision=hand))
@@ -154,9 +160,12 @@ def main(argv=None) -> int:
     parser.add_argument("--cone", choices=("elliptic", "pyramidal"), default="elliptic")
     parser.add_argument("--three-way", action="store_true",
                         help="planner vs MuJoCo vs Drake (needs pip install drake)")
+    parser.add_argument("--drake", choices=("both", "pads", "hand"), default="both",
+                        help="with --three-way: Drake's columns, pads only, the whole hand "
+                             "colliding, or both")
     args = parser.parse_args(argv)
     if args.three_way:
-        return three_way(args.samples)
+        return three_way(args.samples, drake=args.drake)
     totals: dict[str, dict[str, dict[str, int]]] = {}
     for path in sorted((ROOT / "robots").glob("*.yaml")):
         data = run_example(path, args.samples, args.cone)

@@ -190,6 +190,53 @@ def pad_change(before, after) -> float:
     return change
 
 
+def loaded_force_change(grasp, forces, wrenches, iterations: int = 50,
+                        tol: float = 1e-9) -> np.ndarray:
+    """Contact-force changes (k, m) under finite disturbance wrenches (k, 6), the pads
+    evaluated along the way: δf = S(f + δf/2) δw, a fixed point iterated from the
+    first-order δf = S(f) δw (S :func:`~grasp_planner.mechanics.stiffness.force_sensitivity`, the
+    pads of :func:`at_forces`).
+
+    Hertz pads stiffen with the load (k_n = 2E*a, a ∝ f_n^(1/3)), so under a disturbance
+    far beyond the planned forces' scale the first-order S δw is off; S at the midpoint
+    force is the midpoint rule of δf = ∫₀¹ S(f + s δf) ds δw, exact when S is linear in
+    the forces, and δf = S δw when no pad depends on the forces. The pad model ends where
+    a contact separates: a wrench under which an iterate (the first-order one included)
+    takes some f_n + δf_n to ≤ 0 keeps that iterate (a separated contact: α = ∞ whatever
+    the rest), since near f_n = 0 the Hertz stiffness (∝ f_n^(1/3)) has no fixed point to
+    converge to.
+
+    Raises SingularGraspError where S does; InputError for bad shapes, or if the
+    iteration has not converged (change ≤ ``tol`` (1 + ‖δf‖)) after ``iterations``.
+    """
+    from grasp_planner.mechanics.stiffness import force_sensitivity
+
+    check_grasp(grasp)
+    forces = check_array("forces", forces, (grasp.m,))
+    wrenches = np.atleast_2d(np.asarray(wrenches, dtype=float))
+    if wrenches.ndim != 2 or wrenches.shape[1] != 6 or not np.all(np.isfinite(wrenches)):
+        raise InputError(f"wrenches: must be finite, k × 6 (got shape {wrenches.shape})")
+    first = wrenches @ force_sensitivity(at_forces(grasp, forces)).T
+    if not depends_on_forces(grasp):
+        return first
+    out = np.empty_like(first)
+    normal = np.asarray(grasp.normal_index)
+    for k, (w, df) in enumerate(zip(wrenches, first, strict=True)):
+        for _ in range(iterations):
+            if np.any(forces[normal] + df[normal] <= 0.0):
+                break  # separated: the pad model ends here (docstring)
+            new = force_sensitivity(at_forces(grasp, forces + 0.5 * df)) @ w
+            done = np.linalg.norm(new - df) <= tol * (1.0 + np.linalg.norm(new))
+            df = new
+            if done:
+                break
+        else:
+            raise InputError(f"loaded_force_change: wrench {k} did not converge in "
+                             f"{iterations} iterations")
+        out[k] = df
+    return out
+
+
 __all__ = ["MIN_FORCE", "contact_moduli", "hertz_radius", "half_space_stiffness",
            "layer_stiffness", "model_pad_stiffness", "resolve", "depends_on_forces",
-           "at_forces", "pad_change"]
+           "at_forces", "loaded_force_change", "pad_change"]

@@ -22,6 +22,20 @@ with the load as the Hertz model does (a ∝ f_n^⅓).
 
 A point contact gets ``condim = 3`` (no torsion). μ_roll = 0: the project does not
 model rolling resistance (it does not enter a condim-4 contact anyway).
+
+**Per-contact normal stiffness** (:func:`pad_solref`). MuJoCo's soft contact solves, per
+constraint row, (A + R) f = a_ref − a₀ with a_ref = −b v − k d r, R = (1 − d)/d · Â (Â the
+row's ``efc_diagApprox``: the two bodies' translational ``body_invweight0`` for a normal
+row), d the impedance of ``solimp`` and, for a direct ``solref`` = (−s, −c), k = s/d_max²,
+b = c/d_max. At rest (A f = −a₀) this leaves R f = −k d r: with a constant impedance
+(``solimp`` d₀ = d_width = d) the normal row is a linear spring of stiffness
+
+    k_N = f_n / (−r) = k d / R = s / ((1 − d) Â)      [N/m],
+
+so the pad's normal stiffness k_n (:mod:`grasp_planner.mechanics.pad`, its tangent at the planned
+f_n, the one the disturbance prediction S δw uses) is s = k_n (1 − d) Â. The frictional
+rows have no position residual (r = 0): MuJoCo has no tangential or torsional spring to
+set, and one damping b for every direction.
 """
 
 from __future__ import annotations
@@ -100,5 +114,23 @@ def contact_params(grasp, forces, spin: float | None = None) -> list[ContactPara
     return out
 
 
+def pad_solref(k_n: float, diag_approx: float, impedance: float,
+               damping: float) -> tuple[list[float], list[float]]:
+    """(solref, solimp) of a MuJoCo ``<pair>`` whose normal row is a spring of ``k_n`` [N/m].
+
+    ``diag_approx`` Â [1/kg]: the normal row's ``efc_diagApprox`` (the sum of the two
+    bodies' translational ``body_invweight0``); ``impedance`` d in (0, 1), held constant
+    (solimp d₀ = d_width = d); ``damping`` b [1/s] of the reference acceleration.
+    Returns solref = (−k_n (1 − d) Â, −b d) and solimp = (d, d, 0.001, 0.5, 2) (module
+    docstring: k_N = s / ((1 − d) Â)).
+    """
+    if not (k_n > 0 and diag_approx > 0 and 0 < impedance < 1 and damping > 0):
+        raise ValueError(f"pad_solref: needs k_n, diag_approx, damping > 0 and impedance in "
+                         f"(0, 1) (got {k_n}, {diag_approx}, {impedance}, {damping})")
+    d = float(impedance)
+    return ([-float(k_n) * (1.0 - d) * float(diag_approx), -float(damping) * d],
+            [d, d, 0.001, 0.5, 2.0])
+
+
 __all__ = ["DEFAULT_PAD_RADIUS", "DEXGRASPBENCH_SPIN", "ContactParams", "contact_params",
-           "pad_radius"]
+           "pad_radius", "pad_solref"]

@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from grasp_planner.errors import InputError, printable
-from grasp_planner.sim.params import ContactParams, contact_params
+from grasp_planner.sim.params import ContactParams, contact_params, pad_solref
 
 OBJECT_BODY = "object"
 OBJECT_GEOM = "object_geom"
@@ -59,6 +59,9 @@ class SimOptions:
     frictional creep of a held object under MuJoCo's soft constraints. ``solref``
     (time constant [s], damping ratio) and ``solimp`` are MuJoCo's contact softness.
     ``spin``: None = matched μ_spin, or a torsional coefficient [m] for every contact.
+    ``pad_solref``: each contact's normal row gets its pad's stiffness k_n at the planned
+    force (:func:`grasp_planner.sim.params.pad_solref`, impedance ``solimp[1]`` held
+    constant, the damping of ``solref``'s time constant, b = 2/τ) instead of ``solref``.
     """
 
     timestep: float = 1e-3
@@ -74,6 +77,7 @@ class SimOptions:
     hand_collisions: bool = False
     feed_forward: bool = True
     force_scale: float = 1.0  # multiplies the feed-forward torques (tests: too little squeeze)
+    pad_solref: bool = False
 
 
 @dataclass
@@ -168,6 +172,23 @@ def _shape_geom(spec, body, shape, mass: float, com: np.ndarray) -> None:
     body.ipos = com
     body.fullinertia = [tensor[0, 0], tensor[1, 1], tensor[2, 2], tensor[0, 1], tensor[0, 2],
                         tensor[1, 2]]
+
+
+def _set_pad_solref(spec, grasp, forces, pads, opts: SimOptions) -> None:
+    """Each pad's ``<pair>`` a normal spring of the pad's k_n at the planned force
+    (:func:`~grasp_planner.sim.params.pad_solref`; Â from the compiled model's
+    ``body_invweight0``, which MuJoCo's ``efc_diagApprox`` of a normal row sums)."""
+    from grasp_planner.mechanics.pad import at_forces
+
+    model = spec.compile()
+    obj = model.body(OBJECT_BODY).id
+    damping = 2.0 / opts.solref[0]
+    for c, pad in zip(at_forces(grasp, forces).contacts, pads, strict=True):
+        body = model.geom_bodyid[model.geom(pad).id]
+        diag = float(model.body_invweight0[body, 0] + model.body_invweight0[obj, 0])
+        pair = spec.pair(f"contact_{pad.removeprefix('pad_')}")
+        solref, solimp = pad_solref(c.pad.normal, diag, opts.solimp[1], damping)
+        pair.solref, pair.solimp = solref, solimp
 
 
 def central_inertia(shape, mass: float) -> np.ndarray:
@@ -305,6 +326,9 @@ def build_scene(grasp, forces, options: SimOptions | None = None) -> SimScene:
             pair.friction = [mu, mu, 0.0, 0.0, 0.0]
             pair.solref = list(opts.solref)
             pair.solimp = list(opts.solimp)
+
+    if opts.pad_solref:
+        _set_pad_solref(spec, grasp, forces, pads, opts)
 
     qpos = np.zeros(model0.nq + 7)
     qpos[hand_qpos] = data0.qpos[hand_qpos]

@@ -247,3 +247,43 @@ def test_table_shows_the_pad_stiffness(sphere_plan):
     k = sphere_plan[1].contacts[0].pad_stiffness
     assert "pad stiffness at the planned forces" in text
     assert f"{k.normal / 1e3:.3g}" in text and "hertz" in text
+
+
+def test_loaded_force_change_follows_the_pads_along_a_large_push(planned):
+    """Under pushes of 8 N (eight times the file's disturbance radius) the midpoint fixed
+    point δf = S(f + δf/2) δw is within a tenth of the first-order S(f) δw's error of the
+    load path integrated finely (δf' = S(f + δf) δw, 200 midpoint steps) in the torsional
+    moments (where the pads matter most: 3–12 % first-order error; the forces move by
+    < 1 %), satisfies its own fixed point, and tends to S δw for small pushes; pads that
+    do not depend on the force give S δw exactly."""
+    from grasp_planner.mechanics.pad import loaded_force_change
+    from grasp_planner.mechanics.stiffness import force_sensitivity
+
+    grasp, forces = planned
+    W = 8.0 * np.vstack([np.eye(6)[:3], -np.eye(6)[:3]])
+    S0 = force_sensitivity(at_forces(grasp, forces))
+    torsion = [sl.start + 3 for sl in grasp.slices]  # m_n of each soft contact
+    mid = loaded_force_change(grasp, forces, W)
+    for w, df in zip(W, mid, strict=True):
+        ref = np.zeros_like(forces)
+        for _ in range(200):  # the load path s ∈ [0, 1], midpoint steps of 1/200
+            half = ref + 0.5 / 200 * force_sensitivity(at_forces(grasp, forces + ref)) @ w
+            ref = ref + force_sensitivity(at_forces(grasp, forces + half)) @ w / 200
+        first_error = np.max(np.abs(S0 @ w - ref)[torsion])
+        assert first_error > 0.02 * np.max(np.abs(ref[torsion]))  # the pads matter here
+        assert np.max(np.abs(df - ref)[torsion]) < 0.1 * first_error
+        np.testing.assert_allclose(
+            df, force_sensitivity(at_forces(grasp, forces + 0.5 * df)) @ w, rtol=1e-7)
+    small = loaded_force_change(grasp, forces, 1e-4 * W)
+    np.testing.assert_allclose(small, 1e-4 * W @ S0.T, rtol=1e-4, atol=1e-12)
+    fixed = at_forces(grasp, forces)  # every pad complete: nothing depends on the force
+    np.testing.assert_array_equal(loaded_force_change(fixed, forces, W),
+                                  W @ force_sensitivity(fixed).T)
+    # a push that separates a contact at first order keeps the first-order change
+    normal = grasp.normal_index
+    apart = [w for w in 20 * W if np.any(forces[normal] + (S0 @ w)[normal] <= 0)]
+    assert apart
+    np.testing.assert_array_equal(loaded_force_change(grasp, forces, apart[:1]),
+                                  np.asarray(apart[:1]) @ S0.T)
+    with pytest.raises(InputError, match="wrenches"):
+        loaded_force_change(grasp, forces, np.ones((2, 5)))

@@ -79,6 +79,53 @@ def test_planned_grasp_holds_with_the_planned_forces(planned):
     assert np.linalg.norm(residual[:3]) < 0.05 and np.linalg.norm(residual[3:]) < 5e-3
 
 
+def test_pad_solref_gives_each_contact_its_pad_normal_stiffness(planned):
+    """With ``pad_solref`` MuJoCo's held contacts press in by f_n / k_n, k_n the pad's
+    tangent stiffness 2E*a at the planned force (grasp_planner.mechanics.pad), to 1.5 %; the default
+    solref is 3–5 times stiffer (the test fails without the option)."""
+    from grasp_planner.mechanics.pad import at_forces
+    from grasp_planner.sim import Simulation
+
+    grasp, forces = planned
+    k_n = np.array([c.pad.normal for c in at_forces(grasp, forces).contacts])
+    for option, expected in ((True, k_n), (False, None)):
+        sim = Simulation(grasp, forces, SimOptions(pad_solref=option))
+        sim.run(1.0)  # settled: at 0.5 s the forces are still 2 % off their rest
+        force, in_contact, _ = sim.forces()
+        assert in_contact.all()
+        depth = np.array([-sim.data.contact[i].dist for i in sim._contacts()])
+        if expected is not None:
+            np.testing.assert_allclose(force[:, 2] / depth, expected, rtol=0.015)
+        else:
+            assert np.all(force[:, 2] / depth > 3 * k_n)
+
+
+def test_exported_mjcf_keeps_the_pad_solref(planned, tmp_path):
+    """The scene's pairs carry solref = (−k_n (1 − d) Â, −b d), Â the pad's and the
+    object's translational body_invweight0 of the compiled scene, and the exported file
+    keeps them (MJCF's 6 digits)."""
+    from grasp_planner.mechanics.pad import at_forces
+    from grasp_planner.sim.scene import build_scene
+
+    grasp, forces = planned
+    opts = SimOptions(pad_solref=True)
+    model = build_scene(grasp, forces, opts).spec.compile()
+    path = tmp_path / "grasp.xml"
+    export_mjcf(grasp, forces, path, opts)
+    exported = mujoco.MjModel.from_xml_path(str(path))
+    d = opts.solimp[1]
+    obj = model.body("object").id
+    for k, c in enumerate(at_forces(grasp, forces).contacts):
+        body = model.geom_bodyid[model.pair_geom1[k]]
+        diag = model.body_invweight0[body, 0] + model.body_invweight0[obj, 0]
+        assert model.pair_solref[k, 0] == pytest.approx(-c.pad.normal * (1 - d) * diag,
+                                                        rel=1e-9)
+        assert model.pair_solref[k, 1] == pytest.approx(-2.0 / opts.solref[0] * d)
+        np.testing.assert_allclose(model.pair_solimp[k, :2], [d, d])
+    np.testing.assert_allclose(exported.pair_solref, model.pair_solref, rtol=1e-5)
+    np.testing.assert_allclose(exported.pair_solimp, model.pair_solimp, rtol=1e-5)
+
+
 def test_fingers_pushing_too_little_drop_the_object(planned):
     grasp, forces = planned
     result = simulate(grasp, forces, wrenches=[[1.0, 0, 0, 0, 0, 0]], labels=["+Fx"],

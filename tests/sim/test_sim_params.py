@@ -85,3 +85,17 @@ def test_summary_words_the_agreement_as_a_fraction_of_the_disturbances():
     assert "agree on linear 14/14 (onset), 11/14 (gross); ellipse 11/14 (onset), 14/14" in line
     onset = result.agreement("onset")
     assert onset["linear"]["both"] == 3 and onset["ellipse"]["observed_only"] == 3
+
+
+def test_pad_solref_is_the_spring_of_the_closed_form():
+    """s = k_n (1 − d) Â, so k_N = s / ((1 − d) Â) gives k_n back; the impedance is held
+    constant (solimp d₀ = d_width = d) and the damping is −b d."""
+    from grasp_planner.sim.params import pad_solref
+
+    for k_n, diag, d, b in ((12432.2, 3.7, 0.99, 500.0), (1.8e4, 0.21, 0.9, 50.0)):
+        solref, solimp = pad_solref(k_n, diag, d, b)
+        assert solimp[:2] == [d, d]
+        assert -solref[0] / ((1.0 - d) * diag) == pytest.approx(k_n, rel=1e-12)
+        assert solref[1] == pytest.approx(-b * d)
+    with pytest.raises(ValueError, match="impedance"):
+        pad_solref(1e4, 1.0, 1.0, 500.0)
