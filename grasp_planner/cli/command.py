@@ -326,13 +326,14 @@ def _prepare(args, outputs):
         plot_format(args.plot)
     drake = args.simulate and args.simulator == "drake"
     if drake:
-        from grasp_planner.sim.drake import check_drake_handoff, require_drake
+        from grasp_planner.sim.checks import check_handoff
+        from grasp_planner.sim.drake import require_drake
 
         require_drake()
-        check_drake_handoff(scene, "--simulate")
+        check_handoff(scene, "--simulate", "drake")
     if (args.simulate and not drake) or args.export_mujoco:
         from grasp_planner.sim import require_mujoco
-        from grasp_planner.sim.handoff import check_handoff
+        from grasp_planner.sim.checks import check_handoff
 
         require_mujoco()
         check_handoff(scene, "--export-mujoco" if drake or not args.simulate else "--simulate")

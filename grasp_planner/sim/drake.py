@@ -64,28 +64,18 @@ from typing import Any
 import numpy as np
 
 from grasp_planner.errors import InputError
+from grasp_planner.sim.checks import SIMULATOR_SHAPES, check_handoff
 from grasp_planner.sim.hydroelastic import INSTALL_HINT, matched_modulus, require_drake
-from grasp_planner.sim.run import PhaseResult, _rotation_angle, _rotation_vector
+from grasp_planner.sim.run import PhaseResult, phase_result
 from grasp_planner.sim.verify import SimulationResult
 
 #: The object shapes Drake builds here (a mesh as a rigid hydroelastic surface mesh)
-DRAKE_SHAPES = ("sphere", "box", "cylinder", "mesh")
+DRAKE_SHAPES = SIMULATOR_SHAPES["drake"]
 #: [m/s] sliding speed that counts as the onset of slip (10× the stiction tolerance)
 SLIDE_SPEED = 1e-3
 #: the object's friction coefficient: large, so that Drake's combination 2μ_Aμ_B/(μ_A+μ_B)
 #: of a pad's μ/2 with it is μ (module docstring)
 _OBJECT_MU = 1e6
-
-
-def check_drake_handoff(scene, flag: str) -> None:
-    """InputError, before any work, if Drake cannot build ``scene``'s object."""
-    shape = scene.object.shape
-    if shape is None:
-        raise InputError(f"{flag}: {scene.source}: object.shape: the simulation needs the "
-                         "object's shape")
-    if shape.kind not in DRAKE_SHAPES:
-        raise InputError(f"{flag}: {scene.source}: object.shape: a {shape.kind} has no Drake "
-                         f"geometry here (only {', '.join(DRAKE_SHAPES)})")
 
 
 @dataclass
@@ -174,7 +164,7 @@ class DrakeSimulation:
         if grasp.hand is None or grasp.scene is None:
             raise InputError("simulation: the grasp needs a hand and an object file "
                              "(build_grasp(hand, scene))")
-        check_drake_handoff(grasp.scene, "simulation")
+        check_handoff(grasp.scene, "simulation", "drake")
         if options is not None and not isinstance(options, DrakeOptions):
             raise InputError(f"options: Drake takes DrakeOptions (got "
                              f"{type(options).__name__})")
@@ -557,20 +547,8 @@ class DrakeSimulation:
                 n_acc += 1
         force, in_contact, _, _, _ = self.contacts()
         pos1, rot1 = self._poses()
-        a = p_obj @ rot1[0].T + pos1[0]
-        b = np.einsum("kij,kj->ki", rot1[1:], p_pad) + pos1[1:]
-        normals = self.R_plan[:, :, 2]
-        gap = a - b
-        slip = np.linalg.norm(gap - np.sum(gap * normals, axis=1)[:, None] * normals, axis=1)
-        spin = np.empty(self.n)
-        for k in range(self.n):
-            R_o = rot1[0] @ rot0[0].T
-            R_p = rot1[k + 1] @ rot0[k + 1].T
-            spin[k] = abs(_rotation_vector(R_p.T @ R_o) @ normals[k])
-        return PhaseResult(force=acc / max(n_acc, 1), cone=peak_c, slip=slip, spin=spin,
-                           slip_speed=peak_v, spin_speed=peak_w, in_contact=in_contact,
-                           drift=float(np.linalg.norm(pos1[0] - pos0[0])),
-                           rotation=_rotation_angle(rot1[0] @ rot0[0].T))
+        return phase_result(self.R_plan, (p_obj, p_pad), (pos0, rot0), (pos1, rot1),
+                            acc / max(n_acc, 1), peak_c, peak_v, peak_w, in_contact)
 
 
 @dataclass
@@ -620,5 +598,5 @@ def simulate(grasp, forces, *, options: DrakeOptions | None = None, **kwargs):
 
 
 __all__ = ["DRAKE_SHAPES", "INSTALL_HINT", "SLIDE_SPEED", "DrakeOptions", "DrakePad",
-           "DrakeSimulation", "DrakeSimulationResult", "check_drake_handoff", "require_drake",
+           "DrakeSimulation", "DrakeSimulationResult", "require_drake",
            "simulate"]

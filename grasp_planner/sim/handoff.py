@@ -8,24 +8,10 @@ import numpy as np
 CLI_SAMPLES = 20
 
 
+
 def planned_forces(report) -> np.ndarray:
     """The stacked planned contact forces (m,) of a report, in its contact order."""
     return np.concatenate([np.asarray(c.force, dtype=float) for c in report.contacts])
-
-
-def check_handoff(scene, flag: str) -> None:
-    """InputError, before any work, if MuJoCo cannot build ``scene``'s object (no shape, or
-    a shape without a MuJoCo geom: :data:`~grasp_planner.sim.scene.GEOM_SHAPES`)."""
-    from grasp_planner.errors import InputError
-    from grasp_planner.sim.scene import GEOM_SHAPES
-
-    shape = scene.object.shape
-    if shape is None:
-        raise InputError(f"{flag}: {scene.source}: object.shape: the simulation needs the "
-                         "object's shape")
-    if shape.kind not in GEOM_SHAPES:
-        raise InputError(f"{flag}: {scene.source}: object.shape: a {shape.kind} has no MuJoCo "
-                         f"geom here (only {', '.join(GEOM_SHAPES)})")
 
 
 def hand_off(report, robot, scene, *, simulate: bool = True, export=None,

@@ -71,6 +71,33 @@ class PhaseResult:
         }
 
 
+def phase_result(R_plan: np.ndarray, points, start, end, force: np.ndarray, cone, slip_speed,
+                 spin_speed, in_contact) -> PhaseResult:
+    """The :class:`PhaseResult` of a phase from its end poses (either simulator).
+
+    ``R_plan`` (n, 3, 3): the planned contact frames (columns t1, t2, n); ``points``: the
+    contact point on the object (3,) and on each pad (n, 3) in their bodies' frames;
+    ``start``/``end``: (positions (n+1, 3), rotations (n+1, 3, 3)) of the object then the
+    pads. Slip: the relative tangential displacement of the two points [m]; spin: the
+    relative rotation about the normal [rad] (torsional slip shows there, not as
+    tangential motion of the point).
+    """
+    p_obj, p_pad = points
+    (pos0, rot0), (pos1, rot1) = start, end
+    a = p_obj @ rot1[0].T + pos1[0]
+    b = np.einsum("kij,kj->ki", rot1[1:], p_pad) + pos1[1:]
+    normals = R_plan[:, :, 2]
+    gap = a - b
+    slip = np.linalg.norm(gap - np.sum(gap * normals, axis=1)[:, None] * normals, axis=1)
+    R_o = rot1[0] @ rot0[0].T
+    spin = np.array([abs(_rotation_vector((rot1[k + 1] @ rot0[k + 1].T).T @ R_o) @ normals[k])
+                     for k in range(len(normals))])
+    return PhaseResult(force=force, cone=cone, slip=slip, spin=spin, slip_speed=slip_speed,
+                       spin_speed=spin_speed, in_contact=in_contact,
+                       drift=float(np.linalg.norm(pos1[0] - pos0[0])),
+                       rotation=_rotation_angle(R_o))
+
+
 def _rotation_vector(R: np.ndarray) -> np.ndarray:
     """The rotation vector (axis × angle [rad]) of R: Pinocchio's log3."""
     import pinocchio as pin
@@ -241,20 +268,8 @@ class Simulation:
                     n_acc += 1
         force, in_contact, _ = self.forces()
         pos1, rot1 = self._poses()
-        a = p_obj @ rot1[0].T + pos1[0]
-        b = np.einsum("kij,kj->ki", rot1[1:], p_pad) + pos1[1:]
-        normals = self.R_plan[:, :, 2]
-        gap = a - b
-        slip = np.linalg.norm(gap - np.sum(gap * normals, axis=1)[:, None] * normals, axis=1)
-        spin = np.empty(self.n)
-        for k in range(self.n):
-            R_o = rot1[0] @ rot0[0].T
-            R_p = rot1[k + 1] @ rot0[k + 1].T
-            spin[k] = abs(_rotation_vector(R_p.T @ R_o) @ normals[k])
-        return PhaseResult(force=acc / max(n_acc, 1), cone=peak_c, slip=slip, spin=spin,
-                           slip_speed=peak_v, spin_speed=peak_w, in_contact=in_contact,
-                           drift=float(np.linalg.norm(pos1[0] - pos0[0])),
-                           rotation=_rotation_angle(rot1[0] @ rot0[0].T))
+        return phase_result(self.R_plan, (p_obj, p_pad), (pos0, rot0), (pos1, rot1),
+                            acc / max(n_acc, 1), peak_c, peak_v, peak_w, in_contact)
 
 
 __all__ = ["SLIP_TOL", "SPIN_TOL", "PhaseResult", "Simulation"]

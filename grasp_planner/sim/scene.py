@@ -44,6 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from grasp_planner.errors import InputError, printable
+from grasp_planner.sim.checks import SIMULATOR_SHAPES
 from grasp_planner.sim.params import ContactParams, contact_params, pad_solref
 
 OBJECT_BODY = "object"
@@ -138,7 +139,7 @@ def _quat_wxyz(R: np.ndarray) -> np.ndarray:
 #: The object shapes ``--simulate`` hands to MuJoCo. :func:`build_scene` also builds a mesh
 #: (benchmarks/synthesis.py), but MuJoCo collides it as its convex hull: exact only for a
 #: convex mesh, so the hand-off refuses meshes
-GEOM_SHAPES = ("sphere", "box", "cylinder")
+GEOM_SHAPES = SIMULATOR_SHAPES["mujoco"]
 
 
 def _shape_geom(spec, body, shape, mass: float, com: np.ndarray) -> None:

@@ -47,13 +47,12 @@ def test_simulator_needs_simulate_and_is_a_choice(capsys):
 def test_mujoco_still_refuses_a_mesh_object_but_drake_takes_it(monkeypatch):
     """The refusal of a mesh object is MuJoCo's: Drake's check lets it through."""
     from grasp_planner.errors import InputError
-    from grasp_planner.sim.drake import check_drake_handoff
-    from grasp_planner.sim.handoff import check_handoff
+    from grasp_planner.sim.checks import check_handoff
 
     scene = gp.load_scene(MESH)
     with pytest.raises(InputError, match="a mesh has no MuJoCo geom"):
         check_handoff(scene, "--simulate")
-    check_drake_handoff(scene, "--simulate")  # no error
+    check_handoff(scene, "--simulate", "drake")  # no error
 
 
 def test_matched_modulus_is_the_hertz_patch_of_a_hydroelastic_sphere():
