@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import subprocess
 import sys
 import types
@@ -89,3 +90,28 @@ def test_readme_python_example_runs():
     out = subprocess.run([sys.executable, "-c", block.group(1)], cwd=ROOT, capture_output=True,
                          text=True, timeout=300, check=True)
     assert "slip_fraction" in out.stdout  # the last line prints the redistribution result
+
+
+def test_every_parameter_of_the_public_api_is_annotated():
+    """Each function and class the package exports (and each public method of those
+    classes) annotates every parameter: the API reference shows the types."""
+    missing = []
+    for name in gp.__all__:
+        obj = getattr(gp, name)
+        if isinstance(obj, types.ModuleType):
+            continue
+        targets = [(name, obj)]
+        if inspect.isclass(obj):
+            targets = [(f"{name}.__init__", obj.__init__)] + [
+                (f"{name}.{m}", f) for m, f in vars(obj).items()
+                if inspect.isfunction(f) and not m.startswith("_")]
+        for label, function in targets:
+            try:
+                parameters = inspect.signature(function).parameters.values()
+            except (TypeError, ValueError):  # a builtin slot: nothing of ours
+                continue
+            missing += [f"{label}({p.name})" for p in parameters
+                        if p.name not in ("self", "cls")
+                        and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)
+                        and p.annotation is inspect.Parameter.empty]
+    assert not missing, missing

@@ -656,7 +656,7 @@ class Hand:
             raise InputError("q: must be finite")
         return q
 
-    def named_configuration(self, q) -> dict[str, float]:
+    def named_configuration(self, q: Any) -> dict[str, float]:
         """The 1-dof joints of q (nq,) by name [rad or m]: the inverse of
         :meth:`configuration`, so ``configuration(named_configuration(q))`` is q.
 

@@ -311,7 +311,7 @@ def pad_scene(shape: str, radius: float, modulus: float, mu: float, *,
     near-rigid threshold nor the relaxation time changed it), and under ``lagged`` the disc
     crept 10 µm at 0.97 of its shear limit whatever the stiction speed; TAMSI settles in a
     few steps and creeps below 5 µm before slip at ``stiction`` = 1e-6 m/s. (Drake 1.51
-    deprecates TAMSI, to be removed on or after 2026-09-01.)
+    marks TAMSI for removal on or after 2026-09-01.)
     """
     check_choice("pad shape", shape, SHAPES)
     check_choice("contact approximation", approximation, APPROXIMATIONS)
