@@ -448,17 +448,24 @@ class DrakeSimulation:
         radius, touching = np.zeros(self.n), np.zeros(self.n, dtype=bool)
         index = {g: k for k, g in enumerate(self.pad_geometries)}
         obj, other = self.object_geometry, 0
+
+        def pad_of(ids) -> int | None:
+            """The pad (its index) the object touches in the pair ``ids``, else None (no
+            contact with the object, or one with another link: counted in ``other``)."""
+            nonlocal other
+            if obj not in ids:
+                return None
+            k = index.get(ids[0] if ids[1] == obj else ids[1])
+            other += k is None
+            return k
+
         for i in range(results.num_hydroelastic_contacts()):
             info = results.hydroelastic_contact_info(i)
             s = info.contact_surface()
-            ids = (s.id_M(), s.id_N())
-            if obj not in ids:
-                continue
-            pad = ids[0] if ids[1] == obj else ids[1]
-            k = index.get(pad)
+            k = pad_of((s.id_M(), s.id_N()))
             if k is None:
-                other += 1
                 continue
+            pad = self.pad_geometries[k]
             F = info.F_Ac_W()  # on the body of geometry M, at the centroid
             sign = -1.0 if s.id_M() == pad else 1.0  # → the force on the object
             f_w, t_w = sign * F.translational(), sign * F.rotational()
@@ -470,13 +477,8 @@ class DrakeSimulation:
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
             pair = info.point_pair()
-            ids = (pair.id_A, pair.id_B)
-            if obj not in ids:
-                continue
-            pad = ids[0] if ids[1] == obj else ids[1]
-            k = index.get(pad)
+            k = pad_of((pair.id_A, pair.id_B))
             if k is None:
-                other += 1
                 continue
             # contact_force: on body B; the object's force is it or its negative
             f_w = info.contact_force() * (1.0 if pair.id_B == obj else -1.0)
