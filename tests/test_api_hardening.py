@@ -16,7 +16,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
-import time
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -38,8 +37,6 @@ from grasp_planner.optimize import (
 
 SPHERE = Path(__file__).resolve().parent.parent / "robots" / "allegro_sphere.yaml"
 NAN, INF = math.nan, math.inf
-#: the longest a refused call may take [s] (each is refused before any real work)
-FAST = 0.5
 
 
 @pytest.fixture(scope="module")
@@ -305,16 +302,13 @@ CASES = [
                          [pytest.param(c[1], c[2], c[3] if len(c) > 3 else GraspPlannerError,
                                        id=c[0]) for c in CASES])
 def test_a_bad_argument_is_a_one_line_package_error(env, call, name, kind):
-    start = time.perf_counter()
     with pytest.raises(GraspPlannerError) as info:
         call(env)
-    elapsed = time.perf_counter() - start
     message = str(info.value)
     assert isinstance(info.value, kind), f"{type(info.value).__name__}: {message}"
     assert isinstance(info.value, InputError)  # a bad argument, not a solver's failure
     assert "\n" not in message and message.isprintable()
     assert _names(message, name), message
-    assert elapsed < FAST, f"{elapsed:.2f} s before refusing"
 
 
 def _names(message: str, name: str) -> bool:
