@@ -114,10 +114,8 @@ def check_arguments(args) -> None:
 def given(args, flags) -> list[str]:
     """The options of ``flags`` set on the command line (not None, not False; a 0 given is
     given: ``0 == False``, so the test is by identity)."""
-    def set_(value) -> bool:
-        return value is not None and value is not False
-
-    return [f for f in flags if set_(getattr(args, f[2:].replace("-", "_")))]
+    values = {f: getattr(args, f[2:].replace("-", "_")) for f in flags}
+    return [f for f, v in values.items() if v is not None and v is not False]
 
 
 def run(args, scene, out, err, plan) -> int:
